@@ -1,0 +1,19 @@
+"""crowdsim: a simulator for the bipedal robot Digit walking among people.
+
+Pedestrians live in a 2D Pymunk world (replayed from ETH/UCY or driven by reactive models);
+Digit is an agent of a PettingZoo parallel environment, driven by a learned social path
+planner, an OSQP step planner and an ALIP low level in MuJoCo.
+"""
+
+from crowdsim.errors import CrowdsimError, DataFormatError, UserError
+
+__version__ = "0.1.0"
+
+__all__ = ["CrowdsimError", "DataFormatError", "UserError", "__version__", "parallel_env"]
+
+
+def parallel_env(**config):  # noqa: ANN003, ANN201 - thin lazy re-export
+    """Create the crowdsim PettingZoo ParallelEnv (see :mod:`crowdsim.env`)."""
+    from crowdsim.env import parallel_env as _parallel_env
+
+    return _parallel_env(**config)

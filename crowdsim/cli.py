@@ -1,0 +1,81 @@
+"""The one `crowdsim` command line, with subcommands.
+
+Each subcommand lives in its own module under :mod:`crowdsim.commands` and provides
+``add_arguments(parser)`` and ``run(args) -> int``. Modules are imported only when their
+subcommand runs, so `crowdsim --help` stays fast and a broken optional dependency of one
+subcommand cannot break the others.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from crowdsim.errors import UserError
+
+# name -> (module under crowdsim.commands, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("run", "run one scenario end to end (default: a built-in demo, no dataset needed)"),
+    "compare": ("compare", "run one scenario with several planners over seeds; print a table"),
+    "train": ("train", "train the CVAE social path planner on ETH/UCY (leave-one-out)"),
+    "eval-planner": ("eval_planner", "evaluate a planner checkpoint against ground truth"),
+    "walk": ("walk", "walk Digit alone in MuJoCo under a velocity/heading command"),
+    "envelope": ("envelope", "measure Digit's safe locomotion envelope in MuJoCo"),
+    "sweep": ("sweep", "run scenario x seed x override sweeps (Ray or in-process)"),
+    "view": ("view", "re-open a finished run's browser playback"),
+    "data": ("data", "dataset utilities (fetch ETH/UCY into the user cache)"),
+}
+
+
+def _load(name: str):  # noqa: ANN202 - returns a module
+    module_name, _ = SUBCOMMANDS[name]
+    return importlib.import_module(f"crowdsim.commands.{module_name}")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Build the argument parser; with ``only`` set, import just that subcommand's module."""
+    parser = argparse.ArgumentParser(
+        prog="crowdsim", description="Digit walking among people: simulate, plan, evaluate."
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (_, help_text) in SUBCOMMANDS.items():
+        sub_parser = sub.add_parser(name, help=help_text, description=help_text)
+        if only is None or only == name:
+            try:
+                _load(name).add_arguments(sub_parser)
+            except ModuleNotFoundError as exc:
+                if not exc.name or not exc.name.startswith("crowdsim.commands"):
+                    raise
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `crowdsim` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(only=chosen if chosen in SUBCOMMANDS else None)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        module = _load(args.command)
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.startswith("crowdsim.commands"):
+            print(f"crowdsim: error: '{args.command}' is not available yet", file=sys.stderr)
+            return 2
+        raise
+    try:
+        return int(module.run(args) or 0)
+    except UserError as exc:
+        print(f"crowdsim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"crowdsim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Social path planners: observation -> 8-waypoint path relative to the robot."""

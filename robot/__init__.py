@@ -1,0 +1,1 @@
+"""Digit: locomotion envelope, reduced-order planning, low-level control, MuJoCo simulation."""

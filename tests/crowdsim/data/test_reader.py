@@ -1,0 +1,61 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crowdsim.data import read_tracks
+from crowdsim.errors import DataFormatError
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "scene.txt"
+    path.write_text(text)
+    return path
+
+
+def test_reads_tabs_spaces_and_blank_lines(tmp_path):
+    path = write(tmp_path, "0\t1.0\t1.5\t2.0\n\n10 1.0 2.0 2.0\n  \n10\t2.0\t-1\t0\n")
+    tracks = read_tracks(path)
+    assert tracks.frames.tolist() == [0, 10]
+    assert tracks.ids.tolist() == [1, 2]
+    assert np.allclose(tracks.positions[1, 0], [2.0, 2.0])
+    assert np.isnan(tracks.positions[0, 1]).all()
+
+
+def test_gap_becomes_empty_rows(tmp_path):
+    tracks = read_tracks(write(tmp_path, "0 1 0 0\n30 1 1 0\n"))
+    assert tracks.frames.tolist() == [0, 10, 20, 30]
+    assert tracks.present[:, 0].tolist() == [True, False, False, True]
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "needle"),
+    [
+        ("0 1 0 0\n10 1 0\n", 2, "expected 4 fields"),
+        ("0 1 0 0\n\n10 1 x 0\n", 3, "not a number"),
+        ("0 1 nan 0\n", 1, "non-finite"),
+        ("0 1 inf 0\n", 1, "non-finite"),
+        ("5 1 0 0\n", 1, "multiple of 10"),
+        ("0 1 0 0\n0 1 1 1\n", 2, "duplicate"),
+    ],
+)
+def test_malformed_lines_name_file_and_line(tmp_path, text, line, needle):
+    path = write(tmp_path, text)
+    with pytest.raises(DataFormatError) as info:
+        read_tracks(path)
+    assert info.value.line == line
+    assert str(info.value).startswith(f"{path}:{line}:")
+    assert needle in str(info.value)
+
+
+def test_missing_and_empty_file(tmp_path):
+    with pytest.raises(DataFormatError, match="file not found"):
+        read_tracks(tmp_path / "nope.txt")
+    with pytest.raises(DataFormatError, match="no observations"):
+        read_tracks(write(tmp_path, "\n\n"))
+
+
+def test_reads_every_registered_recording(data_dir):
+    for path in sorted((data_dir / "all_data").glob("*.txt")):
+        tracks = read_tracks(path)
+        assert tracks.present.sum() > 1000
