@@ -1,0 +1,141 @@
+"""What one episode leaves behind: every agent's trajectory, commands, footsteps, plans.
+
+The runner fills an :class:`EpisodeRecord`; ``episode.npz`` stores it; the Meshcat playback
+(crowdsim/render) and the plots read it back. Arrays are plain numpy so ``np.load`` with
+``allow_pickle=False`` reads every file (nothing executable is ever loaded).
+
+Example:
+    >>> import numpy as np, tempfile, pathlib
+    >>> rec = EpisodeRecord.empty(dt=0.4, n_steps=3, ped_ids=[4, 9], robot_ids=["digit_0"])
+    >>> rec.ped_positions[:] = 1.0
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "episode.npz"
+    >>> rec.save(path)
+    >>> EpisodeRecord.load(path).ped_positions.shape
+    (4, 2, 2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+# Pedestrian kinds (codes in ``ped_kind``): colours in the playback follow them.
+PED_REPLAY = 0
+PED_REACTIVE = 1
+PED_AGENT = 2  # a pedestrian exposed as a learning agent
+PED_KIND_NAMES = {PED_REPLAY: "replay", PED_REACTIVE: "reactive", PED_AGENT: "agent"}
+
+
+@dataclass
+class RobotTrack:
+    """One robot's record; T = n_steps + 1 env frames (the reset frame included)."""
+
+    com: np.ndarray  # (T, 2) CoM (or pelvis) ground position at env frames
+    heading: np.ndarray  # (T,)
+    goal: np.ndarray  # (2,)
+    planner_path: np.ndarray  # (T, 8, 2) planner path in world frame (NaN where none)
+    mpc_footsteps: np.ndarray  # (T, N, 2) MPC-planned CoM/footstep positions (NaN where none)
+    commands: np.ndarray  # (T, 2) commanded (v_sag, dth) for the next step
+    footsteps: np.ndarray  # (F, 3) executed touchdowns [time, x, y]
+    fell: bool = False
+    ground_truth: np.ndarray | None = None  # (T, 2) substituted pedestrian's GT (NaN absent)
+    # Dense MuJoCo states for smooth playback (MuJoCo backend only)
+    qpos_times: np.ndarray | None = None  # (Q,)
+    qpos: np.ndarray | None = None  # (Q, nq)
+
+
+@dataclass
+class EpisodeRecord:
+    """A whole episode. Frame k is at time ``times[k]``; pedestrians absent are NaN."""
+
+    dt: float
+    times: np.ndarray  # (T,)
+    ped_ids: np.ndarray  # (P,) int
+    ped_kind: np.ndarray  # (T, P) int8 kind per frame (mixed models switch kind)
+    ped_positions: np.ndarray  # (T, P, 2) NaN where absent
+    ped_radius: np.ndarray  # (P,)
+    obstacles: np.ndarray  # (S, 2, 2) wall segments [[x0, y0], [x1, y1]]
+    robots: dict[str, RobotTrack] = field(default_factory=dict)
+    model_xml: str = ""  # MJCF text of the robot model (for rendering its geoms)
+    meta: dict[str, str] = field(default_factory=dict)
+
+    @staticmethod
+    def empty(
+        dt: float, n_steps: int, ped_ids: Sequence[int], robot_ids: Sequence[str]
+    ) -> EpisodeRecord:
+        t = n_steps + 1
+        p = len(ped_ids)
+        nan = np.nan
+        robots = {
+            rid: RobotTrack(
+                com=np.full((t, 2), nan),
+                heading=np.full(t, nan),
+                goal=np.full(2, nan),
+                planner_path=np.full((t, 8, 2), nan),
+                mpc_footsteps=np.full((t, 8, 2), nan),
+                commands=np.full((t, 2), nan),
+                footsteps=np.zeros((0, 3)),
+            )
+            for rid in robot_ids
+        }
+        return EpisodeRecord(
+            dt=dt,
+            times=np.arange(t) * dt,
+            ped_ids=np.asarray(ped_ids, dtype=np.int64),
+            ped_kind=np.zeros((t, p), dtype=np.int8),
+            ped_positions=np.full((t, p, 2), nan),
+            ped_radius=np.full(p, 0.25),
+            obstacles=np.zeros((0, 2, 2)),
+            robots=robots,
+        )
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.times.shape[0])
+
+    def save(self, path: str | Path) -> None:
+        """Write ``episode.npz`` (compressed, pickle-free)."""
+        arrays: dict[str, np.ndarray] = {
+            "dt": np.asarray(self.dt),
+            "times": self.times,
+            "ped_ids": self.ped_ids,
+            "ped_kind": self.ped_kind,
+            "ped_positions": self.ped_positions,
+            "ped_radius": self.ped_radius,
+            "obstacles": self.obstacles,
+            "model_xml": np.asarray(self.model_xml),
+            "meta_keys": np.asarray(list(self.meta.keys()), dtype=str),
+            "meta_values": np.asarray(list(self.meta.values()), dtype=str),
+            "robot_ids": np.asarray(list(self.robots.keys()), dtype=str),
+        }
+        for rid, track in self.robots.items():
+            for name, value in vars(track).items():
+                if value is None:
+                    continue
+                arrays[f"robot/{rid}/{name}"] = np.asarray(value)
+        np.savez_compressed(path, **arrays)
+
+    @staticmethod
+    def load(path: str | Path) -> EpisodeRecord:
+        with np.load(path, allow_pickle=False) as data:
+            robots = {}
+            for rid in data["robot_ids"].tolist():
+                prefix = f"robot/{rid}/"
+                values = {k[len(prefix) :]: data[k] for k in data.files if k.startswith(prefix)}
+                values["fell"] = bool(values.get("fell", False))
+                robots[rid] = RobotTrack(**values)
+            return EpisodeRecord(
+                dt=float(data["dt"]),
+                times=data["times"],
+                ped_ids=data["ped_ids"],
+                ped_kind=data["ped_kind"],
+                ped_positions=data["ped_positions"],
+                ped_radius=data["ped_radius"],
+                obstacles=data["obstacles"],
+                robots=robots,
+                model_xml=str(data["model_xml"]),
+                meta=dict(zip(data["meta_keys"].tolist(), data["meta_values"].tolist())),
+            )
