@@ -137,5 +137,7 @@ class EpisodeRecord:
                 obstacles=data["obstacles"],
                 robots=robots,
                 model_xml=str(data["model_xml"]),
-                meta=dict(zip(data["meta_keys"].tolist(), data["meta_values"].tolist())),
+                meta=dict(
+                    zip(data["meta_keys"].tolist(), data["meta_values"].tolist(), strict=True)
+                ),
             )
