@@ -1,0 +1,269 @@
+"""Navigation, social and locomotion metrics of one episode (written to ``metrics.json``).
+
+Everything is computed from the :class:`~crowdsim.recording.EpisodeRecord` (positions at the
+0.4 s frames) plus the :class:`EpisodeLog` the runner keeps while stepping (contact events with
+their attribution, solver timings, wall time). Robot-level metrics are keyed by robot id;
+:func:`flatten_metrics` turns the nested dict into ``{"digit_0.success": ..., ...}`` rows.
+
+Definitions (docs/scenarios.md repeats them):
+
+- ``success``: the goal was reached (within the robot's tolerance) with no fall and no contact.
+- ``time_to_goal``: first time within tolerance (s), ``None`` if never.
+- ``path_length``: length of the executed CoM path at the 0.4 s frames (m).
+- ``collisions``: contact onsets with pedestrians, ``robot_hit_person`` when the robot's speed
+  towards the person exceeded the person's speed towards the robot at onset, else
+  ``person_hit_robot``; with the list of events.
+- ``min_distance``: smallest centre-to-centre robot-pedestrian distance (m), on a grid of
+  ``DENSE`` samples per step (positions linearly interpolated between frames);
+  ``min_clearance`` the same minus both radii (surface to surface).
+- ``personal_space_intrusions``: Hall's proxemic zones on the clearance (surface distance):
+  ``intimate`` < 0.45 m and ``personal`` < 1.2 m; for each, the number of entries and the
+  time (s) spent inside.
+- ``falls``: 1 if the robot fell (MuJoCo backend), else 0; ``fall_time`` (s) or ``None``.
+- ``stl_robustness_velocity`` / ``stl_robustness_heading``: robustness of phi_vel and phi_dth
+  (planners/stl.py, the specifications used in training) on the executed CoM path at the
+  frames (until goal or fall), relative to its start and starting heading.
+- ``ade`` / ``fde``: robot CoM against the substituted pedestrian's ground truth at the frames
+  where both exist (m); ``None`` without substitution.
+- ``jerk``: mean |d^3 p / dt^3| of the CoM at the frames (m/s^3).
+- ``planner_ms`` / ``mpc_ms``: mean wall time per step of the planner and the MPC (ms).
+- ``real_time_factor`` (episode level): simulated seconds per wall-clock second.
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.recording import EpisodeRecord
+    >>> rec = EpisodeRecord.empty(dt=0.4, n_steps=4, ped_ids=[1], robot_ids=["digit_0"])
+    >>> track = rec.robots["digit_0"]
+    >>> track.com[:] = np.stack([np.arange(5) * 0.4, np.zeros(5)], 1)
+    >>> track.heading[:] = 0.0
+    >>> track.goal[:] = [1.6, 0.0]
+    >>> rec.ped_positions[:, 0] = [5.0, 5.0]
+    >>> m = episode_metrics(rec, EpisodeLog(wall_time=1.0))
+    >>> m["robots"]["digit_0"]["success"], round(m["robots"]["digit_0"]["path_length"], 2)
+    (True, 1.2)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from crowdsim.recording import EpisodeRecord
+
+INTIMATE = 0.45  # m, Hall 1966: intimate zone
+PERSONAL = 1.2  # m, Hall 1966: personal zone
+DENSE = 10  # samples per 0.4 s step for distance-based metrics
+DEFAULT_ROBOT_RADIUS = 0.3  # m
+
+
+@dataclass
+class ContactEvent:
+    """One contact onset between a robot and a pedestrian."""
+
+    time: float
+    robot: str
+    ped_id: int
+    attribution: str  # "robot_hit_person" | "person_hit_robot"
+    robot_speed: float  # m/s towards the person at onset
+    person_speed: float  # m/s towards the robot at onset
+    source: str = "pymunk"  # "pymunk" (the 2D world) or "mujoco" (the 3D contact)
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(vars(self))
+
+
+@dataclass
+class EpisodeLog:
+    """What the runner measures while stepping (beside the record)."""
+
+    wall_time: float = 0.0  # s of wall-clock for the whole episode loop
+    contacts: list[ContactEvent] = field(default_factory=list)
+    planner_ms: dict[str, list[float]] = field(default_factory=dict)
+    mpc_ms: dict[str, list[float]] = field(default_factory=dict)
+    fall_time: dict[str, float] = field(default_factory=dict)
+    goal_tolerance: dict[str, float] = field(default_factory=dict)
+    robot_radius: dict[str, float] = field(default_factory=dict)
+    mpc_status: dict[str, dict[str, int]] = field(default_factory=dict)
+
+
+def attribute_contact(
+    robot_pos: np.ndarray, robot_vel: np.ndarray, ped_pos: np.ndarray, ped_vel: np.ndarray
+) -> tuple[str, float, float]:
+    """Who hit whom: compare each side's speed along the line between them at onset."""
+    n = np.asarray(ped_pos, float) - np.asarray(robot_pos, float)
+    norm = float(np.linalg.norm(n))
+    n = n / norm if norm > 1e-9 else np.zeros(2)
+    robot_speed = float(np.dot(robot_vel, n))
+    person_speed = float(np.dot(ped_vel, -n))
+    who = "robot_hit_person" if robot_speed >= person_speed else "person_hit_robot"
+    return who, robot_speed, person_speed
+
+
+def _dense(a: np.ndarray, dense: int) -> np.ndarray:
+    """Linear interpolation of (T, ...) frames onto (T-1)*dense+1 samples (NaN propagates)."""
+    t = a.shape[0]
+    if t < 2:
+        return a
+    s = np.linspace(0.0, t - 1, (t - 1) * dense + 1)
+    i0 = np.minimum(np.floor(s).astype(int), t - 2)
+    w = (s - i0).reshape((-1,) + (1,) * (a.ndim - 1))
+    return a[i0] * (1 - w) + a[i0 + 1] * w
+
+
+def _zone_stats(clearance: np.ndarray, limit: float, dt: float) -> dict[str, float]:
+    inside = clearance < limit  # (S,) any pedestrian inside the zone
+    entries = int(np.sum(inside[1:] & ~inside[:-1]) + (1 if inside.size and inside[0] else 0))
+    return {"threshold": limit, "entries": entries, "time": float(inside.sum() * dt)}
+
+
+_SPECS: Any = None
+
+
+def _stl(com: np.ndarray, heading0: float) -> tuple[float | None, float | None]:
+    """Robustness of phi_vel, phi_dth (planners/stl.py) on an executed path."""
+    pts = com[~np.isnan(com[:, 0])]
+    if pts.shape[0] < 2:
+        return None, None
+    import torch
+
+    from planners.stl import LocomotionSpecs
+
+    global _SPECS
+    if _SPECS is None:
+        _SPECS = LocomotionSpecs()  # the training specs, bounds from robot/limits.py
+    # stlcgpp computes in float32
+    path = torch.as_tensor(pts[1:] - pts[0], dtype=torch.float32)[None]
+    rho = _SPECS.robustness(path, torch.tensor([heading0], dtype=torch.float32))
+    return float(rho["velocity"][0]), float(rho["heading"][0])
+
+
+def robot_metrics(
+    rec: EpisodeRecord, rid: str, log: EpisodeLog, dense: int = DENSE
+) -> dict[str, Any]:
+    """The robot-level metrics of robot ``rid`` (see the module docstring)."""
+    track = rec.robots[rid]
+    dt = rec.dt
+    com = np.asarray(track.com, float)
+    valid = ~np.isnan(com[:, 0])
+    tol = log.goal_tolerance.get(rid, 0.5)
+    r_robot = log.robot_radius.get(rid, DEFAULT_ROBOT_RADIUS)
+    goal = np.asarray(track.goal, float)
+    d_goal = np.linalg.norm(com - goal, axis=1)
+    reached_idx = np.flatnonzero(valid & (d_goal <= tol))
+    reached = reached_idx.size > 0
+    time_to_goal = float(rec.times[reached_idx[0]]) if reached else None
+    fell = bool(track.fell)
+    fall_time = log.fall_time.get(rid)
+    # the executed path ends at the goal or the fall
+    end = reached_idx[0] + 1 if reached else int(valid.sum())
+    if fall_time is not None:
+        end = min(end, int(math.floor(fall_time / dt + 1e-9)) + 1)
+    end = max(end, 1)
+    executed = com[:end]
+    steps = np.diff(executed[~np.isnan(executed[:, 0])], axis=0)
+    path_length = float(np.linalg.norm(steps, axis=1).sum()) if steps.size else 0.0
+
+    # distances to pedestrians on a dense grid
+    ped = np.asarray(rec.ped_positions, float)
+    if ped.shape[1] and end >= 1:
+        c = _dense(com[:end], dense)
+        p = _dense(ped[:end], dense)
+        dist = np.linalg.norm(p - c[:, None, :], axis=-1)  # (S, P)
+        radius = np.asarray(rec.ped_radius, float)[None, :]
+        clear = np.where(np.isnan(dist), np.inf, dist - radius - r_robot)
+        dist = np.where(np.isnan(dist), np.inf, dist)
+        min_dist = float(dist.min()) if np.isfinite(dist).any() else None
+        min_clear = float(clear.min()) if np.isfinite(clear).any() else None
+        closest = clear.min(axis=1)
+    else:
+        min_dist = min_clear = None
+        closest = np.full(max((end - 1) * dense + 1, 1), np.inf)
+    sample_dt = dt / dense
+    intrusions = {
+        "intimate": _zone_stats(closest, INTIMATE, sample_dt),
+        "personal": _zone_stats(closest, PERSONAL, sample_dt),
+    }
+
+    events = [e for e in log.contacts if e.robot == rid]
+    collisions = {
+        "total": len(events),
+        "robot_hit_person": sum(e.attribution == "robot_hit_person" for e in events),
+        "person_hit_robot": sum(e.attribution == "person_hit_robot" for e in events),
+        "events": [e.as_dict() for e in events],
+    }
+
+    heading0 = float(track.heading[0]) if not np.isnan(track.heading[0]) else 0.0
+    rho_vel, rho_dth = _stl(executed, heading0)
+
+    ade = fde = None
+    if track.ground_truth is not None:
+        gt = np.asarray(track.ground_truth, float)
+        both = valid & ~np.isnan(gt[:, 0])
+        both[end:] = False
+        if both.any():
+            err = np.linalg.norm(com[both] - gt[both], axis=1)
+            ade, fde = float(err.mean()), float(err[-1])
+
+    pts = executed[~np.isnan(executed[:, 0])]
+    if pts.shape[0] >= 4:
+        jerk = float(np.linalg.norm(np.diff(pts, n=3, axis=0), axis=1).mean() / dt**3)
+    else:
+        jerk = 0.0
+
+    def _mean(values: list[float] | None) -> float | None:
+        return float(np.mean(values)) if values else None
+
+    return {
+        "success": bool(reached and not fell and not events),
+        "reached_goal": bool(reached),
+        "time_to_goal": time_to_goal,
+        "path_length": path_length,
+        "collisions": collisions,
+        "min_distance": min_dist,
+        "min_clearance": min_clear,
+        "personal_space_intrusions": intrusions,
+        "falls": int(fell),
+        "fall_time": fall_time,
+        "stl_robustness_velocity": rho_vel,
+        "stl_robustness_heading": rho_dth,
+        "ade": ade,
+        "fde": fde,
+        "jerk": jerk,
+        "planner_ms": _mean(log.planner_ms.get(rid)),
+        "mpc_ms": _mean(log.mpc_ms.get(rid)),
+        "mpc_status": dict(log.mpc_status.get(rid, {})),
+    }
+
+
+def episode_metrics(rec: EpisodeRecord, log: EpisodeLog) -> dict[str, Any]:
+    """All metrics of an episode: episode-level keys plus ``robots: {id: {...}}``."""
+    sim_time = float(rec.times[-1] - rec.times[0]) if rec.n_frames > 1 else 0.0
+    rtf = sim_time / log.wall_time if log.wall_time > 0 else None
+    present = ~np.isnan(np.asarray(rec.ped_positions)[..., 0])
+    return {
+        "simulated_time": sim_time,
+        "steps": rec.n_frames - 1,
+        "wall_time": log.wall_time,
+        "real_time_factor": rtf,
+        "pedestrians": int(present.any(axis=0).sum()),
+        "robots": {rid: robot_metrics(rec, rid, log) for rid in rec.robots},
+    }
+
+
+def flatten_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested metrics -> one flat row: ``robots.digit_0.collisions.total`` becomes
+    ``digit_0.collisions.total``; event lists are dropped (they are not scalars)."""
+    out: dict[str, Any] = {}
+    for key, value in metrics.items():
+        name = f"{prefix}{key}" if prefix or key != "robots" else ""
+        if isinstance(value, Mapping):
+            out.update(flatten_metrics(value, f"{name}." if name else ""))
+        elif isinstance(value, list):
+            continue
+        else:
+            out[name] = value
+    return out

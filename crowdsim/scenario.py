@@ -1,0 +1,698 @@
+"""Scenario files: a versioned YAML schema (pydantic v2), loading, overrides, one-line errors.
+
+A scenario names the crowd (a dataset replay, reactive flows, or both), the obstacles, and one
+or more robots with their planner, MPC and low-level backend. Every key is checked: unknown
+keys, wrong types and impossible values end in one :class:`~crowdsim.errors.UserError` line
+that names the file, the YAML line, the key path, the bad value and what is allowed.
+
+Example:
+    >>> from crowdsim.scenario import builtin_scenario_path, load_scenario
+    >>> sc = load_scenario(builtin_scenario_path("demo"), overrides=["duration=4"])
+    >>> sc.name, sc.duration, sc.robots[0].backend
+    ('demo', 4.0, 'mujoco')
+    >>> load_scenario(builtin_scenario_path("demo"), overrides=["robots.0.backend=lip"]).robots[
+    ...     0].backend
+    'lip'
+
+The schema is documented key by key in docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from crowdsim.errors import UserError
+
+SCHEMA_VERSION = 1
+BACKENDS = ("mujoco", "lip")
+PLANNERS = ("cvae", "straight", "social_force")
+REACTIVE_MODELS = ("social_force", "orca")
+FLOW_KINDS = ("crossing", "corridor", "circle", "random")
+DEFAULT_CHECKPOINT = "zara1_stl"  # the shipped STL planner a robot uses unless told otherwise
+ROBOT_RADIUS = 0.3  # m: Digit's footprint for goal/obstacle checks (FACTS: CBF radius 0.3 m)
+
+Point = tuple[float, float]
+
+
+class _Strict(BaseModel):
+    """Base of every section: unknown keys are errors; values are not silently coerced."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+def _finite(value: float, what: str = "value") -> float:
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be finite")
+    return value
+
+
+class DatasetCrowd(_Strict):
+    """Pedestrians replayed from ETH/UCY-format files (or a registered scene)."""
+
+    scene: str | None = None  # a registered scene (crowdsim.data.SCENES)
+    recording: str | None = None  # which recording of a multi-recording scene (default first)
+    split: Literal["all_data", "train", "val"] = "all_data"
+    files: list[str] | None = None  # ETH/UCY-format files, relative to the scenario file
+    start_frame: int | None = Field(default=None, ge=0)  # dataset frame number; None = first
+    substitute: Literal["auto"] | int | None = None  # pedestrian id handed to a robot
+    switch_radius: float | None = Field(default=None, gt=0)  # mixed: replay -> reactive
+    switch_model: Literal["social_force", "orca"] = "social_force"
+    switch_back: bool = False
+
+    @model_validator(mode="after")
+    def _one_source(self) -> DatasetCrowd:
+        if (self.scene is None) == (self.files is None):
+            raise ValueError("give exactly one of 'scene' or 'files'")
+        if self.files is not None and not self.files:
+            raise ValueError("'files' must list at least one file")
+        if self.scene is not None:
+            from crowdsim.data.scenes import SCENES
+
+            if self.scene.lower() not in SCENES:
+                raise ValueError(f"unknown scene {self.scene!r}; allowed: {', '.join(SCENES)}")
+            scene = SCENES[self.scene.lower()]
+            names = [r.value for r in scene.recordings]
+            if self.recording is not None and self.recording not in names:
+                raise ValueError(
+                    f"recording {self.recording!r} is not in scene {scene.name}; "
+                    f"allowed: {', '.join(names)}"
+                )
+        elif self.recording is not None:
+            raise ValueError("'recording' needs 'scene'")
+        return self
+
+
+class Flow(_Strict):
+    """A synthetic pedestrian flow, seeded from the scenario seed.
+
+    - ``crossing``: ``count`` people walk across the square of side ``size`` centred at
+      ``center``, from the side at ``angle`` (rad) to the opposite side.
+    - ``corridor``: two opposing streams along a corridor of ``length`` x ``width`` at
+      ``angle``.
+    - ``circle``: ``count`` people on a circle of radius ``size / 2`` swap to the antipode.
+    - ``random``: random starts and goals inside the square.
+    """
+
+    kind: Literal["crossing", "corridor", "circle", "random"]
+    count: int = Field(ge=1, le=5000)
+    center: Point = (0.0, 0.0)
+    size: float = Field(default=10.0, gt=0)
+    angle: float = 0.0
+    width: float = Field(default=3.0, gt=0)  # corridor only
+    speed: float = Field(default=1.3, gt=0, le=3.0)  # preferred speed, m/s
+    speed_std: float = Field(default=0.1, ge=0)
+
+
+class ReactiveCrowd(_Strict):
+    model: Literal["social_force", "orca"] = "social_force"
+    flows: list[Flow] = Field(default_factory=list)
+    see_robots: bool = True  # pedestrians avoid the robots (default on)
+    params: dict[str, float] = Field(default_factory=dict)  # model parameters (see docs)
+
+    @property
+    def count(self) -> int:
+        return sum(f.count for f in self.flows)
+
+
+class Crowd(_Strict):
+    dataset: DatasetCrowd | None = None
+    reactive: ReactiveCrowd | None = None
+    radius: float = Field(default=0.25, gt=0, le=1.0)  # pedestrian radius, m
+    mass: float = Field(default=70.0, gt=0)  # kg
+
+
+class Segment(_Strict):
+    """A wall (or a polyline of walls): ``points`` are its vertices."""
+
+    kind: Literal["wall"] = "wall"
+    points: list[Point] = Field(min_length=2)
+
+
+class Polygon(_Strict):
+    """A solid convex or concave polygon (counter-clockwise or clockwise)."""
+
+    kind: Literal["polygon"] = "polygon"
+    points: list[Point] = Field(min_length=3)
+
+
+class Box(_Strict):
+    """A solid axis-aligned box centred at ``center`` with side lengths ``size``."""
+
+    kind: Literal["box"] = "box"
+    center: Point
+    size: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]]
+
+    def corners(self) -> list[Point]:
+        (cx, cy), (w, h) = self.center, self.size
+        return [
+            (cx - w / 2, cy - h / 2),
+            (cx + w / 2, cy - h / 2),
+            (cx + w / 2, cy + h / 2),
+            (cx - w / 2, cy + h / 2),
+        ]
+
+
+Obstacle = Annotated[Segment | Polygon | Box, Field(discriminator="kind")]
+
+
+class PlannerSpec(_Strict):
+    name: Literal["cvae", "straight", "social_force"] = "cvae"
+    checkpoint: str | None = None  # shipped name (e.g. zara1_stl) or a file path
+    samples: int = Field(default=1, ge=1, le=100)  # K; 1 = the deterministic z = 0 plan
+    select: Literal["first", "best_of_k"] = "first"
+    params: dict[str, float] = Field(default_factory=dict)  # planner-specific settings
+
+    @model_validator(mode="after")
+    def _needs_checkpoint(self) -> PlannerSpec:
+        if self.name == "cvae" and self.checkpoint is None:
+            raise ValueError("planner 'cvae' needs 'checkpoint' (e.g. zara1_stl)")
+        if self.name != "cvae" and self.checkpoint is not None:
+            raise ValueError(f"planner {self.name!r} takes no 'checkpoint'")
+        return self
+
+
+class LimitOverrides(_Strict):
+    """Per-robot bounds handed to the MPC (default: robot/limits.py, the one source)."""
+
+    v_sag_min: float | None = None
+    v_sag_max: float | None = Field(default=None, gt=0)
+    dth_max: float | None = Field(default=None, gt=0)
+    u_f_min: float | None = None
+    u_f_max: float | None = Field(default=None, gt=0)
+
+
+class MpcSpec(_Strict):
+    horizon: int = Field(default=8, ge=1, le=20)
+    gamma: float = Field(default=0.3, gt=0, le=1)
+    neighbours: int = Field(default=3, ge=0, le=20)  # k closest pedestrians in the CBF
+    limits: LimitOverrides = Field(default_factory=LimitOverrides)
+    params: dict[str, float] = Field(default_factory=dict)  # weights etc. (robot/mpc.py)
+
+
+class RobotSpec(_Strict):
+    id: str | None = None  # default digit_<index>
+    start: Point | None = None
+    heading: float | None = None  # rad; default: facing the goal
+    goal: Point | None = None
+    substitute: bool = False  # take start, start frame and goal from the substituted pedestrian
+    backend: Literal["mujoco", "lip"] = "lip"
+    planner: PlannerSpec = Field(
+        default_factory=lambda: PlannerSpec(name="cvae", checkpoint=DEFAULT_CHECKPOINT)
+    )
+    mpc: MpcSpec = Field(default_factory=MpcSpec)
+    goal_tolerance: float = Field(default=0.5, gt=0)  # m
+
+    @field_validator("id")
+    @classmethod
+    def _id_chars(cls, value: str | None) -> str | None:
+        if value is not None and not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", value):
+            raise ValueError("robot id must be letters, digits and '_', starting with a letter")
+        return value
+
+    @model_validator(mode="after")
+    def _start_goal(self) -> RobotSpec:
+        if self.substitute:
+            if self.start is not None or self.goal is not None:
+                raise ValueError(
+                    "a substituting robot takes no 'start'/'goal' (the data gives them)"
+                )
+        elif self.start is None or self.goal is None:
+            raise ValueError("give 'start' and 'goal', or 'substitute: true'")
+        for p in (self.start, self.goal):
+            if p is not None:
+                _finite(p[0]), _finite(p[1])
+        return self
+
+
+class RenderSpec(_Strict):
+    mode: Literal["none", "live"] = "none"
+    playback: bool = True  # write playback.html
+    qpos_rate: float = Field(default=50.0, gt=0, le=1000)  # Hz of recorded MuJoCo states
+
+
+class WorldSpec(_Strict):
+    substep: float = Field(default=0.05, gt=0, le=0.4)  # Pymunk substep, s (divides 0.4 s)
+
+    @field_validator("substep")
+    @classmethod
+    def _divides_step(cls, value: float) -> float:
+        n = 0.4 / value
+        if abs(n - round(n)) > 1e-9:
+            raise ValueError("substep must divide the 0.4 s step (0.05, 0.1, 0.2, 0.4, ...)")
+        return value
+
+
+class Scenario(_Strict):
+    """A whole scenario file (``version: 1``)."""
+
+    version: Literal[1]
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+    description: str = ""
+    seed: int = Field(default=0, ge=0)
+    duration: float = Field(default=30.0, gt=0, le=3600)  # s of simulated time
+    world: WorldSpec = Field(default_factory=WorldSpec)
+    crowd: Crowd = Field(default_factory=Crowd)
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    robots: list[RobotSpec] = Field(min_length=1, max_length=16)
+    render: RenderSpec = Field(default_factory=RenderSpec)
+    # set by the loader: the folder relative paths resolve against (not a YAML key)
+    base_dir: Path | None = Field(default=None, exclude=True)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> Scenario:
+        ids = [r.id or f"digit_{i}" for i, r in enumerate(self.robots)]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"robot ids must be unique, got {ids}")
+        subs = [i for i, r in enumerate(self.robots) if r.substitute]
+        ds = self.crowd.dataset
+        if subs and (ds is None or ds.substitute is None):
+            raise ValueError(
+                "a robot has 'substitute: true' but crowd.dataset.substitute is not set"
+            )
+        if len(subs) > 1:
+            raise ValueError("only one robot can substitute the dataset pedestrian")
+        if ds is not None and ds.substitute is not None and not subs:
+            raise ValueError("crowd.dataset.substitute is set but no robot has 'substitute: true'")
+        if self.crowd.dataset is None and not (self.crowd.reactive and self.crowd.reactive.flows):
+            pass  # an empty crowd is allowed (a robot walking alone)
+        return self
+
+    @property
+    def robot_ids(self) -> list[str]:
+        return [r.id or f"digit_{i}" for i, r in enumerate(self.robots)]
+
+
+# ---------------------------------------------------------------------------------------------
+# geometry checks that need the whole scenario (reported with the robot's key path)
+
+
+def _point_in_polygon(p: Point, poly: Sequence[Point]) -> bool:
+    x, y = p
+    inside = False
+    n = len(poly)
+    for i in range(n):
+        (x0, y0), (x1, y1) = poly[i], poly[(i + 1) % n]
+        if (y0 > y) != (y1 > y):
+            xc = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+            if xc > x:
+                inside = not inside
+    return inside
+
+
+def _segment_distance(p: Point, a: Point, b: Point) -> float:
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    ll = dx * dx + dy * dy
+    t = 0.0 if ll == 0 else max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / ll))
+    return math.hypot(p[0] - ax - t * dx, p[1] - ay - t * dy)
+
+
+def obstacle_polylines(obstacles: Sequence[Segment | Polygon | Box]) -> list[tuple[list, bool]]:
+    """Each obstacle as (vertices, closed)."""
+    out = []
+    for ob in obstacles:
+        if isinstance(ob, Segment):
+            out.append((list(ob.points), False))
+        elif isinstance(ob, Polygon):
+            out.append((list(ob.points), True))
+        else:
+            out.append((ob.corners(), True))
+    return out
+
+
+def point_blocked(p: Point, obstacles: Sequence[Segment | Polygon | Box], clearance: float) -> int:
+    """Index of the first obstacle that ``p`` is inside of or within ``clearance`` of; -1."""
+    for i, (pts, closed) in enumerate(obstacle_polylines(obstacles)):
+        if closed and _point_in_polygon(p, pts):
+            return i
+        edges = list(zip(pts, pts[1:] + (pts[:1] if closed else []), strict=False))
+        if any(_segment_distance(p, a, b) < clearance for a, b in edges):
+            return i
+    return -1
+
+
+def check_geometry(sc: Scenario) -> None:
+    """Starts and goals outside obstacles (a ``ValueError`` naming the key path)."""
+    for i, robot in enumerate(sc.robots):
+        for key in ("start", "goal"):
+            p = getattr(robot, key)
+            if p is None:
+                continue
+            hit = point_blocked(p, sc.obstacles, ROBOT_RADIUS)
+            if hit >= 0:
+                raise _GeometryError(
+                    ("robots", i, key),
+                    list(p),
+                    f"inside or within {ROBOT_RADIUS} m of obstacles[{hit}]; "
+                    "allowed: a point in free space",
+                )
+
+
+class _GeometryError(Exception):
+    def __init__(self, loc: tuple, value: Any, problem: str) -> None:
+        super().__init__(problem)
+        self.loc, self.value, self.problem = loc, value, problem
+
+
+# ---------------------------------------------------------------------------------------------
+# loading, overrides, error messages
+
+
+def builtin_scenario_path(name: str = "demo") -> Path:
+    """Path of a scenario embedded in the package (``crowdsim/scenarios/<name>.yaml``)."""
+    path = Path(str(resources.files("crowdsim") / "scenarios" / f"{name}.yaml"))
+    if not path.is_file():
+        raise UserError(f"no built-in scenario {name!r}")
+    return path
+
+
+def _split_key(key: str) -> list[str | int]:
+    parts: list[str | int] = []
+    for token in re.split(r"\.(?![^\[]*\])", key):
+        for m in re.finditer(r"([^\[\]]+)|\[(\d+)\]", token):
+            name, index = m.group(1), m.group(2)
+            if index is not None:
+                parts.append(int(index))
+            elif name.isdigit():
+                parts.append(int(name))
+            else:
+                parts.append(name)
+    if not parts:
+        raise UserError(f"override {key!r}: empty key path")
+    return parts
+
+
+def apply_override(data: dict, override: str) -> None:
+    """Apply one ``key.path=value`` override (value parsed as YAML) to raw scenario data."""
+    if "=" not in override:
+        raise UserError(f"override {override!r}: expected key.path=value (e.g. duration=10)")
+    key, raw = override.split("=", 1)
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        line = str(exc).splitlines()[0]
+        raise UserError(f"override {override!r}: value is not valid YAML ({line})") from None
+    parts = _split_key(key.strip())
+    node: Any = data
+    for depth, part in enumerate(parts[:-1]):
+        nxt = parts[depth + 1]
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                size = len(node) if isinstance(node, list) else 0
+                raise UserError(
+                    f"override {override!r}: {_fmt_loc(parts[: depth + 1])} does not exist "
+                    f"(list of {size})"
+                )
+            node = node[part]
+        else:
+            if not isinstance(node, dict):
+                raise UserError(
+                    f"override {override!r}: {_fmt_loc(parts[:depth])} is not a mapping"
+                )
+            if node.get(part) is None:
+                node[part] = [] if isinstance(nxt, int) else {}
+            node = node[part]
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last > len(node):
+            raise UserError(f"override {override!r}: {_fmt_loc(parts)} does not exist")
+        if last == len(node):
+            node.append(value)
+        else:
+            node[last] = value
+    else:
+        if not isinstance(node, dict):
+            raise UserError(f"override {override!r}: {_fmt_loc(parts[:-1])} is not a mapping")
+        node[last] = value
+
+
+def _fmt_loc(loc: Sequence[str | int]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _yaml_line(root: yaml.Node | None, loc: Sequence[str | int]) -> int | None:
+    """1-based line of the deepest YAML node along ``loc`` that exists."""
+    if root is None:
+        return None
+    node, line = root, root.start_mark.line + 1
+    for part in loc:
+        if isinstance(node, yaml.MappingNode) and isinstance(part, str):
+            for k, v in node.value:
+                if getattr(k, "value", None) == part:
+                    node, line = v, k.start_mark.line + 1
+                    break
+            else:
+                return line
+        elif isinstance(node, yaml.SequenceNode) and isinstance(part, int):
+            if part >= len(node.value):
+                return line
+            node = node.value[part]
+            line = node.start_mark.line + 1
+        else:
+            return line
+    return line
+
+
+def _allowed_keys(loc: Sequence[str | int]) -> list[str]:
+    """Keys allowed in the mapping that holds ``loc[-1]`` (walks the schema)."""
+    model: Any = Scenario
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        fields = getattr(model, "model_fields", {})
+        if part not in fields:
+            return []
+        model = _inner_model(fields[part].annotation)
+        if model is None:
+            return []
+    if isinstance(model, tuple):  # a discriminated union: offer the union of keys
+        keys: list[str] = []
+        for m in model:
+            keys += [k for k in m.model_fields if k not in keys]
+        return keys
+    return [k for k in getattr(model, "model_fields", {}) if k != "base_dir"]
+
+
+def _inner_model(annotation: Any) -> Any:
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    args = typing.get_args(annotation)
+    models = []
+    for arg in args:
+        inner = _inner_model(arg)
+        if isinstance(inner, tuple):
+            models += list(inner)
+        elif inner is not None:
+            models.append(inner)
+    if len(models) == 1:
+        return models[0]
+    return tuple(models) if models else None
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _place(
+    where: str, root: yaml.Node | None, loc: Sequence[str | int], overrides: Sequence[str]
+) -> str:
+    """``file:line`` of a key, or ``file (override k=v)`` when an override set it."""
+    for ov in overrides:
+        key = _split_key(ov.split("=", 1)[0].strip())
+        if list(loc[: len(key)]) == key or list(key[: len(loc)]) == list(loc):
+            return f"{where} (override {ov})"
+    line = _yaml_line(root, loc)
+    return f"{where}:{line}" if line else where
+
+
+def _format_error(
+    where: str, root: yaml.Node | None, err: dict, overrides: Sequence[str] = ()
+) -> str:
+    loc = [p for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)]
+    place = _place(where, root, loc, overrides)
+    key = _fmt_loc(loc)
+    etype = err["type"]
+    if etype == "extra_forbidden":
+        allowed = _allowed_keys(loc)
+        return f"{place}: {key}: unknown key; allowed keys here: {', '.join(allowed)}"
+    if etype == "missing":
+        return f"{place}: {key}: missing required key"
+    msg = err["msg"]
+    msg = msg.removeprefix("Value error, ")
+    if etype == "union_tag_invalid":
+        return f"{place}: {key}.kind: got {_short(err['input'].get('kind'))}; {msg}"
+    value = err.get("input")
+    if isinstance(value, dict) and etype == "value_error":
+        return f"{place}: {key}: {msg}"
+    return f"{place}: {key}: got {_short(value)}; {msg}"
+
+
+_UNION_TAGS = {"wall", "polygon", "box", "str", "int", "literal['auto']", "none"}
+
+
+def validate_scenario(
+    data: Any,
+    *,
+    where: str = "<scenario>",
+    root: yaml.Node | None = None,
+    overrides: Sequence[str] = (),
+) -> Scenario:
+    """Validate raw scenario data (a dict) into a :class:`Scenario`, or raise UserError."""
+    if not isinstance(data, dict):
+        raise UserError(f"{where}: a scenario must be a YAML mapping, got {type(data).__name__}")
+    if "version" not in data:
+        raise UserError(f"{where}: version: missing required key; allowed: {SCHEMA_VERSION}")
+    if data.get("version") != SCHEMA_VERSION:
+        raise UserError(
+            f"{_place(where, root, ['version'], overrides)}: version: got "
+            f"{_short(data.get('version'))}; allowed: {SCHEMA_VERSION}"
+        )
+    try:
+        sc = Scenario.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors(include_url=False)
+        # Show the most specific error first (longest key path), one line.
+        # One line: an unknown key first (often the cause of a "missing" one), else the most
+        # specific error (longest key path).
+        first = max(errors, key=lambda e: (e["type"] == "extra_forbidden", len(e["loc"])))
+        extra = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise UserError(_format_error(where, root, first, overrides) + extra) from None
+    try:
+        check_geometry(sc)
+    except _GeometryError as exc:
+        place = _place(where, root, exc.loc, overrides)
+        raise UserError(
+            f"{place}: {_fmt_loc(exc.loc)}: got {_short(exc.value)}; {exc.problem}"
+        ) from None
+    return sc
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Load, override (``"key.path=value"``, YAML values) and validate a scenario file.
+
+    Raises :class:`~crowdsim.errors.UserError` with one line on any problem: missing file,
+    invalid YAML, unknown key, wrong type or value, a start or goal inside an obstacle, a
+    dataset file or planner checkpoint that does not exist.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise UserError(f"{path}: scenario file not found") from None
+    except IsADirectoryError:
+        raise UserError(f"{path}: is a folder; expected a scenario .yaml file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: cannot read ({exc})") from None
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f":{mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise UserError(f"{path}{line}: invalid YAML: {problem}") from None
+    if overrides:
+        if not isinstance(data, dict):
+            data = {}
+        for ov in overrides:
+            apply_override(data, ov)
+    sc = validate_scenario(data, where=str(path), root=root, overrides=overrides)
+    sc = sc.model_copy(update={"base_dir": path.resolve().parent})
+    resolve_files(sc, where=str(path), root=root, overrides=overrides)
+    return sc
+
+
+# ---------------------------------------------------------------------------------------------
+# file references: dataset files and planner checkpoints
+
+
+def dataset_files(sc: Scenario) -> list[Path]:
+    """The ETH/UCY-format files of the scenario's replayed crowd (resolved, may not exist)."""
+    ds = sc.crowd.dataset
+    if ds is None:
+        return []
+    if ds.scene is not None:
+        from crowdsim.data.location import resolve_data_dir
+        from crowdsim.data.scenes import SCENES
+
+        scene = SCENES[ds.scene.lower()]
+        rec = ds.recording or scene.recordings[0].value
+        root = resolve_data_dir()
+        suffix = "" if ds.split == "all_data" else f"_{ds.split}"
+        return [root / ds.split / f"{rec}{suffix}.txt"]
+    base = sc.base_dir or Path.cwd()
+    out = []
+    for f in ds.files or []:
+        p = Path(f).expanduser()
+        out.append(p if p.is_absolute() else base / p)
+    return out
+
+
+def checkpoint_path(spec: PlannerSpec, base_dir: Path | None = None) -> Path | None:
+    """Resolve a planner checkpoint: a shipped name (planners/weights/NAME.pt) or a path."""
+    if spec.checkpoint is None:
+        return None
+    ck = spec.checkpoint
+    if re.fullmatch(r"[A-Za-z0-9_.-]+", ck) and not ck.endswith(".pt"):
+        return Path(str(resources.files("planners") / "weights" / f"{ck}.pt"))
+    p = Path(ck).expanduser()
+    if not p.is_absolute() and base_dir is not None:
+        p = base_dir / p
+    return p
+
+
+def resolve_files(
+    sc: Scenario,
+    *,
+    where: str = "<scenario>",
+    root: yaml.Node | None = None,
+    overrides: Sequence[str] = (),
+) -> None:
+    """Check that every referenced file exists (one-line UserError naming the key)."""
+    ds = sc.crowd.dataset
+    if ds is not None:
+        key = ["crowd", "dataset", "scene" if ds.scene is not None else "files"]
+        for i, f in enumerate(dataset_files(sc)):
+            if not f.is_file():
+                loc = key if ds.scene is not None else [*key, i]
+                place = _place(where, root, loc, overrides)
+                raise UserError(
+                    f"{place}: {_fmt_loc(loc)}: dataset file {f} not found; allowed: an "
+                    "existing ETH/UCY-format file (set CROWDSIM_DATA for registered scenes)"
+                )
+    for i, robot in enumerate(sc.robots):
+        ck = checkpoint_path(robot.planner, sc.base_dir)
+        if ck is not None and not ck.is_file():
+            loc = ["robots", i, "planner", "checkpoint"]
+            place = _place(where, root, loc, overrides)
+            shipped = sorted(
+                p.stem for p in Path(str(resources.files("planners") / "weights")).glob("*.pt")
+            )
+            raise UserError(
+                f"{place}: {_fmt_loc(loc)}: got {robot.planner.checkpoint!r}: no file {ck}; "
+                f"allowed: a .pt file or a shipped name ({', '.join(shipped) or 'none shipped'})"
+            )

@@ -1,0 +1,116 @@
+"""Metrics on hand-made episodes with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from crowdsim.metrics import (
+    ContactEvent,
+    EpisodeLog,
+    attribute_contact,
+    episode_metrics,
+    flatten_metrics,
+)
+from crowdsim.recording import EpisodeRecord
+
+
+def straight_record(speed: float = 0.5, steps: int = 10, ped_y: float = 2.0) -> EpisodeRecord:
+    rec = EpisodeRecord.empty(dt=0.4, n_steps=steps, ped_ids=[7], robot_ids=["digit_0"])
+    t = rec.robots["digit_0"]
+    x = np.arange(steps + 1) * speed * 0.4
+    t.com[:] = np.stack([x, np.zeros_like(x)], 1)
+    t.heading[:] = 0.0
+    t.goal[:] = [x[-1], 0.0]
+    rec.ped_positions[:, 0] = np.stack([x, np.full_like(x, ped_y)], 1)  # walks alongside
+    return rec
+
+
+def test_straight_walk_navigation_metrics() -> None:
+    rec = straight_record()
+    m = episode_metrics(rec, EpisodeLog(wall_time=2.0, goal_tolerance={"digit_0": 0.1}))
+    r = m["robots"]["digit_0"]
+    assert m["real_time_factor"] == pytest.approx(4.0 / 2.0)
+    assert r["success"] and r["reached_goal"] and r["falls"] == 0
+    assert r["time_to_goal"] == pytest.approx(4.0)
+    assert r["path_length"] == pytest.approx(2.0)
+    assert r["min_distance"] == pytest.approx(2.0)
+    assert r["min_clearance"] == pytest.approx(2.0 - 0.25 - 0.3)
+    assert r["personal_space_intrusions"]["personal"]["time"] == 0.0
+    assert r["jerk"] == pytest.approx(0.0, abs=1e-9)
+    # 0.5 m/s straight: sagittal margin 0.5 (to 1.0), lateral margin 0.35 -> phi_vel = 0.35
+    assert r["stl_robustness_velocity"] == pytest.approx(0.35, abs=1e-5)
+    assert r["stl_robustness_heading"] == pytest.approx(0.2617, abs=1e-5)
+    assert r["ade"] is None and r["fde"] is None
+
+
+def test_intrusion_zones_time_and_entries() -> None:
+    # pedestrian 1.0 m beside the path: clearance 0.45 m -> inside personal, not intimate
+    rec = straight_record(ped_y=1.0)
+    r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
+    assert r["personal_space_intrusions"]["intimate"]["entries"] == 0
+    personal = r["personal_space_intrusions"]["personal"]
+    assert personal["entries"] == 1
+    assert personal["time"] == pytest.approx(r["time_to_goal"] + 0.04, abs=0.05)
+    # now 0.7 m beside: clearance 0.15 -> intimate
+    rec = straight_record(ped_y=0.7)
+    r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
+    assert r["personal_space_intrusions"]["intimate"]["entries"] == 1
+
+
+def test_heading_violation_of_a_zigzag() -> None:
+    rec = straight_record()
+    com = rec.robots["digit_0"].com
+    com[1::2, 1] = 0.3  # zig-zag: heading changes far beyond 15 deg per step
+    r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
+    assert r["stl_robustness_heading"] < 0
+    assert r["jerk"] > 0
+
+
+def test_ade_fde_against_ground_truth() -> None:
+    rec = straight_record()
+    track = rec.robots["digit_0"]
+    track.ground_truth = track.com + np.array([0.0, 0.3])
+    track.ground_truth[-3:] = np.nan  # GT ends early: compare where both exist
+    r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
+    assert r["ade"] == pytest.approx(0.3) and r["fde"] == pytest.approx(0.3)
+
+
+def test_fall_ends_success_and_executed_path() -> None:
+    rec = straight_record()
+    rec.robots["digit_0"].fell = True
+    log = EpisodeLog(wall_time=1.0, fall_time={"digit_0": 1.2})
+    r = episode_metrics(rec, log)["robots"]["digit_0"]
+    assert r["falls"] == 1 and not r["success"] and r["fall_time"] == 1.2
+    assert r["path_length"] == pytest.approx(3 * 0.2)
+
+
+def test_collisions_counted_with_attribution() -> None:
+    rec = straight_record()
+    log = EpisodeLog(wall_time=1.0)
+    for who in ("robot_hit_person", "person_hit_robot", "robot_hit_person"):
+        log.contacts.append(ContactEvent(1.0, "digit_0", 7, who, 0.5, 0.1))
+    r = episode_metrics(rec, log)["robots"]["digit_0"]
+    assert r["collisions"]["total"] == 3
+    assert r["collisions"]["robot_hit_person"] == 2
+    assert r["collisions"]["person_hit_robot"] == 1
+    assert not r["success"]
+
+
+def test_attribution_compares_approach_speeds() -> None:
+    who, rs, ps = attribute_contact([0, 0], [1.0, 0], [0.5, 0], [0.0, 0.0])
+    assert who == "robot_hit_person" and rs == pytest.approx(1.0) and ps == 0.0
+    who, _, ps = attribute_contact([0, 0], [0.0, 0.2], [0.5, 0], [-1.2, 0.0])
+    assert who == "person_hit_robot" and ps == pytest.approx(1.2)
+
+
+def test_flatten_metrics_rows() -> None:
+    m = episode_metrics(straight_record(), EpisodeLog(wall_time=1.0))
+    row = flatten_metrics(m)
+    assert row["digit_0.success"] is True
+    assert "digit_0.collisions.total" in row and "digit_0.collisions.events" not in row
+    assert row["digit_0.personal_space_intrusions.intimate.threshold"] == 0.45
+    assert all(not isinstance(v, dict | list) for v in row.values())
+    assert math.isclose(row["real_time_factor"], 4.0)
