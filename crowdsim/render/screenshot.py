@@ -1,0 +1,140 @@
+"""Open a playback.html in headless Chromium (Debian's package) and capture pictures.
+
+Used by the browser tests and to make the pictures in docs/::
+
+    python -m crowdsim.render.screenshot RUN_DIR/playback.html --times 2 10 --out docs/img/playback
+
+writes ``docs/img/playback_t2.0.png`` and ``docs/img/playback_t10.0.png``. Needs selenium (the
+``test`` extra) and ``/usr/bin/chromium`` with ``/usr/bin/chromedriver``. Nothing is fetched:
+background networking, component updates, sync and QUIC are off and the profile is fresh.
+
+Example (needs Chromium, hence skipped as a doctest):
+    >>> with chromium() as driver:  # doctest: +SKIP
+    ...     open_playback(driver, Path("playback.html"))
+    ...     image = capture(driver, 1.0)
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import contextlib
+import io
+import shutil
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMEDRIVER = "/usr/bin/chromedriver"
+CHROMIUM_FLAGS = (
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",  # WebGL on the CPU (SwiftShader), no GPU needed
+    "--enable-unsafe-swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-dev-shm-usage",
+    "--disable-extensions",
+)
+
+
+def chromium_paths() -> tuple[str, str] | None:
+    """(chromium, chromedriver) if both are installed, else None."""
+    browser = CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium")
+    driver = CHROMEDRIVER if Path(CHROMEDRIVER).exists() else shutil.which("chromedriver")
+    if browser and driver:
+        return browser, driver
+    return None
+
+
+@contextlib.contextmanager
+def chromium(width: int = 960, height: int = 640) -> Iterator[object]:
+    """A headless Chromium WebDriver with a fresh profile, logging the console."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    paths = chromium_paths()
+    if paths is None:
+        raise RuntimeError(f"Chromium not found (install the Debian packages; {CHROMIUM})")
+    with tempfile.TemporaryDirectory(prefix="crowdsim-chromium-") as profile:
+        options = webdriver.ChromeOptions()
+        options.binary_location = paths[0]
+        for flag in CHROMIUM_FLAGS:
+            options.add_argument(flag)
+        options.add_argument(f"--user-data-dir={profile}")
+        options.add_argument(f"--window-size={width},{height}")
+        options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+        driver = webdriver.Chrome(service=Service(paths[1]), options=options)
+        try:
+            yield driver
+        finally:
+            driver.quit()
+
+
+def open_playback(driver, path: Path, timeout: float = 60.0) -> None:  # noqa: ANN001
+    """Load a playback file (or any Meshcat page URL) and wait until its scene is built."""
+    url = path if isinstance(path, str) else Path(path).resolve().as_uri()
+    driver.get(url)
+    deadline = time.monotonic() + timeout
+    while not driver.execute_script("return window.crowdsimReady === true"):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{url}: the viewer did not finish loading in {timeout} s")
+        time.sleep(0.1)
+
+
+def seek(driver, t: float) -> None:  # noqa: ANN001
+    """Pause the animation and move it to time t (seconds)."""
+    driver.execute_script(
+        "viewer.animator.pause(); viewer.animator.seek(arguments[0]);"
+        "viewer.animator.display_progress(arguments[0]);",
+        float(t),
+    )
+
+
+def capture(driver, t: float | None = None) -> np.ndarray:  # noqa: ANN001
+    """The WebGL canvas as an (H, W, 4) uint8 array, after seeking to t if given."""
+    from PIL import Image
+
+    if t is not None:
+        seek(driver, t)
+    uri = driver.execute_script("return viewer.capture_image();")
+    data = base64.b64decode(uri.split(",", 1)[1])
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGBA"))
+
+
+def screenshot(driver, path: Path, t: float | None = None) -> Path:  # noqa: ANN001
+    """Save the whole page (canvas, Meshcat's controls and the legend) as PNG."""
+    if t is not None:
+        seek(driver, t)
+        time.sleep(0.3)  # let the render loop draw the sought frame
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    driver.save_screenshot(str(path))
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("playback", type=Path, help="a playback.html")
+    parser.add_argument("--times", type=float, nargs="+", default=[0.0], help="seconds")
+    parser.add_argument("--out", type=Path, required=True, help="output prefix (PNG per time)")
+    parser.add_argument("--size", type=int, nargs=2, default=(1200, 760), metavar=("W", "H"))
+    args = parser.parse_args(argv)
+    with chromium(*args.size) as driver:
+        open_playback(driver, args.playback)
+        for t in args.times:
+            out = screenshot(driver, Path(f"{args.out}_t{t:.1f}.png"), t)
+            print(out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
