@@ -223,6 +223,23 @@ class RobotModel:
                 return int(m.jnt_bodyid[j])
         return self.bodies[0] if self.bodies else 0
 
+    def rigid_body_transforms(self) -> dict[int, np.ndarray]:
+        """Body poses of the reference pose relative to the root's ground frame (x, y, yaw).
+
+        Used where there are no MuJoCo states (the LIP backend): the model stands in its
+        reference pose and is moved as one rigid body along the recorded CoM and heading.
+        """
+        ref = self.body_poses(self.reference_qpos()[None])[0]
+        root = ref[self.root_body()]
+        w, x, y, z = root[3:]
+        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        c, s = np.cos(yaw), np.sin(yaw)
+        ground = np.eye(4)
+        ground[:2, :2] = [[c, -s], [s, c]]
+        ground[:2, 3] = root[:2]
+        inv = np.linalg.inv(ground)
+        return {b: inv @ pose_matrix(ref[b, :3], ref[b, 3:]) for b in self.geom_bodies}
+
     def geom_object(self, spec: GeomSpec) -> tuple[mg.Object, np.ndarray]:
         """The Meshcat object of one geom and its pose in the body frame (shape intrinsics in)."""
         material = mg.MeshLambertMaterial(color=rgba_to_hex(spec.rgba), opacity=spec.rgba[3])

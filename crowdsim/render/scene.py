@@ -30,7 +30,7 @@ import meshcat.geometry as mg
 import numpy as np
 
 from crowdsim.recording import PED_KIND_NAMES, EpisodeRecord, RobotTrack
-from crowdsim.render.mjcf_geoms import Y_TO_Z, RobotModel, pose_matrix
+from crowdsim.render.mjcf_geoms import Y_TO_Z, RobotModel
 
 ROOT = "/crowdsim"
 PED_HEIGHT = 1.7  # m, drawn height of a pedestrian cylinder
@@ -391,17 +391,8 @@ def add_robot_body(
             scene.animate(bpath, Track("quaternion", qtimes[keep], wxyz_to_xyzw(poses[:, b, 3:])))
         return
     # LIP backend (no MuJoCo states): the model's reference pose, moved rigidly.
-    ref = robot.body_poses(robot.reference_qpos()[None])[0]
-    root = robot.root_body()
-    rw = ref[root]
-    ryaw = np.arctan2(
-        2 * (rw[3] * rw[6] + rw[4] * rw[5]), 1 - 2 * (rw[5] ** 2 + rw[6] ** 2)
-    )  # yaw of the root body
-    base = np.linalg.inv(yaw_matrix(rw[0], rw[1], 0.0, ryaw))
-    for b in robot.geom_bodies:
-        scene.set_transform(
-            f"{path}/digit/{robot.body_names[b]}", base @ pose_matrix(ref[b, :3], ref[b, 3:])
-        )
+    for b, matrix in robot.rigid_body_transforms().items():
+        scene.set_transform(f"{path}/digit/{robot.body_names[b]}", matrix)
     animate_planar(scene, f"{path}/digit", times, track.com, track.heading, 0.0)
 
 

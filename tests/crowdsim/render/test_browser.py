@@ -99,3 +99,41 @@ def test_no_errors_and_nothing_fetched(loaded):
         "return performance.getEntriesByType('resource').map(e => e.name);"
     )
     assert resources == []
+
+
+def test_live_viewer_in_browser(browser, episode):
+    import time
+
+    from crowdsim.render.live import LiveViewer
+
+    rec = episode(duration=2.0, n_peds=4)
+    src = rec.robots["digit_0"]
+    with LiveViewer(rec, realtime=False) as viewer:
+        viewer.update(0, {"digit_0": (src.qpos_times[:1], src.qpos[:1])})
+        viewer.flush()
+        browser.get_log("browser")
+        browser.get(viewer.url)
+        for k in range(1, rec.n_frames):
+            sel = (src.qpos_times > rec.times[k - 1]) & (src.qpos_times <= rec.times[k])
+            viewer.update(k, {"digit_0": (src.qpos_times[sel], src.qpos[sel])})
+        viewer.flush()
+        expected = int(np.isfinite(rec.ped_positions[-1, :, 0]).sum())
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            if browser.execute_script("return typeof viewer !== 'undefined'") and (
+                browser.execute_script(COUNT_PEDS_JS) == expected
+            ):
+                break
+            time.sleep(0.2)
+        assert browser.execute_script(COUNT_PEDS_JS) == expected
+        image = capture(browser)
+        assert len(np.unique(image.reshape(-1, 4), axis=0)) > 100
+        pelvis = browser.execute_script(
+            'return viewer.scene_tree.find(["crowdsim", "robots", "digit_0", "digit", "pelvis"])'
+            ".object.position.toArray();"
+        )
+        np.testing.assert_allclose(pelvis[0], src.qpos[-1, 0], atol=0.05)
+        # Meshcat's own server has no favicon; the browser asks for one on http:// pages
+        logs = browser.get_log("browser")
+        errors = [e for e in logs if e["level"] == "SEVERE" and "favicon.ico" not in e["message"]]
+        assert not errors, errors
