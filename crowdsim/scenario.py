@@ -42,7 +42,7 @@ SCHEMA_VERSION = 1
 BACKENDS = ("mujoco", "lip")
 PLANNERS = ("cvae", "straight", "social_force")
 REACTIVE_MODELS = ("social_force", "orca")
-FLOW_KINDS = ("crossing", "corridor", "circle", "random")
+FLOW_KINDS = ("crossing", "corridor", "circle")
 DEFAULT_CHECKPOINT = "zara1_stl"  # the shipped STL planner a robot uses unless told otherwise
 ROBOT_RADIUS = 0.3  # m: Digit's footprint for goal/obstacle checks (FACTS: CBF radius 0.3 m)
 
@@ -98,24 +98,21 @@ class DatasetCrowd(_Strict):
 
 
 class Flow(_Strict):
-    """A synthetic pedestrian flow, seeded from the scenario seed.
+    """A synthetic pedestrian flow of crowdsim/flows.py, seeded from the scenario seed.
 
-    - ``crossing``: ``count`` people walk across the square of side ``size`` centred at
-      ``center``, from the side at ``angle`` (rad) to the opposite side.
-    - ``corridor``: two opposing streams along a corridor of ``length`` x ``width`` at
-      ``angle``.
-    - ``circle``: ``count`` people on a circle of radius ``size / 2`` swap to the antipode.
-    - ``random``: random starts and goals inside the square.
+    - ``crossing``: two perpendicular streams (west -> east, south -> north) in a walled
+      square sized for ``count``; its robot start/goal cross it diagonally.
+    - ``corridor``: bidirectional flow along a walled 4 m corridor; the robot walks its length.
+    - ``circle``: ``count`` people on a circle swap to their antipodes; the robot crosses it.
+
+    ``offset`` translates the flow (pedestrians, walls, robot start/goal); ``walls: false``
+    drops its walls. A robot without ``start``/``goal`` takes the first flow's.
     """
 
-    kind: Literal["crossing", "corridor", "circle", "random"]
-    count: int = Field(ge=1, le=5000)
-    center: Point = (0.0, 0.0)
-    size: float = Field(default=10.0, gt=0)
-    angle: float = 0.0
-    width: float = Field(default=3.0, gt=0)  # corridor only
-    speed: float = Field(default=1.3, gt=0, le=3.0)  # preferred speed, m/s
-    speed_std: float = Field(default=0.1, ge=0)
+    kind: Literal["crossing", "corridor", "circle"]
+    count: int = Field(ge=0, le=5000)
+    offset: Point = (0.0, 0.0)
+    walls: bool = True
 
 
 class ReactiveCrowd(_Strict):
@@ -231,8 +228,8 @@ class RobotSpec(_Strict):
                 raise ValueError(
                     "a substituting robot takes no 'start'/'goal' (the data gives them)"
                 )
-        elif self.start is None or self.goal is None:
-            raise ValueError("give 'start' and 'goal', or 'substitute: true'")
+        elif (self.start is None) != (self.goal is None):
+            raise ValueError("give both 'start' and 'goal' (or neither, to take a flow's)")
         for p in (self.start, self.goal):
             if p is not None:
                 _finite(p[0]), _finite(p[1])
@@ -288,8 +285,13 @@ class Scenario(_Strict):
             raise ValueError("only one robot can substitute the dataset pedestrian")
         if ds is not None and ds.substitute is not None and not subs:
             raise ValueError("crowd.dataset.substitute is set but no robot has 'substitute: true'")
-        if self.crowd.dataset is None and not (self.crowd.reactive and self.crowd.reactive.flows):
-            pass  # an empty crowd is allowed (a robot walking alone)
+        flows = self.crowd.reactive.flows if self.crowd.reactive else []
+        for i, r in enumerate(self.robots):
+            if not r.substitute and r.start is None and not flows:
+                raise ValueError(
+                    f"robots[{i}] has no 'start'/'goal' and there is no crowd.reactive flow to "
+                    "take them from; give start and goal"
+                )
         return self
 
     @property

@@ -1,5 +1,5 @@
-# A circle swap: 12 ORCA pedestrians on a 10 m circle walk to their antipodes while Digit
-# crosses the circle's diameter.
+# A circle swap: 24 ORCA pedestrians on a circle walk to their antipodes while Digit crosses
+# the circle through its centre, where they all meet.
 version: 1
 name: circle_swap
 seed: 0
@@ -8,10 +8,8 @@ crowd:
   reactive:
     model: orca
     flows:
-      - {kind: circle, count: 12, center: [0.0, 0.0], size: 10.0}
+      - {kind: circle, count: 24}
 robots:
   - id: digit_0
-    start: [-6.0, 0.5]
-    goal: [6.0, 0.5]
     backend: lip
     planner: {name: cvae, checkpoint: zara1_stl}

@@ -1,17 +1,15 @@
-# A synthetic crossing flow: 30 social-force pedestrians walk north-south across Digit's
-# 14 m path east.
+# A synthetic crossing: two perpendicular social-force streams of 40 pedestrians in a walled
+# square; Digit crosses it diagonally, through both streams.
 version: 1
 name: crossing
 seed: 0
-duration: 25.0
+duration: 30.0
 crowd:
   reactive:
     model: social_force
     flows:
-      - {kind: crossing, count: 30, center: [7.0, 0.0], size: 10.0, angle: 1.5707963}
+      - {kind: crossing, count: 40}
 robots:
   - id: digit_0
-    start: [0.0, 0.0]
-    goal: [14.0, 0.0]
     backend: lip
     planner: {name: cvae, checkpoint: zara1_stl}

@@ -1,6 +1,6 @@
 # Mixed replay + reactive: the ZARA1 crowd is replayed, but a replayed pedestrian who comes
-# within 2 m of Digit switches to the social force (and reacts to the robot); 10 extra
-# social-force pedestrians cross the scene.
+# within 2 m of Digit switches to the social force (and reacts to the robot), and a crossing
+# flow of 10 social-force pedestrians (without its walls) is added to the scene.
 version: 1
 name: mixed_zara1
 seed: 0
@@ -14,7 +14,7 @@ crowd:
   reactive:
     model: social_force
     flows:
-      - {kind: crossing, count: 10, center: [7.0, 6.0], size: 8.0, angle: 1.5707963}
+      - {kind: crossing, count: 10, offset: [1.0, 0.0], walls: false}
 robots:
   - id: digit_0
     substitute: true

@@ -1,21 +1,19 @@
-# Two Digits swap places through a crossing crowd; each sees the other as a neighbour.
+# Two Digits in one crowd: both cross the walled square of a 20-person crossing flow, side by
+# side (the flow's robot starts); each sees the other as a neighbour, and the pedestrians see
+# both.
 version: 1
 name: two_robots
 seed: 0
-duration: 25.0
+duration: 30.0
 crowd:
   reactive:
     model: social_force
     flows:
-      - {kind: crossing, count: 16, center: [6.0, 0.0], size: 8.0, angle: 1.5707963}
+      - {kind: crossing, count: 20}
 robots:
   - id: digit_0
-    start: [0.0, 0.5]
-    goal: [12.0, 0.5]
     backend: lip
     planner: {name: cvae, checkpoint: zara1_stl}
   - id: digit_1
-    start: [12.0, -0.5]
-    goal: [0.0, -0.5]
     backend: lip
     planner: {name: cvae, checkpoint: zara1_stl}

@@ -25,7 +25,7 @@ crowd:
   reactive:
     model: social_force
     flows:
-      - {kind: crossing, count: 4, center: [3.0, 0.0], size: 4.0, angle: 1.57}
+      - {kind: crossing, count: 4}
 obstacles:
   - {kind: box, center: [3.0, 4.0], size: [1.0, 1.0]}
 robots:
@@ -69,6 +69,7 @@ def test_overrides_parse_yaml_values_and_index_paths(tmp_path: Path) -> None:
             "robots.0.backend=mujoco",
             "robots[0].goal=[5, 1]",
             "crowd.reactive.flows.0.count=7",
+            "crowd.reactive.flows.0.offset=[1, 2]",
             "world.substep=0.1",
         ],
     )
@@ -76,6 +77,7 @@ def test_overrides_parse_yaml_values_and_index_paths(tmp_path: Path) -> None:
     assert sc.robots[0].backend == "mujoco"
     assert sc.robots[0].goal == (5.0, 1.0)
     assert sc.crowd.reactive.flows[0].count == 7
+    assert sc.crowd.reactive.flows[0].offset == (1.0, 2.0)
     assert sc.world.substep == 0.1
 
 
@@ -140,7 +142,10 @@ def test_version_and_required_keys(tmp_path: Path) -> None:
     no_robots = GOOD.split("robots:")[0]
     assert "robots: missing required key" in error_of(write(tmp_path, no_robots))
     msg = error_of(write(tmp_path, GOOD.replace("    goal: [6.0, 0.0]\n", "")))
-    assert "robots[0]" in msg and "goal" in msg
+    assert "robots[0]" in msg and "both 'start' and 'goal'" in msg
+    no_flow = GOOD.replace("    start: [0.0, 0.0]\n    goal: [6.0, 0.0]\n", "")
+    no_flow = no_flow.split("crowd:")[0] + "obstacles:" + no_flow.split("obstacles:")[1]
+    assert "no crowd.reactive flow" in error_of(write(tmp_path, no_flow))
 
 
 def test_substitution_needs_dataset_substitute(tmp_path: Path) -> None:
