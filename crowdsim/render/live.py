@@ -109,7 +109,7 @@ class MeshcatServer:
 
 
 def _transform(path: str, matrix: np.ndarray) -> dict:
-    return {"type": "set_transform", "path": path, "matrix": sc._matrix_list(matrix)}
+    return {"type": "set_transform", "path": path, "matrix": sc.matrix_list(matrix)}
 
 
 def _visible(path: str, value: bool) -> dict:
@@ -201,7 +201,7 @@ class LiveViewer:
         sc.add_ground(scene, sc.scene_bounds(self.record))
         sc.add_obstacles(scene, self.record.obstacles)
         for rid in self.record.robots:
-            base = f"{ROOT}/robots/{sc._safe_id(rid)}"
+            base = f"{ROOT}/robots/{sc.safe_id(rid)}"
             if self.robot is None:
                 scene.set_object(
                     f"{base}/marker/body", sc.ped_cylinder(0.3, sc.ROBOT_MARKER_COLOUR)
@@ -242,19 +242,19 @@ class LiveViewer:
             if j in self._peds:
                 cmds += self._set_visible(path, present)
         for rid, track in rec.robots.items():
-            base = f"{ROOT}/robots/{sc._safe_id(rid)}"
+            base = f"{ROOT}/robots/{sc.safe_id(rid)}"
             if base not in self._goals and np.all(np.isfinite(track.goal)):
                 self._goals.add(base)
                 scene = sc.Scene()
                 gx, gy = (float(v) for v in track.goal)
                 scene.set_object(
                     f"{base}/goal/disc",
-                    sc.mg.Mesh(sc.mg.Cylinder(0.02, 0.35), sc._material(sc.GOAL_COLOUR, 0.6)),
+                    sc.mg.Mesh(sc.mg.Cylinder(0.02, 0.35), sc.material(sc.GOAL_COLOUR, 0.6)),
                 )
                 scene.set_transform(f"{base}/goal/disc", sc.translation(gx, gy, 0.01) @ Y_TO_Z)
                 scene.set_object(
                     f"{base}/goal/pole",
-                    sc.mg.Mesh(sc.mg.Cylinder(1.5, 0.03), sc._material(sc.GOAL_COLOUR)),
+                    sc.mg.Mesh(sc.mg.Cylinder(1.5, 0.03), sc.material(sc.GOAL_COLOUR)),
                 )
                 scene.set_transform(f"{base}/goal/pole", sc.translation(gx, gy, 0.75) @ Y_TO_Z)
                 cmds += scene.commands
@@ -289,7 +289,7 @@ class LiveViewer:
                 path = f"{base}/steps/f{j}"
                 cmds.append(
                     sc.lower_object(
-                        path, sc.mg.Mesh(sc.mg.Box([0.22, 0.1, 0.01]), sc._material(sc.STEP_COLOUR))
+                        path, sc.mg.Mesh(sc.mg.Box([0.22, 0.1, 0.01]), sc.material(sc.STEP_COLOUR))
                     )
                 )
                 cmds.append(_transform(path, sc.yaw_matrix(x, y, 0.005, float(heading))))
@@ -309,7 +309,7 @@ class LiveViewer:
             mpath = f"{path}/m{j}"
             ok = bool(np.all(np.isfinite(pts[j])))
             if ok and mpath not in self._ped_state:
-                cmds.append(sc.lower_object(mpath, sc.mg.Mesh(marker, sc._material(colour))))
+                cmds.append(sc.lower_object(mpath, sc.mg.Mesh(marker, sc.material(colour))))
             if ok:
                 cmds.append(_transform(mpath, sc.translation(pts[j, 0], pts[j, 1], z)))
             if mpath in self._ped_state or ok:
@@ -319,7 +319,7 @@ class LiveViewer:
             ok = bool(np.all(np.isfinite(pts[j : j + 2])))
             if ok and spath not in self._ped_state:
                 box = sc.mg.Box([1.0, 0.03, 0.03])
-                cmds.append(sc.lower_object(spath, sc.mg.Mesh(box, sc._material(colour))))
+                cmds.append(sc.lower_object(spath, sc.mg.Mesh(box, sc.material(colour))))
             if ok:
                 d = pts[j + 1] - pts[j]
                 mid = 0.5 * (pts[j] + pts[j + 1])
@@ -351,7 +351,7 @@ class LiveViewer:
                 x, y = (1 - w) * p0 + w * cur[j]
                 cmds.append(_transform(f"{ROOT}/peds/p{pid}", sc.translation(x, y, 0.0)))
         for rid, track in rec.robots.items():
-            base = f"{ROOT}/robots/{sc._safe_id(rid)}"
+            base = f"{ROOT}/robots/{sc.safe_id(rid)}"
             state = states.get(rid)
             if self.robot is not None and state is not None and len(state[0]):
                 qt, qpos = np.asarray(state[0], dtype=float), np.atleast_2d(state[1])

@@ -81,9 +81,7 @@ class Scene:
         self.commands.append(lower_object(path, obj))
 
     def set_transform(self, path: str, matrix: np.ndarray) -> None:
-        self.commands.append(
-            {"type": "set_transform", "path": path, "matrix": _matrix_list(matrix)}
-        )
+        self.commands.append({"type": "set_transform", "path": path, "matrix": matrix_list(matrix)})
 
     def set_property(self, path: str, key: str, value) -> None:  # noqa: ANN001 - msgpack value
         self.commands.append(
@@ -143,7 +141,7 @@ def lower_object(path: str, obj: mg.Object) -> dict:
     return {"type": "set_object", "path": path, "object": data}
 
 
-def _matrix_list(matrix: np.ndarray) -> list[float]:
+def matrix_list(matrix: np.ndarray) -> list[float]:
     return [float(v) for v in np.asarray(matrix, dtype=float).T.ravel()]
 
 
@@ -198,7 +196,7 @@ def visibility_track(times: np.ndarray, mask: np.ndarray) -> Track | None:
     return Track("visible", np.asarray(times)[keys], mask[keys])
 
 
-def _material(colour: int, opacity: float = 1.0) -> mg.MeshLambertMaterial:
+def material(colour: int, opacity: float = 1.0) -> mg.MeshLambertMaterial:
     return mg.MeshLambertMaterial(color=colour, opacity=opacity)
 
 
@@ -256,13 +254,13 @@ def add_obstacles(scene: Scene, segments: np.ndarray, height: float = 1.0) -> No
         if not np.isfinite(length) or length <= 0:
             continue
         path = f"{ROOT}/obstacles/s{i}"
-        scene.set_object(path, mg.Mesh(mg.Box([length, 0.1, height]), _material(OBSTACLE_COLOUR)))
+        scene.set_object(path, mg.Mesh(mg.Box([length, 0.1, height]), material(OBSTACLE_COLOUR)))
         mid = 0.5 * (a + b)
         scene.set_transform(path, yaw_matrix(mid[0], mid[1], height / 2, np.arctan2(d[1], d[0])))
 
 
 def ped_cylinder(radius: float, colour: int, opacity: float = 1.0) -> mg.Mesh:
-    return mg.Mesh(mg.Cylinder(PED_HEIGHT, float(radius)), _material(colour, opacity))
+    return mg.Mesh(mg.Cylinder(PED_HEIGHT, float(radius)), material(colour, opacity))
 
 
 def upright() -> np.ndarray:
@@ -317,7 +315,7 @@ def add_polyline(
         filled, valid = fill_nan(points[:, j])
         if not valid.any():
             continue
-        scene.set_object(mpath, mg.Mesh(marker, _material(colour)))
+        scene.set_object(mpath, mg.Mesh(marker, material(colour)))
         pos = np.concatenate([filled, np.full((len(times), 1), z)], axis=1)
         scene.animate(mpath, Track("position", times, pos, discrete=True))
         track = visibility_track(times, valid)
@@ -329,7 +327,7 @@ def add_polyline(
         if not valid.any():
             continue
         spath = f"{path}/s{j}"
-        scene.set_object(spath, mg.Mesh(mg.Box([1.0, 0.03, 0.03]), _material(colour)))
+        scene.set_object(spath, mg.Mesh(mg.Box([1.0, 0.03, 0.03]), material(colour)))
         d = np.where(valid[:, None], b - a, 1e-4)
         length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-4)
         mid, _ = fill_nan(np.where(valid[:, None], 0.5 * (a + b), np.nan))
@@ -371,7 +369,7 @@ def add_robot_body(
         scene.set_object(f"{path}/marker/body", ped_cylinder(0.3, ROBOT_MARKER_COLOUR))
         scene.set_transform(f"{path}/marker/body", upright())
         scene.set_object(
-            f"{path}/marker/nose", mg.Mesh(mg.Box([0.3, 0.1, 0.1]), _material(GOAL_COLOUR))
+            f"{path}/marker/nose", mg.Mesh(mg.Box([0.3, 0.1, 0.1]), material(GOAL_COLOUR))
         )
         scene.set_transform(f"{path}/marker/nose", translation(0.3, 0.0, 1.2))
         animate_planar(scene, f"{path}/marker", times, track.com, track.heading, 0.0)
@@ -423,11 +421,11 @@ def add_robot(
     if np.all(np.isfinite(track.goal)):
         gx, gy = (float(v) for v in track.goal)
         scene.set_object(
-            f"{path}/goal/disc", mg.Mesh(mg.Cylinder(0.02, 0.35), _material(GOAL_COLOUR, 0.6))
+            f"{path}/goal/disc", mg.Mesh(mg.Cylinder(0.02, 0.35), material(GOAL_COLOUR, 0.6))
         )
         scene.set_transform(f"{path}/goal/disc", translation(gx, gy, 0.01) @ Y_TO_Z)
         scene.set_object(
-            f"{path}/goal/pole", mg.Mesh(mg.Cylinder(1.5, 0.03), _material(GOAL_COLOUR))
+            f"{path}/goal/pole", mg.Mesh(mg.Cylinder(1.5, 0.03), material(GOAL_COLOUR))
         )
         scene.set_transform(f"{path}/goal/pole", translation(gx, gy, 0.75) @ Y_TO_Z)
     add_polyline(
@@ -463,7 +461,7 @@ def add_footsteps(scene: Scene, path: str, track: RobotTrack, times: np.ndarray)
         if not np.all(np.isfinite([t, x, y])):
             continue
         fpath = f"{path}/f{j}"
-        scene.set_object(fpath, mg.Mesh(mg.Box([0.22, 0.1, 0.01]), _material(STEP_COLOUR)))
+        scene.set_object(fpath, mg.Mesh(mg.Box([0.22, 0.1, 0.01]), material(STEP_COLOUR)))
         scene.set_transform(fpath, yaw_matrix(x, y, 0.005, float(np.interp(t, times, heading))))
         if t > times[0]:
             scene.animate(fpath, Track("visible", np.array([times[0], t]), np.array([False, True])))
@@ -478,14 +476,14 @@ def build_scene(record: EpisodeRecord, *, robot_fps: float | None = 60.0) -> Sce
     add_pedestrians(scene, record)
     robot = RobotModel.from_xml(record.model_xml) if record.model_xml else None
     for rid, track in record.robots.items():
-        add_robot(scene, _safe_id(rid), track, record, robot, robot_fps)
+        add_robot(scene, safe_id(rid), track, record, robot, robot_fps)
     return scene
 
 
-def _safe_id(rid: str) -> str:
+def safe_id(rid: str) -> str:
     return "".join(c if c.isalnum() or c in "_-." else "_" for c in str(rid)) or "robot"
 
 
 def robot_paths(scene: Scene, rid: str) -> Iterable[str]:
-    prefix = f"{ROOT}/robots/{_safe_id(rid)}/digit/"
+    prefix = f"{ROOT}/robots/{safe_id(rid)}/digit/"
     return [p for p in scene.object_paths() if p.startswith(prefix)]
