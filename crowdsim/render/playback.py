@@ -141,8 +141,10 @@ _BOOT = """
 """
 
 
-def render_html(scene: Scene, *, title: str = "crowdsim playback", play: bool = True) -> str:
-    """The complete HTML text of a scene's playback."""
+def render_html(
+    scene: Scene, *, title: str = "crowdsim playback", play: bool = True, notes: str = ""
+) -> str:
+    """The complete HTML text of a scene's playback (``notes``: one more HUD line)."""
     cmds = json.dumps(encode_commands(scene, play=play))
     legend = "".join(
         f'<div><span style="background:#{c:06x}"></span>{html.escape(n)}</div>' for n, c in _LEGEND
@@ -163,7 +165,8 @@ def render_html(scene: Scene, *, title: str = "crowdsim playback", play: bool = 
 </head>
 <body>
 <div id="meshcat-pane"></div>
-<div id="crowdsim-hud"><div>{html.escape(title)}</div><div id="crowdsim-time"></div>{legend}</div>
+<div id="crowdsim-hud"><div>{html.escape(title)}</div><div>{html.escape(notes)}</div>
+<div id="crowdsim-time"></div>{legend}</div>
 <script type="application/json" id="crowdsim-commands">{cmds}</script>
 <script>
 {viewer_js()}
@@ -190,9 +193,11 @@ def write_playback(
     """
     path = Path(path)
     title = _title(record)
+    fell = [rid for rid, track in record.robots.items() if track.fell]
+    notes = f"fell: {', '.join(fell)}" if fell else ""
     text = ""
     for fps in FPS_LADDER:
-        text = render_html(build_scene(record, robot_fps=fps), title=title)
+        text = render_html(build_scene(record, robot_fps=fps), title=title, notes=notes)
         if len(text.encode("utf-8")) <= max_bytes:
             break
         if not any(t.qpos is not None for t in record.robots.values()):

@@ -95,3 +95,11 @@ def test_tighter_budget_decimates_further(tmp_path, chain_mjcf):
     with pytest.raises(ValueError, match="max_bytes"):
         write_playback(rec, tmp_path / "none.html", max_bytes=100_000)
     assert not (tmp_path / "none.html").exists()
+
+
+def test_fall_and_run_named_in_the_page(tmp_path, episode):
+    rec = episode()
+    rec.robots["digit_0"].fell = True
+    html = write_playback(rec, tmp_path / "playback.html").read_text()
+    assert "fell: digit_0" in html
+    assert "crowdsim: synthetic / none / 0" in html
