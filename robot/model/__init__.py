@@ -1,0 +1,1 @@
+"""The project's own Digit-like MJCF (digit.xml) and its generator (build.py)."""

@@ -1,0 +1,171 @@
+"""Generate robot/model/digit.xml, the project's own Digit-like MJCF (primitives only).
+
+The figures come from the published Digit v3 figures (shared/digit/FACTS.md): total mass
+47.9 kg (pelvis/torso 15.0 kg, each leg 12.9 kg, each arm 3.6 kg), hip width 0.182 m, hip roll
+-> hip pitch 0.126 m, standing hip pitch -> toe joint 0.854 m, pelvis 1.04 m, foot contact box
+0.235 x 0.08 x 0.023 m, joint ranges and peak torques per joint. The real leg's closed chain
+(shin, tarsus, springs, rods) is replaced by a serial thigh and shin of equal length chosen so
+that the standing hip pitch -> toe distance is 0.854 m with the knee bent by about 44 degrees;
+the knee's published range span (2.11 rad) is kept, with zero at the straight leg.
+
+Run ``python -m robot.model.build`` to rewrite digit.xml (the committed file is its output).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+MODEL_PATH = Path(__file__).with_name("digit.xml")
+
+# --- figures (SI) -------------------------------------------------------------------------
+PELVIS_HEIGHT = 1.04  # m, standing
+HIP_HALF_WIDTH = 0.091  # m (hip width 0.182)
+HIP_ROLL_TO_YAW = 0.060  # m, down
+HIP_YAW_TO_PITCH = 0.066  # m, down (roll -> pitch 0.126)
+THIGH = 0.46  # m, hip pitch -> knee (serial approximation)
+SHIN = 0.46  # m, knee -> toe (ankle) joint
+ANKLE_HEIGHT = 0.06  # m, toe joint above the sole (1.04 - 0.126 - 0.854)
+FOOT = (0.235, 0.08, 0.023)  # m, contact box
+MASS = {
+    "pelvis": 5.0,
+    "torso": 10.0,
+    "arm": 3.6,
+    "hip_roll": 3.2,
+    "hip_yaw": 3.2,
+    "thigh": 4.1,
+    "shin": 1.6,
+    "ankle": 0.2,
+    "foot": 0.6,
+}  # leg: 12.9 kg, pelvis + torso: 15.0 kg
+# name: (axis, range lo, range hi, peak torque, armature)
+JOINTS = {
+    "hip_roll": ("1 0 0", -1.047, 1.047, 126.7, 0.05),
+    "hip_yaw": ("0 0 1", -0.698, 0.698, 79.2, 0.05),
+    "hip_pitch": ("0 -1 0", -1.047, 1.571, 216.9, 0.05),
+    "knee": ("0 1 0", 0.0, 2.112, 231.3, 0.05),
+    "ankle_pitch": ("0 -1 0", -0.785, 0.785, 42.0, 0.02),
+    "ankle_roll": ("1 0 0", -0.611, 0.611, 42.0, 0.02),
+}
+FRICTION = 1.0
+TIMESTEP = 0.001
+
+# Collision groups: robot geoms (contype 2, conaffinity 1) touch the floor (1, 1) and
+# pedestrians (4, 2) but not each other (no leg self-collision, as in the feasibility model).
+ROBOT_COLLIDE = 'contype="2" conaffinity="1"'
+
+
+def _leg(side: str, sign: int) -> str:
+    j = {k: v for k, v in JOINTS.items()}
+
+    def joint(name: str) -> str:
+        axis, lo, hi, _, arm = j[name]
+        return (
+            f'<joint name="{side}_{name}" axis="{axis}" range="{lo} {hi}" armature="{arm}" '
+            'damping="0.1"/>'
+        )
+
+    fx, fy, fz = (x / 2 for x in FOOT)
+    return f"""
+    <body name="{side}_hip_roll_link" pos="0 {sign * HIP_HALF_WIDTH} 0">
+      {joint("hip_roll")}
+      <geom name="{side}_hip_roll_geom" type="cylinder" size="0.06 0.05" pos="0 0 -0.02"
+            euler="0 90 0" mass="{MASS["hip_roll"]}" rgba="0.35 0.35 0.4 1" {ROBOT_COLLIDE}/>
+      <body name="{side}_hip_yaw_link" pos="0 0 {-HIP_ROLL_TO_YAW}">
+        {joint("hip_yaw")}
+        <geom name="{side}_hip_yaw_geom" type="cylinder" size="0.055 0.03" pos="0 0 -0.02"
+              mass="{MASS["hip_yaw"]}" rgba="0.35 0.35 0.4 1" {ROBOT_COLLIDE}/>
+        <body name="{side}_thigh" pos="0 0 {-HIP_YAW_TO_PITCH}">
+          {joint("hip_pitch")}
+          <geom name="{side}_thigh_geom" type="capsule" fromto="0 0 0 0 0 {-THIGH}" size="0.05"
+                mass="{MASS["thigh"]}" rgba="0.8 0.8 0.82 1" {ROBOT_COLLIDE}/>
+          <body name="{side}_shin" pos="0 0 {-THIGH}">
+            {joint("knee")}
+            <geom name="{side}_shin_geom" type="capsule" fromto="0 0 0 0 0 {-SHIN}" size="0.035"
+                  mass="{MASS["shin"]}" rgba="0.25 0.25 0.3 1" {ROBOT_COLLIDE}/>
+            <body name="{side}_ankle" pos="0 0 {-SHIN}">
+              {joint("ankle_pitch")}
+              <geom name="{side}_ankle_geom" type="sphere" size="0.03" mass="{MASS["ankle"]}"
+                    rgba="0.25 0.25 0.3 1" {ROBOT_COLLIDE}/>
+              <body name="{side}_foot">
+                {joint("ankle_roll")}
+                <geom name="{side}_foot_geom" type="box" size="{fx} {fy} {fz}"
+                      pos="0 0 {-ANKLE_HEIGHT + fz}" mass="{MASS["foot"]}"
+                      rgba="0.15 0.15 0.18 1" friction="{FRICTION} 0.02 0.001" {ROBOT_COLLIDE}/>
+                <site name="{side}_sole" pos="0 0 {-ANKLE_HEIGHT}" size="0.01"/>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>"""
+
+
+def _actuators() -> str:
+    lines = []
+    for side in ("left", "right"):
+        for name, (_, _, _, torque, _) in JOINTS.items():
+            lines.append(
+                f'    <motor name="{side}_{name}_motor" joint="{side}_{name}" gear="1" '
+                f'ctrllimited="true" ctrlrange="{-torque} {torque}"/>'
+            )
+    return "\n".join(lines)
+
+
+def build_xml() -> str:
+    """Return the MJCF text of the Digit-like model."""
+    return f"""<!-- Generated by robot/model/build.py; do not edit by hand. -->
+<mujoco model="digit_like">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{TIMESTEP}" gravity="0 0 -9.81" integrator="implicitfast" solver="Newton"
+          iterations="50" ls_iterations="20" cone="pyramidal"/>
+  <visual>
+    <global offwidth="1280" offheight="720"/>
+  </visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.55 0.6 0.65" rgb2="0.45 0.5 0.55"
+             width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1"
+          conaffinity="1" friction="{FRICTION} 0.02 0.001"/>
+    <body name="pelvis" pos="0 0 {PELVIS_HEIGHT}">
+      <freejoint name="root"/>
+      <site name="pelvis_site" size="0.01"/>
+      <geom name="pelvis_geom" type="box" size="0.08 0.12 0.06" mass="{MASS["pelvis"]}"
+            rgba="0.3 0.3 0.35 1" {ROBOT_COLLIDE}/>
+      <geom name="torso_geom" type="box" size="0.10 0.14 0.17" pos="0 0 0.36"
+            mass="{MASS["torso"]}" rgba="0.85 0.85 0.88 1" {ROBOT_COLLIDE}/>
+      <geom name="head_geom" type="box" size="0.05 0.09 0.04" pos="0.06 0 0.56" density="0"
+            rgba="0.2 0.2 0.25 1" {ROBOT_COLLIDE}/>
+      <body name="left_arm" pos="0 0.19 0.48">
+        <geom name="left_arm_geom" type="capsule" fromto="0 0 0 0.05 0.03 -0.40" size="0.04"
+              mass="{MASS["arm"]}" rgba="0.8 0.8 0.82 1" {ROBOT_COLLIDE}/>
+      </body>
+      <body name="right_arm" pos="0 -0.19 0.48">
+        <geom name="right_arm_geom" type="capsule" fromto="0 0 0 0.05 -0.03 -0.40" size="0.04"
+              mass="{MASS["arm"]}" rgba="0.8 0.8 0.82 1" {ROBOT_COLLIDE}/>
+      </body>
+{_leg("left", 1)}
+{_leg("right", -1)}
+    </body>
+  </worldbody>
+  <actuator>
+{_actuators()}
+  </actuator>
+</mujoco>
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=MODEL_PATH)
+    args = parser.parse_args(argv)
+    args.out.write_text(build_xml())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,357 @@
+"""MuJoCo simulation of the Digit-like robot walking on its own, with pedestrian proxies.
+
+Nothing holds the robot up: no weld, no equality constraint, no mocap body and no applied
+force act on it (tests/robot/test_digit_model.py checks the compiled model). It stands on its
+box feet or falls. Pedestrians are a fixed number of mocap capsules (``n_pedestrian_slots``),
+parked far away when unused, that collide with the robot's geoms (and not with the floor or
+each other).
+
+Public API (stable; used by the coupled runner):
+
+    >>> from robot.sim import DigitSim
+    >>> sim = DigitSim(model_path=None, seed=0, n_pedestrian_slots=16)
+    >>> sim.reset(x=0.0, y=0.0, heading=0.0)   # standing; walking starts after a weight shift
+    >>> sim.set_command(v_sag=0.5, dth=0.0, v_lat=0.0)  # applies from the next walking step
+    >>> sim.advance(0.05)                      # dt: a multiple of the 1 ms timestep
+    >>> sim.set_pedestrians([[3.0, 0.0]], [[-1.0, 0.0]], radius=0.3)
+    >>> bool(sim.fell), round(sim.time, 3)
+    (False, 0.05)
+
+Accessors: ``pelvis_position()``, ``com_position()``, ``com_velocity()``, ``heading()``,
+``fell``, ``fall_reason``, ``time``, ``footsteps`` (touchdowns), ``pedestrian_contacts()``,
+``qpos``, ``model``, ``data``, ``walking``, ``step_index``. Walking steps last exactly
+``step_time`` = 0.4 s; the first starts ``start_delay`` (0.7 s) after reset, so a caller
+aligned with 0.4 s env steps can call ``advance(start_delay)`` once after ``reset``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from robot.robot_map import SIDES, JointNames, RobotMap
+from robot.walker import Footstep, WalkerParams, WalkingController
+
+PARK_DISTANCE = 1000.0  # m: unused pedestrian slots stand here
+PED_HEIGHT = 1.7  # m
+PELVIS_MIN = 0.55  # m: fall when the pelvis is lower
+TILT_MAX = math.radians(45.0)  # fall when the torso tilts more
+
+
+def default_model_path() -> Path:
+    """Path of the project's Digit-like MJCF (robot/model/digit.xml)."""
+    return Path(str(resources.files("robot") / "model" / "digit.xml"))
+
+
+@dataclass(frozen=True)
+class PedestrianContact:
+    """A contact between a pedestrian capsule and a robot geom, force in N (world frame)."""
+
+    slot: int
+    robot_geom: str
+    position: tuple[float, float, float]
+    force: tuple[float, float, float]
+
+    @property
+    def normal_force(self) -> float:
+        return float(np.linalg.norm(self.force))
+
+
+def _build_model(path: Path, n_slots: int) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(path))
+    for i in range(n_slots):
+        body = spec.worldbody.add_body(
+            name=f"pedestrian_{i}", mocap=True, pos=[PARK_DISTANCE + 2.0 * i, PARK_DISTANCE, 0.0]
+        )
+        body.add_geom(
+            name=f"pedestrian_{i}_geom",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            size=[0.3, 0.5 * PED_HEIGHT - 0.3, 0.0],
+            pos=[0.0, 0.0, 0.5 * PED_HEIGHT],
+            contype=4,
+            conaffinity=2,
+            rgba=[0.9, 0.5, 0.2, 0.8],
+        )
+    return spec.compile()
+
+
+class DigitSim:
+    """The Digit-like robot in MuJoCo with its walking controller at 1 kHz.
+
+    Args:
+        model_path: an MJCF of the robot with a floor (default: robot/model/digit.xml).
+        seed: seeds the generator used for small initial perturbations (none by default:
+            same seed and commands give bitwise the same run).
+        n_pedestrian_slots: number of mocap pedestrian capsules.
+        names: joint-name mapping for an external MJCF (robot/robot_map.py).
+        params: gait and gain settings.
+    """
+
+    def __init__(
+        self,
+        model_path: str | Path | None = None,
+        seed: int = 0,
+        n_pedestrian_slots: int = 16,
+        names: JointNames | None = None,
+        params: WalkerParams | None = None,
+    ) -> None:
+        path = Path(model_path) if model_path is not None else default_model_path()
+        self.model = _build_model(path, n_pedestrian_slots)
+        self.data = mujoco.MjData(self.model)
+        self.map = RobotMap(self.model, names)
+        self.controller = WalkingController(self.model, self.map, params)
+        self.rng = np.random.default_rng(seed)
+        self.n_slots = n_pedestrian_slots
+        self.ped_bodies = [
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"pedestrian_{i}")
+            for i in range(n_pedestrian_slots)
+        ]
+        self.ped_mocap = np.array([self.model.body_mocapid[b] for b in self.ped_bodies], int)
+        self.ped_geoms = np.array(
+            [
+                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"pedestrian_{i}_geom")
+                for i in range(n_pedestrian_slots)
+            ],
+            int,
+        )
+        self._slot_of_geom = {int(g): i for i, g in enumerate(self.ped_geoms)}
+        self.ped_velocities = np.zeros((n_pedestrian_slots, 2))
+        self._robot_geom_set = {int(g) for g in self.map.robot_geoms}
+        self._foot_geom_set = {int(g) for g in self.map.foot_geoms}
+        self.fell = False
+        self.fall_reason: str | None = None
+        self.fall_time: float | None = None
+        self._push_force = np.zeros(3)
+        self._push_until = -1.0
+        self._force = np.zeros(3)
+        self._torque = np.zeros(3)
+        self.reset()
+
+    # ---------------------------------------------------------------- episode
+    def reset(self, x: float = 0.0, y: float = 0.0, heading: float = 0.0) -> None:
+        """Stand the robot at (x, y) facing ``heading``; walking starts after a weight shift."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self._stand_pose(x, y, heading)
+        self.park_pedestrians()
+        mujoco.mj_forward(m, d)
+        # Shift the pelvis (and re-solve the legs) so that the CoM is over the feet's midpoint.
+        for _ in range(3):
+            off = d.subtree_com[self.map.pelvis][:2] - (x, y)
+            self._stand_pose(x, y, heading, root_xy=d.qpos[:2] - off)
+            mujoco.mj_forward(m, d)
+        self.controller.reset(d, heading)
+        self.fell, self.fall_reason, self.fall_time = False, None, None
+        self._push_until = -1.0
+        self._heading_unwrapped = heading
+        self._last_yaw = heading
+
+    def _stand_pose(
+        self, x: float, y: float, heading: float, root_xy: np.ndarray | None = None
+    ) -> None:
+        """Set the root and leg joints for standing with feet flat, 0.21 m apart at (x, y)."""
+        m, d, rm = self.model, self.data, self.map
+        h = self.controller.params.pelvis_height
+        rx, ry = (x, y) if root_xy is None else (float(root_xy[0]), float(root_xy[1]))
+        d.qpos[rm.root_qpos : rm.root_qpos + 3] = (rx, ry, h)
+        d.qpos[rm.root_qpos + 3 : rm.root_qpos + 7] = (
+            math.cos(0.5 * heading),
+            0.0,
+            0.0,
+            math.sin(0.5 * heading),
+        )
+        c, s = math.cos(heading), math.sin(heading)
+        jacp = np.zeros((3, m.nv))
+        jacr = np.zeros((3, m.nv))
+        for k, side in enumerate(SIDES):
+            lat = 0.105 if side == "left" else -0.105
+            goal = np.array([x - s * lat, y + c * lat, 0.0])
+            qa, da = rm.leg_qpos[side], rm.leg_dofs[side]
+            # Seed with a bent knee so the solver stays on the right branch.
+            d.qpos[qa] = 0.0
+            d.qpos[rm.qpos_adr[f"{side}_knee"]] = 0.6
+            d.qpos[rm.qpos_adr[f"{side}_hip_pitch"]] = 0.3
+            d.qpos[rm.qpos_adr[f"{side}_ankle_pitch"]] = 0.3
+            for _ in range(60):
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+                site = rm.soles[k]
+                err_p = goal - d.site_xpos[site]
+                q_site = np.zeros(4)
+                mujoco.mju_mat2Quat(q_site, d.site_xmat[site])
+                err_r = np.zeros(3)
+                mujoco.mju_subQuat(
+                    err_r, d.xquat[rm.pelvis], q_site
+                )  # foot orientation -> pelvis's (upright, heading)
+                err_r = d.site_xmat[site].reshape(3, 3) @ err_r
+                err = np.concatenate([err_p, err_r])
+                if np.linalg.norm(err) < 1e-10:
+                    break
+                mujoco.mj_jacSite(m, d, jacp, jacr, site)
+                J = np.vstack([jacp, jacr])[:, da]
+                dq = np.linalg.lstsq(J, err, rcond=None)[0]
+                d.qpos[qa] += dq
+        d.qvel[:] = 0.0
+
+    # ---------------------------------------------------------------- control
+    def set_command(self, v_sag: float, dth: float, v_lat: float = 0.0) -> None:
+        """Per-step command: mean sagittal speed (m/s), heading change (rad), lateral speed."""
+        self.controller.set_command(v_sag, dth, v_lat)
+
+    def push(self, force: tuple[float, float, float], duration: float) -> None:
+        """Apply an external force (N, world frame) at the pelvis for ``duration`` seconds.
+
+        For disturbance tests only; by default no force is ever applied to the robot.
+        """
+        self._push_force = np.asarray(force, dtype=float)
+        self._push_until = self.data.time + duration
+
+    def advance(self, dt: float) -> None:
+        """Integrate ``dt`` seconds with the controller at every 1 ms physics step."""
+        m, d = self.model, self.data
+        n = int(round(dt / m.opt.timestep))
+        if abs(n * m.opt.timestep - dt) > 1e-9:
+            raise ValueError(f"dt={dt} is not a multiple of the timestep {m.opt.timestep}")
+        pelvis = self.map.pelvis
+        for _ in range(n):
+            mujoco.mj_step1(m, d)
+            d.ctrl[:] = self.controller.control(d)
+            if d.time < self._push_until - 1e-12:
+                d.xfrc_applied[pelvis, :3] = self._push_force
+            else:
+                d.xfrc_applied[pelvis, :3] = 0.0
+            mujoco.mj_step2(m, d)
+            if not self.fell:
+                self._check_fall()
+        self._track_heading()
+
+    def _check_fall(self) -> None:
+        d, rm = self.data, self.map
+        reason = None
+        if d.xpos[rm.pelvis][2] < PELVIS_MIN:
+            reason = "pelvis below 0.55 m"
+        elif d.xmat[rm.pelvis][8] < math.cos(TILT_MAX):
+            reason = "torso tilt over 45 deg"
+        else:
+            floor = rm.floor
+            for i in range(d.ncon):
+                c = d.contact[i]
+                g1, g2 = int(c.geom1), int(c.geom2)
+                other = g2 if g1 == floor else g1 if g2 == floor else -1
+                if other in self._robot_geom_set and other not in self._foot_geom_set:
+                    name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, other)
+                    reason = f"{name} touched the floor"
+                    break
+        if reason is not None:
+            self.fell, self.fall_reason, self.fall_time = True, reason, float(d.time)
+
+    def _track_heading(self) -> None:
+        yaw = self._yaw()
+        self._heading_unwrapped += math.remainder(yaw - self._last_yaw, 2.0 * math.pi)
+        self._last_yaw = yaw
+
+    # ---------------------------------------------------------------- pedestrians
+    def park_pedestrians(self) -> None:
+        for i, mid in enumerate(self.ped_mocap):
+            self.data.mocap_pos[mid] = (PARK_DISTANCE + 2.0 * i, PARK_DISTANCE, 0.0)
+        self.ped_velocities[:] = 0.0
+
+    def set_pedestrians(
+        self, positions: np.ndarray, velocities: np.ndarray | None = None, radius: float = 0.3
+    ) -> None:
+        """Place the first n slots at ``positions`` (n, 2); the others are parked."""
+        pos = np.asarray(positions, dtype=float).reshape(-1, 2)
+        if len(pos) > self.n_slots:
+            raise ValueError(f"{len(pos)} pedestrians but only {self.n_slots} slots")
+        vel = np.zeros_like(pos) if velocities is None else np.asarray(velocities).reshape(-1, 2)
+        self.park_pedestrians()
+        half = max(0.5 * PED_HEIGHT - radius, 0.0)
+        for i in range(self.n_slots):
+            g = self.ped_geoms[i]
+            self.model.geom_size[g, 0] = radius
+            self.model.geom_size[g, 1] = half
+            self.model.geom_rbound[g] = radius + half
+        for i, (p, v) in enumerate(zip(pos, vel, strict=True)):
+            self.data.mocap_pos[self.ped_mocap[i]] = (p[0], p[1], 0.0)
+            self.ped_velocities[i] = v
+
+    def pedestrian_contacts(self) -> list[PedestrianContact]:
+        """Contacts between pedestrian capsules and robot geoms at the current state."""
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            slot, robot = (
+                (self._slot_of_geom[g1], g2)
+                if g1 in self._slot_of_geom
+                else (self._slot_of_geom.get(g2), g1)
+            )
+            if slot is None or robot not in self._robot_geom_set:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            frame = np.asarray(c.frame).reshape(3, 3)
+            force = frame.T @ f6[:3]
+            out.append(
+                PedestrianContact(
+                    slot,
+                    mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, robot),
+                    tuple(float(v) for v in c.pos),
+                    tuple(float(v) for v in force),
+                )
+            )
+        return out
+
+    # ---------------------------------------------------------------- accessors
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def qpos(self) -> np.ndarray:
+        return self.data.qpos.copy()
+
+    @property
+    def footsteps(self) -> list[Footstep]:
+        return list(self.controller.footsteps)
+
+    @property
+    def walking(self) -> bool:
+        return self.controller.walking
+
+    @property
+    def step_index(self) -> int:
+        return self.controller.step_index
+
+    @property
+    def start_delay(self) -> float:
+        p = self.controller.params
+        return p.stand_time + p.shift_time
+
+    def pelvis_position(self) -> np.ndarray:
+        return self.data.xpos[self.map.pelvis].copy()
+
+    def com_position(self) -> np.ndarray:
+        return self.data.subtree_com[self.map.pelvis].copy()
+
+    def com_velocity(self) -> np.ndarray:
+        mujoco.mj_subtreeVel(self.model, self.data)
+        return self.data.subtree_linvel[self.map.pelvis].copy()
+
+    def _yaw(self) -> float:
+        R = self.data.xmat[self.map.pelvis]
+        return math.atan2(R[3], R[0])
+
+    def heading(self) -> float:
+        """Pelvis yaw in (-pi, pi]."""
+        return self._yaw()
+
+    def heading_unwrapped(self) -> float:
+        """Pelvis yaw accumulated since reset (no wrap-around)."""
+        return self._heading_unwrapped

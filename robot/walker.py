@@ -1,0 +1,443 @@
+"""The walking controller: ALIP foot placement + swing trajectory + task-space full-body control.
+
+Phases: ``stand`` (double support, CoM over the feet), ``shift`` (double support, the weight
+moves over the first stance foot) and ``walk`` (single support steps of exactly T = 0.4 s; the
+stance and swing legs switch on time at T, the swing foot arriving at floor height then).
+
+In each walking step, every 1 kHz tick:
+1. ALIP (robot/alip.py): CoM and angular momentum about the stance contact (true momentum from
+   MuJoCo's mj_subtreeVel) -> predicted end-of-step state -> next foot position such that the
+   momentum at the end of the next step meets the target from the command (sagittal mean
+   speed, periodic lateral momentum for the 0.4 m step width, lateral velocity), in the frame
+   of the next heading.
+2. Swing foot: minimum-jerk horizontal path from lift-off to the (re-planned) target, vertical
+   apex 0.1 m, yaw turning to the next heading; the target freezes 50 ms before touchdown.
+3. Pelvis/torso: height and upright orientation held; yaw turns by the step's heading change
+   through the stance hip yaw.
+4. Full-body inverse dynamics (robot/wbc.py) with passive stance ankles -> saturated torques.
+
+Example:
+    >>> import mujoco
+    >>> from robot.sim import default_model_path
+    >>> from robot.robot_map import RobotMap
+    >>> from robot.walker import WalkingController
+    >>> m = mujoco.MjModel.from_xml_path(str(default_model_path()))
+    >>> ctrl = WalkingController(m, RobotMap(m))
+    >>> ctrl.params.step_time
+    0.4
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from robot.alip import AlipParams, momentum_targets, plan_foot
+from robot.robot_map import RobotMap
+from robot.wbc import Task, TaskSpaceController
+
+LEFT, RIGHT = 0, 1
+
+
+@dataclass(frozen=True)
+class WalkerParams:
+    """Gait and gain settings of the walking controller (SI units)."""
+
+    step_time: float = 0.4
+    step_width: float = 0.4
+    swing_apex: float = 0.1
+    pelvis_height: float = 1.0
+    stand_time: float = 0.4
+    shift_time: float = 0.8
+    shift_offset: float = 0.03  # m: CoM left of the first (right) stance foot at lift-off
+    liftoff_load: float = 0.15  # fraction of the weight on the first swing foot at lift-off
+    target_freeze: float = 0.05  # s before touchdown
+    max_step_sag: tuple[float, float] = (-0.45, 0.65)
+    max_step_lat: tuple[float, float] = (0.12, 0.75)  # |lateral foot spacing|
+    kp_pelvis_rot: float = 400.0
+    kd_pelvis_rot: float = 40.0
+    kp_height: float = 400.0
+    kd_height: float = 40.0
+    kp_swing: float = 1600.0
+    kd_swing: float = 80.0
+    kp_swing_rot: float = 400.0
+    kd_swing_rot: float = 40.0
+    kp_com: float = 60.0
+    kd_com: float = 15.0
+    ki_speed: float = 0.3  # per step, on the measured mean step speed
+    ki_width: float = 0.3  # per step, on the measured step width
+    kp_posture: float = 100.0
+    kd_posture: float = 20.0
+    posture_weight: float = 1e-2
+
+
+@dataclass
+class Command:
+    """Per-step command: mean sagittal speed (m/s), heading change (rad), lateral speed (m/s)."""
+
+    v_sag: float = 0.0
+    dth: float = 0.0
+    v_lat: float = 0.0
+
+
+@dataclass
+class Footstep:
+    """A touchdown: time (s), side ('left'/'right'), sole position (x, y) and yaw (rad)."""
+
+    time: float
+    side: str
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass
+class _State:
+    phase: str = "stand"
+    phase_start: float = 0.0
+    stance: int = RIGHT
+    heading: float = 0.0  # commanded heading at the start of this step (unwrapped)
+    heading_next: float = 0.0
+    command: Command = field(default_factory=Command)
+    swing_start: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    swing_yaw_start: float = 0.0
+    target: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    stand_com: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    step_index: int = 0
+    step_start_com: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    prev_command: Command = field(default_factory=Command)
+    speed_bias: float = 0.0  # m/s added to the sagittal target (integral action)
+    width_bias: float = 0.0  # m added to the step width target (integral action)
+
+
+def _min_jerk(phi: float) -> tuple[float, float, float]:
+    p = min(max(phi, 0.0), 1.0)
+    s = p * p * p * (10.0 - 15.0 * p + 6.0 * p * p)
+    sd = 30.0 * p * p * (1.0 - p) ** 2
+    sdd = 60.0 * p * (1.0 - p) * (1.0 - 2.0 * p)
+    return s, sd, sdd
+
+
+def _yaw_quat(yaw: float) -> np.ndarray:
+    return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
+
+
+def _yaw_of(xmat: np.ndarray) -> float:
+    return math.atan2(xmat[3], xmat[0])
+
+
+class WalkingController:
+    """ALIP + task-space full-body walking controller for a :class:`RobotMap` robot.
+
+    Call :meth:`reset` after placing the robot standing, :meth:`set_command` at any time (it
+    applies from the next walking step) and :meth:`control` once per physics tick after the
+    kinematics of the current state are computed (mj_step1 / mj_forward); it returns the
+    actuator controls.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, rmap: RobotMap, params: WalkerParams | None = None
+    ) -> None:
+        self.model = model
+        self.map = rmap
+        self.params = params or WalkerParams()
+        self.wbc = TaskSpaceController(model, rmap.actuated_dofs, rmap.torque_limit)
+        self.nv = model.nv
+        self.alip = AlipParams(mass=rmap.mass, height=0.93, step_time=self.params.step_time)
+        self._pending = Command()
+        self.state = _State()
+        self.footsteps: list[Footstep] = []
+        self.q_nominal = np.zeros(model.nq)
+        # Preallocated Jacobian buffers.
+        self._jp = np.zeros((3, self.nv))
+        self._jr = np.zeros((3, self.nv))
+        self._sole_jac = [np.zeros((6, self.nv)) for _ in range(2)]
+        self._sole_jdot = [np.zeros((6, self.nv)) for _ in range(2)]
+        self._pelvis_jac = np.zeros((6, self.nv))
+        self._com_jac = np.zeros((3, self.nv))
+        self._quat_err = np.zeros(3)
+        self._posture_jac = np.zeros((len(rmap.actuated_dofs), self.nv))
+        self._posture_jac[np.arange(len(rmap.actuated_dofs)), rmap.actuated_dofs] = 1.0
+        self._posture_qpos = np.array(
+            [rmap.qpos_adr[r] for r in sorted(rmap.qpos_adr, key=lambda r: rmap.dof_adr[r])]
+        )
+        self.last_tau = np.zeros(model.nu)
+
+    # ---------------------------------------------------------------- public
+    def reset(self, data: mujoco.MjData, heading: float) -> None:
+        """Start standing at the current state (kinematics computed), facing ``heading``."""
+        m = self.map
+        com_h = float(data.subtree_com[m.pelvis][2] - data.xanchor[m.ankle_joint[0]][2])
+        self.alip = AlipParams(mass=m.mass, height=com_h, step_time=self.params.step_time)
+        self.q_nominal = data.qpos.copy()
+        mid = 0.5 * (data.site_xpos[m.soles[0]][:2] + data.site_xpos[m.soles[1]][:2])
+        self.state = _State(phase="stand", phase_start=float(data.time), heading=heading)
+        self.state.heading_next = heading
+        self.state.stand_com = mid.copy()
+        self.footsteps = []
+        self._pending = Command()
+
+    def set_command(self, v_sag: float, dth: float, v_lat: float = 0.0) -> None:
+        """Command for the next walking step (mean sagittal speed, heading change, lateral)."""
+        self._pending = Command(float(v_sag), float(dth), float(v_lat))
+
+    @property
+    def walking(self) -> bool:
+        return self.state.phase == "walk"
+
+    @property
+    def step_index(self) -> int:
+        return self.state.step_index
+
+    @property
+    def commanded_heading(self) -> float:
+        """Unwrapped commanded heading at the end of the current step."""
+        return self.state.heading_next
+
+    @property
+    def current_command(self) -> Command:
+        return self.state.command
+
+    def control(self, data: mujoco.MjData) -> np.ndarray:
+        """Actuator controls for the current tick."""
+        mujoco.mj_subtreeVel(self.model, data)
+        st = self.state
+        t = float(data.time)
+        p = self.params
+        if st.phase == "stand" and t - st.phase_start >= p.stand_time - 1e-9:
+            st.phase, st.phase_start = "shift", t
+        # Lift off when the shift ends or as soon as the first swing foot is nearly unloaded
+        # (its load would otherwise turn negative in the ID and the foot would drag).
+        if st.phase == "shift" and (
+            t - st.phase_start >= p.shift_time - 1e-9
+            or (
+                t - st.phase_start > 0.5 * p.shift_time
+                and self.wbc.last_force.size == 12
+                and self.wbc.last_force[2] < p.liftoff_load * self.map.mass * 9.81
+            )
+        ):
+            self._start_walking(data, t)
+        elif st.phase == "walk" and t - st.phase_start >= p.step_time - 1e-9:
+            self._switch(data, t)
+        if st.phase == "walk":
+            tau = self._single_support(data, t - st.phase_start)
+        else:
+            tau = self._double_support(data, t - st.phase_start)
+        self.last_tau = tau
+        return tau / self.map.gear
+
+    # ---------------------------------------------------------------- phases
+    def _start_walking(self, data: mujoco.MjData, t: float) -> None:
+        st = self.state
+        st.phase, st.phase_start, st.stance = "walk", t, RIGHT
+        st.step_start_com = data.subtree_com[self.map.pelvis][:2].copy()
+        self._begin_step(data, t)
+
+    def _adapt(self, data: mujoco.MjData) -> None:
+        """Integral action on the two gait outputs the ALIP model gets wrong on this robot.
+
+        The momentum of a step's end is set by the foot placement of the step before, so the
+        mean speed of the step that just ended answers the command of the step before it. The
+        centroidal momentum of the legs and torso makes the real robot 10-20 % slower and
+        wider-stepping than the ALIP predicts; a slow per-step integral removes the bias.
+        Updates are skipped while the command changes (no wind-up on transients).
+        """
+        st, p = self.state, self.params
+        com = data.subtree_com[self.map.pelvis][:2]
+        mean_heading = 0.5 * (st.heading + st.heading_next)
+        e_s = np.array([math.cos(mean_heading), math.sin(mean_heading)])
+        v_meas = float(e_s @ (com - st.step_start_com)) / p.step_time
+        steady = (
+            abs(st.command.v_sag - st.prev_command.v_sag) < 0.05
+            and abs(st.command.dth - st.prev_command.dth) < 0.05
+            and abs(st.command.v_lat - st.prev_command.v_lat) < 0.05
+        )
+        if steady and st.step_index >= 2:
+            st.speed_bias = float(
+                np.clip(st.speed_bias + p.ki_speed * (st.prev_command.v_sag - v_meas), -0.3, 0.3)
+            )
+            new = data.site_xpos[self.map.soles[1 - st.stance]][:2]
+            old = data.site_xpos[self.map.soles[st.stance]][:2]
+            c, sn = math.cos(st.heading_next), math.sin(st.heading_next)
+            width = abs(-sn * (new[0] - old[0]) + c * (new[1] - old[1]))
+            st.width_bias = float(
+                np.clip(st.width_bias + p.ki_width * (p.step_width - width), -0.2, 0.2)
+            )
+        st.step_start_com = com.copy()
+
+    def _switch(self, data: mujoco.MjData, t: float) -> None:
+        st = self.state
+        self._adapt(data)
+        st.stance = 1 - st.stance
+        st.phase_start = t
+        st.heading = st.heading_next
+        st.step_index += 1
+        sole = data.site_xpos[self.map.soles[st.stance]]
+        self.footsteps.append(
+            Footstep(
+                t,
+                "left" if st.stance == LEFT else "right",
+                float(sole[0]),
+                float(sole[1]),
+                _yaw_of(data.site_xmat[self.map.soles[st.stance]]),
+            )
+        )
+        self._begin_step(data, t)
+
+    def _begin_step(self, data: mujoco.MjData, t: float) -> None:
+        st = self.state
+        st.prev_command = st.command
+        st.command = self._pending
+        st.heading_next = st.heading + st.command.dth
+        swing_site = self.map.soles[1 - st.stance]
+        st.swing_start = data.site_xpos[swing_site].copy()
+        # Unwrapped yaw of the swing foot near the commanded heading.
+        yaw = _yaw_of(data.site_xmat[swing_site])
+        st.swing_yaw_start = st.heading + math.remainder(yaw - st.heading, 2.0 * math.pi)
+        st.target = st.swing_start[:2].copy()
+
+    # ---------------------------------------------------------------- tasks
+    def _pelvis_tasks(self, data: mujoco.MjData, yaw: float, yaw_rate: float) -> list[Task]:
+        m, p = self.map, self.params
+        jac = self._pelvis_jac
+        mujoco.mj_jacBody(self.model, data, jac[:3], jac[3:], m.pelvis)
+        mujoco.mju_subQuat(self._quat_err, _yaw_quat(yaw), data.xquat[m.pelvis])
+        R = data.xmat[m.pelvis].reshape(3, 3)
+        err = R @ self._quat_err
+        omega = jac[3:] @ data.qvel
+        a_rot = p.kp_pelvis_rot * err + p.kd_pelvis_rot * (np.array([0, 0, yaw_rate]) - omega)
+        z = data.xpos[m.pelvis][2]
+        vz = jac[2] @ data.qvel
+        a_z = p.kp_height * (p.pelvis_height - z) - p.kd_height * vz
+        return [Task(jac[3:].copy(), a_rot), Task(jac[2:3].copy(), np.array([a_z]))]
+
+    def _sole_jacobians(self, data: mujoco.MjData, side: int) -> tuple[np.ndarray, np.ndarray]:
+        m = self.map
+        J = self._sole_jac[side]
+        mujoco.mj_jacSite(self.model, data, J[:3], J[3:], m.soles[side])
+        Jd = self._sole_jdot[side]
+        mujoco.mj_jacDot(
+            self.model, data, Jd[:3], Jd[3:], data.site_xpos[m.soles[side]], m.feet[side]
+        )
+        return J, Jd @ data.qvel
+
+    def _double_support(self, data: mujoco.MjData, tau_phase: float) -> np.ndarray:
+        m, p, st = self.map, self.params, self.state
+        tasks = self._pelvis_tasks(data, st.heading, 0.0)
+        # CoM over the feet (stand) or moving over the right foot (shift).
+        com_target, com_vel_d, com_acc_d = st.stand_com.copy(), np.zeros(2), np.zeros(2)
+        if st.phase == "shift":
+            right = data.site_xpos[m.soles[RIGHT]][:2]
+            lateral = np.array([-math.sin(st.heading), math.cos(st.heading)])
+            goal = right + p.shift_offset * lateral
+            s, sd, sdd = _min_jerk(tau_phase / p.shift_time)
+            d = goal - st.stand_com
+            com_target = st.stand_com + s * d
+            com_vel_d = sd / p.shift_time * d
+            com_acc_d = sdd / p.shift_time**2 * d
+        mujoco.mj_jacSubtreeCom(self.model, data, self._com_jac, m.pelvis)
+        com = data.subtree_com[m.pelvis][:2]
+        vcom = data.subtree_linvel[m.pelvis][:2]
+        a_com = com_acc_d + p.kp_com * (com_target - com) + p.kd_com * (com_vel_d - vcom)
+        tasks.append(Task(self._com_jac[:2].copy(), a_com))
+        q = data.qpos[self._posture_qpos]
+        qd = data.qvel[m.actuated_dofs]
+        order = np.argsort(m.actuated_dofs)
+        a_post = p.kp_posture * (self.q_nominal[self._posture_qpos] - q) - p.kd_posture * qd[order]
+        tasks.append(Task(self._posture_jac[order], a_post, p.posture_weight))
+        jacs, biases = [], []
+        for side in (LEFT, RIGHT):
+            J, b = self._sole_jacobians(data, side)
+            jacs.append(J.copy())
+            biases.append(b)
+        return self.wbc.solve(data, jacs, biases, tasks)
+
+    def _single_support(self, data: mujoco.MjData, tau_phase: float) -> np.ndarray:
+        m, p, st = self.map, self.params, self.state
+        T = p.step_time
+        stance, swing = st.stance, 1 - st.stance
+        phi = tau_phase / T
+        s, sd, sdd = _min_jerk(phi)
+        dth = st.heading_next - st.heading
+        tasks = self._pelvis_tasks(data, st.heading + s * dth, sd / T * dth)
+
+        # ALIP foot placement in the frame of the next heading.
+        if tau_phase <= T - p.target_freeze:
+            st.target = self._alip_target(data, T - tau_phase)
+
+        # Swing-foot trajectory (position, velocity, acceleration) to the target.
+        p0 = st.swing_start
+        delta = st.target - p0[:2]
+        pos = np.empty(3)
+        vel = np.empty(3)
+        acc = np.empty(3)
+        pos[:2] = p0[:2] + s * delta
+        vel[:2] = sd / T * delta
+        acc[:2] = sdd / T**2 * delta
+        h, z0 = p.swing_apex, p0[2]
+        pc = min(max(phi, 0.0), 1.0)
+        pos[2] = 16.0 * h * pc * pc * (1 - pc) ** 2 + z0 * (1.0 - s)
+        vel[2] = (16.0 * h * (2 * pc - 6 * pc * pc + 4 * pc**3) - z0 * sd) / T
+        acc[2] = (16.0 * h * (2 - 12 * pc + 12 * pc * pc) - z0 * sdd) / T**2
+        yaw_d = st.swing_yaw_start + s * (st.heading_next - st.swing_yaw_start)
+        yaw_rate = sd / T * (st.heading_next - st.swing_yaw_start)
+
+        Jsw, bsw = self._sole_jacobians(data, swing)
+        foot = data.site_xpos[m.soles[swing]]
+        vfoot = Jsw[:3] @ data.qvel
+        a_pos = acc + p.kp_swing * (pos - foot) + p.kd_swing * (vel - vfoot) - bsw[:3]
+        foot_quat = _mat_quat(data.site_xmat[m.soles[swing]])
+        mujoco.mju_subQuat(self._quat_err, _yaw_quat(yaw_d), foot_quat)
+        err = data.site_xmat[m.soles[swing]].reshape(3, 3) @ self._quat_err
+        wfoot = Jsw[3:] @ data.qvel
+        a_rot = (
+            p.kp_swing_rot * err
+            + p.kd_swing_rot * (np.array([0.0, 0.0, yaw_rate]) - wfoot)
+            - bsw[3:]
+        )
+        tasks.append(Task(Jsw[:3].copy(), a_pos))
+        tasks.append(Task(Jsw[3:].copy(), a_rot))
+
+        Jst, bst = self._sole_jacobians(data, stance)
+        side_name = "left" if stance == LEFT else "right"
+        return self.wbc.solve(
+            data, [Jst.copy()], [bst], tasks, passive_dofs=m.ankle_dofs[side_name]
+        )
+
+    def _alip_target(self, data: mujoco.MjData, t_remaining: float) -> np.ndarray:
+        m, p, st = self.map, self.params, self.state
+        stance = st.stance
+        # With a passive ankle the ground reaction passes through the ankle joint: it is the
+        # ALIP's pivot (the sole is 6 cm lower), and the foot lands with its ankle there.
+        contact = data.xanchor[m.ankle_joint[stance]]
+        com = data.subtree_com[m.pelvis]
+        vcom = data.subtree_linvel[m.pelvis]
+        r = com - contact
+        L = data.subtree_angmom[m.pelvis] + self.map.mass * np.cross(r, vcom)
+        c, sn = math.cos(st.heading_next), math.sin(st.heading_next)
+        e_s, e_l = np.array([c, sn]), np.array([-sn, c])
+        x_c = np.array([e_s @ r[:2], e_l @ r[:2]])
+        L_axes = np.array([-sn * L[0] + c * L[1], -(c * L[0] + sn * L[1])])
+        cmd = st.command
+        L_des = momentum_targets(
+            self.alip,
+            cmd.v_sag + st.speed_bias,
+            cmd.v_lat,
+            p.step_width + st.width_bias,
+            next_stance_is_left=(stance == RIGHT),
+        )
+        off, _, _ = plan_foot(self.alip, x_c, L_axes, t_remaining, L_des)
+        sag = float(np.clip(off[0], *p.max_step_sag))
+        lo, hi = p.max_step_lat
+        lat = float(np.clip(off[1], lo, hi) if stance == RIGHT else np.clip(off[1], -hi, -lo))
+        sole = data.site_xpos[m.soles[stance]]
+        return sole[:2] + sag * e_s + lat * e_l
+
+
+def _mat_quat(xmat: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, xmat)
+    return q

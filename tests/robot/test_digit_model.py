@@ -1,0 +1,69 @@
+"""The Digit-like model: figures, and nothing but its own feet holding it up."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from robot.model.build import build_xml
+from robot.sim import DigitSim, default_model_path
+
+
+@pytest.fixture(scope="module")
+def sim() -> DigitSim:
+    return DigitSim(seed=0, n_pedestrian_slots=4)
+
+
+def test_committed_model_matches_generator() -> None:
+    assert default_model_path().read_text() == build_xml()
+
+
+def test_model_figures(sim: DigitSim) -> None:
+    m = sim.model
+    assert m.opt.timestep <= 0.001
+    assert m.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
+    assert np.allclose(m.opt.gravity, [0.0, 0.0, -9.81])
+    assert 47.0 < sim.map.mass < 49.0
+    com_height = sim.com_position()[2]
+    assert 0.9 < com_height < 1.0
+    # Six torque-driven joints per leg with the published peak torques.
+    assert m.nu == 12
+    limits = dict(zip([m.actuator(i).name for i in range(m.nu)], sim.map.torque_limit, strict=True))
+    assert limits["left_knee_motor"] == pytest.approx(231.3)
+    assert limits["right_hip_pitch_motor"] == pytest.approx(216.9)
+    assert limits["left_ankle_roll_motor"] == pytest.approx(42.0)
+    assert all(m.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT for i in range(m.nu))
+
+
+def test_nothing_holds_the_robot(sim: DigitSim) -> None:
+    m = sim.model
+    assert m.neq == 0  # no weld / connect / joint equality anywhere
+    robot_bodies = [b for b in range(m.nbody) if m.body_rootid[b] == sim.map.pelvis]
+    assert all(m.body_mocapid[b] == -1 for b in robot_bodies)
+    assert m.nmocap == sim.n_slots  # only the pedestrian capsules are mocap
+    sim.reset()
+    sim.advance(0.2)
+    assert not np.any(sim.data.xfrc_applied)
+    assert not np.any(sim.data.qfrc_applied)
+    # The root is a free joint: the robot is not attached to the world.
+    assert m.jnt_type[m.body_jntadr[sim.map.pelvis]] == mujoco.mjtJoint.mjJNT_FREE
+
+
+def test_every_robot_geom_renderable(sim: DigitSim) -> None:
+    m = sim.model
+    for g in sim.map.robot_geoms:
+        assert m.geom_rgba[g, 3] > 0.0
+        assert m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH
+
+
+def test_unactuated_robot_falls() -> None:
+    sim = DigitSim(seed=0, n_pedestrian_slots=1)
+    sim.reset()
+    # Zero torques instead of the controller: it must collapse.
+    for _ in range(1500):
+        mujoco.mj_step(sim.model, sim.data)
+        sim._check_fall()
+        if sim.fell:
+            break
+    assert sim.fell
