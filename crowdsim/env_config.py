@@ -1,0 +1,131 @@
+"""Configuration of the crowd environment: one frozen dataclass, validated at construction.
+
+Every key of ``crowdsim.parallel_env(**config)`` is a field here; an unknown key, a wrong
+type or an out-of-range value raises :class:`~crowdsim.errors.UserError` naming the key.
+
+Example:
+    >>> cfg = EnvConfig.from_kwargs(scene="corridor", n_pedestrians=6)
+    >>> cfg.scene, cfg.resolved_model()
+    ('corridor', 'social_force')
+    >>> EnvConfig.from_kwargs(scene="mars")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    crowdsim.errors.UserError: unknown scene 'mars'; allowed: crossing, corridor, circle, ...
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from crowdsim.data.scenes import SCENES
+from crowdsim.errors import UserError
+from crowdsim.flows import FLOW_NAMES
+from crowdsim.pedestrians import MODEL_NAMES
+
+SCENE_NAMES: tuple[str, ...] = (*FLOW_NAMES, "custom", *SCENES)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward weights (per env step)."""
+
+    progress: float = 1.0  # per metre of distance to the goal gained
+    collision: float = 10.0  # penalty per step with a robot contact (pedestrian or wall)
+    stl: float = 1.0  # penalty per unit of STL violation of the commanded path
+    goal: float = 10.0  # bonus on reaching the goal
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """All settings of one environment (see docs/crowd.md for the meaning of each)."""
+
+    scene: str = "crossing"  # a synthetic flow, "custom", or a dataset scene (zara1, ...)
+    n_pedestrians: int = 12  # synthetic flows
+    pedestrian_model: str | None = None  # default: social_force (synthetic), replay (dataset)
+    model_params: dict[str, Any] = field(default_factory=dict)
+    n_robots: int = 1
+    backend: str = "lip"
+    backend_params: dict[str, Any] = field(default_factory=dict)
+    pedestrian_agents: int = 0  # k pedestrians exposed as agents "ped_<id>"
+    substitute: int | str = "auto"  # dataset scenes: pedestrian id or "auto"
+    recording: int = 0  # dataset scenes: which recording of the scene
+    data_dir: str | None = None  # ETH/UCY folder (default: CROWDSIM_DATA or the user cache)
+    max_steps: int | None = None  # default 100 (synthetic) or 2 x the substituted track
+    step_time: float = 0.4  # s, one env step = one dataset frame = one Digit step
+    substep: float = 0.05  # s, Pymunk substep (backends advance in lock-step)
+    robot_radius: float = 0.3  # m
+    robots_visible: bool = True  # pedestrians see and avoid robots
+    goal_radius: float = 0.3  # m, robot within this of its goal: reached
+    terminate_on_collision: bool = True
+    robot_starts: list | None = None  # (n_robots, 2) override of the scene's starts
+    robot_goals: list | None = None  # (n_robots, 2) override of the scene's goals
+    custom: dict[str, Any] | None = None  # scene="custom": pedestrians, walls, bounds, robots
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    seed: int | None = None  # used by reset() when no seed is given the first time
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> EnvConfig:
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(kwargs) - allowed)
+        if unknown:
+            raise UserError(
+                f"unknown environment setting {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}"
+            )
+        if isinstance(kwargs.get("reward"), dict):
+            rallowed = {f.name for f in fields(RewardConfig)}
+            bad = sorted(set(kwargs["reward"]) - rallowed)
+            if bad:
+                raise UserError(
+                    f"unknown reward weight {bad[0]!r}; allowed: {', '.join(sorted(rallowed))}"
+                )
+            kwargs["reward"] = RewardConfig(**{k: float(v) for k, v in kwargs["reward"].items()})
+        cfg = cls(**kwargs)
+        cfg.validate()
+        return cfg
+
+    @property
+    def is_dataset(self) -> bool:
+        return self.scene in SCENES
+
+    def resolved_model(self) -> str:
+        if self.pedestrian_model is not None:
+            return self.pedestrian_model
+        return "replay" if self.is_dataset else "social_force"
+
+    def validate(self) -> None:
+        if self.scene not in SCENE_NAMES:
+            raise UserError(f"unknown scene {self.scene!r}; allowed: {', '.join(SCENE_NAMES)}")
+        model = self.resolved_model()
+        if model not in MODEL_NAMES:
+            raise UserError(
+                f"unknown pedestrian_model {model!r}; allowed: {', '.join(MODEL_NAMES)}"
+            )
+        if model in ("replay", "mixed") and not self.is_dataset:
+            raise UserError(
+                f"pedestrian_model {model!r} needs a dataset scene ({', '.join(SCENES)})"
+            )
+        if self.scene == "custom" and not isinstance(self.custom, dict):
+            raise UserError(
+                "scene 'custom' needs custom={pedestrians: [...], walls: [...], bounds: [...]}"
+            )
+        ints = {"n_pedestrians": 0, "n_robots": 1, "pedestrian_agents": 0, "recording": 0}
+        for key, low in ints.items():
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise UserError(f"{key} must be an integer >= {low}, got {value!r}")
+        if self.max_steps is not None and (
+            not isinstance(self.max_steps, int) or self.max_steps < 1
+        ):
+            raise UserError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        for key in ("step_time", "substep", "robot_radius", "goal_radius"):
+            value = getattr(self, key)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise UserError(f"{key} must be a positive number, got {value!r}")
+        if self.is_dataset and self.n_robots != 1:
+            raise UserError("dataset scenes substitute one pedestrian: n_robots must be 1")
+        if self.is_dataset and abs(self.step_time - 0.4) > 1e-9:
+            raise UserError("dataset scenes replay 0.4 s frames: step_time must be 0.4")
+        if not isinstance(self.model_params, dict) or not isinstance(self.backend_params, dict):
+            raise UserError("model_params and backend_params must be mappings")

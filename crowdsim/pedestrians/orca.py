@@ -1,0 +1,350 @@
+"""ORCA: optimal reciprocal collision avoidance (van den Berg et al. 2011), the project's own.
+
+For each pedestrian i and neighbour j (within ``neighbour_dist``, the ``max_neighbours``
+closest) the velocity obstacle of j for time horizon tau is truncated and linearised into a
+half-plane {v : (v - q) . n >= 0} of permitted velocities, where q = v_i + share * u and u is
+the smallest change of the relative velocity that leaves the obstacle (share = 1/2 between
+pedestrians, 1 against robots and kinematic pedestrians, who do not reciprocate). Walls give
+hard half-planes at their closest point (the segment lies behind the tangent line, so the
+linearisation is conservative). The new velocity is the point of the permitted region closest
+to the preferred velocity inside the speed disc (a 2D incremental linear program); when the
+pedestrian constraints are infeasible, the velocity that minimises the largest violation of
+them while keeping the wall constraints is taken (the paper's Sec. 5.3 fall-back).
+
+Everything runs in one numba loop over pedestrians: no RVO2 build is needed.
+
+Reference: J. van den Berg, S. J. Guy, M. Lin, D. Manocha, "Reciprocal n-body collision
+avoidance", Robotics Research (ISRR 2009), Springer STAR 70, pp. 3-19, 2011.
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.pedestrians.base import Clock, CrowdState, Surroundings
+    >>> crowd = CrowdState.create(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([[4.0, 0], [-2, 0]]))
+    >>> crowd.velocity[:] = [[1.0, 0.0], [-1.0, 0.0]]
+    >>> v = Orca().drive(crowd, Surroundings.empty(), Clock(0, 0.05, 8)).velocity
+    >>> bool(abs(v[0, 1]) > 0.05)  # head-on: each turns aside
+    True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numba
+import numpy as np
+
+from crowdsim.errors import UserError
+from crowdsim.pedestrians._grid import build_grid, cell_of, closest_on_segment
+from crowdsim.pedestrians.base import (
+    Clock,
+    CrowdState,
+    Drive,
+    PedestrianModel,
+    Surroundings,
+    preferred_velocity,
+)
+
+
+@dataclass(frozen=True)
+class OrcaParams:
+    """Parameters; defaults as in common ORCA crowd set-ups (RVO2's examples)."""
+
+    time_horizon: float = 2.0  # s, tau against other agents
+    obstacle_horizon: float = 1.0  # s, tau against walls
+    neighbour_dist: float = 4.0  # m
+    max_neighbours: int = 10
+    vmax_factor: float = 1.3  # speed disc radius = factor * preferred speed
+    safety_margin: float = 0.05  # m added to every radius (personal space; keeps dense swaps
+    # overlap-free despite the infeasible-LP fall-back)
+    perturbation: float = 0.05  # m/s, random jitter of the preferred velocity (breaks the
+    # symmetric deadlocks of exact head-on and circle set-ups, as RVO2's examples do)
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> OrcaParams:
+        values = dict(values or {})
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - allowed)
+        if unknown:
+            raise UserError(
+                f"unknown ORCA parameter {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}"
+            )
+        values = {k: (int(v) if k == "max_neighbours" else float(v)) for k, v in values.items()}
+        params = cls(**values)
+        for f in fields(params):
+            value = getattr(params, f.name)
+            if (
+                not math.isfinite(value)
+                or (value < 0)
+                or (value == 0 and f.name not in ("safety_margin", "perturbation"))
+            ):
+                raise UserError(f"ORCA parameter {f.name} must be a positive number")
+        return params
+
+
+@numba.njit(cache=True)
+def _lp1(nrm, pts, i, radius, opt, direction_opt):
+    """Best point on line i (boundary of half-plane i) within lines 0..i-1 and the disc."""
+    qx, qy = pts[i, 0], pts[i, 1]
+    dx, dy = -nrm[i, 1], nrm[i, 0]  # along the line
+    dot = qx * dx + qy * dy
+    disc = dot * dot + radius * radius - (qx * qx + qy * qy)
+    if disc < 0.0:
+        return False, 0.0, 0.0
+    sq = math.sqrt(disc)
+    tl = -dot - sq
+    tr = -dot + sq
+    for j in range(i):
+        denom = dx * nrm[j, 0] + dy * nrm[j, 1]
+        numer = (pts[j, 0] - qx) * nrm[j, 0] + (pts[j, 1] - qy) * nrm[j, 1]
+        if abs(denom) < 1e-12:
+            if numer > 1e-12:
+                return False, 0.0, 0.0  # parallel and entirely outside j
+            continue
+        t = numer / denom
+        if denom > 0.0:
+            tl = max(tl, t)
+        else:
+            tr = min(tr, t)
+        if tl > tr:
+            return False, 0.0, 0.0
+    if direction_opt:
+        t = tr if opt[0] * dx + opt[1] * dy > 0.0 else tl
+    else:
+        t = (opt[0] - qx) * dx + (opt[1] - qy) * dy
+        t = min(tr, max(tl, t))
+    return True, qx + t * dx, qy + t * dy
+
+
+@numba.njit(cache=True)
+def _lp2(nrm, pts, m, radius, opt, direction_opt):
+    """Incremental 2D LP. Returns (index of the first infeasible line or m, vx, vy)."""
+    if direction_opt:
+        rx, ry = opt[0] * radius, opt[1] * radius
+    else:
+        rx, ry = opt[0], opt[1]
+        r = math.sqrt(rx * rx + ry * ry)
+        if r > radius:
+            rx, ry = rx / r * radius, ry / r * radius
+    for i in range(m):
+        if (rx - pts[i, 0]) * nrm[i, 0] + (ry - pts[i, 1]) * nrm[i, 1] < 0.0:
+            ok, nx_, ny_ = _lp1(nrm, pts, i, radius, opt, direction_opt)
+            if not ok:
+                return i, rx, ry
+            rx, ry = nx_, ny_
+    return m, rx, ry
+
+
+@numba.njit(cache=True)
+def _lp3(nrm, pts, m, n_hard, start, radius, vx, vy):
+    """Minimise the largest violation of the soft lines (>= n_hard) keeping the hard ones."""
+    dist = 0.0
+    pn = np.empty((m, 2))
+    pp = np.empty((m, 2))
+    opt = np.empty(2)
+    for i in range(start, m):
+        viol = -((vx - pts[i, 0]) * nrm[i, 0] + (vy - pts[i, 1]) * nrm[i, 1])
+        if viol <= dist:
+            continue
+        k = 0
+        for j in range(n_hard):
+            pn[k, 0], pn[k, 1] = nrm[j, 0], nrm[j, 1]
+            pp[k, 0], pp[k, 1] = pts[j, 0], pts[j, 1]
+            k += 1
+        for j in range(n_hard, i):
+            # equal-violation line of i and j: v . (n_j - n_i) >= q_j . n_j - q_i . n_i
+            mx = nrm[j, 0] - nrm[i, 0]
+            my = nrm[j, 1] - nrm[i, 1]
+            mm = mx * mx + my * my
+            if mm < 1e-18:
+                continue
+            c = (pts[j, 0] * nrm[j, 0] + pts[j, 1] * nrm[j, 1]) - (
+                pts[i, 0] * nrm[i, 0] + pts[i, 1] * nrm[i, 1]
+            )
+            ml = math.sqrt(mm)
+            pn[k, 0], pn[k, 1] = mx / ml, my / ml
+            pp[k, 0], pp[k, 1] = c * mx / mm, c * my / mm
+            k += 1
+        opt[0], opt[1] = nrm[i, 0], nrm[i, 1]
+        fail, nx_, ny_ = _lp2(pn, pp, k, radius, opt, True)
+        if fail == k:  # otherwise keep the previous result (numerical corner case)
+            vx, vy = nx_, ny_
+        dist = -((vx - pts[i, 0]) * nrm[i, 0] + (vy - pts[i, 1]) * nrm[i, 1])
+    return vx, vy
+
+
+@numba.njit(cache=True)
+def _orca(
+    pos, vel, rad, pref, vmax, active, responsive, sources, seg, tau, tau_o, ndist, kmax, dt,
+    margin,
+):  # fmt: skip
+    n = pos.shape[0]
+    m = sources.shape[0]
+    valid = np.ones(m, np.bool_)
+    for j in range(n):
+        valid[j] = active[j]
+    origin, nx, ny, start, order = build_grid(sources, valid, ndist)
+    out = np.zeros((n, 2))
+    nseg = seg.shape[0]
+    cap = nseg + kmax
+    nrm = np.empty((cap, 2))
+    pts = np.empty((cap, 2))
+    nb_idx = np.empty(kmax, np.int64)
+    nb_d2 = np.empty(kmax)
+    nd2 = ndist * ndist
+    opt = np.empty(2)
+    stats = np.zeros(2)  # [pedestrians that needed the fall-back, largest remaining violation]
+    for i in range(n):
+        if not active[i]:
+            continue
+        px, py = pos[i, 0], pos[i, 1]
+        vx, vy = vel[i, 0], vel[i, 1]
+        ri = rad[i] + margin
+        # hard wall half-planes at the closest point of each nearby segment
+        k = 0
+        for s in range(nseg):
+            cx_, cy_ = closest_on_segment(px, py, seg[s])
+            dx = px - cx_
+            dy = py - cy_
+            d = math.sqrt(dx * dx + dy * dy)
+            if d > ndist or d < 1e-9:
+                continue
+            nx_, ny_ = dx / d, dy / d
+            h = tau_o if d > ri else dt
+            pts[k, 0] = -(d - ri) / h * nx_
+            pts[k, 1] = -(d - ri) / h * ny_
+            nrm[k, 0], nrm[k, 1] = nx_, ny_
+            k += 1
+        n_hard = k
+        # the kmax closest neighbours (insertion into a sorted buffer)
+        cnt = 0
+        cx, cy = cell_of(px, py, origin, nx, ny)
+        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                g = gx * ny + gy
+                for idx in range(start[g], start[g + 1]):
+                    j = order[idx]
+                    if j == i:
+                        continue
+                    ddx = sources[j, 0] - px
+                    ddy = sources[j, 1] - py
+                    d2 = ddx * ddx + ddy * ddy
+                    if d2 > nd2:
+                        continue
+                    if cnt < kmax:
+                        pos_ = cnt
+                        cnt += 1
+                    elif d2 < nb_d2[kmax - 1]:
+                        pos_ = kmax - 1
+                    else:
+                        continue
+                    while pos_ > 0 and nb_d2[pos_ - 1] > d2:
+                        nb_d2[pos_] = nb_d2[pos_ - 1]
+                        nb_idx[pos_] = nb_idx[pos_ - 1]
+                        pos_ -= 1
+                    nb_d2[pos_] = d2
+                    nb_idx[pos_] = j
+        for q in range(cnt):
+            j = nb_idx[q]
+            rpx = sources[j, 0] - px
+            rpy = sources[j, 1] - py
+            rvx = vx - sources[j, 2]
+            rvy = vy - sources[j, 3]
+            rr = ri + sources[j, 4] + margin
+            d2 = rpx * rpx + rpy * rpy
+            share = 0.5 if (j < n and responsive[j]) else 1.0
+            if d2 > rr * rr:
+                wx = rvx - rpx / tau
+                wy = rvy - rpy / tau
+                wl2 = wx * wx + wy * wy
+                dotp = wx * rpx + wy * rpy
+                if dotp < 0.0 and dotp * dotp > rr * rr * wl2:
+                    # closest boundary point is on the truncation circle
+                    wl = math.sqrt(wl2)
+                    ux = (rr / tau - wl) * wx / wl
+                    uy = (rr / tau - wl) * wy / wl
+                    nnx, nny = wx / wl, wy / wl
+                else:
+                    leg = math.sqrt(d2 - rr * rr)
+                    if rpx * wy - rpy * wx > 0.0:  # left leg
+                        ldx = (rpx * leg - rpy * rr) / d2
+                        ldy = (rpx * rr + rpy * leg) / d2
+                        nnx, nny = -ldy, ldx
+                    else:  # right leg
+                        ldx = (rpx * leg + rpy * rr) / d2
+                        ldy = (-rpx * rr + rpy * leg) / d2
+                        nnx, nny = ldy, -ldx
+                    t = rvx * ldx + rvy * ldy
+                    ux = t * ldx - rvx
+                    uy = t * ldy - rvy
+            else:
+                # already overlapping: leave within one time step
+                wx = rvx - rpx / dt
+                wy = rvy - rpy / dt
+                wl = math.sqrt(wx * wx + wy * wy)
+                if wl < 1e-12:
+                    wx, wy, wl = -rpx, -rpy, math.sqrt(d2) + 1e-12
+                ux = (rr / dt - wl) * wx / wl
+                uy = (rr / dt - wl) * wy / wl
+                nnx, nny = wx / wl, wy / wl
+            pts[k, 0] = vx + share * ux
+            pts[k, 1] = vy + share * uy
+            nrm[k, 0], nrm[k, 1] = nnx, nny
+            k += 1
+        opt[0], opt[1] = pref[i, 0], pref[i, 1]
+        fail, rx, ry = _lp2(nrm, pts, k, vmax[i], opt, False)
+        if fail < k:
+            rx, ry = _lp3(nrm, pts, k, n_hard, fail, vmax[i], rx, ry)
+            stats[0] += 1
+            for q in range(n_hard, k):
+                viol = -((rx - pts[q, 0]) * nrm[q, 0] + (ry - pts[q, 1]) * nrm[q, 1])
+                stats[1] = max(stats[1], viol)
+        out[i, 0], out[i, 1] = rx, ry
+    return out, stats
+
+
+class Orca(PedestrianModel):
+    """ORCA pedestrians (see the module docstring)."""
+
+    name = "orca"
+
+    def __init__(self, params: OrcaParams | dict | None = None) -> None:
+        self.params = params if isinstance(params, OrcaParams) else OrcaParams.from_dict(params)
+        self._rng = np.random.default_rng(0)
+        self.last_fallbacks = 0  # pedestrians that needed the infeasible-LP fall-back
+        self.last_violation = 0.0  # m/s, their largest remaining constraint violation
+
+    def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
+        self._rng = rng
+
+    def velocities(
+        self,
+        crowd: CrowdState,
+        surroundings: Surroundings,
+        dt: float,
+        responsive: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(n, 2) ORCA velocities; ``responsive`` marks pedestrians that share the avoidance."""
+        p = self.params
+        responsive = crowd.active if responsive is None else responsive
+        peds = np.concatenate([crowd.position, crowd.velocity, crowd.radius[:, None]], axis=1)
+        sources = np.ascontiguousarray(np.concatenate([peds, surroundings.agents], axis=0))
+        pref = preferred_velocity(crowd)
+        if p.perturbation > 0:
+            angle = self._rng.uniform(-np.pi, np.pi, crowd.n)
+            size = p.perturbation * self._rng.uniform(0.0, 1.0, crowd.n)
+            moving = np.linalg.norm(pref, axis=1) > 0
+            pref += (size * moving)[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+        v, stats = _orca(
+            crowd.position, crowd.velocity, crowd.radius, pref,
+            p.vmax_factor * crowd.speed, crowd.active, responsive, sources,
+            np.ascontiguousarray(surroundings.segments.reshape(-1, 4)), p.time_horizon,
+            p.obstacle_horizon, p.neighbour_dist, int(p.max_neighbours), dt, p.safety_margin,
+        )  # fmt: skip
+        v[~crowd.active] = 0.0
+        self.last_fallbacks = int(stats[0])
+        self.last_violation = float(stats[1])
+        return v
+
+    def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
+        return Drive.reactive(crowd, self.velocities(crowd, surroundings, clock.dt))

@@ -1,0 +1,195 @@
+"""Social force model (Helbing & Molnar 1995) with obstacle repulsion, numba-vectorised.
+
+Acceleration of pedestrian a (unit mass, as in the paper):
+
+    dv_a/dt = (v0_a e_a - v_a) / tau  +  sum_b w_ab f_ab  +  sum_B f_aB
+
+* f_ab = -grad V(b_ab), V(b) = V0 exp(-b / sigma), with the elliptic distance
+  2 b = sqrt((|r| + |r - s e_b|)^2 - s^2), r = r_a - r_b, s = |v_b| dt_step (the "step" of b);
+  its gradient is analytic: grad_r b = (|r| + |r - y|) / (4 b) (r/|r| + (r - y)/|r - y|).
+* w_ab = 1 when b is within +-phi of a's desired direction, else c (field of view).
+* f_aB = (U0 / R) exp(-d / R) n, d and n the distance and unit normal from the closest point
+  of wall segment B.
+* The speed is capped at v_max = vmax_factor * v0_a (Helbing & Molnar use 1.3).
+
+Neighbours are found on a uniform grid with cell = cutoff; robots are sources of repulsion
+like pedestrians (they are visible by default). The returned velocity v_a + dt dv_a/dt is
+the pedestrian's desired velocity for the substep; Pymunk resolves actual contacts.
+
+Reference: D. Helbing and P. Molnar, "Social force model for pedestrian dynamics",
+Phys. Rev. E 51(5), 4282 (1995).
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.pedestrians.base import Clock, CrowdState, Surroundings
+    >>> crowd = CrowdState.create(np.array([[0.0, 0.0]]), np.array([[5.0, 0.0]]))
+    >>> v = SocialForce().drive(crowd, Surroundings.empty(), Clock(0, 0.05, 8)).velocity
+    >>> v.round(3).tolist()  # accelerating toward the goal at v0 / tau
+    [[0.134, 0.0]]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numba
+import numpy as np
+
+from crowdsim.errors import UserError
+from crowdsim.pedestrians._grid import build_grid, cell_of, closest_on_segment
+from crowdsim.pedestrians.base import (
+    Clock,
+    CrowdState,
+    Drive,
+    PedestrianModel,
+    Surroundings,
+    preferred_velocity,
+)
+
+
+@dataclass(frozen=True)
+class SocialForceParams:
+    """Parameters (defaults from Helbing & Molnar 1995 unless noted)."""
+
+    tau: float = 0.5  # s, relaxation time
+    v0: float = 2.1  # m^2/s^2, pedestrian potential strength V0
+    sigma: float = 0.3  # m, pedestrian potential range
+    step_time: float = 2.0  # s, delta t of the elliptic step s = |v_b| delta t
+    u0: float = 10.0  # m^2/s^2, wall potential strength U0
+    r_wall: float = 0.2  # m, wall potential range R
+    phi_deg: float = 100.0  # deg, half field of view
+    c_behind: float = 0.5  # weight of influences outside the field of view
+    vmax_factor: float = 1.3  # v_max = factor * preferred speed
+    cutoff: float = 2.0  # m, farther pedestrians are ignored (V0/sigma e^(-b/sigma) < 0.01 m/s^2)
+    wall_cutoff: float = 2.0  # m, walls farther than this exert no force (project choice)
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> SocialForceParams:
+        values = dict(values or {})
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - allowed)
+        if unknown:
+            raise UserError(
+                f"unknown social-force parameter {unknown[0]!r}; "
+                f"allowed: {', '.join(sorted(allowed))}"
+            )
+        params = cls(**{k: float(v) for k, v in values.items()})
+        for f in fields(params):
+            value = getattr(params, f.name)
+            if not math.isfinite(value) or (value <= 0 and f.name != "c_behind"):
+                raise UserError(f"social-force parameter {f.name} must be a positive number")
+        return params
+
+
+@numba.njit(cache=True)
+def _accelerations(
+    pos, vel, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind,
+    cutoff, wall_cutoff,
+):  # fmt: skip
+    n = pos.shape[0]
+    m = sources.shape[0]
+    valid = np.ones(m, np.bool_)
+    for j in range(n):
+        valid[j] = active[j]
+    origin, nx, ny, start, order = build_grid(sources, valid, cutoff)
+    acc = np.zeros((n, 2))
+    cut2 = cutoff * cutoff
+    for a in range(n):
+        if not active[a]:
+            continue
+        px = pos[a, 0]
+        py = pos[a, 1]
+        ax = (pref[a, 0] - vel[a, 0]) / tau
+        ay = (pref[a, 1] - vel[a, 1]) / tau
+        pn = math.sqrt(pref[a, 0] ** 2 + pref[a, 1] ** 2)
+        ex = pref[a, 0] / pn if pn > 1e-9 else 0.0
+        ey = pref[a, 1] / pn if pn > 1e-9 else 0.0
+        cx, cy = cell_of(px, py, origin, nx, ny)
+        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                k = gx * ny + gy
+                for idx in range(start[k], start[k + 1]):
+                    b = order[idx]
+                    if b == a:
+                        continue
+                    rx = px - sources[b, 0]
+                    ry = py - sources[b, 1]
+                    r2 = rx * rx + ry * ry
+                    if r2 > cut2 or r2 < 1e-18:
+                        continue
+                    r1 = math.sqrt(r2)
+                    vbx = sources[b, 2]
+                    vby = sources[b, 3]
+                    yx = vbx * step_time
+                    yy = vby * step_time
+                    s = math.sqrt(yx * yx + yy * yy)
+                    qx = rx - yx
+                    qy = ry - yy
+                    r2n = math.sqrt(qx * qx + qy * qy)
+                    sumr = r1 + r2n
+                    bb2 = sumr * sumr - s * s
+                    if bb2 < 1e-12:
+                        bb2 = 1e-12
+                    bsemi = 0.5 * math.sqrt(bb2)
+                    if r2n < 1e-9:
+                        r2n = 1e-9
+                    mag = (v0 / sigma) * math.exp(-bsemi / sigma) * sumr / (4.0 * bsemi)
+                    fx = mag * (rx / r1 + qx / r2n)
+                    fy = mag * (ry / r1 + qy / r2n)
+                    # b seen within the field of view of a's desired direction: full weight
+                    w = 1.0
+                    if -(ex * rx + ey * ry) < r1 * cos_phi:
+                        w = c_behind
+                    ax += w * fx
+                    ay += w * fy
+        for k in range(seg.shape[0]):
+            qx, qy = closest_on_segment(px, py, seg[k])
+            dx = px - qx
+            dy = py - qy
+            d = math.sqrt(dx * dx + dy * dy)
+            if d > wall_cutoff or d < 1e-9:
+                continue
+            mag = (u0 / r_wall) * math.exp(-d / r_wall)
+            ax += mag * dx / d
+            ay += mag * dy / d
+        acc[a, 0] = ax
+        acc[a, 1] = ay
+    return acc
+
+
+def sources_of(crowd: CrowdState, surroundings: Surroundings) -> np.ndarray:
+    """(n + m, 4) [x, y, vx, vy] of pedestrians followed by the other agents."""
+    peds = np.concatenate([crowd.position, crowd.velocity], axis=1)
+    return np.ascontiguousarray(np.concatenate([peds, surroundings.agents[:, :4]], axis=0))
+
+
+class SocialForce(PedestrianModel):
+    """Helbing & Molnar social force with obstacle repulsion (see the module docstring)."""
+
+    name = "social_force"
+
+    def __init__(self, params: SocialForceParams | dict | None = None) -> None:
+        self.params = (
+            params if isinstance(params, SocialForceParams) else SocialForceParams.from_dict(params)
+        )
+
+    def velocities(self, crowd: CrowdState, surroundings: Surroundings, dt: float) -> np.ndarray:
+        """(n, 2) velocity after one explicit step of dt (zero for inactive pedestrians)."""
+        p = self.params
+        pref = preferred_velocity(crowd)
+        acc = _accelerations(
+            crowd.position, crowd.velocity, pref, crowd.active, sources_of(crowd, surroundings),
+            np.ascontiguousarray(surroundings.segments.reshape(-1, 4)), p.tau, p.v0, p.sigma,
+            p.step_time, p.u0, p.r_wall, math.cos(math.radians(p.phi_deg)), p.c_behind, p.cutoff,
+            p.wall_cutoff,
+        )  # fmt: skip
+        v = crowd.velocity + dt * acc
+        speed = np.linalg.norm(v, axis=1)
+        vmax = p.vmax_factor * crowd.speed
+        v *= np.minimum(1.0, vmax / np.maximum(speed, 1e-12))[:, None]
+        v[~crowd.active] = 0.0
+        return v
+
+    def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
+        return Drive.reactive(crowd, self.velocities(crowd, surroundings, clock.dt))

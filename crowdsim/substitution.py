@@ -1,0 +1,127 @@
+"""Substitution: a dataset pedestrian is taken out of the replay and handed to a robot.
+
+The robot starts where and when that pedestrian started, gets its final position as goal,
+and the pedestrian's recorded track is kept as ground truth for ADE/FDE. The pedestrian is
+chosen by id or automatically: the longest track (by distance walked, so people standing
+around for minutes are not picked) among those passing through the densest part of the scene
+(within 1.5 m of the centre of the 1 m cell with the most pedestrian-frames) and never closer
+than ``min_gap`` (0.6 m: robot disc 0.3 m + pedestrian 0.25 m + margin) to anyone else, so
+the robot does not start in contact with a walking companion; ties broken by the smaller id,
+so the choice is deterministic. If no track keeps that gap, the gap condition is dropped.
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.data.reader import Tracks
+    >>> pos = np.full((4, 2, 2), np.nan)
+    >>> pos[:, 0] = [[0, 0], [0.4, 0], [0.8, 0], [1.2, 0]]  # id 5: 4 frames
+    >>> pos[1:3, 1] = [[0, 1], [0, 1.4]]  # id 9: 2 frames
+    >>> sub = substitute(Tracks("toy", np.arange(4) * 10, np.array([5, 9]), pos), "auto")
+    >>> sub.ped_id, sub.start_frame, sub.goal.tolist(), sub.remaining.ids.tolist()
+    (5, 0, [1.2, 0.0], [9])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crowdsim.data.reader import Tracks
+from crowdsim.errors import UserError
+
+DENSITY_CELL = 1.0  # m
+
+
+@dataclass(frozen=True)
+class Substitution:
+    """The robot's task taken from one recorded pedestrian."""
+
+    ped_id: int
+    start_row: int  # grid row of the first recorded frame
+    start_frame: int  # dataset frame number of that row
+    start: np.ndarray  # (2,) first recorded position
+    goal: np.ndarray  # (2,) last recorded position
+    ground_truth_frames: np.ndarray  # (L,) dataset frames
+    ground_truth: np.ndarray  # (L, 2) recorded positions (ADE/FDE reference)
+    remaining: Tracks  # the recording without this pedestrian
+
+    def ground_truth_at(self, row_offset: int) -> np.ndarray | None:
+        """Recorded position ``row_offset`` frames after the start (None past the end)."""
+        frame = self.start_frame + 10 * row_offset
+        hit = np.flatnonzero(self.ground_truth_frames == frame)
+        return self.ground_truth[hit[0]] if hit.size else None
+
+
+def densest_cell(tracks: Tracks, cell: float = DENSITY_CELL) -> np.ndarray:
+    """Centre (2,) of the cell holding the most recorded pedestrian-frames."""
+    pts = tracks.positions[tracks.present]
+    lo = pts.min(axis=0)
+    idx = np.floor((pts - lo) / cell).astype(np.int64)
+    keys, counts = np.unique(idx, axis=0, return_counts=True)
+    best = keys[np.argmax(counts)]  # np.unique sorts keys: ties go to the smallest cell
+    return lo + (best + 0.5) * cell
+
+
+def min_gaps(tracks: Tracks) -> np.ndarray:
+    """(P,) smallest distance of each pedestrian to any other over the recording."""
+    gaps = np.full(tracks.ids.size, np.inf)
+    pos = tracks.positions
+    for k in range(tracks.n_frames):
+        here = np.flatnonzero(tracks.present[k])
+        if here.size < 2:
+            continue
+        d = np.linalg.norm(pos[k, here, None] - pos[k, None, here], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        gaps[here] = np.minimum(gaps[here], d.min(axis=1))
+    return gaps
+
+
+def choose_pedestrian(tracks: Tracks, cell: float = DENSITY_CELL, min_gap: float = 0.6) -> int:
+    """Longest walked track through the densest cell keeping ``min_gap`` (ties: smaller id)."""
+    centre = densest_cell(tracks, cell)
+    present = tracks.present
+    dist = np.linalg.norm(np.nan_to_num(tracks.positions, nan=1e9) - centre, axis=-1)
+    through = (dist <= 1.5 * cell).any(axis=0)
+    step = np.linalg.norm(np.diff(tracks.positions, axis=0), axis=-1)
+    length = np.nansum(step, axis=0)  # gaps inside a track count as not walked
+    score = np.where(through & (present.sum(axis=0) >= 2), length, -1.0)
+    spaced = min_gaps(tracks) >= min_gap
+    if (spaced & (score >= 0)).any():
+        score = np.where(spaced, score, -1.0)
+    best = np.flatnonzero(score == score.max())
+    return int(tracks.ids[best].min())
+
+
+def substitute(tracks: Tracks, ped: int | str = "auto") -> Substitution:
+    """Take pedestrian ``ped`` (an id, or "auto") out of ``tracks``."""
+    if isinstance(ped, str):
+        if ped != "auto":
+            try:
+                ped = int(ped)
+            except ValueError:
+                raise UserError(
+                    f"substitute: expected a pedestrian id or 'auto', got {ped!r}"
+                ) from None
+        else:
+            ped = choose_pedestrian(tracks)
+    ped = int(ped)
+    hit = np.flatnonzero(tracks.ids == ped)
+    if hit.size == 0:
+        raise UserError(f"{tracks.source}: no pedestrian with id {ped} to substitute")
+    j = int(hit[0])
+    rows = np.flatnonzero(tracks.present[:, j])
+    if rows.size < 2:
+        raise UserError(f"{tracks.source}: pedestrian {ped} has a single frame; cannot substitute")
+    keep = np.arange(tracks.ids.size) != j
+    remaining = Tracks(tracks.source, tracks.frames, tracks.ids[keep], tracks.positions[:, keep])
+    frames, gt = tracks.frames[rows], tracks.positions[rows, j]
+    return Substitution(
+        ped_id=ped,
+        start_row=int(rows[0]),
+        start_frame=int(frames[0]),
+        start=gt[0].copy(),
+        goal=gt[-1].copy(),
+        ground_truth_frames=frames.copy(),
+        ground_truth=gt.copy(),
+        remaining=remaining,
+    )

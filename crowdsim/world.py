@@ -1,0 +1,423 @@
+"""The Pymunk crowd world: pedestrians, static obstacles and kinematic robot proxies.
+
+Pedestrians are discs (dynamic bodies of infinite moment; replayed ones kinematic). Each
+substep (0.05 s by default, 8 per 0.4 s env step) the pedestrian model returns velocities,
+the world writes every body's position and velocity in one batch call
+(``pymunk.batch.set_space_bodies``), steps the space, reads everything back in one batch call
+and reads the contact list (``get_space_arbiters``). Contacts are resolved by the physics, so
+no pedestrian passes through a wall or another pedestrian; they are counted and reported,
+robot-pedestrian contacts with the robot and the pedestrian id.
+
+Robots are kinematic proxies: the robot backend's pose drives them every substep, so
+pedestrians are pushed by (and, through the model, avoid) the robot, while the robot is not
+pushed back (its own dynamics live in the backend). Kinematic bodies do not collide with each
+other in Pymunk, so robot contacts are also checked geometrically (replayed pedestrians and
+walls included).
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.pedestrians import CrowdState, SocialForce
+    >>> crowd = CrowdState.create([[0.0, 0.0], [4.0, 0.0]], [[4.0, 0.0], [0.0, 0.0]])
+    >>> world = World(crowd, SocialForce(), Obstacles.box(-2, -2, 6, 2), n_robots=1)
+    >>> world.reset(np.random.default_rng(0), robot_positions=np.array([[2.0, 1.5]]))
+    >>> for _ in range(8):
+    ...     world.substep(np.array([[2.0, 1.5, 0.0, 0.0]]))
+    >>> world.clock.tick, world.pedestrians().shape
+    (8, (2, 4))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from crowdsim.errors import UserError
+from crowdsim.pedestrians.base import Clock, CrowdState, PedestrianModel, Surroundings
+
+ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
+_PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everything
+
+_FIELDS = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Time stepping and physics settings."""
+
+    step_time: float = 0.4  # s, one env step (= one dataset frame = one Digit step)
+    substep: float = 0.05  # s, Pymunk substep
+    iterations: int = 10  # Pymunk solver iterations
+    collision_slop: float = 0.005  # m of overlap Pymunk tolerates before correcting
+    wall_radius: float = 0.05  # m, half thickness of wall segments
+    robot_radius: float = ROBOT_RADIUS
+    robots_visible: bool = True  # pedestrians see and avoid robots (models' "agents")
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.step_time / self.substep))
+
+    def validate(self) -> WorldConfig:
+        n = self.step_time / self.substep
+        if self.substep <= 0 or self.step_time <= 0 or abs(n - round(n)) > 1e-9:
+            raise UserError(
+                f"world: step_time {self.step_time} must be a positive multiple of substep "
+                f"{self.substep}"
+            )
+        if self.iterations < 1 or self.robot_radius <= 0 or self.wall_radius < 0:
+            raise UserError("world: iterations >= 1, robot_radius > 0 and wall_radius >= 0")
+        return self
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """Static geometry: wall segments (k, 2, 2) and convex polygons (each (v, 2))."""
+
+    segments: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+    polygons: tuple[np.ndarray, ...] = ()
+
+    @staticmethod
+    def box(xmin: float, ymin: float, xmax: float, ymax: float) -> Obstacles:
+        """Four walls around a rectangle."""
+        c = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]], float)
+        return Obstacles(segments=np.stack([c, np.roll(c, -1, axis=0)], axis=1))
+
+    def with_segments(self, segments: np.ndarray) -> Obstacles:
+        segs = np.concatenate([self.segments, np.asarray(segments, float).reshape(-1, 2, 2)])
+        return Obstacles(segments=segs, polygons=self.polygons)
+
+    def all_segments(self) -> np.ndarray:
+        """Walls plus polygon edges: what the models are repelled by."""
+        edges = [np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in self.polygons]
+        return np.concatenate([self.segments.reshape(-1, 2, 2), *edges], axis=0)
+
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        """(n,) distance of each point to the nearest obstacle (negative inside a polygon)."""
+        points = np.asarray(points, float).reshape(-1, 2)
+        segs = self.all_segments()
+        if segs.shape[0] == 0:
+            return np.full(points.shape[0], np.inf)
+        a, b = segs[None, :, 0], segs[None, :, 1]
+        ab = b - a
+        t = np.clip(
+            ((points[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1
+        )
+        d = np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
+        for poly in self.polygons:
+            d = np.where(_inside_convex(points, poly), -d, d)
+        return d
+
+
+def _inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    edges = np.roll(poly, -1, axis=0) - poly
+    rel = points[:, None, :] - poly[None]
+    cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
+    return (cross >= 0).all(axis=1) | (cross <= 0).all(axis=1)
+
+
+@dataclass
+class StepContacts:
+    """Contacts during one env step (unique pairs over its substeps)."""
+
+    ped_ped: set[tuple[int, int]] = field(default_factory=set)  # pedestrian id pairs
+    ped_wall: set[int] = field(default_factory=set)  # pedestrian ids touching a wall
+    robot_ped: set[tuple[int, int]] = field(default_factory=set)  # (robot index, ped id)
+    robot_wall: set[int] = field(default_factory=set)  # robot indices touching a wall
+    min_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) m, surfaces
+
+    def as_dict(self) -> dict:
+        return {
+            "ped_ped_contacts": len(self.ped_ped),
+            "ped_wall_contacts": len(self.ped_wall),
+            "robot_ped_contacts": sorted(self.robot_ped),
+            "robot_wall_contacts": sorted(self.robot_wall),
+        }
+
+
+class World:
+    """Pymunk space of one scene (see the module docstring).
+
+    ``crowd`` gives every pedestrian the world will ever hold (inactive ones are parked);
+    ``model`` drives them; ``obstacles`` are static; ``n_robots`` kinematic proxies.
+    """
+
+    def __init__(
+        self,
+        crowd: CrowdState,
+        model: PedestrianModel,
+        obstacles: Obstacles | None = None,
+        n_robots: int = 1,
+        config: WorldConfig | None = None,
+    ) -> None:
+        self.config = (config or WorldConfig()).validate()
+        self.obstacles = obstacles or Obstacles()
+        self.model = model
+        self.n_robots = int(n_robots)
+        self._initial = crowd.copy()
+        self._segments = self.obstacles.all_segments()
+        self.crowd = crowd.copy()
+        self.robot_state = np.zeros((self.n_robots, 4))  # x, y, vx, vy
+        self.clock = Clock(0, self.config.substep, self.config.substeps)
+        self.controlled = np.zeros(crowd.n, bool)  # pedestrians driven by external actions
+        self._commanded = np.zeros((crowd.n, 2))
+        self.contacts = StepContacts()
+        self.nan_events = 0
+        self._build_space()
+
+    # --- construction -------------------------------------------------------------------
+    def _build_space(self) -> None:
+        cfg = self.config
+        space = pymunk.Space()
+        space.iterations = cfg.iterations
+        space.collision_slop = cfg.collision_slop
+        space.damping = 1.0
+        static = space.static_body
+        for a, b in self.obstacles.segments.reshape(-1, 2, 2):
+            seg = pymunk.Segment(static, tuple(a), tuple(b), cfg.wall_radius)
+            seg.friction = 0.0
+            space.add(seg)
+        for poly in self.obstacles.polygons:
+            shape = pymunk.Poly(static, [tuple(p) for p in poly])
+            shape.friction = 0.0
+            space.add(shape)
+        self._ped_bodies: list[pymunk.Body] = []
+        for i in range(self.crowd.n):
+            body = pymunk.Body(float(self.crowd.mass[i]), float("inf"))
+            body.position = (_PARK + i, _PARK)
+            shape = pymunk.Circle(body, float(self.crowd.radius[i]))
+            shape.friction = 0.0
+            shape.elasticity = 0.0
+            space.add(body, shape)
+            self._ped_bodies.append(body)
+        self._robot_bodies: list[pymunk.Body] = []
+        for r in range(self.n_robots):
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            body.position = (_PARK + r, -_PARK)
+            shape = pymunk.Circle(body, cfg.robot_radius)
+            shape.friction = 0.0
+            space.add(body, shape)
+            self._robot_bodies.append(body)
+        self.space = space
+        self._kinematic = np.zeros(self.crowd.n, bool)
+        self._id_to_ped = {b.id: i for i, b in enumerate(self._ped_bodies)}
+        self._id_to_robot = {b.id: r for r, b in enumerate(self._robot_bodies)}
+        self._static_id = static.id
+        lookup = [(b.id, i) for i, b in enumerate(self._ped_bodies)]
+        lookup += [(b.id, -1) for b in self._robot_bodies] + [(static.id, -2)]
+        lookup.sort()
+        self._lookup_ids = np.array([k for k, _ in lookup], dtype=np.uintp)
+        self._lookup_code = np.array([c for _, c in lookup], dtype=np.int64)
+        self._get = pb.Buffer()
+        self._set = pb.Buffer()
+        self._arb = pb.Buffer()
+        self._order_dirty = True
+
+    def _refresh_order(self) -> None:
+        """Rows of the batch buffers in Pymunk's body iteration order."""
+        self._get.clear()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, self._get)
+        ids = np.frombuffer(self._get.int_buf(), dtype=np.uintp).astype(np.int64)
+        kind = np.zeros(ids.size, np.int8)  # 0 other, 1 pedestrian, 2 robot
+        index = np.zeros(ids.size, np.int64)
+        for row, body_id in enumerate(ids.tolist()):
+            if body_id in self._id_to_ped:
+                kind[row], index[row] = 1, self._id_to_ped[body_id]
+            elif body_id in self._id_to_robot:
+                kind[row], index[row] = 2, self._id_to_robot[body_id]
+        self._rows_ped = np.flatnonzero(kind == 1)
+        self._rows_ped_index = index[self._rows_ped]
+        self._rows_robot = np.flatnonzero(kind == 2)
+        self._rows_robot_index = index[self._rows_robot]
+        self._n_rows = ids.size
+        self._park = np.stack([_PARK + np.arange(self.crowd.n), np.full(self.crowd.n, _PARK)], 1)
+        self._order_dirty = False
+
+    def _set_kinematic(self, kinematic: np.ndarray) -> None:
+        for i in np.flatnonzero(kinematic != self._kinematic):
+            body = self._ped_bodies[i]
+            if kinematic[i]:
+                body.body_type = pymunk.Body.KINEMATIC
+            else:
+                body.body_type = pymunk.Body.DYNAMIC
+                body.mass = float(self.crowd.mass[i])
+                body.moment = float("inf")
+            self._order_dirty = True
+        self._kinematic = kinematic.copy()
+
+    # --- public API ---------------------------------------------------------------------
+    @property
+    def surroundings(self) -> Surroundings:
+        """What the models see besides pedestrians: walls and (visible) robots."""
+        if self.config.robots_visible and self.n_robots:
+            agents = np.concatenate(
+                [self.robot_state, np.full((self.n_robots, 1), self.config.robot_radius)], 1
+            )
+        else:
+            agents = np.zeros((0, 5))
+        return Surroundings(self._segments, agents)
+
+    def reset(
+        self,
+        rng: np.random.Generator,
+        robot_positions: np.ndarray | None = None,
+        crowd: CrowdState | None = None,
+    ) -> None:
+        """Start an episode: pedestrians from ``crowd`` (default: the construction crowd)."""
+        self.crowd = (crowd if crowd is not None else self._initial).copy()
+        self.clock = Clock(0, self.config.substep, self.config.substeps)
+        self.robot_state = np.zeros((self.n_robots, 4))
+        if robot_positions is not None:
+            self.robot_state[:, :2] = np.asarray(robot_positions, float).reshape(-1, 2)
+        self.controlled = np.zeros(self.crowd.n, bool)
+        self._commanded = np.zeros((self.crowd.n, 2))
+        self.nan_events = 0
+        self.model.reset(self.crowd, rng)
+        self.model.sync(self.crowd, self.clock)
+        self._set_kinematic(np.zeros(self.crowd.n, bool))
+        self.begin_step()
+
+    def command(self, index: np.ndarray, velocity: np.ndarray) -> None:
+        """Drive pedestrians ``index`` by external velocities (pedestrian agents)."""
+        index = np.asarray(index, np.int64)
+        self.controlled[:] = False
+        self.controlled[index] = True
+        self._commanded[index] = velocity
+
+    def begin_step(self) -> None:
+        """Clear the per-step contact record (the env calls this before each step)."""
+        self.contacts = StepContacts(min_clearance=np.full(self.n_robots, np.inf))
+
+    def substep(self, robot_next: np.ndarray) -> None:
+        """Advance one substep; ``robot_next`` (m, 4) is each robot's [x, y, vx, vy] at its end.
+
+        The proxy moves from its current position to the new one during the substep (its
+        Pymunk velocity is the displacement over dt), so pedestrians feel it in lock-step.
+        """
+        dt = self.clock.dt
+        crowd = self.crowd
+        robot_next = np.asarray(robot_next, float).reshape(self.n_robots, 4)
+        drive = self.model.drive(crowd, self.surroundings, self.clock)
+        velocity = drive.velocity
+        kinematic = drive.kinematic.copy()
+        active = drive.active.copy()
+        if self.controlled.any():
+            velocity = velocity.copy()
+            velocity[self.controlled] = self._commanded[self.controlled]
+            kinematic[self.controlled] = False
+            active[self.controlled] = crowd.active[self.controlled]
+        bad = ~np.isfinite(velocity).all(axis=1)
+        if bad.any():  # never let a NaN into the physics: stop those pedestrians, count it
+            velocity = np.where(bad[:, None], 0.0, velocity)
+            self.nan_events += int(bad.sum())
+        self._set_kinematic(kinematic)
+        if self._order_dirty:
+            self._refresh_order()
+
+        values = np.zeros((self._n_rows, 4))
+        ped_pos = np.where(active[:, None], crowd.position, self._park)
+        ped_vel = np.where(active[:, None], velocity, 0.0)
+        values[self._rows_ped, :2] = ped_pos[self._rows_ped_index]
+        values[self._rows_ped, 2:] = ped_vel[self._rows_ped_index]
+        rob_vel = (robot_next[:, :2] - self.robot_state[:, :2]) / dt
+        values[self._rows_robot, :2] = self.robot_state[self._rows_robot_index, :2]
+        values[self._rows_robot, 2:] = rob_vel[self._rows_robot_index]
+        self._set.set_float_buf(values.ravel())
+        pb.set_space_bodies(self.space, _FIELDS, self._set)
+        self.space.step(dt)
+
+        self._get.clear()
+        pb.get_space_bodies(self.space, _FIELDS, self._get)
+        out = np.frombuffer(self._get.float_buf(), dtype=np.float64).reshape(-1, 4)
+        new_pos = out[self._rows_ped, :2]
+        new_vel = out[self._rows_ped, 2:]
+        idx = self._rows_ped_index
+        dyn = active[idx] & ~kinematic[idx]
+        crowd.position[idx[dyn]] = new_pos[dyn]
+        crowd.velocity[idx[dyn]] = new_vel[dyn]
+        kin = active & kinematic
+        crowd.position[kin] = drive.target[kin]
+        crowd.velocity[kin] = velocity[kin]
+        crowd.velocity[~active] = 0.0
+        crowd.active[:] = active
+        self._record_contacts(active)
+        self.robot_state = robot_next.copy()
+        self.clock = Clock(self.clock.tick + 1, dt, self.clock.substeps)
+
+        keep_pos = crowd.position[self.controlled].copy()
+        keep_active = crowd.active[self.controlled].copy()
+        self.model.sync(crowd, self.clock)
+        crowd.position[self.controlled] = keep_pos
+        crowd.active[self.controlled] = keep_active
+        self._check_robot_contacts()
+
+    def _record_contacts(self, active: np.ndarray) -> None:
+        self._arb.clear()
+        pb.get_space_arbiters(
+            self.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID, self._arb
+        )
+        pairs = np.frombuffer(self._arb.int_buf(), dtype=np.uintp).reshape(-1, 2)
+        if pairs.shape[0] == 0:
+            return
+        # body id -> pedestrian index (or -1 robot, -2 static), vectorised by a sorted lookup
+        pos = np.searchsorted(self._lookup_ids, pairs)
+        code = self._lookup_code[np.minimum(pos, self._lookup_code.size - 1)]
+        code = np.where(
+            self._lookup_ids[np.minimum(pos, self._lookup_ids.size - 1)] == pairs, code, -3
+        )
+        a, b = code[:, 0], code[:, 1]
+        ids = self.crowd.ids
+        both = (a >= 0) & (b >= 0)
+        if both.any():
+            pa, pb_ = a[both], b[both]
+            ok = active[pa] & active[pb_]
+            ia, ib = ids[pa[ok]], ids[pb_[ok]]
+            lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
+            self.contacts.ped_ped.update(zip(lo.tolist(), hi.tolist(), strict=False))
+        wall = ((a >= 0) & (b == -2)) | ((b >= 0) & (a == -2))
+        if wall.any():
+            ped = np.where(a[wall] >= 0, a[wall], b[wall])
+            self.contacts.ped_wall.update(ids[ped[active[ped]]].tolist())
+
+    def _check_robot_contacts(self) -> None:
+        """Geometric robot contacts (kinematic bodies do not collide in Pymunk)."""
+        if self.n_robots == 0:
+            return
+        crowd = self.crowd
+        act = np.flatnonzero(crowd.active)
+        rr = self.config.robot_radius
+        if act.size:
+            d = (
+                np.linalg.norm(self.robot_state[:, None, :2] - crowd.position[None, act], axis=-1)
+                - (rr + crowd.radius[act])[None]
+            )
+            self.contacts.min_clearance = np.minimum(self.contacts.min_clearance, d.min(axis=1))
+            for r, j in zip(*np.nonzero(d < 0.0), strict=False):
+                self.contacts.robot_ped.add((int(r), int(crowd.ids[act[j]])))
+        wall = self.obstacles.clearance(self.robot_state[:, :2]) - rr - self.config.wall_radius
+        for r in np.flatnonzero(wall < 0.0):
+            self.contacts.robot_wall.add(int(r))
+
+    def pedestrians(self) -> np.ndarray:
+        """(n_active, 4) [x, y, vx, vy] of the pedestrians present now (ids: ``active_ids``)."""
+        a = self.crowd.active
+        return np.concatenate([self.crowd.position[a], self.crowd.velocity[a]], axis=1)
+
+    @property
+    def active_ids(self) -> np.ndarray:
+        return self.crowd.ids[self.crowd.active]
+
+    def step(self, robot_trajectory: np.ndarray | None = None) -> StepContacts:
+        """One env step of substeps with robots at fixed or given per-substep states.
+
+        ``robot_trajectory`` (substeps, m, 4); None keeps the robots where they are. For
+        lock-step coupling with a robot backend, call :meth:`substep` yourself instead.
+        """
+        self.begin_step()
+        for k in range(self.clock.substeps):
+            nxt = (
+                self.robot_state * [1, 1, 0, 0] if robot_trajectory is None else robot_trajectory[k]
+            )
+            self.substep(nxt)
+        return self.contacts
