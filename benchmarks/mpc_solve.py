@@ -1,0 +1,148 @@
+"""Step-planner solve time: OSQP sequential QP (robot/mpc.py) against CasADi + IPOPT.
+
+The standard set: seeded crowded scenes (Digit walking 8 m to a goal through a crowd of 10
+pedestrians on constant-velocity tracks, some head-on, some crossing), played in closed loop
+with the LIP step map for 25 walking steps each.  At every step the SQP solves the program
+(warm-started, as in an episode) and IPOPT solves the very same program (built once in
+CasADi with the problem data as parameters, started from the same initial guess).  The real-
+time-iteration mode (one QP per step) runs its own closed loop on the same scenes, with IPOPT
+on its problems.
+
+    python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
+
+Keys of OUT: median_ms, p95_ms, ipopt_median_ms, speedup (IPOPT median / SQP median),
+cost_gap (95th percentile of (J_sqp - J_ipopt) / max(J_ipopt, 1)), cost_gap_median,
+h_min (smallest h of the executed robot path against every pedestrian), feasible_violations
+(steps where IPOPT found h >= 0 feasible but the SQP plan needed slack), rti_* (the same
+figures in RTI mode), n_problems, statuses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from robot.limits import DEFAULT_LIMITS
+from robot.lip import LipState, advance
+from robot.mpc import StepPlanner
+from robot.mpc_problem import MpcConfig, build_problem
+from robot.mpc_reference import IpoptStepPlanner
+
+GOAL_DISTANCE = 8.0  # m
+N_PEDESTRIANS = 10
+MEAN_SPEED = 0.7  # m/s, mean speed of the straight-to-goal path
+
+
+def scene(seed: int) -> tuple[LipState, np.ndarray, np.ndarray]:
+    """Robot start, goal, pedestrians (n, 4) of one seeded crowded scene."""
+    rng = np.random.default_rng(seed)
+    start = LipState(0.0, 0.0, float(rng.uniform(-0.3, 0.3)), float(rng.uniform(0.0, 0.6)))
+    goal = np.array([GOAL_DISTANCE, rng.uniform(-1.0, 1.0)])
+    peds = []
+    for i in range(N_PEDESTRIANS):
+        kind = i % 3
+        if kind == 0:  # oncoming, passing close to the robot's line
+            p = [rng.uniform(3.0, 9.0), rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.5)]
+            v = [-rng.uniform(0.3, 1.0), rng.uniform(-0.1, 0.1)]
+        elif kind == 1:  # crossing
+            side = rng.choice([-1.0, 1.0])
+            p = [rng.uniform(1.5, 7.0), side * rng.uniform(1.5, 4.0)]
+            v = [rng.uniform(-0.2, 0.2), -side * rng.uniform(0.3, 1.0)]
+        else:  # standing or strolling near the line
+            p = [rng.uniform(1.5, 7.0), rng.uniform(-1.5, 1.5)]
+            v = rng.uniform(-0.2, 0.2, 2).tolist()
+        peds.append(p + list(v))
+    return start, goal, np.array(peds)
+
+
+def straight_path(state: LipState, goal: np.ndarray, n: int) -> np.ndarray:
+    """The straight-to-goal baseline planner: n waypoints at the mean speed (stopping there)."""
+    pos = np.array([state.x, state.y])
+    d = goal - pos
+    dist = float(np.hypot(*d))
+    step = MEAN_SPEED * DEFAULT_LIMITS.step_time
+    s = np.minimum(step * np.arange(1, n + 1), dist)
+    return pos + (d / max(dist, 1e-9)) * s[:, None]
+
+
+def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, desc: str, **kw):
+    cfg = MpcConfig(rti=rti, **kw)
+    planner = StepPlanner(cfg)
+    rec = {"ms": [], "ipopt_ms": [], "gap": [], "status": {}, "viol": 0, "h_min": np.inf}
+    rec["iters"] = []
+    bar = tqdm(total=scenes * steps, desc=desc, leave=False)
+    for k in range(scenes):
+        state, goal, peds = scene(seed + k)
+        planner.reset()
+        for _ in range(steps):
+            path = straight_path(state, goal, cfg.horizon)
+            prob = build_problem(state, path, goal, peds, cfg)
+            init = planner.peek_initial_inputs(prob)
+            res = planner.solve(state, path, goal, peds)
+            ref = ipopt.solve(prob, init)
+            rec["ms"].append(1e3 * res.solve_time)
+            rec["ipopt_ms"].append(1e3 * ref.solve_time)
+            rec["iters"].append(res.iterations)
+            rec["gap"].append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
+            rec["status"][res.status] = rec["status"].get(res.status, 0) + 1
+            ref_feasible = float(np.max(ref.slack, initial=0.0)) <= 1e-6
+            if ref_feasible and res.max_slack > 1e-6:
+                rec["viol"] += 1
+            state = advance(state, res.u_f[0], res.u_dth[0])
+            peds = peds.copy()
+            peds[:, :2] += DEFAULT_LIMITS.step_time * peds[:, 2:4]
+            d = np.hypot(peds[:, 0] - state.x, peds[:, 1] - state.y)
+            rec["h_min"] = min(rec["h_min"], float(np.min(d)) / cfg.radius - 1.0)
+            bar.update()
+    bar.close()
+    return rec
+
+
+def summarise(rec: dict, prefix: str = "") -> dict:
+    ms, ip = np.array(rec["ms"]), np.array(rec["ipopt_ms"])
+    gap = np.array(rec["gap"])
+    return {
+        f"{prefix}median_ms": float(np.median(ms)),
+        f"{prefix}p95_ms": float(np.percentile(ms, 95)),
+        f"{prefix}ipopt_median_ms": float(np.median(ip)),
+        f"{prefix}speedup": float(np.median(ip) / np.median(ms)),
+        f"{prefix}cost_gap": float(np.percentile(gap, 95)),
+        f"{prefix}cost_gap_median": float(np.median(gap)),
+        f"{prefix}h_min": float(rec["h_min"]),
+        f"{prefix}feasible_violations": int(rec["viol"]),
+        f"{prefix}mean_sqp_iterations": float(np.mean(rec["iters"])),
+        f"{prefix}statuses": rec["status"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
+    ap.add_argument("--scenes", type=int, default=12)
+    ap.add_argument("--steps", type=int, default=25)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    if args.json is not None and args.json.exists():
+        print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
+        return 2
+    ipopt = IpoptStepPlanner(MpcConfig())
+    full = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP")
+    rti = run(args.scenes, args.steps, args.seed, True, ipopt, "RTI")
+    out = summarise(full)
+    out.update(summarise(rti, "rti_"))
+    out["n_problems"] = len(full["ms"])
+    out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
+    for key in ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cost_gap", "h_min"):
+        print(f"{key:>18}: SQP {out[key]:.4g}   RTI {out['rti_' + key]:.4g}")
+    if args.json is not None:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,282 @@
+"""The step planner's nonlinear program: configuration, references, cost and CBF.
+
+One module defines the problem that both solvers see: the OSQP sequential QP of
+:mod:`robot.mpc` and the CasADi + IPOPT reference of :mod:`robot.mpc_reference`.  Symbols
+follow Shamsah & Zhao (Sec. III-A): ``S_q = (x^g_q, y^g_q, theta_q, xdot_q)``,
+``u_q = (u^f_q, u^dth_q)``.  The program, for ``q = 0..N-1`` and pedestrians ``j = 1..k``::
+
+    min  sum_{q=1..N} ||S_q - x_ref,q||^2_W1 + ||S_N - x_G||^2_W2
+         + sum_{q=0..N-1} ||u_q - u_ref,q||^2_R + sum_{q,j} (rho_1 s_qj + rho_2/2 s_qj^2)
+    s.t. S_(q+1) = Phi(S_q, u_q)                                   (LIP step map, robot/lip.py)
+         v_sag_min <= xdot_(q+1) <= v_sag_max
+         u_f_min <= u^f_q <= u_f_max,  |u^dth_q| <= dth_max
+         |sinh(wT)/w xdot_q - cosh(wT) u^f_q| <= com_offset_max    (CoM over the stance foot)
+         h_j(S_(q+1)) - (1 - gamma) h_j(S_q) + s_qj >= 0,  s_qj >= 0
+    h_j(S_q) = ||(x^g_q, y^g_q) - p_j(t_q)|| / r - 1                (the paper's h, radius r)
+
+``p_j(t_q) = p_j + v_j q T`` is pedestrian ``j`` on a constant-velocity prediction; the ``k``
+pedestrians are those coming closest to the reference path over the horizon.  All bounds come
+from :mod:`robot.limits`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.lip import (
+    LipState,
+    StepCoefficients,
+    mean_to_end_velocity,
+    steady_state_foot_placement,
+    step_coefficients,
+)
+
+NX = 4  # state (x_g, y_g, theta, xdot)
+NU = 2  # input (u_f, u_dth)
+_FAR = 1.0e3  # m, where padded (inactive) pedestrians are put
+
+
+@dataclass(frozen=True)
+class MpcConfig:
+    """Weights and solver settings of the step planner (limits live in robot/limits.py).
+
+    Example:
+        >>> from robot.mpc_problem import MpcConfig
+        >>> MpcConfig().radius
+        0.55
+    """
+
+    horizon: int = 8  # N, walking steps
+    running_weights: tuple[float, float, float, float] = (10.0, 10.0, 1.0, 1.0)  # W1
+    terminal_weights: tuple[float, float, float, float] = (20.0, 20.0, 1.0, 1.0)  # W2
+    input_weights: tuple[float, float] = (1.0, 1.0)  # R on (u_f, u_dth) - reference
+    gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
+    pedestrian_radius: float = 0.3  # m (FACTS.md)
+    robot_radius: float = 0.25  # m
+    cbf_radius: float | None = None  # m; None: pedestrian_radius + robot_radius
+    n_pedestrians: int = 3  # k closest pedestrians in the CBF
+    goal_reach: float = 1.0  # m: the terminal target is the goal, at most this beyond the path
+    slack_l1: float = 1.0e3  # rho_1, exact penalty on CBF slack
+    slack_l2: float = 1.0e2  # rho_2
+    cbf_margin: float = 1.0e-3  # the QP asks g >= margin: absorbs linearisation error
+    slack_tol: float = 1.0e-3  # a plan whose CBF rows miss by more than this is "slack"
+    # SQP
+    max_iter: int = 10
+    rti: bool = False  # real-time iteration: one QP per call
+    # restarts from turning right / left (the CBF is non-convex): "never", when the plan needs
+    # slack ("slack"), or whenever a CBF row binds ("active")
+    restarts: str = "active"
+    tol: float = 1.0e-4  # stop when |alpha du|_inf is below this
+    line_search_steps: int = 8
+    armijo: float = 1.0e-4
+    hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
+    # OSQP
+    osqp_eps: float = 1.0e-4
+    osqp_polish: bool = True
+    osqp_max_iter: int = 1000
+
+    @property
+    def radius(self) -> float:
+        if self.cbf_radius is not None:
+            return float(self.cbf_radius)
+        return float(self.pedestrian_radius + self.robot_radius)
+
+
+@dataclass
+class MpcProblem:
+    """Numeric data of one planning problem (all arrays float64)."""
+
+    s0: np.ndarray  # (4,) current state S_0 (theta unwrapped = state.theta)
+    ref: np.ndarray  # (N, 4) x_ref,q for S_1..S_N
+    target: np.ndarray  # (4,) x_G
+    u_ref: np.ndarray  # (N, 2)
+    peds: np.ndarray  # (N+1, k, 2) pedestrian positions at t_0..t_N
+    active: np.ndarray  # (k,) 1.0 for a real pedestrian, 0.0 for padding
+    w1: np.ndarray
+    w2: np.ndarray
+    r: np.ndarray
+    gamma: float
+    radius: float
+    rho1: float
+    rho2: float
+    coef: StepCoefficients
+    limits: LocomotionLimits
+    ped_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    @property
+    def horizon(self) -> int:
+        return self.ref.shape[0]
+
+    @property
+    def k(self) -> int:
+        return self.active.shape[0]
+
+    # ------------------------------------------------------------------ evaluation
+    def h_values(self, states: np.ndarray) -> np.ndarray:
+        """h_j(S_q) for q = 0..N (N+1, k); +inf for padded pedestrians."""
+        d = states[:, None, :2] - self.peds
+        h = np.sqrt(np.einsum("qkc,qkc->qk", d, d)) / self.radius - 1.0
+        return np.where(self.active > 0, h, np.inf)
+
+    def cbf_values(self, states: np.ndarray) -> np.ndarray:
+        """g_qj = h_j(S_(q+1)) - (1 - gamma) h_j(S_q) (N, k); +inf for padding."""
+        d = states[:, None, :2] - self.peds
+        h = np.sqrt(np.einsum("qkc,qkc->qk", d, d)) / self.radius - 1.0
+        g = h[1:] - (1.0 - self.gamma) * h[:-1]
+        return np.where(self.active > 0, g, np.inf)
+
+    def tracking_cost(self, states: np.ndarray, inputs: np.ndarray) -> float:
+        """Running + terminal + input cost (no slack) of S_0..S_N (N+1, 4), u_0..u_(N-1)."""
+        e = states[1:] - self.ref
+        et = states[-1] - self.target
+        eu = inputs - self.u_ref
+        return float(np.sum(e * e * self.w1) + np.sum(et * et * self.w2) + np.sum(eu * eu * self.r))
+
+    def slack_cost(self, slack: np.ndarray) -> float:
+        return float(self.rho1 * np.sum(slack) + 0.5 * self.rho2 * np.sum(slack * slack))
+
+    def objective(self, states: np.ndarray, inputs: np.ndarray) -> float:
+        """The program's objective with the least slack that makes the CBF rows hold."""
+        slack = np.maximum(0.0, -self.cbf_values(states))
+        return self.tracking_cost(states, inputs) + self.slack_cost(slack)
+
+
+def _fit_path(path: np.ndarray, n: int) -> np.ndarray:
+    """Path (M, 2) padded with its last waypoint or truncated to n waypoints."""
+    if path.shape[0] >= n:
+        return path[:n]
+    return np.concatenate([path, np.repeat(path[-1:], n - path.shape[0], axis=0)])
+
+
+def _unwrap_from(theta0: float, raw: np.ndarray) -> np.ndarray:
+    out = np.empty_like(raw)
+    prev = theta0
+    for i, a in enumerate(raw):
+        prev = prev + math.atan2(math.sin(a - prev), math.cos(a - prev))
+        out[i] = prev
+    return out
+
+
+def build_problem(
+    state: LipState | np.ndarray,
+    path_world: np.ndarray,
+    goal_world: np.ndarray,
+    pedestrians: np.ndarray,
+    config: MpcConfig,
+    limits: LocomotionLimits = DEFAULT_LIMITS,
+) -> MpcProblem:
+    """The planning problem of one walking step.
+
+    ``path_world`` (M, 2) are the planner's waypoints at t + qT (q = 1..M; padded or cut to N),
+    ``goal_world`` (2,), ``pedestrians`` (n, 4) rows ``[x, y, vx, vy]`` (or (n, 2), at rest);
+    rows with non-finite entries are ignored.
+    """
+    n = config.horizon
+    coef = step_coefficients(limits)
+    s0 = state.as_array() if isinstance(state, LipState) else np.asarray(state, dtype=float)
+    s0 = s0.astype(float).copy()
+    path = np.asarray(path_world, dtype=float).reshape(-1, 2)
+    path = path[np.all(np.isfinite(path), axis=1)]
+    if path.shape[0] == 0:
+        path = s0[None, :2].copy()
+    path = _fit_path(path, n)
+    goal = np.asarray(goal_world, dtype=float).reshape(2)
+    if not np.all(np.isfinite(goal)):
+        goal = path[-1].copy()
+
+    # reference: waypoint q, heading of the segment walked from it, its end-of-step velocity
+    pts = np.concatenate([s0[None, :2], path])  # (N+1, 2)
+    seg = np.diff(pts, axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    raw = np.arctan2(seg[:, 1], seg[:, 0])
+    held = s0[2]
+    for i in range(n):  # a standing segment keeps the heading before it
+        if length[i] < 1e-3:
+            raw[i] = held
+        held = raw[i]
+    seg_heading = _unwrap_from(float(s0[2]), raw)
+    seg_speed = np.clip(
+        mean_to_end_velocity(length / limits.step_time, limits), limits.v_sag_min, limits.v_sag_max
+    )
+    nxt = np.minimum(np.arange(1, n + 1), n - 1)  # segment walked from waypoint q
+    ref = np.column_stack([path, seg_heading[nxt], seg_speed[nxt]])
+
+    to_goal = goal - path[-1]
+    dist = float(np.hypot(*to_goal))
+    if dist > config.goal_reach:
+        to_goal = to_goal * (config.goal_reach / dist)
+    target = np.array([*(path[-1] + to_goal), ref[-1, 2], ref[-1, 3]])
+
+    heading_prev = np.concatenate([[s0[2]], ref[:-1, 2]])
+    u_ref = np.column_stack(
+        [
+            np.clip(steady_state_foot_placement(seg_speed, limits), limits.u_f_min, limits.u_f_max),
+            np.clip(ref[:, 2] - heading_prev, -limits.dth_max, limits.dth_max),
+        ]
+    )
+
+    # pedestrians: constant-velocity predictions, the k that come closest to the reference
+    k = config.n_pedestrians
+    peds = np.asarray(pedestrians, dtype=float)
+    peds = peds.reshape(-1, peds.shape[-1]) if peds.size else np.zeros((0, 4))
+    if peds.shape[1] == 2:
+        peds = np.concatenate([peds, np.zeros_like(peds)], axis=1)
+    peds = peds[np.all(np.isfinite(peds[:, :4]), axis=1), :4]
+    times = limits.step_time * np.arange(n + 1)
+    pred = peds[None, :, :2] + times[:, None, None] * peds[None, :, 2:4]  # (N+1, n, 2)
+    closeness = np.min(np.linalg.norm(pred - pts[:, None, :], axis=2), axis=0) if len(peds) else []
+    order = np.argsort(closeness, kind="stable")[:k]
+    chosen = np.full((n + 1, k, 2), 0.0)
+    chosen[:] = s0[:2] + np.array([_FAR, _FAR])
+    active = np.zeros(k)
+    chosen[:, : len(order)] = pred[:, order]
+    active[: len(order)] = 1.0
+
+    return MpcProblem(
+        s0=s0,
+        ref=ref,
+        target=target,
+        u_ref=u_ref,
+        peds=chosen,
+        active=active,
+        w1=np.asarray(config.running_weights, dtype=float),
+        w2=np.asarray(config.terminal_weights, dtype=float),
+        r=np.asarray(config.input_weights, dtype=float),
+        gamma=float(config.gamma),
+        radius=config.radius,
+        rho1=float(config.slack_l1),
+        rho2=float(config.slack_l2),
+        coef=coef,
+        limits=limits,
+        ped_index=np.asarray(order, dtype=int),
+    )
+
+
+def project_inputs(
+    xdot0: float, inputs: np.ndarray, limits: LocomotionLimits, coef: StepCoefficients
+) -> np.ndarray:
+    """Inputs clipped step by step so that every linear bound of the program holds exactly:
+    u bounds, end-of-step velocity bounds and the CoM offset bound (each is an interval in u_f
+    given xdot_q).  Where the intervals do not meet (an initial state outside the envelope),
+    the input bounds win, then the velocity bounds."""
+    u = np.array(inputs, dtype=float)
+    u[:, 1] = np.clip(u[:, 1], -limits.dth_max, limits.dth_max)
+    a, c, d = coef.a, coef.c, coef.d
+    m = limits.com_offset_max
+    xdot = float(xdot0)
+    for q in range(u.shape[0]):
+        lo, hi = limits.u_f_min, limits.u_f_max
+        vlo, vhi = (limits.v_sag_max - c * xdot) / d, (limits.v_sag_min - c * xdot) / d
+        if max(lo, vlo) <= min(hi, vhi):
+            lo, hi = max(lo, vlo), min(hi, vhi)
+        clo, chi = (a * xdot - m) / c, (a * xdot + m) / c
+        if max(lo, clo) <= min(hi, chi):
+            lo, hi = max(lo, clo), min(hi, chi)
+        uf = min(max(u[q, 0], lo), hi)
+        u[q, 0] = uf
+        xdot = c * xdot + d * uf
+    return u

@@ -1,0 +1,183 @@
+"""Independent solve of the step planner's nonlinear program with CasADi + IPOPT.
+
+The peer of the OSQP sequential QP in tests and benchmarks/mpc_solve.py (the authors' own
+code uses do-mpc with IPOPT).  The NLP is built once with the problem data as parameters, so
+each solve is one IPOPT call on the program of :mod:`robot.mpc_problem` (same cost, same step
+map, same bounds from robot/limits.py, same slacked CBF rows).  CasADi is an optional
+dependency (extras ``test`` and ``bench``).
+
+Example:
+    >>> import numpy as np
+    >>> from robot.lip import LipState
+    >>> from robot.mpc_problem import MpcConfig, build_problem
+    >>> from robot.mpc_reference import IpoptStepPlanner
+    >>> cfg = MpcConfig()
+    >>> prob = build_problem(LipState(0, 0, 0, 0.5), np.column_stack([0.18 * np.arange(1, 9),
+    ...     np.zeros(8)]), np.array([5.0, 0.0]), np.zeros((0, 4)), cfg)
+    >>> sol = IpoptStepPlanner(cfg).solve(prob)
+    >>> sol.success
+    True
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.lip import step_coefficients
+from robot.mpc_problem import NU, NX, MpcConfig, MpcProblem
+
+
+@dataclass
+class IpoptSolution:
+    states: np.ndarray  # (N+1, 4)
+    inputs: np.ndarray  # (N, 2)
+    slack: np.ndarray  # (N, k)
+    cost: float  # the program's objective at the solution
+    solve_time: float  # s, wall time of the IPOPT call
+    success: bool
+    status: str
+    iterations: int
+
+
+class IpoptStepPlanner:
+    """CasADi + IPOPT on the step planner's program (parametrised, built once)."""
+
+    def __init__(
+        self,
+        config: MpcConfig | None = None,
+        limits: LocomotionLimits = DEFAULT_LIMITS,
+        tol: float = 1e-8,
+    ) -> None:
+        import casadi as ca
+
+        self.config = config if config is not None else MpcConfig()
+        self.limits = limits
+        cfg, lim = self.config, limits
+        n, k = cfg.horizon, cfg.n_pedestrians
+        coef = step_coefficients(lim)
+        self._n, self._k = n, k
+
+        S = ca.SX.sym("S", NX, n)  # S_1..S_N
+        U = ca.SX.sym("U", NU, n)
+        E = ca.SX.sym("E", k, n) if k else ca.SX(0, n)
+        s0 = ca.SX.sym("s0", NX)
+        ref = ca.SX.sym("ref", NX, n)
+        target = ca.SX.sym("target", NX)
+        uref = ca.SX.sym("uref", NU, n)
+        peds = ca.SX.sym("peds", 2 * k, n + 1)
+        active = ca.SX.sym("active", k) if k else ca.SX(0, 1)
+        w1 = np.asarray(cfg.running_weights, dtype=float)
+        w2 = np.asarray(cfg.terminal_weights, dtype=float)
+        r = np.asarray(cfg.input_weights, dtype=float)
+
+        cost = 0
+        g, lbg, ubg = [], [], []
+        prev = s0
+        states = [s0]
+        for q in range(n):
+            cur = S[:, q]
+            u = U[:, q]
+            dx = coef.a * prev[3] + coef.b * u[0]
+            nxt = ca.vertcat(
+                prev[0] + ca.cos(prev[2]) * dx,
+                prev[1] + ca.sin(prev[2]) * dx,
+                prev[2] + u[1],
+                coef.c * prev[3] + coef.d * u[0],
+            )
+            g.append(cur - nxt)
+            lbg += [0.0] * NX
+            ubg += [0.0] * NX
+            g.append(coef.a * prev[3] - coef.c * u[0])  # CoM offset at the end of the step
+            lbg.append(-lim.com_offset_max)
+            ubg.append(lim.com_offset_max)
+            e = cur - ref[:, q]
+            cost += ca.sum1(w1 * e * e)
+            eu = u - uref[:, q]
+            cost += ca.sum1(r * eu * eu)
+            states.append(cur)
+            prev = cur
+        et = S[:, n - 1] - target
+        cost += ca.sum1(w2 * et * et)
+        radius, gamma = cfg.radius, cfg.gamma
+        for q in range(n):
+            for j in range(k):
+                pa, pb = states[q], states[q + 1]
+                ha = ca.sqrt((pa[0] - peds[2 * j, q]) ** 2 + (pa[1] - peds[2 * j + 1, q]) ** 2)
+                hb = ca.sqrt(
+                    (pb[0] - peds[2 * j, q + 1]) ** 2 + (pb[1] - peds[2 * j + 1, q + 1]) ** 2
+                )
+                hcbf = (hb / radius - 1.0) - (1.0 - gamma) * (ha / radius - 1.0)
+                g.append(active[j] * hcbf + E[j, q])
+                lbg.append(0.0)
+                ubg.append(np.inf)
+                cost += cfg.slack_l1 * E[j, q] + 0.5 * cfg.slack_l2 * E[j, q] ** 2
+        x = ca.vertcat(ca.vec(S), ca.vec(U), ca.vec(E))
+        p = ca.vertcat(s0, ca.vec(ref), target, ca.vec(uref), ca.vec(peds), active)
+        nlp = {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}
+        opts = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": tol,
+            "ipopt.max_iter": 500,
+        }
+        self._solver = ca.nlpsol("mpc_ipopt", "ipopt", nlp, opts)
+        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
+        lbx = np.full(x.shape[0], -np.inf)
+        ubx = np.full(x.shape[0], np.inf)
+        iS = np.arange(NX * n).reshape(n, NX)  # casadi vec is column-major: S[:, q] contiguous
+        iU = NX * n + np.arange(NU * n).reshape(n, NU)
+        iE = (NX + NU) * n + np.arange(k * n).reshape(n, k)
+        lbx[iS[:, 3]], ubx[iS[:, 3]] = lim.v_sag_min, lim.v_sag_max
+        lbx[iU[:, 0]], ubx[iU[:, 0]] = lim.u_f_min, lim.u_f_max
+        lbx[iU[:, 1]], ubx[iU[:, 1]] = -lim.dth_max, lim.dth_max
+        lbx[iE.ravel()] = 0.0
+        self._lbx, self._ubx = lbx, ubx
+        self._iS, self._iU, self._iE = iS, iU, iE
+
+    def solve(self, prob: MpcProblem, inputs0: np.ndarray | None = None) -> IpoptSolution:
+        """Solve ``prob`` from the rollout of ``inputs0`` (default: the reference inputs)."""
+        from robot.lip import rollout
+
+        n, k = self._n, self._k
+        u0 = prob.u_ref if inputs0 is None else np.asarray(inputs0, dtype=float)
+        s_init = rollout(prob.s0, u0, self.limits)
+        x0 = np.zeros(self._lbx.shape[0])
+        x0[self._iS] = s_init[1:]
+        x0[self._iU] = u0
+        x0[self._iE] = np.maximum(0.0, -np.nan_to_num(prob.cbf_values(s_init), posinf=0.0))
+        pvec = np.concatenate(
+            [
+                prob.s0,
+                prob.ref.ravel(),
+                prob.target,
+                prob.u_ref.ravel(),
+                prob.peds.reshape(n + 1, 2 * k).ravel(),
+                prob.active,
+            ]
+        )
+        t0 = time.perf_counter()
+        out = self._solver(
+            x0=x0, p=pvec, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg
+        )
+        elapsed = time.perf_counter() - t0
+        stats = self._solver.stats()
+        x = np.asarray(out["x"]).ravel()
+        states = np.vstack([prob.s0, x[self._iS]])
+        inputs = x[self._iU]
+        slack = x[self._iE]
+        cost = prob.objective(states, inputs)
+        return IpoptSolution(
+            states=states,
+            inputs=inputs,
+            slack=slack,
+            cost=cost,
+            solve_time=elapsed,
+            success=bool(stats.get("success", False)),
+            status=str(stats.get("return_status", "")),
+            iterations=int(stats.get("iter_count", 0)),
+        )
