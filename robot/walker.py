@@ -98,6 +98,8 @@ class Footstep:
 class _State:
     phase: str = "stand"
     phase_start: float = 0.0
+    t0: float = 0.0  # reset time; walking step k ends at t0 + start_delay + (k + 1) T
+    step_end: float = 0.0
     stance: int = RIGHT
     heading: float = 0.0  # commanded heading at the start of this step (unwrapped)
     heading_next: float = 0.0
@@ -107,6 +109,7 @@ class _State:
     target: np.ndarray = field(default_factory=lambda: np.zeros(2))
     stand_com: np.ndarray = field(default_factory=lambda: np.zeros(2))
     step_index: int = 0
+    relatched: bool = False
     step_start_com: np.ndarray = field(default_factory=lambda: np.zeros(2))
     prev_command: Command = field(default_factory=Command)
     speed_bias: float = 0.0  # m/s added to the sagittal target (integral action)
@@ -174,7 +177,9 @@ class WalkingController:
         self.alip = AlipParams(mass=m.mass, height=com_h, step_time=self.params.step_time)
         self.q_nominal = data.qpos.copy()
         mid = 0.5 * (data.site_xpos[m.soles[0]][:2] + data.site_xpos[m.soles[1]][:2])
-        self.state = _State(phase="stand", phase_start=float(data.time), heading=heading)
+        self.state = _State(
+            phase="stand", phase_start=float(data.time), t0=float(data.time), heading=heading
+        )
         self.state.heading_next = heading
         self.state.stand_com = mid.copy()
         self.footsteps = []
@@ -220,8 +225,15 @@ class WalkingController:
             )
         ):
             self._start_walking(data, t)
-        elif st.phase == "walk" and t - st.phase_start >= p.step_time - 1e-9:
+        elif st.phase == "walk" and t >= st.step_end - 1e-9:
             self._switch(data, t)
+        elif st.phase == "walk" and st.step_index == 0 and not st.relatched:
+            if t >= self._boundary(0) - 1e-9:
+                # After an early lift-off, the first step takes the command given at the
+                # nominal start of walking (step k always runs the k-th command).
+                st.relatched = True
+                st.command = self._pending
+                st.heading_next = st.heading + st.command.dth
         if st.phase == "walk":
             tau = self._single_support(data, t - st.phase_start)
         else:
@@ -233,8 +245,15 @@ class WalkingController:
     def _start_walking(self, data: mujoco.MjData, t: float) -> None:
         st = self.state
         st.phase, st.phase_start, st.stance = "walk", t, RIGHT
+        # Steps stay aligned with t0 + start_delay + k T even after an early lift-off (the
+        # first step is then longer).
+        st.step_end = self._boundary(1)
         st.step_start_com = data.subtree_com[self.map.pelvis][:2].copy()
         self._begin_step(data, t)
+
+    def _boundary(self, k: int) -> float:
+        p = self.params
+        return self.state.t0 + p.stand_time + p.shift_time + k * p.step_time
 
     def _adapt(self, data: mujoco.MjData) -> None:
         """Integral action on the two gait outputs the ALIP model gets wrong on this robot.
@@ -249,7 +268,7 @@ class WalkingController:
         com = data.subtree_com[self.map.pelvis][:2]
         mean_heading = 0.5 * (st.heading + st.heading_next)
         e_s = np.array([math.cos(mean_heading), math.sin(mean_heading)])
-        v_meas = float(e_s @ (com - st.step_start_com)) / p.step_time
+        v_meas = float(e_s @ (com - st.step_start_com)) / (st.step_end - st.phase_start)
         steady = (
             abs(st.command.v_sag - st.prev_command.v_sag) < 0.05
             and abs(st.command.dth - st.prev_command.dth) < 0.05
@@ -273,6 +292,7 @@ class WalkingController:
         self._adapt(data)
         st.stance = 1 - st.stance
         st.phase_start = t
+        st.step_end = self._boundary(st.step_index + 2)
         st.heading = st.heading_next
         st.step_index += 1
         sole = data.site_xpos[self.map.soles[st.stance]]
@@ -357,7 +377,7 @@ class WalkingController:
 
     def _single_support(self, data: mujoco.MjData, tau_phase: float) -> np.ndarray:
         m, p, st = self.map, self.params, self.state
-        T = p.step_time
+        T = st.step_end - st.phase_start
         stance, swing = st.stance, 1 - st.stance
         phi = tau_phase / T
         s, sd, sdd = _min_jerk(phi)

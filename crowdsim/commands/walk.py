@@ -1,0 +1,89 @@
+"""`crowdsim walk`: walk Digit alone in MuJoCo under a velocity / heading command.
+
+    crowdsim walk --speed 0.6 --turn 0.1 --duration 20
+    crowdsim walk --random --duration 60 --seed 3 --json walk.json --plot walk.png
+
+Reports fell, fall_time, mean_speed, speed_error, heading_error and real_time_factor (see
+robot/trials.py for their definitions). The speed is ramped from rest by 0.2 m/s per step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from crowdsim.errors import UserError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--speed", type=float, default=0.5, help="mean sagittal speed, m/s")
+    parser.add_argument("--turn", type=float, default=0.0, help="heading change per step, rad")
+    parser.add_argument("--lateral", type=float, default=0.0, help="lateral speed, m/s")
+    parser.add_argument("--duration", type=float, default=10.0, help="walking time, s")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--random", action="store_true", help="seeded random commands inside the envelope"
+    )
+    parser.add_argument("--model", type=Path, default=None, help="robot MJCF (default: ours)")
+    parser.add_argument("--json", type=Path, default=None, help="write the report here")
+    parser.add_argument("--plot", type=Path, default=None, help="write a figure of the walk")
+    parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
+
+
+def _check_out(path: Path | None, force: bool, flag: str) -> None:
+    if path is None:
+        return
+    if path.exists() and not force:
+        raise UserError(f"{flag} {path}: file exists (pass --force to overwrite)")
+    if not path.parent.exists():
+        raise UserError(f"{flag} {path}: folder {path.parent} does not exist")
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from robot.limits import DEFAULT_LIMITS
+    from robot.sim import DigitSim
+    from robot.trials import STEP, ramp_commands, random_commands, run_trial
+
+    if not (args.duration > 0 and math.isfinite(args.duration)):
+        raise UserError(f"--duration {args.duration}: must be a positive number of seconds")
+    if args.model is not None and not args.model.is_file():
+        raise UserError(f"--model {args.model}: no such file")
+    _check_out(args.json, args.force, "--json")
+    _check_out(args.plot, args.force, "--plot")
+    n = max(1, int(round(args.duration / STEP)))
+    if args.random:
+        commands = random_commands(np.random.default_rng(args.seed), n, DEFAULT_LIMITS)
+    else:
+        commands = ramp_commands(args.speed, args.turn, args.lateral, n)
+    try:
+        sim = DigitSim(model_path=args.model, seed=args.seed, n_pedestrian_slots=1)
+    except ValueError as exc:
+        raise UserError(f"--model {args.model}: {exc}") from exc
+    with tqdm(total=n, desc="walking", unit="step", leave=False) as bar:
+        result = run_trial(
+            commands,
+            seed=args.seed,
+            sim=sim,
+            progress=lambda _k: bar.update(1),
+            record_bodies=args.plot is not None,
+        )
+    summary = result.summary()
+    keys = ("fell", "fall_time", "mean_speed", "speed_error", "heading_error", "real_time_factor")
+    width = max(len(k) for k in keys)
+    for k in keys:
+        v = summary[k]
+        print(f"{k:<{width}}  {v:.3f}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    if result.fell:
+        print(f"{'fall_reason':<{width}}  {result.fall_reason}")
+    if args.json is not None:
+        args.json.write_text(json.dumps({"summary": summary, "trial": result.__dict__}, indent=1))
+    if args.plot is not None:
+        from robot.plots import plot_walk
+
+        plot_walk(result, args.plot)
+    return 0
