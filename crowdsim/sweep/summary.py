@@ -1,0 +1,206 @@
+"""``DIR/summary.md``: per group (scenario, overrides, backend) the mean of every numeric
+metric over its seeds with a 95% confidence interval (Student t), and every failed episode
+with its error.
+
+The interval is ``mean +- t_{0.975, n-1} * s / sqrt(n)`` with ``s`` the sample standard
+deviation of the ``n`` non-missing values of that metric in the group's successful episodes
+(booleans count as 0/1, so a success rate gets its interval too). With ``n = 1`` there is no
+interval. Failed episodes never enter the means; they are counted and listed.
+
+Example:
+    >>> lo, hi = mean_ci([1.0, 2.0, 3.0])[1:]
+    >>> round(lo, 3), round(hi, 3)
+    (-0.484, 4.484)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from crowdsim.sweep.store import columns_of, metric_columns
+
+CONFIDENCE = 0.95
+# metrics shown in the overview table when present (suffix match on the metric column)
+HEADLINE = ("success", "collisions.total", "min_distance", "time_to_goal", "falls")
+
+
+def mean_ci(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float, float]:
+    """(mean, low, high) of the Student-t interval; low = high = nan when ``n < 2``."""
+    from scipy import stats
+
+    n = len(values)
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    mean = math.fsum(values) / n
+    if n < 2:
+        return mean, math.nan, math.nan
+    var = math.fsum((v - mean) ** 2 for v in values) / (n - 1)
+    half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * math.sqrt(var / n)
+    return mean, mean - half, mean + half
+
+
+@dataclass
+class MetricStat:
+    name: str
+    n: int
+    mean: float
+    low: float
+    high: float
+
+
+@dataclass
+class GroupSummary:
+    scenario: str
+    overrides: str
+    backend: str
+    episodes: int = 0
+    failed: int = 0
+    stats: list[MetricStat] = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        parts = [self.scenario]
+        if self.overrides:
+            parts.append(self.overrides)
+        if self.backend:
+            parts.append(f"backend={self.backend}")
+        return " | ".join(parts)
+
+    def stat(self, suffix: str) -> list[MetricStat]:
+        return [s for s in self.stats if s.name == suffix or s.name.endswith("." + suffix)]
+
+
+def _numeric(value: Any) -> float | None:
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, (int, float)) and not (isinstance(value, float) and math.isnan(value)):
+        return float(value)
+    return None
+
+
+def _group_key(row: Mapping[str, Any]) -> tuple[str, str, str]:
+    return (
+        str(row.get("scenario") or ""),
+        str(row.get("overrides") or ""),
+        str(row.get("backend") or ""),
+    )
+
+
+def summarize(rows: Sequence[Mapping[str, Any]]) -> list[GroupSummary]:
+    """Group rows by (scenario, overrides, backend), in first-seen order, with statistics."""
+    groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault(_group_key(row), []).append(row)
+    out = []
+    for key, members in groups.items():
+        g = GroupSummary(*key, episodes=len(members))
+        ok = [r for r in members if r.get("status") == "ok"]
+        g.failed = len(members) - len(ok)
+        for col in metric_columns(columns_of(members)):
+            values = [v for v in (_numeric(r.get(col)) for r in ok) if v is not None]
+            if not values:
+                continue
+            mean, low, high = mean_ci(values)
+            g.stats.append(MetricStat(col, len(values), mean, low, high))
+        out.append(g)
+    return out
+
+
+def _num(x: float) -> str:
+    if math.isnan(x):
+        return "-"
+    if x != 0 and (abs(x) >= 1e5 or abs(x) < 1e-3):
+        return f"{x:.3e}"
+    return f"{x:.4g}"
+
+
+def _ci(s: MetricStat) -> str:
+    if math.isnan(s.low):
+        return f"{_num(s.mean)}"
+    return f"{_num(s.mean)} [{_num(s.low)}, {_num(s.high)}]"
+
+
+def _cell(text: Any) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def render_summary(
+    rows: Sequence[Mapping[str, Any]], *, title: str = "Sweep summary", notes: Sequence[str] = ()
+) -> str:
+    """The Markdown text of ``summary.md``."""
+    groups = summarize(rows)
+    total = len(rows)
+    failed = sum(g.failed for g in groups)
+    lines = [f"# {title}", ""]
+    lines += [f"{total} episodes, {total - failed} ok, {failed} failed, {len(groups)} groups."]
+    lines += [
+        f"Means over seeds with {CONFIDENCE:.0%} confidence intervals (Student t), "
+        "shown as `mean [low, high]`; failed episodes are not in the means.",
+        "",
+    ]
+    lines += [f"- {n}" for n in notes]
+    if notes:
+        lines.append("")
+    # overview
+    heads = [h for h in HEADLINE if any(g.stat(h) for g in groups)]
+    head_cols: list[str] = []
+    for h in heads:
+        for g in groups:
+            for s in g.stat(h):
+                if s.name not in head_cols:
+                    head_cols.append(s.name)
+    lines += ["## Overview", ""]
+    lines.append("| group | episodes | failed | " + " | ".join(head_cols) + " |")
+    lines.append("|---" * (3 + len(head_cols)) + "|")
+    for g in groups:
+        by_name = {s.name: s for s in g.stats}
+        cells = [_ci(by_name[c]) if c in by_name else "-" for c in head_cols]
+        lines.append(
+            f"| {_cell(g.label)} | {g.episodes} | {g.failed} | " + " | ".join(cells) + " |"
+        )
+    lines.append("")
+    # details
+    for g in groups:
+        lines += [f"## {_cell(g.label)}", ""]
+        lines.append(f"{g.episodes} episodes, {g.failed} failed.")
+        lines.append("")
+        if g.stats:
+            lines += ["| metric | n | mean | 95% CI |", "|---|---|---|---|"]
+            for s in g.stats:
+                ci = "-" if math.isnan(s.low) else f"[{_num(s.low)}, {_num(s.high)}]"
+                lines.append(f"| {s.name} | {s.n} | {_num(s.mean)} | {ci} |")
+            lines.append("")
+    bad = [r for r in rows if r.get("status") != "ok"]
+    lines += ["## Failed episodes", ""]
+    if not bad:
+        lines += ["None.", ""]
+    else:
+        lines += ["| task | scenario | overrides | seed | error |", "|---|---|---|---|---|"]
+        for r in bad:
+            lines.append(
+                f"| {r.get('task_id')} | {_cell(r.get('scenario'))} | "
+                f"{_cell(r.get('overrides') or '')} | {r.get('seed')} | "
+                f"{_cell(r.get('error') or 'unknown error')} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_summary(
+    path: str | Path,
+    rows: Sequence[Mapping[str, Any]],
+    *,
+    title: str = "Sweep summary",
+    notes: Sequence[str] = (),
+) -> Path:
+    """Write ``render_summary`` to ``path`` atomically."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(render_summary(rows, title=title, notes=notes), encoding="utf-8")
+    os.replace(tmp, path)
+    return path
