@@ -47,6 +47,7 @@ from robot.mpc_problem import NU, NX, MpcConfig, MpcProblem, build_problem, proj
 
 __all__ = ["MpcConfig", "MpcResult", "StepPlanner", "safe_stop_inputs"]
 
+_OSQP_SOLVED = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # statuses whose primal iterate is used as a search direction (the line search on the true
 # objective decides whether it helps); anything else is a failed QP
 _OSQP_USABLE = (
@@ -318,6 +319,9 @@ class StepPlanner:
         per episode)."""
         self._u_warm: np.ndarray | None = None
         self._y_warm: np.ndarray | None = None
+        self._soft_next = False
+        self._bound_before: frozenset[int] = frozenset()
+        self._slack_before = False
         self._setup_osqp()
 
     def solve(
@@ -336,9 +340,7 @@ class StepPlanner:
             )
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
-            res = self._sqp(prob)
-            if self._wants_restart(prob, res):
-                res = self._restart_to_escape(prob, res)
+            res = self._maybe_restart(prob, self._sqp(prob), fresh=False)
         except (FloatingPointError, ValueError, np.linalg.LinAlgError, ArithmeticError):
             res = self._safe_stop(state, None)
         res.solve_time = time.perf_counter() - t0
@@ -353,26 +355,41 @@ class StepPlanner:
             res = self._sqp(prob, (u0, None))
         else:
             res = self._sqp(prob)
-        if self._wants_restart(prob, res):
-            res = self._restart_to_escape(prob, res)
+        res = self._maybe_restart(prob, res, fresh=True)
         res.solve_time = time.perf_counter() - t0
         return res
 
-    def _wants_restart(self, prob: MpcProblem, res: MpcResult) -> bool:
+    def _binding(self, prob: MpcProblem, res: MpcResult) -> frozenset[int]:
+        """Input indices of the pedestrians whose CBF rows bind (or need slack) in ``res``."""
+        if res.status == "safe_stop" or not np.any(prob.active):
+            return frozenset()
+        g = prob.cbf_values(rollout(prob.s0, np.column_stack([res.u_f, res.u_dth]), self.limits))
+        rows = np.min(g, axis=0) < 10.0 * self.config.cbf_margin + 1e-2
+        return frozenset(int(i) for i in prob.ped_index[rows[: len(prob.ped_index)]])
+
+    def _maybe_restart(self, prob: MpcProblem, res: MpcResult, fresh: bool) -> MpcResult:
+        """Restart from turning right / left when a pedestrian starts to bind (a new
+        encounter: which side to pass is decided then, later steps keep it by warm start) or
+        when the plan needs slack; ``fresh`` treats every binding pedestrian as new."""
         mode = self.config.restarts
         if self.config.rti or mode == "never" or res.status == "safe_stop":
-            return False
-        if res.status == "slack":
-            return True
-        if mode != "active" or not np.any(prob.active):
-            return False
-        g = prob.cbf_values(rollout(prob.s0, np.column_stack([res.u_f, res.u_dth]), self.limits))
-        return bool(np.min(g) < 10.0 * self.config.cbf_margin + 1e-2)
+            return res
+        binding = self._binding(prob, res)
+        new = binding if fresh else binding - self._bound_before
+        wants = (res.status == "slack" and (fresh or not self._slack_before)) or (
+            mode == "active" and bool(new)
+        )
+        if wants:
+            res = self._restart_to_escape(prob, res)
+            binding = self._binding(prob, res)
+        self._bound_before = binding
+        self._slack_before = res.status == "slack"
+        return res
 
     def _restart_to_escape(self, prob: MpcProblem, first: MpcResult) -> MpcResult:
         """The CBF is non-convex: head-on, its linearisation sees no gain in turning and the
         SQP can stall on the line with slack.  Restart from turning right, then left, and keep
-        the plan with the lowest objective (only when the first plan needed slack)."""
+        the plan with the lowest objective."""
         best, best_warm = first, (self._u_warm, self._y_warm)
         n, dth = self._lay.n, self.limits.dth_max
         for sign in (-1.0, 1.0):
@@ -384,6 +401,7 @@ class StepPlanner:
                 best, best_warm = res, (self._u_warm, self._y_warm)
         best.iterations = first.iterations + (best.iterations if best is not first else 0)
         self._u_warm, self._y_warm = best_warm
+        self._soft_next = best.max_slack > self.config.slack_tol
         return best
 
     def peek_initial_inputs(self, prob: MpcProblem) -> np.ndarray:
@@ -422,15 +440,19 @@ class StepPlanner:
         iters = qp_iters = 0
         converged = False
         z_warm = np.zeros(lay.nvar)
+        soft = self._soft_next
         for _ in range(max_iter):
-            self._load_qp(prob, s_bar, u_bar, y)
-            if y is not None:
-                self._solver.warm_start(x=z_warm, y=y)
-            else:
-                self._solver.warm_start(x=z_warm, y=np.zeros(lay.nrow))
-            out = self._solver.solve(raise_error=False)
+            for _attempt in range(2):
+                self._load_qp(prob, s_bar, u_bar, y, soft)
+                self._solver.warm_start(x=z_warm, y=y if y is not None else np.zeros(lay.nrow))
+                out = self._solver.solve(raise_error=False)
+                qp_iters += int(out.info.iter)
+                solved = out.info.status_val in _OSQP_SOLVED and np.all(np.isfinite(out.x))
+                if soft or solved:
+                    break
+                # the hard CBF rows are infeasible (or OSQP could not tell): slack them
+                soft, y = True, None
             iters += 1
-            qp_iters += int(out.info.iter)
             if out.info.status_val not in _OSQP_USABLE or not np.all(np.isfinite(out.x)):
                 if iters == 1:
                     return self._safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters)
@@ -438,8 +460,8 @@ class StepPlanner:
             dz, y = out.x, out.y.copy()
             du = dz[lay.iU]
             slope = float(self._q @ dz)
-            if slope >= 0.0:  # no descent left: a KKT point of the program
-                converged = True
+            if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
+                converged = True  # (almost) no descent left: a KKT point of the program
                 break
             alpha, accepted = 1.0, False
             for _ls in range(cfg.line_search_steps):
@@ -461,6 +483,7 @@ class StepPlanner:
         self._u_warm, self._y_warm = u_bar.copy(), y
         g = prob.cbf_values(s_bar)
         max_slack = float(np.max(np.maximum(0.0, -g))) if k and np.any(prob.active) else 0.0
+        self._soft_next = max_slack > cfg.slack_tol  # still infeasible next step, most likely
         if max_slack > cfg.slack_tol:
             status = "slack"
         else:
@@ -468,9 +491,18 @@ class StepPlanner:
         return self._result(prob, s_bar, u_bar, status, iters, qp_iters, merit, max_slack)
 
     def _load_qp(
-        self, prob: MpcProblem, s: np.ndarray, u: np.ndarray, y: np.ndarray | None
+        self,
+        prob: MpcProblem,
+        s: np.ndarray,
+        u: np.ndarray,
+        y: np.ndarray | None,
+        soft: bool = True,
     ) -> None:
-        """Linearise at the rollout (s, u) and write P, q, A, l, u of the delta QP in place."""
+        """Linearise at the rollout (s, u) and write P, q, A, l, u of the delta QP in place.
+
+        ``soft=False`` fixes the CBF slacks at zero (hard CBF rows, no penalty term): the
+        penalty's multipliers (rho_1 on every slack bound) are what makes ADMM slow, so the
+        slacks are only switched on when the hard rows are infeasible."""
         cfg, lay, lim, coef = self.config, self._lay, self.limits, self._coef
         n, k = lay.n, lay.k
         a, b = coef.a, coef.b
@@ -487,7 +519,7 @@ class StepPlanner:
         grad = nrm / prob.radius
         act = prob.active
         g = (h[1:] - (1.0 - prob.gamma) * h[:-1]) * act
-        s_bar = np.maximum(0.0, -g)
+        s_bar = np.maximum(0.0, -g) if soft else np.zeros_like(g)
 
         # ---- A values (order as in _build_patterns)
         dyn_state = np.column_stack(
@@ -544,7 +576,7 @@ class StepPlanner:
         gs = 2 * w1 * e
         gs[-1] += 2 * w2 * (s[-1] - prob.target)
         gu = 2 * r * (u - prob.u_ref)
-        ge = prob.rho1 + prob.rho2 * s_bar
+        ge = prob.rho1 + prob.rho2 * s_bar if soft else np.zeros_like(g)
         self._q = np.concatenate([gs.ravel(), gu.ravel(), ge.ravel()])
 
         # ---- bounds of the delta QP
@@ -558,6 +590,7 @@ class StepPlanner:
         lo[lay.r_u[:, 1]] = -lim.dth_max - u[:, 1]
         hi[lay.r_u[:, 1]] = lim.dth_max - u[:, 1]
         lo[lay.r_e.ravel()] = -s_bar.ravel()
+        hi[lay.r_e.ravel()] = np.inf if soft else 0.0
         com = a * s[:-1, 3] - coef.c * u[:, 0]
         lo[lay.r_com] = -lim.com_offset_max - com
         hi[lay.r_com] = lim.com_offset_max - com

@@ -71,6 +71,7 @@ class MpcConfig:
     # slack ("slack"), or whenever a CBF row binds ("active")
     restarts: str = "active"
     tol: float = 1.0e-4  # stop when |alpha du|_inf is below this
+    tol_cost: float = 1.0e-4  # ... or when the predicted decrease is below this (relative)
     line_search_steps: int = 8
     armijo: float = 1.0e-4
     hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
