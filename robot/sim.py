@@ -90,6 +90,8 @@ class DigitSim:
         n_pedestrian_slots: number of mocap pedestrian capsules.
         names: joint-name mapping for an external MJCF (robot/robot_map.py).
         params: gait and gain settings.
+        backend: "numba" (compiled per-tick kernels) or "numpy" (plain numpy, same results to
+            rounding): see robot/wbc.py.
     """
 
     def __init__(
@@ -99,12 +101,13 @@ class DigitSim:
         n_pedestrian_slots: int = 16,
         names: JointNames | None = None,
         params: WalkerParams | None = None,
+        backend: str = "numba",
     ) -> None:
         path = Path(model_path) if model_path is not None else default_model_path()
         self.model = _build_model(path, n_pedestrian_slots)
         self.data = mujoco.MjData(self.model)
         self.map = RobotMap(self.model, names)
-        self.controller = WalkingController(self.model, self.map, params)
+        self.controller = WalkingController(self.model, self.map, params, backend=backend)
         self.rng = np.random.default_rng(seed)
         self.n_slots = n_pedestrian_slots
         self.ped_bodies = [
@@ -123,6 +126,10 @@ class DigitSim:
         self.ped_velocities = np.zeros((n_pedestrian_slots, 2))
         self._robot_geom_set = {int(g) for g in self.map.robot_geoms}
         self._foot_geom_set = {int(g) for g in self.map.foot_geoms}
+        # Index g + 1 (so that -1, "no geom", maps to False).
+        self._non_foot_mask = np.zeros(self.model.ngeom + 1, dtype=bool)
+        self._non_foot_mask[np.array(sorted(self._robot_geom_set - self._foot_geom_set)) + 1] = True
+        self._tick = 0  # physics steps since construction; floor contacts are checked every 5
         self.fell = False
         self.fall_reason: str | None = None
         self.fall_time: float | None = None
@@ -226,6 +233,7 @@ class DigitSim:
             else:
                 d.xfrc_applied[pelvis, :3] = 0.0
             mujoco.mj_step2(m, d)
+            self._tick += 1
             if not self.fell:
                 self._check_fall()
         self._track_heading()
@@ -237,16 +245,15 @@ class DigitSim:
             reason = "pelvis below 0.55 m"
         elif d.xmat[rm.pelvis][8] < math.cos(TILT_MAX):
             reason = "torso tilt over 45 deg"
-        else:
-            floor = rm.floor
-            for i in range(d.ncon):
-                c = d.contact[i]
-                g1, g2 = int(c.geom1), int(c.geom2)
-                other = g2 if g1 == floor else g1 if g2 == floor else -1
-                if other in self._robot_geom_set and other not in self._foot_geom_set:
-                    name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, other)
-                    reason = f"{name} touched the floor"
-                    break
+        elif d.ncon and self._tick % 5 == 0:
+            # Any robot geom other than a foot touching the floor (vectorised over contacts).
+            g1 = d.contact.geom1[: d.ncon]
+            g2 = d.contact.geom2[: d.ncon]
+            other = np.where(g1 == rm.floor, g2, np.where(g2 == rm.floor, g1, -1))
+            bad = other[self._non_foot_mask[other + 1]]
+            if bad.size:
+                name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, int(bad[0]))
+                reason = f"{name} touched the floor"
         if reason is not None:
             self.fell, self.fall_reason, self.fall_time = True, reason, float(d.time)
 

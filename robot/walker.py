@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from robot.alip import AlipParams, momentum_targets, plan_foot
+from robot.alip import AlipParams
 from robot.robot_map import RobotMap
 from robot.wbc import Task, TaskSpaceController
 
@@ -142,12 +142,18 @@ class WalkingController:
     """
 
     def __init__(
-        self, model: mujoco.MjModel, rmap: RobotMap, params: WalkerParams | None = None
+        self,
+        model: mujoco.MjModel,
+        rmap: RobotMap,
+        params: WalkerParams | None = None,
+        backend: str = "numba",
     ) -> None:
         self.model = model
         self.map = rmap
         self.params = params or WalkerParams()
-        self.wbc = TaskSpaceController(model, rmap.actuated_dofs, rmap.torque_limit)
+        self.wbc = TaskSpaceController(
+            model, rmap.actuated_dofs, rmap.torque_limit, backend=backend
+        )
         self.nv = model.nv
         self.alip = AlipParams(mass=rmap.mass, height=0.93, step_time=self.params.step_time)
         self._pending = Command()
@@ -168,6 +174,12 @@ class WalkingController:
             [rmap.qpos_adr[r] for r in sorted(rmap.qpos_adr, key=lambda r: rmap.dof_adr[r])]
         )
         self.last_tau = np.zeros(model.nu)
+        p = self.params
+        self._sw_ref = np.zeros(10)
+        self._pel_ref = np.zeros(2)
+        self._pel_gains = np.array([p.kp_pelvis_rot, p.kd_pelvis_rot, p.kp_height, p.kd_height])
+        self._sw_gains = np.array([p.kp_swing, p.kd_swing, p.kp_swing_rot, p.kd_swing_rot])
+        self._zero2 = np.zeros(2)
 
     # ---------------------------------------------------------------- public
     def reset(self, data: mujoco.MjData, heading: float) -> None:
@@ -175,6 +187,8 @@ class WalkingController:
         m = self.map
         com_h = float(data.subtree_com[m.pelvis][2] - data.xanchor[m.ankle_joint[0]][2])
         self.alip = AlipParams(mass=m.mass, height=com_h, step_time=self.params.step_time)
+        lt = self.alip.omega * self.params.step_time
+        self._cosh_T, self._sinh_T = math.cosh(lt), math.sinh(lt)
         self.q_nominal = data.qpos.copy()
         mid = 0.5 * (data.site_xpos[m.soles[0]][:2] + data.site_xpos[m.soles[1]][:2])
         self.state = _State(
@@ -332,7 +346,7 @@ class WalkingController:
         z = data.xpos[m.pelvis][2]
         vz = jac[2] @ data.qvel
         a_z = p.kp_height * (p.pelvis_height - z) - p.kd_height * vz
-        return [Task(jac[3:].copy(), a_rot), Task(jac[2:3].copy(), np.array([a_z]))]
+        return [Task(jac[3:], a_rot), Task(jac[2:3], np.array([a_z]))]
 
     def _sole_jacobians(self, data: mujoco.MjData, side: int) -> tuple[np.ndarray, np.ndarray]:
         m = self.map
@@ -362,6 +376,7 @@ class WalkingController:
         com = data.subtree_com[m.pelvis][:2]
         vcom = data.subtree_linvel[m.pelvis][:2]
         a_com = com_acc_d + p.kp_com * (com_target - com) + p.kd_com * (com_vel_d - vcom)
+        a_com = self._cop_feasible(data, com, a_com)
         tasks.append(Task(self._com_jac[:2].copy(), a_com))
         q = data.qpos[self._posture_qpos]
         qd = data.qvel[m.actuated_dofs]
@@ -375,6 +390,27 @@ class WalkingController:
             biases.append(b)
         return self.wbc.solve(data, jacs, biases, tasks)
 
+    def _cop_feasible(self, data: mujoco.MjData, com: np.ndarray, a_com: np.ndarray) -> np.ndarray:
+        """Clamp a double-support CoM acceleration so that its CoP stays inside the feet.
+
+        LIP: CoP = c - a H / g. The inverse dynamics has no unilateral contact constraints, so
+        an infeasible CoM acceleration would ask a foot to pull on the floor (and drag it).
+        """
+        m, st = self.map, self.state
+        c, sn = math.cos(st.heading), math.sin(st.heading)
+        soles = [data.site_xpos[m.soles[k]][:2] for k in (LEFT, RIGHT)]
+        # Support box in the heading frame, shrunk by a margin (half foot 0.117 x 0.04 m).
+        sag = [c * q[0] + sn * q[1] for q in soles]
+        lat = [-sn * q[0] + c * q[1] for q in soles]
+        lo_s, hi_s = min(sag) - 0.06, max(sag) + 0.06
+        lo_l, hi_l = min(lat) + 0.01, max(lat) - 0.01
+        cs, cl = c * com[0] + sn * com[1], -sn * com[0] + c * com[1]
+        k = 9.81 / self.alip.height
+        a_s, a_l = c * a_com[0] + sn * a_com[1], -sn * a_com[0] + c * a_com[1]
+        a_s = min(max(a_s, (cs - hi_s) * k), (cs - lo_s) * k)
+        a_l = min(max(a_l, (cl - hi_l) * k), (cl - lo_l) * k)
+        return np.array([c * a_s - sn * a_l, sn * a_s + c * a_l])
+
     def _single_support(self, data: mujoco.MjData, tau_phase: float) -> np.ndarray:
         m, p, st = self.map, self.params, self.state
         T = st.step_end - st.phase_start
@@ -382,7 +418,7 @@ class WalkingController:
         phi = tau_phase / T
         s, sd, sdd = _min_jerk(phi)
         dth = st.heading_next - st.heading
-        tasks = self._pelvis_tasks(data, st.heading + s * dth, sd / T * dth)
+        tasks_ref = (st.heading + s * dth, sd / T * dth)  # pelvis yaw and yaw rate
 
         # ALIP foot placement in the frame of the next heading.
         if tau_phase <= T - p.target_freeze:
@@ -406,6 +442,13 @@ class WalkingController:
         yaw_rate = sd / T * (st.heading_next - st.swing_yaw_start)
 
         Jsw, bsw = self._sole_jacobians(data, swing)
+        Jst, bst = self._sole_jacobians(data, stance)
+        passive = m.ankle_dofs["left" if stance == LEFT else "right"]
+        if self.wbc.backend == "numba":
+            return self._single_support_compiled(
+                data, tasks_ref, pos, vel, acc, yaw_d, yaw_rate, Jsw, bsw, Jst, bst, passive
+            )
+        tasks = self._pelvis_tasks(data, *tasks_ref)
         foot = data.site_xpos[m.soles[swing]]
         vfoot = Jsw[:3] @ data.qvel
         a_pos = acc + p.kp_swing * (pos - foot) + p.kd_swing * (vel - vfoot) - bsw[:3]
@@ -418,43 +461,94 @@ class WalkingController:
             + p.kd_swing_rot * (np.array([0.0, 0.0, yaw_rate]) - wfoot)
             - bsw[3:]
         )
-        tasks.append(Task(Jsw[:3].copy(), a_pos))
-        tasks.append(Task(Jsw[3:].copy(), a_rot))
+        tasks.append(Task(Jsw[:3], a_pos))
+        tasks.append(Task(Jsw[3:], a_rot))
+        return self.wbc.solve(data, [Jst], [bst], tasks, passive_dofs=passive)
 
-        Jst, bst = self._sole_jacobians(data, stance)
-        side_name = "left" if stance == LEFT else "right"
-        return self.wbc.solve(
-            data, [Jst.copy()], [bst], tasks, passive_dofs=m.ankle_dofs[side_name]
-        )
+    def _single_support_compiled(
+        self,
+        data: mujoco.MjData,
+        pelvis_ref: tuple[float, float],
+        pos: np.ndarray,
+        vel: np.ndarray,
+        acc: np.ndarray,
+        yaw_d: float,
+        yaw_rate: float,
+        Jsw: np.ndarray,
+        bsw: np.ndarray,
+        Jst: np.ndarray,
+        bst: np.ndarray,
+        passive: np.ndarray,
+    ) -> np.ndarray:
+        """The same tick as the numpy path, with task rows and KKT in numba kernels."""
+        from robot.wbc_kernel import kkt_torques, single_support_tasks
+
+        m, p, w = self.map, self.params, self.wbc
+        jac = self._pelvis_jac
+        mujoco.mj_jacBody(self.model, data, jac[:3], jac[3:], m.pelvis)
+        swing = 1 - self.state.stance
+        ref = self._sw_ref
+        ref[0:3], ref[3:6], ref[6:9], ref[9] = pos, vel, acc, yaw_rate
+        self._pel_ref[0], self._pel_ref[1] = pelvis_ref[1], p.pelvis_height
+        nt = single_support_tasks(
+            data.qvel, jac, _yaw_quat(pelvis_ref[0]), data.xquat[m.pelvis],
+            float(data.xpos[m.pelvis][2]), self._pel_gains, self._pel_ref,
+            Jsw, bsw, data.site_xpos[m.soles[swing]], data.site_xmat[m.soles[swing]],
+            _yaw_quat(yaw_d), ref, self._sw_gains, w._jt, w._at, w._wt,
+        )  # fmt: skip
+        M = w.mass_matrix(data)
+        h = data.qfrc_bias - data.qfrc_passive
+        tau = kkt_torques(
+            M, h, data.qvel, Jst, bst, w._jt[:nt], w._at[:nt], w._wt[:nt], w._base64,
+            passive, self._zero2, w.wrench_cost, w.eps_qdd, w.kd_contact, w._act64,
+            w.torque_limit, w._sol,
+        )  # fmt: skip
+        w.last_force = w._sol[self.nv : self.nv + 6]
+        return tau
 
     def _alip_target(self, data: mujoco.MjData, t_remaining: float) -> np.ndarray:
+        """Swing-foot target (world x, y) from the ALIP foot placement (robot/alip.py).
+
+        Scalar arithmetic on purpose: this runs every tick, and it is the same computation as
+        ``alip.plan_foot`` with ``alip.momentum_targets`` (tests/robot/test_digit_alip.py).
+        """
         m, p, st = self.map, self.params, self.state
         stance = st.stance
         # With a passive ankle the ground reaction passes through the ankle joint: it is the
         # ALIP's pivot (the sole is 6 cm lower), and the foot lands with its ankle there.
-        contact = data.xanchor[m.ankle_joint[stance]]
-        com = data.subtree_com[m.pelvis]
-        vcom = data.subtree_linvel[m.pelvis]
-        r = com - contact
-        L = data.subtree_angmom[m.pelvis] + self.map.mass * np.cross(r, vcom)
+        px, py, pz = data.xanchor[m.ankle_joint[stance]]
+        cx, cy, cz = data.subtree_com[m.pelvis]
+        vx, vy, vz = data.subtree_linvel[m.pelvis]
+        lx, ly, _ = data.subtree_angmom[m.pelvis]
+        rx, ry, rz = cx - px, cy - py, cz - pz
+        mass = m.mass
+        # L about the pivot = L about the CoM + r x (m v).
+        Lx = lx + mass * (ry * vz - rz * vy)
+        Ly = ly + mass * (rz * vx - rx * vz)
         c, sn = math.cos(st.heading_next), math.sin(st.heading_next)
-        e_s, e_l = np.array([c, sn]), np.array([-sn, c])
-        x_c = np.array([e_s @ r[:2], e_l @ r[:2]])
-        L_axes = np.array([-sn * L[0] + c * L[1], -(c * L[0] + sn * L[1])])
+        x_sag, x_lat = c * rx + sn * ry, -sn * rx + c * ry
+        L_sag, L_lat = -sn * Lx + c * Ly, -(c * Lx + sn * Ly)
+        a = self.alip
+        lam, mh = a.omega, a.mass * a.height
+        ch, sh = math.cosh(lam * t_remaining), math.sinh(lam * t_remaining)
+        # Predicted state at the step switch.
+        xs_T = ch * x_sag + sh / (mh * lam) * L_sag
+        xl_T = ch * x_lat + sh / (mh * lam) * L_lat
+        Ls_T = mh * lam * sh * x_sag + ch * L_sag
+        Ll_T = mh * lam * sh * x_lat + ch * L_lat
         cmd = st.command
-        L_des = momentum_targets(
-            self.alip,
-            cmd.v_sag + st.speed_bias,
-            cmd.v_lat,
-            p.step_width + st.width_bias,
-            next_stance_is_left=(stance == RIGHT),
-        )
-        off, _, _ = plan_foot(self.alip, x_c, L_axes, t_remaining, L_des)
-        sag = float(np.clip(off[0], *p.max_step_sag))
+        lat_speed = a.periodic_lateral_speed * (p.step_width + st.width_bias)
+        Ls_des = mh * a.mean_speed_factor * (cmd.v_sag + st.speed_bias)
+        # Right stance now -> left stance next, whose end has the CoM moving right.
+        Ll_des = mh * ((-lat_speed if stance == RIGHT else lat_speed) + cmd.v_lat)
+        cT, sT = self._cosh_T, self._sinh_T
+        sag = xs_T - (Ls_des - cT * Ls_T) / (mh * lam * sT)
+        lat = xl_T - (Ll_des - cT * Ll_T) / (mh * lam * sT)
+        sag = min(max(sag, p.max_step_sag[0]), p.max_step_sag[1])
         lo, hi = p.max_step_lat
-        lat = float(np.clip(off[1], lo, hi) if stance == RIGHT else np.clip(off[1], -hi, -lo))
+        lat = min(max(lat, lo), hi) if stance == RIGHT else min(max(lat, -hi), -lo)
         sole = data.site_xpos[m.soles[stance]]
-        return sole[:2] + sag * e_s + lat * e_l
+        return np.array([sole[0] + sag * c - lat * sn, sole[1] + sag * sn + lat * c])
 
 
 def _mat_quat(xmat: np.ndarray) -> np.ndarray:

@@ -49,6 +49,8 @@ class TaskSpaceController:
         actuated_dofs: qvel indices of the actuated joints, in actuator order.
         torque_limit: |tau| limits per actuated joint (same order).
         base_dofs: qvel indices of the floating base (default 0..5).
+        backend: "numba" (compiled KKT assembly and solve, robot/wbc_kernel.py) or "numpy"
+            (the same in plain numpy: the reference and the benchmark's peer).
     """
 
     def __init__(
@@ -60,6 +62,7 @@ class TaskSpaceController:
         eps_qdd: float = 1e-6,
         eps_force: float = 1e-7,
         kd_contact: float = 30.0,
+        backend: str = "numba",
     ) -> None:
         self.model = model
         self.nv = model.nv
@@ -70,7 +73,20 @@ class TaskSpaceController:
         self.eps_force = eps_force
         self.kd_contact = kd_contact
         self.wrench_cost = eps_force * np.array([1.0, 1.0, 1.0, 1e4, 1e4, 1e4])
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend must be 'numba' or 'numpy', not {backend!r}")
+        self.backend = backend
         self.M = np.zeros((self.nv, self.nv))
+        # Preallocated buffers of the compiled path.
+        self._jc = np.zeros((12, self.nv))
+        self._cb = np.zeros(12)
+        self._jt = np.zeros((64, self.nv))
+        self._at = np.zeros(64)
+        self._wt = np.zeros(64)
+        self._sol = np.zeros(self.nv + 12)
+        self._no_dofs = np.zeros(0, dtype=np.int64)
+        self._base64 = self.base.astype(np.int64)
+        self._act64 = self.actuated.astype(np.int64)
         self.last_qdd = np.zeros(self.nv)
         self.last_force = np.zeros(0)
 
@@ -93,6 +109,10 @@ class TaskSpaceController:
         ``Jdot qd`` terms; ``passive_dofs`` are qvel indices whose torque is fixed to
         ``passive_torque`` (zero by default: the ALIP's passive ankles).
         """
+        if self.backend == "numba":
+            return self._solve_compiled(
+                data, contact_jacs, contact_bias, tasks, passive_dofs, passive_torque
+            )
         nv = self.nv
         M = self.mass_matrix(data)
         h = data.qfrc_bias - data.qfrc_passive
@@ -144,3 +164,41 @@ class TaskSpaceController:
         tau_full = M @ qdd + h - Jc.T @ lam
         tau = tau_full[self.actuated]
         return np.clip(tau, -self.torque_limit, self.torque_limit)
+
+    def _solve_compiled(
+        self,
+        data: mujoco.MjData,
+        contact_jacs: list[np.ndarray],
+        contact_bias: list[np.ndarray],
+        tasks: list[Task],
+        passive_dofs: np.ndarray | None,
+        passive_torque: np.ndarray | None,
+    ) -> np.ndarray:
+        from robot.wbc_kernel import kkt_torques
+
+        M = self.mass_matrix(data)
+        h = data.qfrc_bias - data.qfrc_passive
+        nc = 6 * len(contact_jacs)
+        Jc = self._jc[:nc]
+        cb = self._cb[:nc]
+        for i, (J, b) in enumerate(zip(contact_jacs, contact_bias, strict=True)):
+            Jc[6 * i : 6 * i + 6] = J
+            cb[6 * i : 6 * i + 6] = b
+        nt = 0
+        for task in tasks:
+            k = task.accel.shape[0]
+            self._jt[nt : nt + k] = task.jac
+            self._at[nt : nt + k] = task.accel
+            self._wt[nt : nt + k] = task.weight
+            nt += k
+        passive = self._no_dofs if passive_dofs is None else np.asarray(passive_dofs, np.int64)
+        tau_p = np.zeros(len(passive)) if passive_torque is None else passive_torque
+        sol = self._sol
+        tau = kkt_torques(
+            M, h, data.qvel, Jc, cb, self._jt[:nt], self._at[:nt], self._wt[:nt],
+            self._base64, passive, tau_p, self.wrench_cost, self.eps_qdd, self.kd_contact,
+            self._act64, self.torque_limit, sol,
+        )  # fmt: skip
+        self.last_qdd = sol[: self.nv].copy()
+        self.last_force = sol[self.nv : self.nv + nc].copy()
+        return tau

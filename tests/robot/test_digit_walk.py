@@ -71,3 +71,89 @@ def test_pedestrian_capsule_pushes_the_robot() -> None:
     sim.set_pedestrians(np.zeros((0, 2)), np.zeros((0, 2)))
     sim.advance(0.002)
     assert sim.pedestrian_contacts() == []
+
+
+def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
+    from robot.limits import DEFAULT_LIMITS
+    from robot.trials import random_commands, run_trial
+
+    n = int(round(seconds / 0.4))
+    return run_trial(random_commands(np.random.default_rng(seed), n, DEFAULT_LIMITS), seed=seed)
+
+
+def test_random_commands_inside_the_envelope_short() -> None:
+    r = _random_run(11, 8.0)
+    assert not r.fell, r.fall_reason
+    assert r.duration == pytest.approx(8.0)
+    assert r.speed_error <= 0.1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(10))
+def test_random_commands_inside_the_envelope_60s(seed: int) -> None:
+    r = _random_run(seed, 60.0)
+    assert not r.fell, r.fall_reason
+    assert r.speed_error <= 0.1
+
+
+def test_turns_180_degrees_while_walking() -> None:
+    from robot.trials import ramp_commands, run_trial
+
+    dth = 0.25
+    r = run_trial(ramp_commands(0.4, dth, 0.0, 14), seed=2)
+    assert not r.fell, r.fall_reason
+    assert r.total_turn >= math.pi
+    assert r.total_turn == pytest.approx(14 * dth, abs=0.1)
+    assert r.heading_error < 0.05
+    # It walked while turning: the CoM went round a curve, not on the spot.
+    com = np.asarray(r.com_xy)
+    assert np.linalg.norm(com[-1] - com[0]) > 0.8
+
+
+def test_lateral_push_is_recovered() -> None:
+    """A 100 N push for 0.1 s (10 N s) sideways at the pelvis while walking at 0.5 m/s."""
+    from robot.trials import ramp_commands, run_trial
+
+    h = float(np.random.default_rng(0).uniform(-math.pi, math.pi))  # run_trial's heading
+    for side in (1.0, -1.0):
+        force = (-side * 100.0 * math.sin(h), side * 100.0 * math.cos(h), 0.0)
+        r = run_trial(ramp_commands(0.5, 0.0, 0.0, 15), seed=0, push=(3.0, force, 0.1))
+        assert not r.fell, (side, r.fall_reason)
+        assert r.step_speed[-1] == pytest.approx(0.5, abs=0.1)
+        assert abs(r.yaw[-1] - h) < 0.1
+
+
+def test_numba_and_numpy_controllers_agree() -> None:
+    qpos = []
+    for backend in ("numpy", "numba"):
+        sim = DigitSim(seed=0, n_pedestrian_slots=1, backend=backend)
+        sim.set_command(0.4, 0.1, 0.05)
+        sim.advance(sim.start_delay + 0.8)
+        qpos.append(sim.qpos)
+    np.testing.assert_allclose(qpos[0], qpos[1], atol=1e-8)
+
+
+def test_external_mjcf_through_joint_name_mapping(tmp_path) -> None:  # noqa: ANN001
+    from robot.robot_map import LEG_JOINTS, SIDES, JointNames
+    from robot.sim import default_model_path
+
+    text = default_model_path().read_text()
+    mapping = {}
+    for side in SIDES:
+        for j in LEG_JOINTS:
+            role = f"{side}_{j}"
+            new = f"{j}_joint_{side[0]}"
+            text = text.replace(f'name="{role}"', f'name="{new}"')
+            text = text.replace(f'joint="{role}"', f'joint="{new}"')
+            mapping[role] = new
+    text = text.replace('name="pelvis"', 'name="base"')
+    path = tmp_path / "other_digit.xml"
+    path.write_text(text)
+    names = JointNames(joints=mapping, pelvis_body="base")
+    sim = DigitSim(model_path=path, names=names, n_pedestrian_slots=1)
+    sim.set_command(0.3, 0.0)
+    sim.advance(sim.start_delay + 2.0)
+    assert not sim.fell, sim.fall_reason
+    assert len(sim.footsteps) >= 4
+    with pytest.raises(ValueError, match="model has no body named .pelvis."):
+        DigitSim(model_path=path, n_pedestrian_slots=1)

@@ -1,0 +1,194 @@
+"""Measure Digit's safe locomotion envelope in MuJoCo (the paper's "empirical knowledge").
+
+Each trial starts from steady walking (2 s at 0.3 m/s, after the weight shift), then applies a
+grid command (mean sagittal speed, heading change per step, lateral speed) for ``duration``
+seconds either ``held`` (speed ramped 0.2 m/s per step, as a step planner does) or ``stepped``
+(applied at once). Odd seeds mirror the turn and the lateral speed (the robot is symmetric);
+every seed also changes the initial heading and root-velocity perturbation. A cell is safe if
+no trial in it fell. The safe limits are the largest box [v_min, v_max] x [0, dth_max] x
+[0, v_lat_max] of safe cells (all cells inside it safe), shrunk by ``margin`` (x0.9).
+
+Example:
+    >>> from robot.envelope import EnvelopeGrid, measure
+    >>> grid = EnvelopeGrid(speeds=(0.3,), turns=(0.0,), laterals=(0.0,), modes=("held",),
+    ...                     seeds=(0,), duration=0.8)
+    >>> rows, trials = measure(grid)
+    >>> rows[0]["fall_fraction"]
+    0.0
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from robot.limits import PUBLISHED, LocomotionLimits
+from robot.trials import STEP, run_trial
+
+BASELINE_SPEED = 0.3  # m/s, steady walking before the test command
+BASELINE_STEPS = 5  # 2 s
+
+
+@dataclass(frozen=True)
+class EnvelopeGrid:
+    """Commands tested and how (SI units)."""
+
+    speeds: tuple[float, ...] = (-0.6, -0.4, -0.2, 0.0, 0.3, 0.6, 0.9, 1.2, 1.5)
+    turns: tuple[float, ...] = (0.0, 0.15, 0.3, 0.45)
+    laterals: tuple[float, ...] = (0.0, 0.3, 0.6)
+    modes: tuple[str, ...] = ("held", "stepped")
+    seeds: tuple[int, ...] = (0, 1)
+    duration: float = 10.0
+    margin: float = 0.9
+
+    def cells(self) -> list[tuple[float, float, float, str, int]]:
+        return list(
+            itertools.product(self.speeds, self.turns, self.laterals, self.modes, self.seeds)
+        )
+
+
+QUICK_GRID = EnvelopeGrid(
+    speeds=(0.3, 2.5), turns=(0.0, 1.0), laterals=(0.0,), modes=("held",), seeds=(0,),
+    duration=4.0,
+)  # fmt: skip
+
+
+def trial_commands(v: float, dth: float, v_lat: float, mode: str, duration: float) -> np.ndarray:
+    """Baseline steady walking then the test command, one row per 0.4 s step."""
+    rows = [(BASELINE_SPEED, 0.0, 0.0)] * BASELINE_STEPS
+    n = int(round(duration / STEP))
+    vc = BASELINE_SPEED
+    for _ in range(n):
+        vc = v if mode == "stepped" else vc + float(np.clip(v - vc, -0.2, 0.2))
+        rows.append((vc, dth, v_lat))
+    return np.array(rows)
+
+
+def _run_cell(args: tuple[float, float, float, str, int, float]) -> dict:
+    v, dth, vl, mode, seed, duration = args
+    sign = -1.0 if seed % 2 else 1.0
+    result = run_trial(trial_commands(v, sign * dth, sign * vl, mode, duration), seed=seed)
+    baseline = BASELINE_STEPS * STEP
+    return {
+        "v_sag": v,
+        "dth": dth,
+        "v_lat": vl,
+        "mode": mode,
+        "seed": seed,
+        "fell": result.fell,
+        "fall_time": None if result.fall_time is None else result.fall_time - baseline,
+        "fall_reason": result.fall_reason,
+        "speed_error": result.speed_error,
+        "real_time_factor": result.real_time_factor,
+    }
+
+
+def measure(
+    grid: EnvelopeGrid = EnvelopeGrid(),
+    workers: int = 1,
+    progress: Callable[[dict], None] | None = None,
+) -> tuple[list[dict], list[dict]]:
+    """Run every (cell, mode, seed) trial; return per-cell rows and per-trial records."""
+    jobs = [(*c, grid.duration) for c in grid.cells()]
+    trials: list[dict] = []
+    if workers <= 1:
+        for job in jobs:
+            trials.append(_run_cell(job))
+            if progress:
+                progress(trials[-1])
+    else:
+        with get_context("spawn").Pool(workers) as pool:
+            for rec in pool.imap(_run_cell, jobs):
+                trials.append(rec)
+                if progress:
+                    progress(rec)
+    rows = []
+    for v, d, vl, mode in itertools.product(grid.speeds, grid.turns, grid.laterals, grid.modes):
+        cell = [
+            t for t in trials if (t["v_sag"], t["dth"], t["v_lat"], t["mode"]) == (v, d, vl, mode)
+        ]
+        falls = sum(t["fell"] for t in cell)
+        rows.append(
+            {
+                "v_sag": v,
+                "dth": d,
+                "v_lat": vl,
+                "mode": mode,
+                "trials": len(cell),
+                "falls": falls,
+                "fall_fraction": falls / len(cell),
+                "speed_error": float(np.mean([t["speed_error"] for t in cell if not t["fell"]]))
+                if falls < len(cell)
+                else None,
+            }
+        )
+    return rows, trials
+
+
+def safe_limits(
+    rows: list[dict], grid: EnvelopeGrid, base: LocomotionLimits = PUBLISHED
+) -> LocomotionLimits | None:
+    """Largest box of safe cells (containing standing still), shrunk by ``grid.margin``."""
+    safe: dict[tuple[float, float, float], bool] = {}
+    for r in rows:
+        key = (r["v_sag"], r["dth"], r["v_lat"])
+        safe[key] = safe.get(key, True) and r["falls"] == 0
+    speeds = sorted(grid.speeds)
+    lows = [v for v in speeds if v <= 0.0] or speeds[:1]
+    highs = [v for v in speeds if v >= 0.0] or speeds[-1:]
+    turns, lats = sorted(grid.turns), sorted(grid.laterals)
+    best, best_score = None, -1.0
+    for lo, hi, dmax, lmax in itertools.product(lows, highs, turns, lats):
+        box = [
+            (v, d, vl)
+            for v in speeds
+            if lo <= v <= hi
+            for d in turns
+            if d <= dmax
+            for vl in lats
+            if vl <= lmax
+        ]
+        if not all(safe.get(k, False) for k in box):
+            continue
+        score = (hi - lo + 0.1) * (dmax + 0.05) * (lmax + 0.1)
+        if score > best_score:
+            best, best_score = (lo, hi, dmax, lmax), score
+    if best is None:
+        return None
+    lo, hi, dmax, lmax = best
+    k = grid.margin
+    return replace(
+        base,
+        v_sag_min=round(k * lo, 3),
+        v_sag_max=round(k * hi, 3),
+        dth_max=round(k * dmax, 4),
+        v_lat_max=round(k * lmax, 3),
+        source=f"measured: crowdsim envelope, robot/model/digit.xml (safe box x {k:g})",
+    )
+
+
+_MEASURED_RE = re.compile(
+    r"^MEASURED: LocomotionLimits \| None = (?:None|LocomotionLimits\((?:.|\n)*?^\))$",
+    re.MULTILINE,
+)
+
+
+def write_limits(limits: LocomotionLimits, path: Path | None = None) -> Path:
+    """Replace the ``MEASURED = ...`` statement of robot/limits.py (nothing else changes)."""
+    path = path or Path(__file__).with_name("limits.py")
+    text = path.read_text()
+    if len(_MEASURED_RE.findall(text)) != 1:
+        raise ValueError(f"{path}: no single 'MEASURED: LocomotionLimits | None = ...' statement")
+    changed = {
+        k: v for k, v in asdict(limits).items() if v != getattr(PUBLISHED, k) or k == "source"
+    }
+    body = "".join(f"    {k}={v!r},\n" for k, v in changed.items())
+    stmt = f"MEASURED: LocomotionLimits | None = LocomotionLimits(\n{body})"
+    path.write_text(_MEASURED_RE.sub(lambda _m: stmt, text))
+    return path
