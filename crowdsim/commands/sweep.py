@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     def on_start(total: int, done: int) -> None:
         nonlocal bar
         if done:
-            console.print(f"resuming {out}: {done} of {total} episodes already finished")
+            print(f"resuming {out}: {done} of {total} episodes already finished", file=sys.stderr)
         bar = tqdm(
             total=total, initial=done, unit="episode", desc="sweep", disable=args.quiet,
             file=sys.stderr, dynamic_ncols=True,
@@ -150,9 +150,8 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
-        console.print(
-            f"interrupted; finished episodes are in {out}; rerun the same command to resume"
-        )
+        msg = f"interrupted; finished episodes are in {out}; rerun the same command to resume"
+        print(msg, file=sys.stderr)
         raise
     if bar is not None:
         bar.close()
@@ -168,6 +167,9 @@ def run(args: argparse.Namespace) -> int:
         table.add_row(g.label, str(g.episodes), str(g.failed), "; ".join(cells) or "-")
     console.print(table)
     if result.failed:
-        console.print(f"{result.failed} episodes failed; their errors are in {result.summary}")
+        print(
+            f"{result.failed} episodes failed; their errors are in {result.summary}",
+            file=sys.stderr,
+        )
     print(f"wrote {result.table} and {result.summary}", file=sys.stderr)
     return 1 if result.failed else 0

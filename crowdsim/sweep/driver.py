@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crowdsim.sweep.execute import EpisodeFn, make_executor
+from crowdsim.sweep.execute import EpisodeFn, make_executor, task_meta
 from crowdsim.sweep.store import ResultStore, columns_of
 from crowdsim.sweep.summary import write_summary
 from crowdsim.sweep.tasks import Task
@@ -82,6 +82,8 @@ def run_sweep(
     with ResultStore(out) as store:
         if manifest is not None:
             _write_json(out / MANIFEST, manifest)
+        for task in tasks:
+            store.relabel(task.task_id, task_meta(task))
         done = store.finished_ids(include_failed=not retry_failed)
         todo = [t for t in tasks if t.task_id not in done]
         if on_start is not None:

@@ -54,7 +54,7 @@ def task_meta(task: Task) -> dict[str, Any]:
         "scenario_file": task.scenario_file,
         "seed": task.seed,
         "backend": task.backend,
-        "overrides": "; ".join(task.overrides),
+        "overrides": "; ".join(task.overrides) or None,
         "status": "ok",
         "error": None,
         "episode_wall_s": None,
@@ -97,9 +97,12 @@ def run_task(task: Task, episode_fn: EpisodeFn | None = None) -> dict[str, Any]:
     row = task_meta(task)
     row["episode_wall_s"] = time.perf_counter() - t0
     for key, value in flat.items():
-        if key in row:  # a metric named like a meta column must not overwrite it
+        value = value.item() if hasattr(value, "item") else value
+        if key in row:  # a metric named like a meta column (the runner's "seed") never
+            if row[key] == value:  # overwrites it: equal, it adds nothing; else it is kept
+                continue  # under another name
             key = f"metric.{key}"
-        row[key] = value.item() if hasattr(value, "item") else value
+        row[key] = value
     return row
 
 

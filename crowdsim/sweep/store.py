@@ -45,12 +45,22 @@ META_COLUMNS = (
     "error",
     "episode_wall_s",
 )
+LABEL_COLUMNS = frozenset({"scenario", "scenario_file", "overrides"})
 OVERRIDE_PREFIX = "set."  # one column per --set key, holding the value text
 STRING_COLUMNS = frozenset(
     {"task_id", "scenario", "scenario_file", "backend", "overrides", "status", "error"}
 )
 
+# Metrics that measure the machine, not the episode: they differ between two runs of the same
+# task (compare rows without them; the summary still reports them).
+TIMING_METRICS = ("wall_time", "real_time_factor", "planner_ms", "mpc_ms", "episode_wall_s")
+
 Format = Literal["parquet", "csv"]
+
+
+def is_timing(column: str) -> bool:
+    """True for a wall-clock column (``episode_wall_s``, ``digit_0.mpc_ms``, ...)."""
+    return column.rsplit(".", 1)[-1] in TIMING_METRICS
 
 
 def have_pyarrow() -> bool:
@@ -200,6 +210,21 @@ class ResultStore:
         os.fsync(self._journal.fileno())
         self._rows[str(row["task_id"])] = row
         self._dirty = True
+
+    def relabel(self, task_id: str, meta: Mapping[str, Any]) -> None:
+        """Give a stored row the labels of the task that now names it (scenario, overrides,
+        ``set.*`` columns): two spellings of one episode share its id, and the summary groups
+        by the current sweep's words. Results and status are kept."""
+        row = self._rows.get(task_id)
+        if row is None:
+            return
+        new = {k: v for k, v in row.items() if not k.startswith(OVERRIDE_PREFIX)}
+        new.update(
+            {k: v for k, v in meta.items() if k in LABEL_COLUMNS or k.startswith(OVERRIDE_PREFIX)}
+        )
+        if new != row:
+            self._rows[task_id] = new
+            self._dirty = True
 
     def flush(self, order: Sequence[str] | None = None) -> Path:
         """Rewrite the table from all rows (atomically), then empty the journal.

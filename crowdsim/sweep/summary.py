@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crowdsim.sweep.store import columns_of, metric_columns
+from crowdsim.sweep.store import OVERRIDE_PREFIX, columns_of, metric_columns
 
 CONFIDENCE = 0.95
 # metrics shown in the overview table when present (suffix match on the metric column)
@@ -61,14 +61,15 @@ class GroupSummary:
     episodes: int = 0
     failed: int = 0
     stats: list[MetricStat] = field(default_factory=list)
+    varying: str | None = None  # only the overrides that differ between groups (set by summarize)
 
     @property
     def label(self) -> str:
+        """``scenario | the overrides that set this group apart`` (all of them if unknown)."""
         parts = [self.scenario]
-        if self.overrides:
-            parts.append(self.overrides)
-        if self.backend:
-            parts.append(f"backend={self.backend}")
+        shown = self.overrides if self.varying is None else self.varying
+        if shown:
+            parts.append(shown)
         return " | ".join(parts)
 
     def stat(self, suffix: str) -> list[MetricStat]:
@@ -108,6 +109,31 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[GroupSummary]:
             mean, low, high = mean_ci(values)
             g.stats.append(MetricStat(col, len(values), mean, low, high))
         out.append(g)
+    varying = _varying_columns(rows)
+    for g, members in zip(out, groups.values(), strict=True):
+        first = members[0]
+        g.varying = "; ".join(
+            f"{c.removeprefix(OVERRIDE_PREFIX)}={first.get(c)}"
+            for c in varying
+            if first.get(c) is not None
+        )
+    return out
+
+
+def _varying_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The override columns (and ``backend``) whose value is not the same in every row."""
+    cols = [c for c in columns_of(rows) if c.startswith(OVERRIDE_PREFIX) or c == "backend"]
+    return [c for c in cols if len({str(r.get(c)) for r in rows}) > 1]
+
+
+def fixed_settings(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """``key=value`` of the overrides (and backend) every row shares."""
+    cols = [c for c in columns_of(rows) if c.startswith(OVERRIDE_PREFIX) or c == "backend"]
+    out = []
+    for c in cols:
+        values = {str(r.get(c)) for r in rows}
+        if len(values) == 1 and rows[0].get(c) is not None:
+            out.append(f"{c.removeprefix(OVERRIDE_PREFIX)}={rows[0].get(c)}")
     return out
 
 
@@ -143,6 +169,9 @@ def render_summary(
         "shown as `mean [low, high]`; failed episodes are not in the means.",
         "",
     ]
+    fixed = fixed_settings(rows) if rows else []
+    if fixed:
+        lines += ["Every episode: " + "; ".join(f"`{f}`" for f in fixed) + ".", ""]
     lines += [f"- {n}" for n in notes]
     if notes:
         lines.append("")

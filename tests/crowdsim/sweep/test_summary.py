@@ -23,13 +23,15 @@ def _rows() -> list[dict]:
     rows = []
     for seed in range(4):
         rows.append({"task_id": f"a{seed}", "scenario": "cross", "overrides": "k=1",
-                     "backend": "lip", "seed": seed, "status": "ok",
+                     "backend": "lip", "seed": seed, "status": "ok", "set.k": "1", "set.d": "4",
                      "digit_0.success": seed % 2 == 0, "digit_0.min_distance": 0.5 + seed,
                      "digit_0.time_to_goal": None if seed == 0 else 5.0})  # fmt: skip
     rows.append({"task_id": "a9", "scenario": "cross", "overrides": "k=1", "backend": "lip",
-                 "seed": 9, "status": "failed", "error": "ValueError: boom | bad"})  # fmt: skip
+                 "seed": 9, "status": "failed", "error": "ValueError: boom | bad", "set.k": "1",
+                 "set.d": "4"})  # fmt: skip
     rows.append({"task_id": "b0", "scenario": "corr", "overrides": "", "backend": "lip",
-                 "seed": 0, "status": "ok", "digit_0.success": True})  # fmt: skip
+                 "seed": 0, "status": "ok", "digit_0.success": True, "set.k": "2",
+                 "set.d": "4"})  # fmt: skip
     return rows
 
 
@@ -48,6 +50,8 @@ def test_render_lists_failures_with_errors() -> None:
     assert text.startswith("# T")
     assert "6 episodes, 5 ok, 1 failed, 2 groups." in text
     assert "ValueError: boom \\| bad" in text  # the table cell is escaped, not dropped
-    assert "| cross \\| k=1 \\| backend=lip | 5 | 1 |" in text
+    assert "| cross \\| k=1 | 5 | 1 |" in text  # only what varies labels a group
+    assert "| corr \\| k=2 | 1 | 0 |" in text
+    assert "Every episode: `backend=lip`; `d=4`." in text
     lo, hi = mean_ci([0.5, 1.5, 2.5, 3.5])[1:]
     assert f"[{lo:.4g}, {hi:.4g}]" in text
