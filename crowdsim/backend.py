@@ -11,13 +11,14 @@ The environment drives every robot through a :class:`RobotBackend`:
 4. ``end_step()`` returns the step's info (commands, footsteps, solver statistics, fell).
 
 Backends register by name (:func:`register_backend`); :func:`make_backend` builds one by
-name or by ``"package.module:Factory"``. This module provides ``lip``: the robot walks the
-path with the discrete linear inverted pendulum (LIP) step map under
-:data:`robot.limits.DEFAULT_LIMITS`.
+name or by ``"package.module:Factory"``. This module provides ``lip_direct``: the robot walks
+the path with the discrete linear inverted pendulum (LIP) step map under
+:data:`robot.limits.DEFAULT_LIMITS`, no MPC. It is also ``lip`` unless the plugin module
+``crowdsim.robot_backends`` (MPC + LIP step map, MuJoCo) registers its own ``lip``.
 
 Example:
     >>> import numpy as np
-    >>> backend = make_backend("lip")
+    >>> backend = make_backend("lip_direct")
     >>> state = backend.reset(np.zeros(2), 0.0, np.random.default_rng(0))
     >>> path = np.stack([np.arange(1, 9) * 0.4, np.zeros(8)], axis=1)  # 1 m/s straight ahead
     >>> backend.begin_step(path, np.array([5.0, 0.0]), np.zeros((0, 4)))
@@ -90,8 +91,23 @@ class RobotBackend(Protocol):
 
 
 _REGISTRY: dict[str, Callable[..., RobotBackend]] = {}
-# Backends living in other modules, imported on first use (module, factory name).
-BACKEND_MODULES: dict[str, tuple[str, str]] = {}
+# Modules that register further backends (``register_backend`` at import). They are imported
+# before the first lookup, so a name means the same backend whatever was imported before.
+PLUGIN_MODULES: tuple[str, ...] = ("crowdsim.robot_backends",)
+_plugins_loaded = False
+
+
+def _load_plugins() -> None:
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    for module in PLUGIN_MODULES:
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:  # that module is optional; its own imports are not
+            if exc.name != module:
+                raise
 
 
 def register_backend(name: str, factory: Callable[..., RobotBackend] | None = None):  # noqa: ANN201
@@ -105,14 +121,13 @@ def register_backend(name: str, factory: Callable[..., RobotBackend] | None = No
 
 
 def backend_names() -> tuple[str, ...]:
-    return tuple(sorted(set(_REGISTRY) | set(BACKEND_MODULES)))
+    _load_plugins()
+    return tuple(sorted(_REGISTRY))
 
 
 def make_backend(name: str, **kwargs: Any) -> RobotBackend:
     """A backend by registered name or ``"package.module:Factory"``."""
-    if name not in _REGISTRY and name in BACKEND_MODULES:
-        module, attr = BACKEND_MODULES[name]
-        _REGISTRY[name] = getattr(importlib.import_module(module), attr)
+    _load_plugins()
     if name in _REGISTRY:
         factory = _REGISTRY[name]
     elif ":" in name:
@@ -132,7 +147,7 @@ def make_backend(name: str, **kwargs: Any) -> RobotBackend:
         raise UserError(f"robot backend {name!r}: bad parameters ({exc})") from None
 
 
-@register_backend("lip")
+@register_backend("lip_direct")
 class LipBackend:
     """Digit as a linear inverted pendulum stepping every T = limits.step_time.
 
@@ -242,3 +257,12 @@ class LipBackend:
         info = dict(self._info)
         self._info = {}
         return info
+
+    def state(self) -> RobotState:
+        """The current pose (as last returned by reset/advance)."""
+        return self._state
+
+
+# "lip" is this MPC-free tracker unless a plugin (crowdsim.robot_backends: planner path ->
+# MPC -> LIP step map) registers its own "lip"; "lip_direct" always names this one.
+register_backend("lip", LipBackend)

@@ -2,19 +2,20 @@
 
 The robot starts where and when that pedestrian started, gets its final position as goal,
 and the pedestrian's recorded track is kept as ground truth for ADE/FDE. The pedestrian is
-chosen by id or automatically: the longest track (by distance walked, so people standing
-around for minutes are not picked) among those passing through the densest part of the scene
-(within 1.5 m of the centre of the 1 m cell with the most pedestrian-frames) and never closer
-than ``min_gap`` (0.6 m: robot disc 0.3 m + pedestrian 0.25 m + margin) to anyone else, so
-the robot does not start in contact with a walking companion; ties broken by the smaller id,
-so the choice is deterministic. If no track keeps that gap, the gap condition is dropped.
+chosen by id or automatically: the longest track (start-to-end distance, so people lingering
+for minutes are not picked) among those passing through the densest part of the scene
+(within 1.5 m of the centre of the 1 m cell with the most pedestrian-frames) that has company
+(on average at least one other pedestrian within 4 m) and is never closer than ``min_gap``
+(0.6 m: robot disc 0.3 m + pedestrian 0.25 m + margin) to anyone else, so the robot neither
+walks alone nor starts in contact with a walking companion; ties go to the smaller id, so the
+choice is deterministic. A preference no track satisfies is dropped.
 
 Example:
     >>> import numpy as np
     >>> from crowdsim.data.reader import Tracks
     >>> pos = np.full((4, 2, 2), np.nan)
     >>> pos[:, 0] = [[0, 0], [0.4, 0], [0.8, 0], [1.2, 0]]  # id 5: 4 frames
-    >>> pos[1:3, 1] = [[0, 1], [0, 1.4]]  # id 9: 2 frames
+    >>> pos[1:3, 1] = [[0, 9], [0, 9.4]]  # id 9: 2 frames, elsewhere
     >>> sub = substitute(Tracks("toy", np.arange(4) * 10, np.array([5, 9]), pos), "auto")
     >>> sub.ped_id, sub.start_frame, sub.goal.tolist(), sub.remaining.ids.tolist()
     (5, 0, [1.2, 0.0], [9])
@@ -62,9 +63,11 @@ def densest_cell(tracks: Tracks, cell: float = DENSITY_CELL) -> np.ndarray:
     return lo + (best + 0.5) * cell
 
 
-def min_gaps(tracks: Tracks) -> np.ndarray:
-    """(P,) smallest distance of each pedestrian to any other over the recording."""
+def company(tracks: Tracks, radius: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per pedestrian: (smallest distance to anyone else, mean number of others within
+    ``radius`` over its frames)."""
     gaps = np.full(tracks.ids.size, np.inf)
+    near = np.zeros(tracks.ids.size)
     pos = tracks.positions
     for k in range(tracks.n_frames):
         here = np.flatnonzero(tracks.present[k])
@@ -73,21 +76,27 @@ def min_gaps(tracks: Tracks) -> np.ndarray:
         d = np.linalg.norm(pos[k, here, None] - pos[k, None, here], axis=-1)
         np.fill_diagonal(d, np.inf)
         gaps[here] = np.minimum(gaps[here], d.min(axis=1))
-    return gaps
+        near[here] += (d < radius).sum(axis=1)
+    return gaps, near / np.maximum(tracks.present.sum(axis=0), 1)
 
 
 def choose_pedestrian(tracks: Tracks, cell: float = DENSITY_CELL, min_gap: float = 0.6) -> int:
-    """Longest walked track through the densest cell keeping ``min_gap`` (ties: smaller id)."""
+    """Longest (start-to-end) track through the densest cell, keeping ``min_gap`` to everyone
+    and with on average at least one other pedestrian within 4 m (ties: smaller id)."""
     centre = densest_cell(tracks, cell)
     present = tracks.present
     dist = np.linalg.norm(np.nan_to_num(tracks.positions, nan=1e9) - centre, axis=-1)
     through = (dist <= 1.5 * cell).any(axis=0)
-    step = np.linalg.norm(np.diff(tracks.positions, axis=0), axis=-1)
-    length = np.nansum(step, axis=0)  # gaps inside a track count as not walked
+    first = present.argmax(axis=0)
+    last = tracks.n_frames - 1 - present[::-1].argmax(axis=0)
+    cols = np.arange(tracks.ids.size)
+    length = np.linalg.norm(tracks.positions[last, cols] - tracks.positions[first, cols], axis=1)
     score = np.where(through & (present.sum(axis=0) >= 2), length, -1.0)
-    spaced = min_gaps(tracks) >= min_gap
-    if (spaced & (score >= 0)).any():
-        score = np.where(spaced, score, -1.0)
+    gaps, crowd = company(tracks)
+    # the preferences, strongest first; each is dropped if no track satisfies it
+    for wanted in (crowd >= 1.0, gaps >= min_gap):
+        if (wanted & (score >= 0)).any():
+            score = np.where(wanted, score, -1.0)
     best = np.flatnonzero(score == score.max())
     return int(tracks.ids[best].min())
 

@@ -41,6 +41,7 @@ ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
 _PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everything
 
 _FIELDS = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+_SET_FIELDS = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
 
 
 @dataclass(frozen=True)
@@ -250,9 +251,12 @@ class World:
     @property
     def surroundings(self) -> Surroundings:
         """What the models see besides pedestrians: walls and (visible) robots."""
+        return self._surroundings_at(self.robot_state)
+
+    def _surroundings_at(self, robots: np.ndarray) -> Surroundings:
         if self.config.robots_visible and self.n_robots:
             agents = np.concatenate(
-                [self.robot_state, np.full((self.n_robots, 1), self.config.robot_radius)], 1
+                [robots, np.full((self.n_robots, 1), self.config.robot_radius)], 1
             )
         else:
             agents = np.zeros((0, 5))
@@ -298,7 +302,11 @@ class World:
         dt = self.clock.dt
         crowd = self.crowd
         robot_next = np.asarray(robot_next, float).reshape(self.n_robots, 4)
-        drive = self.model.drive(crowd, self.surroundings, self.clock)
+        # A reactive pedestrian's command takes effect one substep from now (see below), when
+        # every body will be where its current velocity takes it: the model plans from there.
+        view = crowd.copy()
+        view.position[crowd.active] += dt * crowd.velocity[crowd.active]
+        drive = self.model.drive(view, self._surroundings_at(robot_next), self.clock)
         velocity = drive.velocity
         kinematic = drive.kinematic.copy()
         active = drive.active.copy()
@@ -315,16 +323,30 @@ class World:
         if self._order_dirty:
             self._refresh_order()
 
-        values = np.zeros((self._n_rows, 4))
+        # Pymunk integrates positions with the velocities at the start of a step and then
+        # solves contacts on the velocities. Reactive pedestrians therefore get their command as
+        # a force that reaches it in one substep, and keep the contact-corrected velocity they
+        # left the last substep with: overwriting it would erase the contact response and let
+        # dense crowds press through each other and through walls. Kinematic bodies (replayed
+        # pedestrians, robot proxies) get their velocity directly.
+        idx = self._rows_ped_index
+        dyn_all = active & ~kinematic
         ped_pos = np.where(active[:, None], crowd.position, self._park)
-        ped_vel = np.where(active[:, None], velocity, 0.0)
-        values[self._rows_ped, :2] = ped_pos[self._rows_ped_index]
-        values[self._rows_ped, 2:] = ped_vel[self._rows_ped_index]
+        ped_vel = np.where(
+            active[:, None], np.where(dyn_all[:, None], crowd.velocity, velocity), 0.0
+        )
+        force = np.where(
+            dyn_all[:, None], crowd.mass[:, None] * (velocity - crowd.velocity) / dt, 0.0
+        )
+        values = np.zeros((self._n_rows, 6))
+        values[self._rows_ped, :2] = ped_pos[idx]
+        values[self._rows_ped, 2:4] = ped_vel[idx]
+        values[self._rows_ped, 4:] = force[idx]
         rob_vel = (robot_next[:, :2] - self.robot_state[:, :2]) / dt
         values[self._rows_robot, :2] = self.robot_state[self._rows_robot_index, :2]
-        values[self._rows_robot, 2:] = rob_vel[self._rows_robot_index]
+        values[self._rows_robot, 2:4] = rob_vel[self._rows_robot_index]
         self._set.set_float_buf(values.ravel())
-        pb.set_space_bodies(self.space, _FIELDS, self._set)
+        pb.set_space_bodies(self.space, _SET_FIELDS, self._set)
         self.space.step(dt)
 
         self._get.clear()
@@ -332,8 +354,7 @@ class World:
         out = np.frombuffer(self._get.float_buf(), dtype=np.float64).reshape(-1, 4)
         new_pos = out[self._rows_ped, :2]
         new_vel = out[self._rows_ped, 2:]
-        idx = self._rows_ped_index
-        dyn = active[idx] & ~kinematic[idx]
+        dyn = dyn_all[idx]
         crowd.position[idx[dyn]] = new_pos[dyn]
         crowd.velocity[idx[dyn]] = new_vel[dyn]
         kin = active & kinematic

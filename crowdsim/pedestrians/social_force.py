@@ -11,6 +11,8 @@ Acceleration of pedestrian a (unit mass, as in the paper):
 * f_aB = (U0 / R) exp(-d / R) n, d and n the distance and unit normal from the closest point
   of wall segment B.
 * The speed is capped at v_max = vmax_factor * v0_a (Helbing & Molnar use 1.3).
+* A small Gaussian fluctuation force (HM95's "fluctuations" term, seeded) breaks exact
+  symmetries such as perfectly head-on pairs.
 
 Neighbours are found on a uniform grid with cell = cutoff; robots are sources of repulsion
 like pedestrians (they are visible by default). The returned velocity v_a + dt dv_a/dt is
@@ -23,7 +25,8 @@ Example:
     >>> import numpy as np
     >>> from crowdsim.pedestrians.base import Clock, CrowdState, Surroundings
     >>> crowd = CrowdState.create(np.array([[0.0, 0.0]]), np.array([[5.0, 0.0]]))
-    >>> v = SocialForce().drive(crowd, Surroundings.empty(), Clock(0, 0.05, 8)).velocity
+    >>> model = SocialForce({"fluctuation": 0.0})
+    >>> v = model.drive(crowd, Surroundings.empty(), Clock(0, 0.05, 8)).velocity
     >>> v.round(3).tolist()  # accelerating toward the goal at v0 / tau
     [[0.134, 0.0]]
 """
@@ -63,6 +66,9 @@ class SocialForceParams:
     vmax_factor: float = 1.3  # v_max = factor * preferred speed
     cutoff: float = 2.0  # m, farther pedestrians are ignored (V0/sigma e^(-b/sigma) < 0.01 m/s^2)
     wall_cutoff: float = 2.0  # m, walls farther than this exert no force (project choice)
+    fluctuation: float = 0.1  # m/s^2, std of the random force (HM95's fluctuation term; it
+    # breaks the exact symmetries, e.g. perfectly head-on pairs, that a deterministic model
+    # cannot resolve)
 
     @classmethod
     def from_dict(cls, values: dict | None) -> SocialForceParams:
@@ -77,7 +83,8 @@ class SocialForceParams:
         params = cls(**{k: float(v) for k, v in values.items()})
         for f in fields(params):
             value = getattr(params, f.name)
-            if not math.isfinite(value) or (value <= 0 and f.name != "c_behind"):
+            may_be_zero = f.name in ("c_behind", "fluctuation")
+            if not math.isfinite(value) or value < 0 or (value == 0 and not may_be_zero):
                 raise UserError(f"social-force parameter {f.name} must be a positive number")
         return params
 
@@ -173,6 +180,10 @@ class SocialForce(PedestrianModel):
         self.params = (
             params if isinstance(params, SocialForceParams) else SocialForceParams.from_dict(params)
         )
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
+        self._rng = rng
 
     def velocities(self, crowd: CrowdState, surroundings: Surroundings, dt: float) -> np.ndarray:
         """(n, 2) velocity after one explicit step of dt (zero for inactive pedestrians)."""
@@ -184,6 +195,8 @@ class SocialForce(PedestrianModel):
             p.step_time, p.u0, p.r_wall, math.cos(math.radians(p.phi_deg)), p.c_behind, p.cutoff,
             p.wall_cutoff,
         )  # fmt: skip
+        if p.fluctuation > 0:
+            acc += p.fluctuation * self._rng.standard_normal(acc.shape)
         v = crowd.velocity + dt * acc
         speed = np.linalg.norm(v, axis=1)
         vmax = p.vmax_factor * crowd.speed

@@ -1,0 +1,48 @@
+"""Mixed: replay until a robot comes near, then reactive (and optionally back)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crowdsim.data.reader import Tracks
+from crowdsim.pedestrians import MixedModel, ReplayModel, SocialForce
+from crowdsim.world import World
+
+
+def straight(n_rows: int = 30) -> Tracks:
+    pos = np.stack([np.arange(n_rows) * 0.5, np.zeros(n_rows)], axis=1)[:, None, :]
+    return Tracks("line", np.arange(n_rows) * 10, np.array([1]), pos)
+
+
+def run(model, robot_xy, steps: int) -> World:
+    world = World(model.initial_crowd(), model, n_robots=1)
+    world.reset(np.random.default_rng(0), robot_positions=np.array([robot_xy]))
+    for _ in range(steps):
+        world.step()
+    return world
+
+
+def test_far_robot_leaves_the_replay_untouched() -> None:
+    tracks = straight()
+    world = run(MixedModel(ReplayModel(tracks)), [0.0, 50.0], 10)
+    np.testing.assert_array_equal(world.crowd.position[0], tracks.positions[10, 0])
+
+
+def test_robot_in_the_way_makes_the_pedestrian_react() -> None:
+    tracks = straight()
+    model = MixedModel(ReplayModel(tracks), SocialForce({"fluctuation": 0.0}), switch_radius=2.0)
+    world = run(model, [5.0, 0.05], 15)  # the robot stands on the recorded path
+    assert model.is_reactive[0]
+    x, y = world.crowd.position[0]
+    assert x > 5.5 and abs(y) > 0.3  # it went round the robot (the recording walks through)
+
+
+def test_switch_back_rejoins_the_recording() -> None:
+    tracks = straight()
+    model = MixedModel(
+        ReplayModel(tracks), SocialForce({"fluctuation": 0.0}), switch_radius=2.0,
+        switch_back=True, back_radius=2.5, rejoin_tolerance=0.3,
+    )  # fmt: skip
+    world = run(model, [3.0, 0.6], 26)
+    assert not model.is_reactive[0]
+    np.testing.assert_array_equal(world.crowd.position[0], tracks.positions[26, 0])

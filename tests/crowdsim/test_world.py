@@ -1,0 +1,83 @@
+"""World: walls hold at high density, no pass-through, contacts counted and attributed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crowdsim.errors import UserError
+from crowdsim.pedestrians import CrowdState, Drive, PedestrianModel, SocialForce
+from crowdsim.world import Obstacles, World, WorldConfig
+
+
+class Push(PedestrianModel):
+    """Every pedestrian walks straight at its goal at 1.5 m/s whatever is in the way."""
+
+    name = "push"
+
+    def drive(self, crowd, surroundings, clock):
+        d = crowd.goal - crowd.position
+        n = np.linalg.norm(d, axis=1, keepdims=True)
+        return Drive.reactive(crowd, 1.5 * d / np.maximum(n, 1e-9))
+
+
+def grid(n: int, x0: float, y0: float, spacing: float = 0.6) -> np.ndarray:
+    side = int(np.ceil(np.sqrt(n)))
+    g = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:n]
+    return g * spacing + [x0, y0]
+
+
+def test_walls_hold_at_high_density() -> None:
+    # 150 pedestrians in a 8 x 8 m room all pushing toward a goal 20 m beyond its east wall
+    start = grid(150, 0.6, 0.6)
+    crowd = CrowdState.create(start, np.tile([28.0, 4.0], (150, 1)))
+    world = World(crowd, Push(), Obstacles.box(0, 0, 8, 8), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    walls = 0
+    for _ in range(25):  # 10 s of pressure
+        walls = max(walls, len(world.step().ped_wall))
+    p = world.crowd.position
+    assert (p > 0.0).all() and (p < 8.0).all()  # nobody crossed a wall
+    assert walls > 10  # and they were pressing against it
+    d = np.linalg.norm(p[:, None] - p[None], axis=-1) + np.eye(150) * 9
+    assert d.min() > 0.5 - 0.05  # crushed together, yet nobody inside anybody
+
+
+def test_pedestrians_do_not_pass_through_each_other_and_contacts_are_counted() -> None:
+    crowd = CrowdState.create([[0.0, 0.0], [3.0, 0.0]], [[6.0, 0.0], [-3.0, 0.0]])
+    world = World(crowd, Push(), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    contacts = 0
+    for _ in range(10):
+        contacts += len(world.step().ped_ped)
+        p = world.crowd.position
+        assert p[0, 0] < p[1, 0]  # order along the line never flips
+    assert contacts > 0
+
+
+def test_robot_contacts_are_attributed_and_the_robot_pushes() -> None:
+    crowd = CrowdState.create([[2.0, 0.0]], [[2.0, 0.0]], ids=np.array([42]))
+    world = World(crowd, SocialForce({"fluctuation": 0.0}), n_robots=1)
+    world.reset(np.random.default_rng(0), robot_positions=np.array([[0.0, 0.0]]))
+    world.begin_step()
+    for k in range(1, 9):  # the robot walks into the standing pedestrian at 0.5 m/substep
+        world.substep(np.array([[0.25 * k, 0.0, 5.0, 0.0]]))
+    assert (0, 42) in world.contacts.robot_ped
+    assert world.contacts.min_clearance[0] < 0.0
+    assert world.crowd.position[0, 0] > 2.0  # pushed ahead by the kinematic proxy
+
+
+def test_no_nan_reaches_the_state() -> None:
+    class Bad(Push):
+        def drive(self, crowd, surroundings, clock):
+            return Drive.reactive(crowd, np.full((crowd.n, 2), np.nan))
+
+    world = World(CrowdState.create([[0.0, 0.0]], [[1.0, 0.0]]), Bad(), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    world.step()
+    assert np.isfinite(world.crowd.position).all() and world.nan_events == 8
+
+
+def test_config_validation() -> None:
+    with pytest.raises(UserError, match="multiple"):
+        WorldConfig(step_time=0.4, substep=0.03).validate()
