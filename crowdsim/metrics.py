@@ -21,8 +21,10 @@ Definitions (docs/scenarios.md repeats them):
   time (s) spent inside.
 - ``falls``: 1 if the robot fell (MuJoCo backend), else 0; ``fall_time`` (s) or ``None``.
 - ``stl_robustness_velocity`` / ``stl_robustness_heading``: robustness of phi_vel and phi_dth
-  (planners/stl.py, the specifications used in training) on the executed CoM path at the
-  frames (until goal or fall), relative to its start and starting heading.
+  (planners/stl.py: the training specifications and bounds) on the executed motion until goal
+  or fall: per step, the CoM displacement along and across the robot's measured heading over
+  T, and the measured heading change per step; CoM positions are first averaged over
+  consecutive frames, which cancels walking's alternating lateral CoM sway.
 - ``ade`` / ``fde``: robot CoM against the substituted pedestrian's ground truth at the frames
   where both exist (m); ``None`` without substitution.
 - ``jerk``: mean |d^3 p / dt^3| of the CoM at the frames (m/s^3).
@@ -123,22 +125,37 @@ def _zone_stats(clearance: np.ndarray, limit: float, dt: float) -> dict[str, flo
 _SPECS: Any = None
 
 
-def _stl(com: np.ndarray, heading0: float) -> tuple[float | None, float | None]:
-    """Robustness of phi_vel, phi_dth (planners/stl.py) on an executed path."""
-    pts = com[~np.isnan(com[:, 0])]
-    if pts.shape[0] < 2:
+def _stl(com: np.ndarray, heading: np.ndarray) -> tuple[float | None, float | None]:
+    """Robustness of phi_vel and phi_dth (planners/stl.py) on the executed motion.
+
+    Signals per step k -> k+1: the CoM displacement projected on the robot's measured heading
+    (sagittal, lateral) over T, and the measured heading change per step. CoM positions (not
+    headings) are first averaged over consecutive frames, which cancels walking's alternating
+    lateral sway.
+    """
+    ok = ~np.isnan(com[:, 0]) & ~np.isnan(heading)
+    pts, th = com[ok], np.unwrap(heading[ok])
+    if pts.shape[0] < 3:
         return None, None
     import torch
 
-    from planners.stl import LocomotionSpecs
-
     global _SPECS
     if _SPECS is None:
+        from planners.stl import LocomotionSpecs
+
         _SPECS = LocomotionSpecs()  # the training specs, bounds from robot/limits.py
-    # stlcgpp computes in float32
-    path = torch.as_tensor(pts[1:] - pts[0], dtype=torch.float32)[None]
-    rho = _SPECS.robustness(path, torch.tensor([heading0], dtype=torch.float32))
-    return float(rho["velocity"][0]), float(rho["heading"][0])
+    mid = 0.5 * (pts[1:] + pts[:-1])  # (T-1, 2): CoM averaged over frames k, k+1
+    d = np.diff(mid, axis=0)  # displacement centred on frame k+1
+    c, s = np.cos(th[1:-1]), np.sin(th[1:-1])
+    step = _SPECS.limits.step_time
+    v_sag = (c * d[:, 0] + s * d[:, 1]) / step
+    v_lat = (-s * d[:, 0] + c * d[:, 1]) / step
+    dth = np.arctan2(np.sin(np.diff(th)), np.cos(np.diff(th)))
+    vel = torch.as_tensor(np.stack([v_sag, v_lat], -1), dtype=torch.float32)
+    turn = torch.as_tensor(dth[:, None], dtype=torch.float32)
+    rho_vel = _SPECS.phi_vel.robustness(vel, approx_method="true")
+    rho_dth = _SPECS.phi_dth.robustness(turn, approx_method="true")
+    return float(rho_vel), float(rho_dth)
 
 
 def robot_metrics(
@@ -196,8 +213,7 @@ def robot_metrics(
         "events": [e.as_dict() for e in events],
     }
 
-    heading0 = float(track.heading[0]) if not np.isnan(track.heading[0]) else 0.0
-    rho_vel, rho_dth = _stl(executed, heading0)
+    rho_vel, rho_dth = _stl(executed, np.asarray(track.heading, float)[:end])
 
     ade = fde = None
     if track.ground_truth is not None:

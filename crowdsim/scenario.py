@@ -204,7 +204,6 @@ class MpcSpec(_Strict):
 class RobotSpec(_Strict):
     id: str | None = None  # default digit_<index>
     start: Point | None = None
-    heading: float | None = None  # rad; default: facing the goal
     goal: Point | None = None
     substitute: bool = False  # take start, start frame and goal from the substituted pedestrian
     backend: Literal["mujoco", "lip"] = "lip"

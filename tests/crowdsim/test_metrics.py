@@ -62,10 +62,14 @@ def test_intrusion_zones_time_and_entries() -> None:
 
 def test_heading_violation_of_a_zigzag() -> None:
     rec = straight_record()
-    com = rec.robots["digit_0"].com
-    com[1::2, 1] = 0.3  # zig-zag: heading changes far beyond 15 deg per step
+    rec.robots["digit_0"].heading[1::2] = 0.4  # turning 0.4 rad each way every step
     r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
-    assert r["stl_robustness_heading"] < 0
+    assert r["stl_robustness_heading"] == pytest.approx(0.2617 - 0.4, abs=1e-5)
+    # lateral sway alternating step by step is walking, not a violation (averaged out)
+    rec = straight_record()
+    rec.robots["digit_0"].com[1::2, 1] = 0.1
+    r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
+    assert r["stl_robustness_velocity"] == pytest.approx(0.35, abs=1e-5)
     assert r["jerk"] > 0
 
 

@@ -1,0 +1,193 @@
+"""`crowdsim compare SCENARIO --planner A --planner B [--seeds 0:20]`: one table of planners.
+
+The same scenario, MPC and low level; only the social planner changes (every robot gets it).
+A planner is named by a shipped checkpoint (``zara1_stl``, ``zara1_nostl``, ...), a ``.pt``
+file, or a baseline (``straight``, ``social_force``). The table has, per planner over the
+seeds: success rate, falls, collisions (robot hit person / person hit robot), min distance,
+STL violations of the executed path (share of episodes with negative robustness), time to
+goal. With ``--out DIR`` it writes ``compare.json`` (every episode's metrics), ``compare.md``
+(the table) and ``compare.png`` (trajectories and commands of the first seed per planner, as
+in the seed paper's Fig. 5c-d).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+from crowdsim.errors import UserError
+
+BASELINES = ("straight", "social_force")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0:20"`` -> 0..19, ``"3"`` -> [3], ``"0,4,7"`` -> [0, 4, 7]."""
+    try:
+        if ":" in text:
+            a, b = text.split(":", 1)
+            seeds = list(range(int(a), int(b)))
+        else:
+            seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise UserError(f"--seeds {text!r}: expected START:STOP, N or N,M,...") from None
+    if not seeds or min(seeds) < 0:
+        raise UserError(f"--seeds {text!r}: expected at least one seed >= 0")
+    return seeds
+
+
+def planner_override(name: str, n_robots: int) -> list[str]:
+    """Scenario overrides that give every robot the planner ``name``."""
+    if name in BASELINES:
+        spec = f"{{name: {name}}}"
+    elif name.endswith(".pt"):
+        spec = f"{{name: cvae, checkpoint: {json.dumps(str(Path(name).resolve()))}}}"
+    else:
+        spec = f"{{name: cvae, checkpoint: {name}}}"
+    return [f"robots.{i}.planner={spec}" for i in range(n_robots)]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario YAML")
+    parser.add_argument(
+        "--planner",
+        action="append",
+        required=True,
+        help="planner: shipped checkpoint name, .pt file, straight or social_force (repeat)",
+    )
+    parser.add_argument("--seeds", default="0:20", help="seeds, e.g. 0:20 (default) or 0,3,5")
+    parser.add_argument("--backend", choices=["mujoco", "lip"], default=None)
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    parser.add_argument("--out", default=None, help="folder for compare.json/.md/.png")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _mean(values: list[float]) -> float | None:
+    vals = [v for v in values if v is not None and not math.isnan(v)]
+    return sum(vals) / len(vals) if vals else None
+
+
+def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Aggregate robot-level metrics over episodes (every robot of every episode counts)."""
+    rows = [r for ep in episodes for r in ep["robots"].values()]
+    n = len(rows)
+    return {
+        "episodes": len(episodes),
+        "robots": n,
+        "success_rate": sum(r["success"] for r in rows) / n,
+        "falls": sum(r["falls"] for r in rows),
+        "fall_rate": sum(r["falls"] for r in rows) / n,
+        "collisions": sum(r["collisions"]["total"] for r in rows),
+        "robot_hit_person": sum(r["collisions"]["robot_hit_person"] for r in rows),
+        "person_hit_robot": sum(r["collisions"]["person_hit_robot"] for r in rows),
+        "min_distance": min(
+            (r["min_distance"] for r in rows if r["min_distance"] is not None), default=None
+        ),
+        "mean_min_distance": _mean([r["min_distance"] for r in rows]),
+        "velocity_violation_rate": sum((r["stl_robustness_velocity"] or 0.0) < 0 for r in rows) / n,
+        "heading_violation_rate": sum((r["stl_robustness_heading"] or 0.0) < 0 for r in rows) / n,
+        "mean_stl_robustness_velocity": _mean([r["stl_robustness_velocity"] for r in rows]),
+        "mean_stl_robustness_heading": _mean([r["stl_robustness_heading"] for r in rows]),
+        "intimate_time": _mean([r["personal_space_intrusions"]["intimate"]["time"] for r in rows]),
+        "mean_time_to_goal": _mean([r["time_to_goal"] for r in rows]),
+        "mean_ade": _mean([r["ade"] for r in rows]),
+    }
+
+
+def _f(v: Any, pct: bool = False) -> str:
+    if v is None:
+        return "-"
+    if pct:
+        return f"{100 * v:.0f}%"
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
+TABLE_COLUMNS = (
+    ("planner", lambda s: s["planner"]),
+    ("episodes", lambda s: _f(s["episodes"])),
+    ("success", lambda s: _f(s["success_rate"], True)),
+    ("falls", lambda s: f"{s['falls']}/{s['robots']}"),
+    (
+        "collisions (robot/person hit)",
+        lambda s: f"{s['collisions']} ({s['robot_hit_person']}/{s['person_hit_robot']})",
+    ),
+    ("min distance (m)", lambda s: _f(s["min_distance"])),
+    ("velocity violations", lambda s: _f(s["velocity_violation_rate"], True)),
+    ("heading violations", lambda s: _f(s["heading_violation_rate"], True)),
+    ("time to goal (s)", lambda s: _f(s["mean_time_to_goal"])),
+)
+
+
+def markdown_table(summaries: list[dict[str, Any]]) -> str:
+    head = "| " + " | ".join(c for c, _ in TABLE_COLUMNS) + " |"
+    sep = "|" + "|".join("---" for _ in TABLE_COLUMNS) + "|"
+    body = ["| " + " | ".join(get(s) for _, get in TABLE_COLUMNS) + " |" for s in summaries]
+    return "\n".join([head, sep, *body])
+
+
+def run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+    from tqdm import tqdm
+
+    from crowdsim.commands.run import commit_out_dir, prepare_out_dir
+    from crowdsim.runner import run_episode
+    from crowdsim.scenario import load_scenario
+
+    seeds = parse_seeds(args.seeds)
+    base = load_scenario(args.scenario, args.overrides)
+    scenarios = {
+        p: load_scenario(args.scenario, [*args.overrides, *planner_override(p, len(base.robots))])
+        for p in args.planner
+    }
+    out = Path(args.out) if args.out else None
+    tmp = prepare_out_dir(out, args.force) if out is not None else None
+    try:
+        results: dict[str, list[dict[str, Any]]] = {}
+        firsts = []
+        bar = tqdm(
+            total=len(seeds) * len(scenarios), desc="episodes", disable=args.quiet, file=sys.stderr
+        )
+        for label, sc in scenarios.items():
+            results[label] = []
+            for seed in seeds:
+                res = run_episode(sc, seed=seed, backend=args.backend, duration=args.duration)
+                results[label].append(res.metrics)
+                if seed == seeds[0]:
+                    firsts.append((label, res.record))
+                bar.update(1)
+        bar.close()
+        summaries = [{"planner": k, **summarise(v)} for k, v in results.items()]
+        if tmp is not None and out is not None:
+            from crowdsim.plots import plot_comparison
+
+            payload = {
+                "scenario": base.name,
+                "seeds": seeds,
+                "backend": args.backend,
+                "summaries": summaries,
+                "episodes": results,
+            }
+            (tmp / "compare.json").write_text(json.dumps(payload, indent=1, default=str))
+            (tmp / "compare.md").write_text(markdown_table(summaries) + "\n")
+            plot_comparison(firsts, tmp / "compare.png", title=f"{base.name}, seed {seeds[0]}")
+            commit_out_dir(tmp, out)
+    except BaseException:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    table = Table(title=f"{base.name}: {len(seeds)} seeds per planner")
+    for col, _ in TABLE_COLUMNS:
+        table.add_column(col, justify="left" if col == "planner" else "right")
+    for s in summaries:
+        table.add_row(*(get(s) for _, get in TABLE_COLUMNS))
+    Console(stderr=False).print(table)
+    if out is not None:
+        print(f"wrote {out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,158 @@
+"""`crowdsim run [SCENARIO]`: one episode end to end, into a fresh output folder.
+
+With no scenario it runs the built-in demo (crowdsim/scenarios/demo.yaml: a synthetic crowd
+crossing Digit's path, the shipped STL planner, the MuJoCo backend; no dataset needed). The
+output folder gets ``metrics.json``, ``episode.npz``, ``scenario.yaml`` (the resolved
+scenario), the figures and ``playback.html``. An existing folder is never overwritten without
+``--force``; a failed run leaves no folder behind (it is written beside the target under a
+temporary name and renamed at the end).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from crowdsim.errors import UserError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "scenario", nargs="?", default=None, help="scenario YAML (default: the built-in demo)"
+    )
+    parser.add_argument("--out", default=None, help="output folder (default: runs/NAME-TIME)")
+    parser.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
+    parser.add_argument(
+        "--backend", choices=["mujoco", "lip"], default=None, help="backend for every robot"
+    )
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    parser.add_argument(
+        "--render", choices=["none", "live"], default=None, help="live Meshcat view while running"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set robots.0.planner.checkpoint=zara1_nostl",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def default_out_dir(name: str) -> Path:
+    return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def prepare_out_dir(out: Path, force: bool) -> Path:
+    """Check the target and return a fresh temporary folder beside it."""
+    if out.exists() and not force:
+        raise UserError(f"{out} exists; pass --force to replace it (nothing was written)")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out} exists and is not a folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    return tmp
+
+
+def commit_out_dir(tmp: Path, out: Path) -> None:
+    """Replace ``out`` by ``tmp`` (the old folder moves aside first, then goes)."""
+    old = None
+    if out.exists():
+        old = out.parent / f".{out.name}.old-{os.getpid()}"
+        out.rename(old)
+    tmp.rename(out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _fmt(value: object) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.3g}"
+    return str(value)
+
+
+def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
+    from rich.table import Table
+
+    table = Table(title=title)
+    table.add_column("metric")
+    rows = [
+        ("success", lambda r: r["success"]),
+        ("time to goal (s)", lambda r: r["time_to_goal"]),
+        ("path length (m)", lambda r: r["path_length"]),
+        ("falls", lambda r: r["falls"]),
+        (
+            "collisions (robot/person hit)",
+            lambda r: (
+                f"{r['collisions']['total']} ({r['collisions']['robot_hit_person']}/"
+                f"{r['collisions']['person_hit_robot']})"
+            ),
+        ),
+        ("min distance (m)", lambda r: r["min_distance"]),
+        ("intimate < 0.45 m (s)", lambda r: r["personal_space_intrusions"]["intimate"]["time"]),
+        ("personal < 1.2 m (s)", lambda r: r["personal_space_intrusions"]["personal"]["time"]),
+        ("STL rho velocity", lambda r: r["stl_robustness_velocity"]),
+        ("STL rho heading", lambda r: r["stl_robustness_heading"]),
+        ("ADE / FDE (m)", lambda r: f"{_fmt(r['ade'])} / {_fmt(r['fde'])}"),
+        ("jerk (m/s^3)", lambda r: r["jerk"]),
+        ("planner / MPC (ms)", lambda r: f"{_fmt(r['planner_ms'])} / {_fmt(r['mpc_ms'])}"),
+    ]
+    robots = metrics["robots"]
+    for rid in robots:
+        table.add_column(rid, justify="right")
+    for label, get in rows:
+        table.add_row(label, *(_fmt(get(robots[rid])) for rid in robots))
+    table.caption = (
+        f"{metrics['simulated_time']:.1f} s simulated in {metrics['wall_time']:.1f} s "
+        f"(real-time factor {_fmt(metrics['real_time_factor'])}), "
+        f"{metrics['pedestrians']} pedestrians"
+    )
+    return table
+
+
+def run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from crowdsim.runner import run_episode
+    from crowdsim.scenario import builtin_scenario_path, load_scenario
+
+    path = Path(args.scenario) if args.scenario else builtin_scenario_path("demo")
+    overrides = list(args.overrides)
+    if args.render is not None:
+        overrides.append(f"render.mode={args.render}")
+    scenario = load_scenario(path, overrides)
+    out = Path(args.out) if args.out else default_out_dir(scenario.name)
+    tmp = prepare_out_dir(out, args.force)
+    try:
+        result = run_episode(
+            scenario,
+            seed=args.seed,
+            backend=args.backend,
+            duration=args.duration,
+            out_dir=tmp,
+            progress=not args.quiet,
+        )
+        commit_out_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    console = Console(stderr=True)
+    console.print(summary_table(result.metrics, f"{scenario.name} (seed {result.seed})"))
+    for note in result.notes:
+        console.print(f"note: {note}")
+    print(f"wrote {out}", file=sys.stderr)
+    return 0

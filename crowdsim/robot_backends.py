@@ -1,0 +1,450 @@
+"""Robot stacks behind the environment's backends: planner path -> MPC -> low level.
+
+Each 0.4 s environment step is one walking step. At its start the robot's MPC
+(:class:`robot.mpc.StepPlanner`) plans N steps from the robot's measured LIP state along the
+social planner's path (the env action, 8 waypoints relative to the robot) towards the goal,
+with a CBF against the nearby pedestrians; the low level then walks the first step while the
+Pymunk world substeps in lock-step:
+
+- ``lip`` (:class:`LipLowLevel`): the discrete LIP step map of robot/lip.py with the MPC's
+  first foot placement and heading change (the seed paper's Fig. 5b); between touchdowns the
+  CoM follows the continuous LIP flow, so the Pymunk proxy moves smoothly.
+- ``mujoco`` (:class:`MujocoLowLevel`): :class:`robot.sim.DigitSim`, the Digit-like robot
+  under ALIP foot placement and full-body control at 1 kHz, commanded with the MPC's mean
+  sagittal speed and heading change for the step. Every substep the pedestrians near the robot
+  are placed as MuJoCo mocap capsules (contacts are physical) and the pelvis drives the robot's
+  Pymunk proxy (pedestrians see and avoid it).
+
+Contacts are detected on both sides every substep (Pymunk: the robot proxy's disc touching a
+pedestrian's; MuJoCo: a capsule touching a robot geom) and each onset is attributed by
+:func:`crowdsim.metrics.attribute_contact` (robot hit person / person hit robot).
+
+Both register in the env's backend registry (:mod:`crowdsim.backend`) when this module is
+imported: ``lip`` and ``mujoco`` (the env's MPC-free LIP tracker stays as ``lip_direct``).
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.backend import make_backend
+    >>> import crowdsim.robot_backends  # registers lip and mujoco
+    >>> robot = make_backend("lip")
+    >>> state = robot.reset(np.zeros(2), 0.0)
+    >>> path = np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)])
+    >>> robot.begin_step(path, np.array([4.0, 0.0]), np.zeros((0, 4)))
+    >>> for _ in range(8):
+    ...     state = robot.advance(0.05, np.zeros((0, 4)))
+    >>> info = robot.end_step()
+    >>> bool(state.x > 0.0), info["mpc_status"] in ("solved", "max_iter"), info["fell"]
+    (True, True, False)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crowdsim.backend import LipBackend, RobotState, register_backend
+from crowdsim.metrics import ContactEvent, attribute_contact
+from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.lip import LipState, continuous_lip, step_coefficients
+from robot.mpc_problem import MpcConfig
+
+STEP_TIME = DEFAULT_LIMITS.step_time
+ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (FACTS: CBF pedestrian radius 0.3 m)
+SENSING_RADIUS = 4.0  # m, pedestrians the MPC considers (the paper's r)
+CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robot
+CONTACT_SLACK = 0.02  # m: discs this close count as touching in the 2D world
+
+
+def wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+@dataclass
+class StepReport:
+    """What one robot's stack decided at the start of an env step."""
+
+    v_sag_cmd: float  # end-of-step sagittal velocity commanded (m/s, the MPC's xdot_1)
+    dth_cmd: float  # heading change commanded (rad)
+    mpc_states: np.ndarray  # (N+1, 4) predicted S_0..S_N
+    mpc_footsteps: np.ndarray  # (N, 2) planned stance feet
+    status: str
+    mpc_ms: float
+    min_h: float
+
+
+# ------------------------------------------------------------------------------ low levels
+
+
+class LipLowLevel:
+    """The LIP step map as the low level: the MPC's first step is executed exactly."""
+
+    name = "lip"
+
+    def __init__(self, limits: LocomotionLimits = DEFAULT_LIMITS) -> None:
+        self.limits = limits
+        self.coef = step_coefficients(limits)
+        self.fell = False
+        self.fall_time: float | None = None
+        self.fall_reason: str | None = None
+        self.time = 0.0
+
+    def reset(self, position: np.ndarray, heading: float) -> None:
+        self.state = LipState(float(position[0]), float(position[1]), wrap(heading), 0.0)
+        self._next = self.state
+        self._u_f, self._tau = 0.0, 0.0
+        self.time = 0.0
+        self.footsteps: list[tuple[float, float, float]] = []
+
+    def lip_state(self) -> LipState:
+        return self.state
+
+    def command(self, u_f: float, u_dth: float, v_sag: float, dth: float) -> None:
+        from robot.lip import advance
+
+        self._u_f, self._u_dth, self._tau = float(u_f), float(u_dth), 0.0
+        self._next = advance(self.state, u_f, u_dth, self.limits)
+        th = self.state.theta
+        foot = np.array([self.state.x, self.state.y]) + u_f * np.array([math.cos(th), math.sin(th)])
+        self.footsteps.append((self.time, float(foot[0]), float(foot[1])))
+
+    def advance(self, dt: float) -> None:
+        self._tau = min(self._tau + dt, self.limits.step_time)
+        self.time += dt
+
+    def end_step(self) -> None:
+        self.state = LipState(self._next.x, self._next.y, wrap(self._next.theta), self._next.xdot)
+        self._tau = 0.0
+
+    def com(self) -> np.ndarray:
+        return self.position_velocity()[0]
+
+    def position_velocity(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """CoM ground position, velocity and heading now (continuous LIP flow in the step)."""
+        s = self.state
+        th = s.theta
+        e = np.array([math.cos(th), math.sin(th)])
+        if self._tau <= 0.0:
+            return np.array([s.x, s.y]), s.xdot * e, th
+        p, v = continuous_lip(-self._u_f, s.xdot, self._tau, self.limits)
+        pos = np.array([s.x, s.y]) + (float(p) + self._u_f) * e
+        # the heading turns at touchdown; blend it over the step for a smooth proxy
+        frac = self._tau / self.limits.step_time
+        return pos, float(v) * e, wrap(th + frac * self._u_dth)
+
+
+class MujocoLowLevel:
+    """Digit in MuJoCo (:class:`robot.sim.DigitSim`) as the low level.
+
+    ``qpos_rate`` (Hz) sets how often the full MuJoCo state is recorded for playback.
+    """
+
+    name = "mujoco"
+
+    def __init__(
+        self,
+        limits: LocomotionLimits = DEFAULT_LIMITS,
+        seed: int = 0,
+        n_slots: int = 16,
+        qpos_rate: float = 50.0,
+    ) -> None:
+        from robot.sim import DigitSim
+
+        self.limits = limits
+        self.sim = DigitSim(seed=seed, n_pedestrian_slots=n_slots)
+        self.n_slots = n_slots
+        self.qpos_every = max(1, int(round(1.0 / (qpos_rate * self.sim.model.opt.timestep))))
+        self.fell = False
+        self.fall_time: float | None = None
+        self.fall_reason: str | None = None
+        self.time = 0.0
+        self.slot_ids = np.full(n_slots, -1, dtype=np.int64)
+
+    def reset(self, position: np.ndarray, heading: float) -> None:
+        sim = self.sim
+        sim.reset(x=float(position[0]), y=float(position[1]), heading=float(heading))
+        # Pre-roll: the robot stands and shifts its weight before the first walking step; the
+        # episode clock starts when walking starts, so env steps align with walking steps.
+        self._t0 = sim.time + sim.start_delay
+        sim.advance(sim.start_delay)
+        self.time = 0.0
+        self.fell, self.fall_time, self.fall_reason = False, None, None
+        self.qpos_times: list[float] = [0.0]
+        self.qpos: list[np.ndarray] = [sim.qpos]
+        self._last_slot_contacts: set[int] = set()
+
+    def lip_state(self) -> LipState:
+        sim = self.sim
+        com = sim.com_position()
+        vel = sim.com_velocity()
+        th = sim.heading()
+        xdot = float(vel[0] * math.cos(th) + vel[1] * math.sin(th))
+        return LipState(float(com[0]), float(com[1]), th, xdot)
+
+    def command(self, u_f: float, u_dth: float, v_sag: float, dth: float) -> None:
+        # DigitSim takes the mean sagittal speed of the step; the MPC gives its end velocity.
+        half = 0.5 * self.limits.omega * self.limits.step_time
+        v_mean = float(v_sag) * math.tanh(half) / half
+        self.sim.set_command(v_sag=v_mean, dth=float(dth), v_lat=0.0)
+
+    def set_pedestrians(self, peds: np.ndarray, ids: np.ndarray, radius: float) -> None:
+        """Place up to ``n_slots`` pedestrians (closest first) as mocap capsules."""
+        here = self.sim.com_position()[:2]
+        if peds.shape[0]:
+            d = np.linalg.norm(peds[:, :2] - here, axis=1)
+            near = np.flatnonzero(d < CAPSULE_RADIUS)
+            near = near[np.argsort(d[near], kind="stable")][: self.n_slots]
+        else:
+            near = np.zeros(0, dtype=int)
+        self.slot_ids[:] = -1
+        self.slot_ids[: near.size] = ids[near]
+        self.sim.set_pedestrians(peds[near, :2], peds[near, 2:4], radius=radius)
+
+    def advance(self, dt: float) -> None:
+        sim = self.sim
+        timestep = sim.model.opt.timestep
+        n = int(round(dt / timestep))
+        chunk = self.qpos_every
+        done = 0
+        while done < n:
+            k = min(chunk - (int(round((sim.time - self._t0) / timestep)) % chunk), n - done)
+            sim.advance(k * timestep)
+            done += k
+            if int(round((sim.time - self._t0) / timestep)) % chunk == 0:
+                self.qpos_times.append(sim.time - self._t0)
+                self.qpos.append(sim.qpos)
+        self.time = sim.time - self._t0
+        if sim.fell and not self.fell:
+            self.fell, self.fall_reason = True, sim.fall_reason
+            self.fall_time = float(sim.fall_time - self._t0) if sim.fall_time is not None else None
+
+    def contact_ids(self) -> set[int]:
+        """Ids of the pedestrians whose capsules touch a robot geom now."""
+        out = set()
+        for c in self.sim.pedestrian_contacts():
+            pid = int(self.slot_ids[c.slot])
+            if pid >= 0:
+                out.add(pid)
+        return out
+
+    def end_step(self) -> None:
+        pass
+
+    def com(self) -> np.ndarray:
+        return self.sim.com_position()[:2]
+
+    def position_velocity(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Pelvis ground position (drives the Pymunk proxy), CoM velocity, heading."""
+        p = self.sim.pelvis_position()[:2]
+        v = self.sim.com_velocity()[:2]
+        return p, v, self.sim.heading()
+
+    @property
+    def footsteps(self) -> list[tuple[float, float, float]]:
+        return [(f.time - self._t0, f.x, f.y) for f in self.sim.footsteps]
+
+
+# ------------------------------------------------------------------------------ the stack
+
+
+class RobotStack:
+    """One robot: MPC over the planner's path, then its low level (a ``RobotBackend``).
+
+    Implements :class:`crowdsim.backend.RobotBackend` (reset / begin_step / advance /
+    end_step). ``ids_provider`` (set by the runner) returns the ids of the pedestrians in the
+    order the env passes them, so contacts name the pedestrian; without it they carry the
+    row index.
+    """
+
+    name = "stack"
+
+    def __init__(
+        self,
+        low_level: LipLowLevel | MujocoLowLevel,
+        mpc_config: MpcConfig | None = None,
+        limits: LocomotionLimits = DEFAULT_LIMITS,
+        radius: float = ROBOT_RADIUS,
+        ped_radius: float = 0.25,
+        robot_id: str = "digit_0",
+    ) -> None:
+        from robot.mpc import StepPlanner
+
+        self.id = robot_id
+        self.low = low_level
+        self.limits = limits
+        self.mpc = StepPlanner(mpc_config, limits)
+        self.radius = float(radius)
+        self.ped_radius = float(ped_radius)
+        self.ids_provider: Callable[[], np.ndarray] | None = None
+        self.contacts: list[ContactEvent] = []
+        self._touching: set[int] = set()
+        self.last: StepReport | None = None
+        self.goal = np.zeros(2)
+
+    # --- RobotBackend -----------------------------------------------------------------
+    def reset(
+        self, position: np.ndarray, heading: float, rng: np.random.Generator | None = None
+    ) -> RobotState:
+        self.mpc.reset()
+        self.low.reset(np.asarray(position, float), float(heading))
+        self.contacts = []
+        self._touching = set()
+        self.last = None
+        return self.state()
+
+    def begin_step(
+        self, path_world: np.ndarray, goal_world: np.ndarray, pedestrians: np.ndarray
+    ) -> None:
+        """Plan with the MPC from the measured state; command the low level's next step."""
+        self.goal = np.asarray(goal_world, float).reshape(2)
+        state = self.low.lip_state()
+        peds = _as_peds(pedestrians)
+        if peds.shape[0]:
+            near = np.linalg.norm(peds[:, :2] - [state.x, state.y], axis=1) < SENSING_RADIUS
+            peds = peds[near]
+        path = np.asarray(path_world, float).reshape(-1, 2)
+        t0 = time.perf_counter()
+        res = self.mpc.solve(state, path, self.goal, peds)
+        ms = (time.perf_counter() - t0) * 1e3
+        if self.low.fell:  # a fallen robot gets no more commands
+            self.low.command(0.0, 0.0, 0.0, 0.0)
+        else:
+            self.low.command(res.u_f[0], res.u_dth[0], res.v_sag_cmd, res.dth_cmd)
+        self.last = StepReport(
+            v_sag_cmd=float(res.v_sag_cmd),
+            dth_cmd=float(res.dth_cmd),
+            mpc_states=res.states,
+            mpc_footsteps=res.footsteps,
+            status=res.status,
+            mpc_ms=ms,
+            min_h=float(res.min_h),
+        )
+
+    def advance(self, dt: float, pedestrians: np.ndarray) -> RobotState:
+        """One substep of the low level with the pedestrians (n, 4) at their current state."""
+        peds = _as_peds(pedestrians)
+        ids = self.ids_provider() if self.ids_provider is not None else None
+        if ids is None or len(ids) != peds.shape[0]:
+            ids = np.arange(peds.shape[0])
+        ids = np.asarray(ids, np.int64)
+        if isinstance(self.low, MujocoLowLevel):
+            self.low.set_pedestrians(peds, ids, self.ped_radius)
+        self.low.advance(dt)
+        pos, vel, _ = self.low.position_velocity()
+        self._detect_contacts(pos, vel, peds, ids)
+        return self.state()
+
+    def end_step(self) -> dict[str, Any]:
+        self.low.end_step()
+        r = self.last
+        info: dict[str, Any] = {"fell": self.fell}
+        if r is not None:
+            info.update(
+                v_sag_cmd=r.v_sag_cmd,
+                dth_cmd=r.dth_cmd,
+                v_sag_end=r.v_sag_cmd,
+                dtheta=r.dth_cmd,
+                mpc_status=r.status,
+                mpc_ms=r.mpc_ms,
+                min_h=r.min_h,
+            )
+        return info
+
+    # --- accessors --------------------------------------------------------------------
+    def state(self) -> RobotState:
+        pos, vel, heading = self.low.position_velocity()
+        return RobotState(
+            float(pos[0]), float(pos[1]), wrap(heading), float(vel[0]), float(vel[1]), self.fell
+        )
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.low.position_velocity()[0]
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.low.fell)
+
+    def com(self) -> np.ndarray:
+        """CoM ground position (the recorded trajectory; the proxy follows the pelvis)."""
+        return self.low.com()
+
+    def _detect_contacts(
+        self, pos: np.ndarray, vel: np.ndarray, peds: np.ndarray, ids: np.ndarray
+    ) -> None:
+        touching: dict[int, str] = {}
+        if peds.shape[0]:
+            d = np.linalg.norm(peds[:, :2] - pos, axis=1)
+            for j in np.flatnonzero(d <= self.radius + self.ped_radius + CONTACT_SLACK):
+                touching[int(ids[j])] = "pymunk"
+        if isinstance(self.low, MujocoLowLevel):
+            for pid in self.low.contact_ids():
+                touching[pid] = "mujoco" if pid not in touching else "both"
+        index = {int(i): k for k, i in enumerate(ids)}
+        for pid, source in touching.items():
+            if pid in self._touching or pid not in index:
+                continue
+            p = peds[index[pid]]
+            who, rs, ps = attribute_contact(pos, vel, p[:2], p[2:4])
+            self.contacts.append(
+                ContactEvent(float(self.low.time), self.id, pid, who, rs, ps, source)
+            )
+        self._touching = set(touching)
+
+
+def _as_peds(pedestrians: np.ndarray) -> np.ndarray:
+    peds = np.asarray(pedestrians, float)
+    if peds.size == 0:
+        return np.zeros((0, 4))
+    peds = peds.reshape(-1, peds.shape[-1])
+    if peds.shape[1] == 2:
+        peds = np.concatenate([peds, np.zeros_like(peds)], axis=1)
+    return peds[:, :4]
+
+
+def _limits_and_config(
+    limits: LocomotionLimits | None, mpc: MpcConfig | dict | None
+) -> tuple[LocomotionLimits, MpcConfig]:
+    lim = limits or DEFAULT_LIMITS
+    if isinstance(mpc, dict):
+        mpc = MpcConfig(**mpc)
+    return lim, mpc or MpcConfig()
+
+
+def mpc_lip_backend(
+    limits: LocomotionLimits | None = None,
+    mpc: MpcConfig | dict | None = None,
+    robot_id: str = "digit_0",
+    ped_radius: float = 0.25,
+    **_: Any,
+) -> RobotStack:
+    """``lip``: planner path -> MPC -> LIP step map (the seed paper's Fig. 5b)."""
+    lim, cfg = _limits_and_config(limits, mpc)
+    return RobotStack(LipLowLevel(lim), cfg, lim, robot_id=robot_id, ped_radius=ped_radius)
+
+
+def mujoco_backend(
+    limits: LocomotionLimits | None = None,
+    mpc: MpcConfig | dict | None = None,
+    robot_id: str = "digit_0",
+    ped_radius: float = 0.25,
+    seed: int = 0,
+    qpos_rate: float = 50.0,
+    n_slots: int = 16,
+    **_: Any,
+) -> RobotStack:
+    """``mujoco``: planner path -> MPC -> Digit in MuJoCo (ALIP + full-body control)."""
+    lim, cfg = _limits_and_config(limits, mpc)
+    low = MujocoLowLevel(lim, seed=seed, n_slots=n_slots, qpos_rate=qpos_rate)
+    return RobotStack(low, cfg, lim, robot_id=robot_id, ped_radius=ped_radius)
+
+
+# The env's registry: `lip` is the issue's planner -> MPC -> LIP step map (the env's own
+# MPC-free LIP tracker stays available as `lip_direct`), `mujoco` the full stack.
+register_backend("lip_direct", LipBackend)
+register_backend("lip", mpc_lip_backend)
+register_backend("mujoco", mujoco_backend)

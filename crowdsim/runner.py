@@ -1,0 +1,562 @@
+"""One episode end to end: scenario -> PettingZoo env + robot stacks -> record -> metrics.
+
+:func:`run_episode` builds the environment (:func:`crowdsim.env.parallel_env`) from a
+:class:`~crowdsim.scenario.Scenario`, gives every robot its stack (planner path -> MPC -> LIP
+step map or Digit in MuJoCo, :mod:`crowdsim.robot_backends`), and steps it: each 0.4 s the
+robots' social planners (batched per planner) turn the env observations into 8-waypoint paths,
+the env walks them in lock-step with the Pymunk substeps, and the recorder keeps every frame.
+At the end the :class:`~crowdsim.recording.EpisodeRecord` and the metrics
+(:mod:`crowdsim.metrics`) are returned, and with ``out_dir`` written out (``metrics.json``,
+``episode.npz``, ``scenario.yaml``, the figures, ``playback.html``).
+
+This is the contract the sweep runner (issue 8) relies on:
+
+    >>> from crowdsim.scenario import builtin_scenario_path, load_scenario
+    >>> sc = load_scenario(builtin_scenario_path("demo"),
+    ...                    ["robots.0.planner={name: straight}", "duration=2"])
+    >>> result = run_episode(sc, seed=0, backend="lip")
+    >>> result.record.n_frames, sorted(result.metrics["robots"])
+    (6, ['digit_0'])
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from crowdsim import robot_backends as rb
+from crowdsim.errors import UserError
+from crowdsim.metrics import EpisodeLog, episode_metrics
+from crowdsim.recording import PED_REACTIVE, PED_REPLAY, EpisodeRecord
+from crowdsim.scenario import Box, Polygon, RobotSpec, Scenario, Segment, checkpoint_path
+from robot.limits import DEFAULT_LIMITS
+
+STEP_TIME = DEFAULT_LIMITS.step_time
+OBS_KEYS = ("ego_past", "neighbours", "neighbour_mask", "goal", "heading")
+_POOL_BACKEND = "crowdsim_runner_pool"
+
+
+@dataclass
+class EpisodeResult:
+    """What :func:`run_episode` returns."""
+
+    metrics: dict[str, Any]  # metrics.json (robot-level metrics under metrics["robots"][id])
+    record: EpisodeRecord
+    seed: int
+    scenario: Scenario
+    out_dir: Path | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+# ------------------------------------------------------------------------------ planners
+
+
+def make_planner(spec: Any, base_dir: Path | None = None) -> Any:
+    """The planner a robot spec names (``plan(obs, samples, seed) -> (B, K, 8, 2)``)."""
+    if spec.name == "social_force":
+        from planners.social_force_planner import SocialForcePlanner
+
+        return SocialForcePlanner(**spec.params)
+    import planners
+
+    if spec.name == "cvae":
+        return planners.make_planner("cvae", checkpoint=checkpoint_path(spec, base_dir))
+    return planners.make_planner(spec.name, **spec.params)
+
+
+def _planner_key(spec: Any) -> str:
+    return json.dumps(spec.model_dump(), sort_keys=True)
+
+
+# ------------------------------------------------------------------------------ the env
+
+
+def _register_pool() -> None:
+    """A backend "name" whose factory hands out stacks built by the runner, one per robot
+    (the env builds one backend per robot, in robot order, from one name)."""
+
+    def factory(pool: list, **_: Any) -> rb.RobotStack:
+        if not pool:
+            raise UserError("internal: more robots than prepared robot stacks")
+        return pool.pop(0)
+
+    from crowdsim.backend import register_backend
+
+    register_backend(_POOL_BACKEND, factory)
+
+
+def _limits_for(robot: RobotSpec):  # noqa: ANN202 - LocomotionLimits
+    changes = {k: v for k, v in robot.mpc.limits.model_dump().items() if v is not None}
+    return DEFAULT_LIMITS.with_updates(**changes) if changes else DEFAULT_LIMITS
+
+
+def _mpc_config(robot: RobotSpec):  # noqa: ANN202 - MpcConfig
+    from dataclasses import fields
+
+    from robot.mpc_problem import MpcConfig
+
+    allowed = {f.name for f in fields(MpcConfig)}
+    extra = dict(robot.mpc.params)
+    bad = sorted(set(extra) - allowed)
+    if bad:
+        raise UserError(
+            f"mpc.params: unknown key {bad[0]!r}; allowed: {', '.join(sorted(allowed))}"
+        )
+    kw: dict[str, Any] = {
+        "horizon": robot.mpc.horizon,
+        "gamma": robot.mpc.gamma,
+        "n_pedestrians": robot.mpc.neighbours,
+    }
+    for k, v in extra.items():
+        kw[k] = tuple(v) if isinstance(v, list) else v
+    try:
+        return MpcConfig(**kw)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"mpc.params: {exc}") from None
+
+
+def _make_stack(robot: RobotSpec, rid: str, backend: str, seed: int, sc: Scenario) -> rb.RobotStack:
+    limits = _limits_for(robot)
+    cfg = _mpc_config(robot)
+    if backend == "mujoco":
+        return rb.mujoco_backend(
+            limits=limits,
+            mpc=cfg,
+            robot_id=rid,
+            ped_radius=sc.crowd.radius,
+            seed=seed,
+            qpos_rate=sc.render.qpos_rate,
+        )
+    return rb.mpc_lip_backend(limits=limits, mpc=cfg, robot_id=rid, ped_radius=sc.crowd.radius)
+
+
+def _obstacle_geometry(sc: Scenario) -> tuple[list, list]:
+    walls, polygons = [], []
+    for ob in sc.obstacles:
+        if isinstance(ob, Segment):
+            pts = [list(p) for p in ob.points]
+            walls += [[a, b] for a, b in zip(pts, pts[1:], strict=False)]
+        elif isinstance(ob, Polygon):
+            polygons.append([list(p) for p in ob.points])
+        elif isinstance(ob, Box):
+            polygons.append([list(p) for p in ob.corners()])
+    return walls, polygons
+
+
+def _synthetic_custom(sc: Scenario, seed: int) -> dict[str, Any]:
+    """The env's ``custom`` scene: the scenario's flows (seeded), obstacles and robots."""
+    from crowdsim.flows import make_flow
+
+    rng = np.random.default_rng(seed)
+    peds: list[dict[str, Any]] = []
+    walls, polygons = _obstacle_geometry(sc)
+    flow_starts: list[np.ndarray] = []
+    flow_goals: list[np.ndarray] = []
+    boxes = []
+    flows = sc.crowd.reactive.flows if sc.crowd.reactive else []
+    n_free = sum(1 for r in sc.robots if r.start is None)
+    for i, fl in enumerate(flows):
+        flow = make_flow(fl.kind, fl.count, rng, n_robots=n_free if i == 0 else 0)
+        off = np.asarray(fl.offset, float)
+        c = flow.crowd
+        for j in range(c.n):
+            peds.append(
+                {
+                    "start": (c.position[j] + off).tolist(),
+                    "goal": (c.goal[j] + off).tolist(),
+                    "speed": float(c.speed[j]),
+                    "radius": sc.crowd.radius,
+                    "mass": sc.crowd.mass,
+                }
+            )
+        if fl.walls:
+            walls += (flow.obstacles.segments + off).tolist()
+        if i == 0:
+            flow_starts, flow_goals = list(flow.robot_start + off), list(flow.robot_goal + off)
+        b = flow.bounds
+        boxes.append([b[0] + off[0], b[1] + off[1], b[2] + off[0], b[3] + off[1]])
+    robots = []
+    for r in sc.robots:
+        if r.start is not None:
+            robots.append({"start": list(r.start), "goal": list(r.goal)})
+        else:
+            robots.append(
+                {"start": flow_starts.pop(0).tolist(), "goal": flow_goals.pop(0).tolist()}
+            )
+    pts = [p for rob in robots for p in (rob["start"], rob["goal"])]
+    pts += [p for w in walls for p in w] + [p for poly in polygons for p in poly]
+    pts += [p["start"] for p in peds] + [p["goal"] for p in peds]
+    arr = np.asarray(pts, float).reshape(-1, 2)
+    lo, hi = arr.min(axis=0) - 2.0, arr.max(axis=0) + 2.0
+    for b in boxes:
+        lo = np.minimum(lo, [b[0], b[1]])
+        hi = np.maximum(hi, [b[2], b[3]])
+    return {
+        "pedestrians": peds,
+        "walls": walls,
+        "polygons": polygons,
+        "bounds": [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])],
+        "robots": robots,
+    }
+
+
+def env_config(sc: Scenario, seed: int, n_steps: int) -> dict[str, Any]:
+    """Keyword arguments of :func:`crowdsim.env.parallel_env` for a scenario (no backend)."""
+    robots = sc.robots
+    cfg: dict[str, Any] = {
+        "n_robots": len(robots),
+        "max_steps": n_steps,
+        "substep": sc.world.substep,
+        "terminate_on_collision": False,
+        "goal_radius": min(r.goal_tolerance for r in robots),
+        "seed": seed,
+    }
+    ds = sc.crowd.dataset
+    if ds is not None:
+        from crowdsim.data.location import resolve_data_dir
+        from crowdsim.data.scenes import SCENES
+
+        if ds.files is not None or ds.start_frame is not None or ds.split != "all_data":
+            raise UserError(
+                "crowd.dataset: files, start_frame and split other than all_data are not "
+                "supported by the environment yet; use a registered scene"
+            )
+        scene = SCENES[ds.scene.lower()]
+        names = [r.value for r in scene.recordings]
+        cfg.update(
+            scene=scene.name,
+            recording=names.index(ds.recording) if ds.recording else 0,
+            substitute=ds.substitute if ds.substitute is not None else "auto",
+            data_dir=str(resolve_data_dir()),
+        )
+        if ds.switch_radius is not None:
+            cfg["pedestrian_model"] = "mixed"
+            cfg["model_params"] = {
+                "switch_radius": ds.switch_radius,
+                "switch_back": ds.switch_back,
+                "reactive": ds.switch_model,
+            }
+        else:
+            cfg["pedestrian_model"] = "replay"
+        explicit = robots[0]
+        if not explicit.substitute:
+            cfg["robot_starts"] = [list(explicit.start)]
+            cfg["robot_goals"] = [list(explicit.goal)]
+        return cfg
+    cfg["scene"] = "custom"
+    cfg["custom"] = _synthetic_custom(sc, seed)
+    reactive = sc.crowd.reactive
+    cfg["pedestrian_model"] = reactive.model if reactive else "social_force"
+    cfg["model_params"] = dict(reactive.params) if reactive else {}
+    cfg["robots_visible"] = reactive.see_robots if reactive else True
+    return cfg
+
+
+# ------------------------------------------------------------------------------ recording
+
+
+def _segments(world: Any) -> np.ndarray:
+    return np.asarray(world.obstacles.all_segments(), float).reshape(-1, 2, 2)
+
+
+def _ped_kinds(world: Any, dataset: bool) -> np.ndarray:
+    n = world.crowd.n
+    if not dataset:
+        return np.full(n, PED_REACTIVE, np.int8)
+    kinds = np.full(n, PED_REPLAY, np.int8)
+    reactive = getattr(world.model, "is_reactive", None)
+    if reactive is not None and np.shape(reactive) == (n,):
+        kinds[np.asarray(reactive, bool)] = PED_REACTIVE
+    return kinds
+
+
+def _fit8(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a, float).reshape(-1, 2)
+    if a.shape[0] >= 8:
+        return a[:8]
+    pad = np.full((8 - a.shape[0], 2), np.nan)
+    return np.concatenate([a, pad])
+
+
+def _trim(rec: EpisodeRecord, n_frames: int) -> EpisodeRecord:
+    if n_frames == rec.n_frames:
+        return rec
+    for track in rec.robots.values():
+        for name in ("com", "heading", "planner_path", "mpc_footsteps", "commands"):
+            setattr(track, name, getattr(track, name)[:n_frames])
+        if track.ground_truth is not None:
+            track.ground_truth = track.ground_truth[:n_frames]
+    rec.times = rec.times[:n_frames]
+    rec.ped_kind = rec.ped_kind[:n_frames]
+    rec.ped_positions = rec.ped_positions[:n_frames]
+    return rec
+
+
+# ------------------------------------------------------------------------------ the episode
+
+
+def run_episode(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    backend: str | None = None,
+    duration: float | None = None,
+    out_dir: Path | None = None,
+    progress: bool = False,
+) -> EpisodeResult:
+    """Run one episode of ``scenario``; see the module docstring.
+
+    ``seed`` (default: the scenario's), ``backend`` ("mujoco" or "lip": every robot),
+    ``duration`` (s) override the scenario. With ``out_dir`` (an existing folder) the outputs
+    are written into it. ``progress`` shows a progress bar on stderr.
+    """
+    from crowdsim.env import parallel_env
+
+    seed = scenario.seed if seed is None else int(seed)
+    if backend is not None and backend not in ("mujoco", "lip"):
+        raise UserError(f"backend {backend!r}; allowed: mujoco, lip")
+    duration = scenario.duration if duration is None else float(duration)
+    if not (duration > 0 and math.isfinite(duration)):
+        raise UserError(f"duration must be a positive number of seconds, got {duration}")
+    n_steps = max(1, int(math.ceil(duration / STEP_TIME - 1e-9)))
+    rids = scenario.robot_ids
+    backends = [backend or r.backend for r in scenario.robots]
+
+    planners: dict[str, Any] = {}
+    groups: dict[str, list[int]] = {}
+    for i, r in enumerate(scenario.robots):
+        key = _planner_key(r.planner)
+        if key not in planners:
+            planners[key] = make_planner(r.planner, scenario.base_dir)
+        groups.setdefault(key, []).append(i)
+
+    stacks = [
+        _make_stack(r, rids[i], backends[i], seed, scenario) for i, r in enumerate(scenario.robots)
+    ]
+    _register_pool()
+    cfg = env_config(scenario, seed, n_steps)
+    env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
+    obs, _ = env.reset(seed=seed)
+    world = env.world
+    for s in stacks:
+        s.ids_provider = lambda w=world: w.active_ids
+
+    rec = EpisodeRecord.empty(STEP_TIME, n_steps, world.crowd.ids.tolist(), rids)
+    rec.ped_radius = np.asarray(world.crowd.radius, float).copy()
+    rec.obstacles = _segments(world)
+    dataset = scenario.crowd.dataset is not None
+    sub = env.substitution
+    if any(b == "mujoco" for b in backends):
+        from robot.sim import default_model_path
+
+        rec.model_xml = default_model_path().read_text()
+    rec.meta = {
+        "scenario": scenario.name,
+        "seed": str(seed),
+        "backends": ",".join(backends),
+        "planners": ",".join((r.planner.checkpoint or r.planner.name) for r in scenario.robots),
+        "substituted_id": str(sub.ped_id) if sub is not None else "",
+    }
+    goals = env.robot_goals
+    for i, rid in enumerate(rids):
+        track = rec.robots[rid]
+        track.goal = goals[i].copy()
+        if sub is not None and scenario.robots[i].substitute:
+            gt = np.full((n_steps + 1, 2), np.nan)
+            for k in range(n_steps + 1):
+                p = sub.ground_truth_at(k)
+                if p is not None:
+                    gt[k] = p
+            track.ground_truth = gt
+
+    log = EpisodeLog()
+    for i, rid in enumerate(rids):
+        log.goal_tolerance[rid] = scenario.robots[i].goal_tolerance
+        log.robot_radius[rid] = stacks[i].radius
+        log.planner_ms[rid] = []
+        log.mpc_ms[rid] = []
+        log.mpc_status[rid] = {}
+
+    def record_frame(k: int) -> None:
+        active = world.crowd.active
+        rec.ped_positions[k] = np.where(active[:, None], world.crowd.position, np.nan)
+        rec.ped_kind[k] = _ped_kinds(world, dataset)
+        for i, rid in enumerate(rids):
+            st = stacks[i].state()
+            rec.robots[rid].com[k] = stacks[i].com()
+            rec.robots[rid].heading[k] = st.heading
+
+    viewer = _live_viewer(scenario, rec)
+    notes: list[str] = []
+    record_frame(0)
+    bar = _progress(progress, n_steps, scenario.name)
+    t_start = time.perf_counter()
+    k = 0
+    try:
+        while env.agents and k < n_steps:
+            alive = [i for i, rid in enumerate(rids) if rid in env.agents]
+            actions = {}
+            for key, members in groups.items():
+                members = [i for i in members if i in alive]
+                if not members:
+                    continue
+                batch = {
+                    name: np.stack([np.asarray(obs[rids[i]][name]) for i in members])
+                    for name in OBS_KEYS
+                }
+                spec = scenario.robots[members[0]].planner
+                t0 = time.perf_counter()
+                paths = planners[key].plan(batch, samples=spec.samples, seed=seed + k)
+                ms = (time.perf_counter() - t0) * 1e3
+                if (
+                    spec.samples > 1
+                    and spec.select == "best_of_k"
+                    and hasattr(planners[key], "_best_of_k")
+                ):
+                    paths = planners[key].plan(
+                        batch, samples=spec.samples, seed=seed + k, select="best_of_k"
+                    )
+                for j, i in enumerate(members):
+                    path = np.asarray(paths[j, 0], np.float32)
+                    actions[rids[i]] = path
+                    here = rec.robots[rids[i]].com[k]
+                    rec.robots[rids[i]].planner_path[k] = here + path
+                    log.planner_ms[rids[i]].append(ms)
+            obs, _, _, _, infos = env.step(actions)
+            for i in alive:
+                rid = rids[i]
+                last = stacks[i].last
+                if last is not None:
+                    rec.robots[rid].commands[k] = (last.v_sag_cmd, last.dth_cmd)
+                    rec.robots[rid].mpc_footsteps[k] = _fit8(last.mpc_footsteps)
+                    log.mpc_ms[rid].append(last.mpc_ms)
+                    status = log.mpc_status[rid]
+                    status[last.status] = status.get(last.status, 0) + 1
+            k += 1
+            record_frame(k)
+            if viewer is not None:
+                viewer.update(k, _step_states(stacks, rids, (k - 1) * STEP_TIME))
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        if viewer is not None:
+            viewer.close()
+    log.wall_time = time.perf_counter() - t_start
+
+    rec = _trim(rec, k + 1)
+    for i, rid in enumerate(rids):
+        low = stacks[i].low
+        track = rec.robots[rid]
+        track.fell = bool(low.fell)
+        fs = np.asarray(low.footsteps, float).reshape(-1, 3)
+        track.footsteps = fs[fs[:, 0] <= k * STEP_TIME + 1e-9]
+        if low.fall_time is not None:
+            log.fall_time[rid] = float(low.fall_time)
+        if isinstance(low, rb.MujocoLowLevel):
+            track.qpos_times = np.asarray(low.qpos_times, float)
+            track.qpos = np.asarray(low.qpos, float)
+        log.contacts += stacks[i].contacts
+    log.contacts.sort(key=lambda e: (e.time, e.robot, e.ped_id))
+
+    metrics = episode_metrics(rec, log)
+    metrics.update(
+        scenario=scenario.name,
+        seed=seed,
+        backends={rid: backends[i] for i, rid in enumerate(rids)},
+        planners={rid: rec.meta["planners"].split(",")[i] for i, rid in enumerate(rids)},
+        substituted_id=sub.ped_id if sub is not None else None,
+    )
+    result = EpisodeResult(metrics, rec, seed, scenario, out_dir, notes)
+    if out_dir is not None:
+        write_outputs(result, Path(out_dir))
+    return result
+
+
+def _step_states(stacks: list, rids: list[str], t0: float) -> dict:
+    out = {}
+    for i, rid in enumerate(rids):
+        low = stacks[i].low
+        if isinstance(low, rb.MujocoLowLevel):
+            t = np.asarray(low.qpos_times)
+            keep = t >= t0 - 1e-9
+            out[rid] = (t[keep], np.asarray(low.qpos)[keep])
+    return out
+
+
+def _progress(enabled: bool, total: int, name: str):  # noqa: ANN202 - tqdm or None
+    if not enabled:
+        return None
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=name, unit="step", file=sys.stderr, leave=False)
+
+
+def _live_viewer(sc: Scenario, rec: EpisodeRecord):  # noqa: ANN202 - LiveViewer or None
+    if sc.render.mode != "live":
+        return None
+    try:
+        from crowdsim.render.live import LiveViewer
+    except ImportError as exc:
+        raise UserError(f"--render live is not available: {exc}") from None
+    viewer = LiveViewer(rec)
+    import sys
+
+    print(f"live view: {viewer.url}", file=sys.stderr)
+    return viewer
+
+
+# ------------------------------------------------------------------------------ outputs
+
+
+def write_outputs(result: EpisodeResult, out_dir: Path) -> list[Path]:
+    """metrics.json, episode.npz, scenario.yaml, figures and playback.html into ``out_dir``."""
+    from crowdsim.plots import write_episode_plots
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    path = out_dir / "metrics.json"
+    path.write_text(json.dumps(result.metrics, indent=2, default=_json_default) + "\n")
+    written.append(path)
+    path = out_dir / "episode.npz"
+    result.record.save(path)
+    written.append(path)
+    path = out_dir / "scenario.yaml"
+    data = result.scenario.model_dump(mode="json", exclude={"base_dir"})
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    written.append(path)
+    written += write_episode_plots(result.record, out_dir)
+    if result.scenario.render.playback:
+        writer = _playback_writer()
+        if writer is None:
+            result.notes.append("playback.html not written: crowdsim.render is not available")
+        else:
+            written.append(writer(result.record, out_dir / "playback.html"))
+    return written
+
+
+def _playback_writer() -> Callable | None:
+    try:
+        from crowdsim.render import write_playback
+    except ImportError:
+        return None
+    return write_playback
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)

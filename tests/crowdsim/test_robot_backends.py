@@ -1,0 +1,90 @@
+"""The robot stacks behind the env's backends: planner path -> MPC -> LIP map or MuJoCo."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import crowdsim.robot_backends as rb
+from crowdsim.backend import RobotBackend, make_backend
+from robot.lip import LipState, advance
+
+
+def walk(robot: RobotBackend, steps: int, peds=None, goal=(6.0, 0.0)):
+    peds = np.zeros((0, 4)) if peds is None else peds
+    infos = []
+    state = None
+    for _ in range(steps):
+        here = np.array([robot.state().x, robot.state().y])
+        path = here + np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)])
+        robot.begin_step(path, np.array(goal), peds)
+        for _ in range(8):
+            state = robot.advance(0.05, peds)
+        infos.append(robot.end_step())
+    return state, infos
+
+
+def test_registry_names_the_issue_backends() -> None:
+    assert isinstance(make_backend("lip"), rb.RobotStack)
+    assert isinstance(make_backend("lip").low, rb.LipLowLevel)
+    assert not isinstance(make_backend("lip_direct"), rb.RobotStack)
+
+
+def test_lip_stack_executes_the_mpc_first_step_exactly() -> None:
+    robot = make_backend("lip")
+    robot.reset(np.zeros(2), 0.0)
+    path = np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)])
+    robot.begin_step(path, np.array([6.0, 0.0]), np.zeros((0, 4)))
+    res = robot.mpc.solve(LipState(0, 0, 0, 0), path, np.array([6.0, 0.0]), np.zeros((0, 4)))
+    for _ in range(8):
+        state = robot.advance(0.05, np.zeros((0, 4)))
+    robot.end_step()
+    expected = advance(LipState(0, 0, 0, 0), res.u_f[0], res.u_dth[0])
+    assert state.x == pytest.approx(expected.x, abs=1e-9)
+    assert robot.low.state.xdot == pytest.approx(expected.xdot, abs=1e-9)
+
+
+def test_lip_stack_walks_forward_within_bounds() -> None:
+    robot = make_backend("lip")
+    robot.reset(np.zeros(2), 0.0)
+    state, infos = walk(robot, 10)
+    assert 1.5 < state.x < 6.5 and abs(state.y) < 0.3
+    for info in infos:
+        assert -0.1 - 1e-6 <= info["v_sag_cmd"] <= 1.0 + 1e-6
+        assert abs(info["dth_cmd"]) <= 0.2617 + 1e-6
+        assert not info["fell"]
+
+
+def test_contact_onsets_are_attributed_once() -> None:
+    robot = make_backend("lip")
+    robot.reset(np.zeros(2), 0.0)
+    robot.ids_provider = lambda: np.array([42])
+    # a pedestrian standing on the path: the robot walks into it (the CBF keeps it off, so
+    # place it on the robot's position after the first step)
+    walk(robot, 2)
+    here = robot.state()
+    ped = np.array([[here.x + 0.5, here.y, 0.0, 0.0]])
+    walk(robot, 3, peds=ped)
+    events = robot.contacts
+    assert len(events) <= 1
+    if events:
+        assert events[0].ped_id == 42 and events[0].attribution == "robot_hit_person"
+    # a person running into a standing robot
+    robot2 = make_backend("lip")
+    robot2.reset(np.zeros(2), 0.0)
+    robot2._detect_contacts(np.zeros(2), np.zeros(2), np.array([[0.5, 0.0, -1.5, 0.0]]),
+                            np.array([7]))  # fmt: skip
+    robot2._detect_contacts(np.zeros(2), np.zeros(2), np.array([[0.45, 0.0, -1.5, 0.0]]),
+                            np.array([7]))  # fmt: skip
+    assert [(e.ped_id, e.attribution) for e in robot2.contacts] == [(7, "person_hit_robot")]
+
+
+def test_mujoco_stack_walks_and_records_states() -> None:
+    robot = make_backend("mujoco", qpos_rate=50.0)
+    robot.reset(np.zeros(2), 0.0)
+    state, infos = walk(robot, 6)
+    assert not state.fell and state.x > 0.5
+    low = robot.low
+    assert len(low.qpos_times) == 1 + 6 * 20  # 50 Hz over 2.4 s, plus the reset frame
+    assert np.allclose(np.diff(low.qpos_times), 0.02)
+    assert len(low.footsteps) >= 5

@@ -1,0 +1,173 @@
+"""The coupled runner and `crowdsim run`: reproducibility, outputs, errors, atomic output."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crowdsim.cli import main
+from crowdsim.recording import EpisodeRecord
+from crowdsim.runner import run_episode
+from crowdsim.scenario import builtin_scenario_path, load_scenario
+
+STRAIGHT = "robots.0.planner={name: straight}"
+TIMING = {"wall_time", "real_time_factor", "planner_ms", "mpc_ms"}
+
+
+def demo(*overrides: str):
+    return load_scenario(builtin_scenario_path("demo"), [STRAIGHT, *overrides])
+
+
+def strip_timing(value):
+    if isinstance(value, dict):
+        return {k: strip_timing(v) for k, v in value.items() if k not in TIMING}
+    return value
+
+
+def test_seeded_runs_are_reproducible_bitwise() -> None:
+    sc = demo("duration=3")
+    a = run_episode(sc, seed=4, backend="lip")
+    b = run_episode(sc, seed=4, backend="lip")
+    c = run_episode(sc, seed=5, backend="lip")
+    assert strip_timing(a.metrics) == strip_timing(b.metrics)
+    assert np.array_equal(a.record.ped_positions, b.record.ped_positions, equal_nan=True)
+    ta, tb = a.record.robots["digit_0"], b.record.robots["digit_0"]
+    for name in ("com", "heading", "planner_path", "mpc_footsteps", "commands"):
+        assert np.array_equal(getattr(ta, name), getattr(tb, name), equal_nan=True), name
+    assert not np.array_equal(a.record.ped_positions, c.record.ped_positions, equal_nan=True)
+
+
+def test_record_and_metrics_are_complete(tmp_path: Path) -> None:
+    res = run_episode(demo(), seed=0, backend="lip", duration=2.0, out_dir=tmp_path)
+    rec = res.record
+    assert rec.n_frames == 6 and rec.ped_positions.shape == (6, 16, 2)
+    track = rec.robots["digit_0"]
+    assert np.isfinite(track.com).all() and np.isfinite(track.commands[:-1]).all()
+    assert np.isfinite(track.planner_path[:-1]).all() and np.isfinite(track.mpc_footsteps[0]).all()
+    assert track.footsteps.shape[1] == 3 and len(track.footsteps) == 5
+    assert rec.obstacles.shape[1:] == (2, 2) and len(rec.obstacles) == 4  # the flow's walls
+    m = res.metrics["robots"]["digit_0"]
+    for key in (
+        "success", "time_to_goal", "path_length", "collisions", "min_distance",
+        "personal_space_intrusions", "falls", "stl_robustness_velocity",
+        "stl_robustness_heading", "ade", "fde", "jerk", "planner_ms", "mpc_ms",
+    ):  # fmt: skip
+        assert key in m, key
+    assert res.metrics["real_time_factor"] > 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert {
+        "metrics.json",
+        "episode.npz",
+        "scenario.yaml",
+        "trajectory.png",
+        "commands.png",
+    } <= set(names)
+    assert "playback.html" in names
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["robots"]["digit_0"]["path_length"] == pytest.approx(m["path_length"])
+    back = EpisodeRecord.load(tmp_path / "episode.npz")
+    assert np.array_equal(back.robots["digit_0"].com, track.com)
+    again = load_scenario(tmp_path / "scenario.yaml")
+    assert again.robots[0].planner.name == "straight"
+
+
+def test_mujoco_backend_short_run() -> None:
+    res = run_episode(demo(), seed=0, backend="mujoco", duration=2.0)
+    track = res.record.robots["digit_0"]
+    assert track.qpos is not None and track.qpos.shape[0] == track.qpos_times.shape[0]
+    assert track.qpos_times[-1] == pytest.approx(2.0)
+    assert res.record.model_xml.startswith("<")
+    assert not track.fell and track.com[-1, 0] > track.com[0, 0]
+    assert res.metrics["robots"]["digit_0"]["falls"] == 0
+
+
+def test_two_robots_each_get_a_stack() -> None:
+    sc = load_scenario(
+        Path(__file__).parents[2] / "scenarios" / "two_robots.yaml",
+        [STRAIGHT, "robots.1.planner={name: straight}", "robots.1.backend=mujoco"],
+    )
+    res = run_episode(sc, duration=1.6)
+    assert sorted(res.metrics["robots"]) == ["digit_0", "digit_1"]
+    assert res.metrics["backends"] == {"digit_0": "lip", "digit_1": "mujoco"}
+    assert res.record.robots["digit_1"].qpos is not None
+    assert res.record.robots["digit_0"].qpos is None
+    a, b = (res.record.robots[r].com for r in ("digit_0", "digit_1"))
+    assert np.linalg.norm(a[-1] - b[-1]) > 0.5
+
+
+# --- the CLI ----------------------------------------------------------------------------
+
+BAD = {
+    "unknown key": ("robots.0.speed=2", "robots[0].speed: unknown key"),
+    "wrong type": ("duration=soon", "duration: got 'soon'"),
+    "goal inside an obstacle": (
+        "obstacles=[{kind: box, center: [10.5, 10.5], size: [2, 2]}]",
+        "robots[0].goal",
+    ),
+}
+
+
+def write_bad(tmp_path: Path, case: str) -> Path:
+    text = builtin_scenario_path("demo").read_text()
+    text = text.replace(
+        "    planner: {name: cvae, checkpoint: zara1_stl}", "    planner: {name: straight}"
+    )
+    text = text.replace("      - {kind: crossing, count: 16}", "      - {kind: crossing, count: 4}")
+    if case == "unknown key":
+        text = text.replace("    backend: mujoco", "    backend: mujoco\n    speed: 2")
+    elif case == "wrong type":
+        text = text.replace("duration: 20.0", "duration: soon")
+    elif case == "goal inside an obstacle":
+        text += "obstacles:\n  - {kind: box, center: [10.5, 10.5], size: [2.0, 2.0]}\n"
+        text = text.replace("    backend: mujoco", "    backend: mujoco\n    start: [1.5, 1.5]\n"
+                            "    goal: [10.5, 10.5]")  # fmt: skip
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("case", [*BAD, "missing file"])
+def test_bad_scenario_one_line_exit_2_no_output(tmp_path: Path, case: str, capsys) -> None:
+    path = tmp_path / "nope.yaml" if case == "missing file" else write_bad(tmp_path, case)
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err.count("\n") == 0 and "Traceback" not in err
+    assert err.startswith("crowdsim run: error: ")
+    expected = "scenario file not found" if case == "missing file" else BAD[case][1]
+    assert expected in err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [] if case == "missing file" else ["bad.yaml"]
+    )
+
+
+def test_cli_run_never_overwrites_and_leaves_no_partial_dir(tmp_path: Path, capsys, monkeypatch):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep me")
+    args = ["run", "--set", STRAIGHT, "--backend", "lip", "--duration", "1.2", "--out", str(out)]
+    assert main([*args, "--quiet"]) == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert (out / "mine.txt").read_text() == "keep me"
+
+    import crowdsim.runner as runner
+
+    def broken(*a, **k):
+        raise RuntimeError("simulated crash")
+
+    monkeypatch.setattr(runner, "run_episode", broken)
+    with pytest.raises(RuntimeError):
+        main([*args, "--force", "--quiet"])
+    assert (out / "mine.txt").read_text() == "keep me"  # the old output survives a failure
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no partial folder left
+    monkeypatch.undo()
+
+    assert main([*args, "--force", "--quiet"]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert "mine.txt" not in names and "metrics.json" in names and "episode.npz" in names
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]

@@ -1,0 +1,55 @@
+"""Every shipped scenario validates and runs in a short form (lip mostly, one MuJoCo)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crowdsim.runner import run_episode
+from crowdsim.scenario import builtin_scenario_path, load_scenario
+
+ROOT = Path(__file__).parents[2]
+FILES = sorted((ROOT / "scenarios").glob("*.yaml")) + [builtin_scenario_path("demo")]
+DATASET = {"zara1_substitution", "univ_substitution", "zara1_fig5", "mixed_zara1"}
+MUJOCO_SHORT = "zara1_fig5"  # the one file run with its MuJoCo backend in CI
+
+
+def _missing_weights(path: Path) -> list[str]:
+    import yaml
+
+    data = yaml.safe_load(path.read_text())
+    names = [r.get("planner", {}).get("checkpoint") for r in data["robots"]]
+    weights = ROOT / "planners" / "weights"
+    return sorted({n for n in names if n and not (weights / f"{n}.pt").is_file()})
+
+
+def test_the_issue_scenarios_are_shipped() -> None:
+    names = {p.stem for p in FILES}
+    needed = {"zara1_substitution", "univ_substitution", "crossing", "corridor", "circle_swap",
+              "mixed_zara1", "two_robots", "demo"}  # fmt: skip
+    assert needed <= names
+
+
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_scenario_validates_and_runs_short(path: Path, request, monkeypatch) -> None:
+    if path.stem in DATASET:
+        data = request.getfixturevalue("data_dir")
+        monkeypatch.setenv("CROWDSIM_DATA", str(data))
+    missing = _missing_weights(path)
+    if missing:  # the planner issue ships them; until then the file cannot validate
+        pytest.skip(f"shipped planner weights not there yet: {missing}")
+    sc = load_scenario(path)
+    assert sc.name == path.stem
+    backend = None if path.stem == MUJOCO_SHORT else "lip"
+    res = run_episode(sc, backend=backend, duration=1.6)
+    assert res.record.n_frames >= 2
+    assert set(res.metrics["robots"]) == set(sc.robot_ids)
+    for rid in sc.robot_ids:
+        track = res.record.robots[rid]
+        assert np.isfinite(track.com[: res.record.n_frames]).all()
+        assert res.metrics["robots"][rid]["path_length"] > 0.0
+    if sc.crowd.dataset is not None and sc.crowd.dataset.substitute is not None:
+        assert res.metrics["substituted_id"] is not None
+        assert res.metrics["robots"][sc.robot_ids[0]]["ade"] is not None
