@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from crowdsim.backend import LipBackend, RobotState, register_backend
+from crowdsim.backend import RobotState, register_backend
 from crowdsim.metrics import ContactEvent, attribute_contact
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState, continuous_lip, step_coefficients
@@ -443,8 +443,7 @@ def mujoco_backend(
     return RobotStack(low, cfg, lim, robot_id=robot_id, ped_radius=ped_radius)
 
 
-# The env's registry: `lip` is the planner -> MPC -> LIP step map (the env's own
-# MPC-free LIP tracker stays available as `lip_direct`), `mujoco` the full stack.
-register_backend("lip_direct", LipBackend)
+# The env's registry (this module is its plugin): `lip` is the planner -> MPC -> LIP
+# step map (the env's MPC-free tracker stays `lip_direct`), `mujoco` the full stack.
 register_backend("lip", mpc_lip_backend)
 register_backend("mujoco", mujoco_backend)

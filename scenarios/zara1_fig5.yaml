@@ -10,10 +10,10 @@ duration: 20.0
 crowd:
   dataset:
     scene: zara1
-    # pedestrian 90 walks alone (nearest neighbour >= 1.3 m) for 25.6 s at 0.74 m/s mean;
-    # most ZARA1 pedestrians walk in pairs about 0.6 m apart, where Digit's 0.3 m footprint
-    # touches the companion from the first step (auto picks such a pedestrian, id 40)
-    substitute: 90
+    # auto: the longest track through the densest part, never within 0.6 m of anyone (most
+    # ZARA1 pedestrians walk in pairs, where Digit's footprint would touch the companion);
+    # in crowds_zara01 that is pedestrian 56, 15.5 m in 13.6 s
+    substitute: auto
 robots:
   - id: digit_0
     substitute: true
