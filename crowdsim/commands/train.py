@@ -1,0 +1,104 @@
+"""`crowdsim train`: train the CVAE social path planner on a leave-one-out ETH/UCY split.
+
+Example:
+    crowdsim train --holdout zara1 --out zara1_stl.pt
+    crowdsim train --holdout univ --no-stl --out univ_nostl.pt
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--holdout", required=True, help="held-out test scene (eth, hotel, ...)")
+    parser.add_argument("--no-stl", action="store_true", help="train without the STL losses")
+    parser.add_argument(
+        "--alpha", type=float, default=None, help="weight of both STL losses (default 1)"
+    )
+    parser.add_argument("--alpha-heading", type=float, default=None, help="weight of L_dth")
+    parser.add_argument("--alpha-vel", type=float, default=None, help="weight of L_vel")
+    parser.add_argument(
+        "--no-ego-history",
+        action="store_true",
+        help="the paper's inputs only (no encoder of the robot's own past positions)",
+    )
+    parser.add_argument("--robustness", choices=["exact", "logsumexp"], default="exact")
+    parser.add_argument("--epochs", type=int, default=None, help="maximum epochs (default 60)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    parser.add_argument("--data", default=None, help="ETH/UCY folder (default: CROWDSIM_DATA)")
+    parser.add_argument(
+        "--out", default=None, help="checkpoint file (default: HOLDOUT_stl.pt / HOLDOUT_nostl.pt)"
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from crowdsim.data import resolve_data_dir, scene_by_name
+    from crowdsim.errors import UserError
+    from planners.checkpoint import save_checkpoint
+    from planners.data import load_split
+    from planners.train import TrainConfig, Trainer
+    from robot.limits import DEFAULT_LIMITS
+
+    scene = scene_by_name(args.holdout)
+    stl = not args.no_stl
+    out = Path(args.out or f"{scene.name}_{'stl' if stl else 'nostl'}.pt")
+    if out.exists() and not args.force:
+        raise UserError(f"{out} exists; pass --force to overwrite it")
+    if args.no_stl and any(a is not None for a in (args.alpha, args.alpha_heading, args.alpha_vel)):
+        raise UserError("--alpha* and --no-stl exclude each other")
+    config = TrainConfig(holdout=scene.name, stl=stl, seed=args.seed, threads=args.threads)
+    alpha = 1.0 if args.alpha is None else args.alpha
+    changes: dict = {
+        "alpha_heading": alpha if args.alpha_heading is None else args.alpha_heading,
+        "alpha_vel": alpha if args.alpha_vel is None else args.alpha_vel,
+        "robustness": args.robustness,
+    }
+    if args.epochs is not None:
+        changes["epochs"] = args.epochs
+    if args.no_ego_history:
+        changes["model"] = {**config.model, "ego_history": False}
+    config = TrainConfig.from_dict({**config.to_dict(), **changes})
+
+    data_dir = resolve_data_dir(args.data)
+    windows = load_split(scene.name, data_dir)
+    trainer = Trainer(config, windows.train, windows.val, DEFAULT_LIMITS)
+    print(
+        f"training on {len(windows.train)} windows, selecting on {len(windows.val)} val windows "
+        f"(test scene {scene.name} unseen); {'STL' if stl else 'no STL'}, "
+        f"ego history {'on' if config.model_config.ego_history else 'off'}",
+        file=sys.stderr,
+    )
+    bar = tqdm(total=config.epochs, unit="epoch", file=sys.stderr)
+
+    def progress(log) -> None:  # noqa: ANN001 - EpochLog
+        bar.update(1)
+        bar.set_postfix(
+            loss=f"{log.train_loss:.3f}",
+            val_minADE=f"{log.val_min_ade:.3f}",
+            val_viol=f"{log.val_heading_violation + log.val_velocity_violation:.3f}",
+            best="*" if log.best else "",
+        )
+
+    result = trainer.run(progress)
+    bar.close()
+    metrics = result.metrics()
+    metrics["n_train_windows"] = len(windows.train)
+    metrics["n_val_windows"] = len(windows.val)
+    train_config = {**config.to_dict(), "limits": DEFAULT_LIMITS.as_dict(), "data": str(data_dir)}
+    save_checkpoint(out, result.model, train_config, metrics, force=args.force)
+    print(
+        f"best epoch {metrics['best_epoch']}/{metrics['epochs_run']}: val minADE_"
+        f"{config.val_samples} {metrics['val_min_ade']:.3f} m, val violation heading "
+        f"{metrics['val_heading_violation']:.4f} rad, velocity "
+        f"{metrics['val_velocity_violation']:.4f} m/s; {metrics['train_seconds']:.0f} s "
+        f"({metrics['seconds_per_epoch']:.2f} s/epoch) -> {out}",
+        file=sys.stderr,
+    )
+    return 0

@@ -1,0 +1,134 @@
+"""Digit's locomotion specifications as STL formulas (the seed paper's Sec. II-C).
+
+Signals of a planned path p_0 = 0, p_1..p_8 (metres, relative to the robot) and the robot's
+current heading th_0:
+
+- d_k = p_k - p_(k-1);  th_k = atan2(d_k), held at th_(k-1) when |d_k| < 1 mm
+- v_sag,k, v_lat,k = d_k projected on the sagittal / lateral axes of th_(k-1), divided by T
+- dth_k = wrap(th_k - th_(k-1))
+
+Specifications (bounds from :data:`robot.limits.DEFAULT_LIMITS`, never hard-coded here):
+
+- phi_sag = always(v_min <= v_sag <= v_max), phi_lat = always(|v_lat| <= v_lat_max)
+- phi_vel = phi_sag and phi_lat;  phi_dth = always(|dth| < dth_max)
+
+Robustness comes from the stlcgpp library (Leung et al.; its formulas take one signal of
+shape (time, ...), so batches go through :func:`torch.vmap`), either exact (min/max) or with
+the log-sum-exp approximation of min/max at a temperature (smooth gradients).
+
+Example:
+    >>> import torch
+    >>> path = torch.tensor([[[0.32 * k, 0.0] for k in range(1, 9)]])  # 0.8 m/s straight on
+    >>> specs = LocomotionSpecs()
+    >>> rho = specs.robustness(path, torch.zeros(1))
+    >>> round(float(rho["velocity"][0]), 3), round(float(rho["heading"][0]), 4)
+    (0.2, 0.2617)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from stlcgpp.formula import Always, Predicate
+
+from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+
+MIN_STEP = 1e-3  # m: a displacement shorter than this carries no heading (held)
+ROBUSTNESS_METHODS = ("exact", "logsumexp")
+
+
+def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
+    """Wrap to (-pi, pi] with atan2(sin, cos) (differentiable)."""
+    return torch.atan2(torch.sin(angle), torch.cos(angle))
+
+
+@dataclass(frozen=True)
+class PathSignals:
+    """STL signals of a batch of paths, each (..., 8)."""
+
+    v_sag: torch.Tensor  # m/s along the previous heading
+    v_lat: torch.Tensor  # m/s across the previous heading (left positive)
+    dth: torch.Tensor  # rad, heading change per step, wrapped
+    heading: torch.Tensor  # rad, th_1..th_8
+
+
+def path_signals(path: torch.Tensor, heading0: torch.Tensor, step_time: float) -> PathSignals:
+    """Signals of paths ``path`` (..., 8, 2) starting at 0 with heading ``heading0`` (...)."""
+    prev_point = torch.zeros_like(path[..., 0, :])
+    prev_heading = heading0.to(path.dtype)
+    v_sag, v_lat, dth, th = [], [], [], []
+    for k in range(path.shape[-2]):
+        d = path[..., k, :] - prev_point
+        c, s = torch.cos(prev_heading), torch.sin(prev_heading)
+        v_sag.append((d[..., 0] * c + d[..., 1] * s) / step_time)
+        v_lat.append((-d[..., 0] * s + d[..., 1] * c) / step_time)
+        moving = torch.linalg.vector_norm(d, dim=-1) >= MIN_STEP
+        # atan2 of a (near) zero vector has an unbounded gradient: feed a safe dummy there
+        safe = torch.where(moving[..., None], d, torch.ones_like(d))
+        heading = torch.where(moving, torch.atan2(safe[..., 1], safe[..., 0]), prev_heading)
+        dth.append(wrap_angle(heading - prev_heading))
+        th.append(heading)
+        prev_point, prev_heading = path[..., k, :], heading
+    return PathSignals(
+        v_sag=torch.stack(v_sag, -1),
+        v_lat=torch.stack(v_lat, -1),
+        dth=torch.stack(dth, -1),
+        heading=torch.stack(th, -1),
+    )
+
+
+def _component(index: int, name: str) -> Predicate:
+    return Predicate(name, lambda s: s[..., index])
+
+
+class LocomotionSpecs:
+    """phi_vel and phi_dth for one envelope, evaluated with stlcgpp over a batch."""
+
+    def __init__(
+        self,
+        limits: LocomotionLimits = DEFAULT_LIMITS,
+        method: str = "exact",
+        temperature: float = 20.0,
+    ) -> None:
+        if method not in ROBUSTNESS_METHODS:
+            raise ValueError(f"robustness method {method!r}; allowed: {ROBUSTNESS_METHODS}")
+        self.limits = limits
+        self.method = method
+        self.temperature = float(temperature)
+        sag, lat = _component(0, "v_sag"), _component(1, "v_lat")
+        dth = _component(0, "dth")
+        self.phi_sag = Always((sag <= limits.v_sag_max) & (sag >= limits.v_sag_min))
+        self.phi_lat = Always((lat <= limits.v_lat_max) & (lat >= -limits.v_lat_max))
+        self.phi_vel = self.phi_sag & self.phi_lat
+        self.phi_dth = Always((dth < limits.dth_max) & (dth > -limits.dth_max))
+        kwargs = (
+            {"approx_method": "true"}
+            if method == "exact"
+            else {"approx_method": "logsumexp", "temperature": self.temperature}
+        )
+        self._vel = torch.vmap(lambda s: self.phi_vel.robustness(s, **kwargs))
+        self._dth = torch.vmap(lambda s: self.phi_dth.robustness(s, **kwargs))
+
+    def signals(self, path: torch.Tensor, heading0: torch.Tensor) -> PathSignals:
+        return path_signals(path, heading0, self.limits.step_time)
+
+    def robustness(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:
+        """rho of phi_vel ("velocity") and phi_dth ("heading") for paths (..., 8, 2)."""
+        sig = self.signals(path, heading0)
+        lead = path.shape[:-2]
+        # stlcgpp builds its masks in float32: evaluate in float32 (signals keep the input dtype)
+        vel_signal = torch.stack([sig.v_sag, sig.v_lat], -1).reshape(-1, path.shape[-2], 2).float()
+        dth_signal = sig.dth.reshape(-1, path.shape[-2], 1).float()
+        if vel_signal.shape[0] == 0:
+            empty = path.new_zeros(lead)
+            return {"velocity": empty, "heading": empty.clone()}
+        return {
+            "velocity": self._vel(vel_signal).reshape(lead),
+            "heading": self._dth(dth_signal).reshape(lead),
+        }
+
+    def losses(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Per-path losses ReLU(-rho) of both specifications (the paper's Eqs. 1-2)."""
+        rho = self.robustness(path, heading0)
+        return {key: torch.relu(-value) for key, value in rho.items()}

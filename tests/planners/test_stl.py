@@ -1,0 +1,141 @@
+import functools
+import math
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.stl import LocomotionSpecs, path_signals
+from robot.limits import DEFAULT_LIMITS
+
+T = DEFAULT_LIMITS.step_time
+L = DEFAULT_LIMITS
+
+
+def signals(points, heading0=0.0):
+    path = torch.tensor(points, dtype=torch.float64)[None]
+    return path_signals(path, torch.tensor([heading0], dtype=torch.float64), T)
+
+
+def test_straight_walk_signals_and_robustness():
+    path = [[0.4 * k, 0.0] for k in range(1, 9)]
+    s = signals(path)
+    np.testing.assert_allclose(s.v_sag[0], 1.0)
+    np.testing.assert_allclose(s.v_lat[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(s.dth[0], 0.0, atol=1e-12)
+    rho = LocomotionSpecs().robustness(torch.tensor([path]), torch.zeros(1))
+    # at v_sag = v_max exactly the sagittal margin is 0 (the smallest of the four margins)
+    assert float(rho["velocity"][0]) == pytest.approx(L.v_sag_max - 1.0, abs=1e-6)
+    assert float(rho["heading"][0]) == pytest.approx(L.dth_max, abs=1e-6)
+
+
+def test_left_turn_by_hand():
+    # step 1: 0.2 m along +x; step 2: 0.2 m along +y, measured on the axes of th_1 = 0
+    s = signals([[0.2, 0.0], [0.2, 0.2]])
+    np.testing.assert_allclose(s.v_sag[0], [0.5, 0.0], atol=1e-12)
+    np.testing.assert_allclose(s.v_lat[0], [0.0, 0.5], atol=1e-12)  # left is positive
+    np.testing.assert_allclose(s.dth[0], [0.0, math.pi / 2], atol=1e-12)
+    rho = LocomotionSpecs().robustness(torch.tensor([[[0.2, 0.0], [0.2, 0.2]]]), torch.zeros(1))
+    assert float(rho["velocity"][0]) == pytest.approx(L.v_lat_max - 0.5, abs=1e-6)
+    assert float(rho["heading"][0]) == pytest.approx(L.dth_max - math.pi / 2, abs=1e-6)
+
+
+def test_heading_is_held_on_sub_millimetre_steps():
+    s = signals([[0.0005, 0.0], [0.0005, 0.0], [0.0005, 0.3]], heading0=1.0)
+    np.testing.assert_allclose(s.heading[0, :2], 1.0)  # too short to carry a heading
+    np.testing.assert_allclose(s.dth[0, :2], 0.0, atol=1e-12)
+    assert float(s.heading[0, 2]) == pytest.approx(math.pi / 2)
+    assert float(s.dth[0, 2]) == pytest.approx(math.pi / 2 - 1.0)
+
+
+def test_heading_change_is_wrapped():
+    # from 3.1 rad to -3.1 rad is a turn of 2 pi - 6.2 = +0.083 rad, not -6.2
+    d = [math.cos(-3.1), math.sin(-3.1)]
+    s = signals([[0.3 * d[0], 0.3 * d[1]]], heading0=3.1)
+    assert float(s.dth[0, 0]) == pytest.approx(2 * math.pi - 6.2, abs=1e-9)
+
+
+def test_backward_step_violates_both_specs():
+    s = signals([[-0.2, 0.0]])
+    assert float(s.v_sag[0, 0]) == pytest.approx(-0.5)
+    assert abs(float(s.dth[0, 0])) == pytest.approx(math.pi)
+
+
+def test_bounds_come_from_the_limits_object():
+    slow = L.with_updates(v_sag_max=0.5)
+    path = torch.tensor([[[0.4 * k, 0.0] for k in range(1, 9)]])
+    rho = LocomotionSpecs(slow).robustness(path, torch.zeros(1))
+    assert float(rho["velocity"][0]) == pytest.approx(0.5 - 1.0, abs=1e-6)
+
+
+def closed_form(v_sag, v_lat, dth):
+    vel = np.minimum.reduce(
+        [L.v_sag_max - v_sag, v_sag - L.v_sag_min, L.v_lat_max - v_lat, v_lat + L.v_lat_max]
+    ).min(-1)
+    head = np.minimum(L.dth_max - dth, dth + L.dth_max).min(-1)
+    return vel, head
+
+
+def test_stlcgpp_matches_closed_form_on_a_batch():
+    gen = torch.Generator().manual_seed(3)
+    paths = torch.cumsum(torch.randn(64, 8, 2, generator=gen) * 0.3, dim=1)
+    heading0 = torch.rand(64, generator=gen) * 6 - 3
+    specs = LocomotionSpecs()
+    rho = specs.robustness(paths, heading0)
+    s = specs.signals(paths, heading0)
+    vel, head = closed_form(s.v_sag.numpy(), s.v_lat.numpy(), s.dth.numpy())
+    np.testing.assert_allclose(rho["velocity"].numpy(), vel, atol=1e-5)
+    np.testing.assert_allclose(rho["heading"].numpy(), head, atol=1e-5)
+
+
+@functools.cache
+def rtamt_velocity_spec():
+    rtamt = pytest.importorskip("rtamt")
+    spec = rtamt.StlDiscreteTimeSpecification()
+    spec.declare_var("vsag", "float")
+    spec.declare_var("vlat", "float")
+    spec.spec = (
+        f"always((vsag <= {L.v_sag_max}) and (vsag >= {L.v_sag_min}) "
+        f"and (vlat <= {L.v_lat_max}) and (vlat >= -{L.v_lat_max}))"
+    )
+    spec.parse()
+    return spec
+
+
+@settings(max_examples=25, deadline=None, database=None)
+@given(
+    st.lists(st.floats(-1.5, 1.5), min_size=8, max_size=8),
+    st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8),
+)
+def test_stlcgpp_matches_rtamt(v_sag, v_lat):
+    """stlcgpp's phi_vel against an independent monitor (rtamt, offline discrete time)."""
+    spec = rtamt_velocity_spec()
+    expected = spec.evaluate({"time": list(range(8)), "vsag": v_sag, "vlat": v_lat})[0][1]
+    signal = torch.tensor([v_sag, v_lat], dtype=torch.float32).T
+    got = LocomotionSpecs().phi_vel.robustness(signal)
+    assert float(got) == pytest.approx(expected, abs=1e-5)
+
+
+def test_logsumexp_is_a_lower_bound_that_tightens_with_temperature():
+    gen = torch.Generator().manual_seed(0)
+    paths = torch.cumsum(torch.randn(32, 8, 2, generator=gen) * 0.3, dim=1)
+    h0 = torch.zeros(32)
+    exact = LocomotionSpecs().robustness(paths, h0)
+    gaps = []
+    for temp in (5.0, 50.0, 500.0):
+        soft = LocomotionSpecs(method="logsumexp", temperature=temp).robustness(paths, h0)
+        for key in exact:
+            assert (soft[key] <= exact[key] + 1e-5).all()
+        gaps.append(float((exact["velocity"] - soft["velocity"]).max()))
+    assert gaps[0] > gaps[1] > gaps[2] and gaps[2] < 0.02
+
+
+def test_losses_have_finite_gradients_even_for_a_standing_robot():
+    path = torch.zeros(2, 8, 2, requires_grad=True)
+    losses = LocomotionSpecs(method="logsumexp").losses(path, torch.zeros(2))
+    (losses["velocity"].sum() + losses["heading"].sum()).backward()
+    assert torch.isfinite(path.grad).all()
+    with pytest.raises(ValueError, match="allowed"):
+        LocomotionSpecs(method="softest")

@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+import torch
+
+from crowdsim.errors import UserError
+from planners.cvae import CVAEConfig
+from planners.planner import CVAEPlanner
+from planners.train import TrainConfig, kl_divergence, train
+
+TINY_MODEL = CVAEConfig(
+    ped_hidden=(16,), ego_hidden=(16,), traj_hidden=(16,), latent_hidden=(16,),
+    decoder_hidden=(32,), ped_dim=8, ego_dim=8, traj_dim=8, goal_dim=8, z_dim=4,
+).to_dict()  # fmt: skip
+
+
+def tiny_config(**changes) -> TrainConfig:
+    base = TrainConfig(epochs=4, batch_size=32, val_samples=4, model=TINY_MODEL, patience=10)
+    return base.with_updates(**changes)
+
+
+def test_kl_is_a_per_sample_mean():
+    mu = torch.ones(10, 4)
+    assert float(kl_divergence(mu, torch.zeros(10, 4))) == pytest.approx(2.0)  # 0.5 * 4 dims
+
+
+def test_training_smoke_on_a_synthetic_crowd(tiny_windows):
+    train_w, val_w = tiny_windows
+    assert len(train_w) > 50 and len(val_w) > 20
+    logs = []
+    result = train(tiny_config(alpha_ramp_epochs=0), train_w, val_w, progress=logs.append)
+    assert [log.epoch for log in logs] == [1, 2, 3, 4]
+    assert all(np.isfinite(log.train_loss) for log in logs)
+    assert logs[-1].train_loss < logs[0].train_loss  # it learns something
+    best = min(logs, key=lambda log: log.val_score)
+    assert result.best_epoch == best.epoch and best.best
+    paths = CVAEPlanner(result.model).plan(val_w.subset(slice(0, 3)).observation(), samples=5)
+    assert paths.shape == (3, 5, 8, 2) and np.isfinite(paths).all()
+    m = result.metrics()
+    assert m["best_epoch"] == result.best_epoch and m["epochs_run"] == 4
+
+
+def test_training_is_bitwise_deterministic_per_seed(tiny_windows):
+    train_w, val_w = tiny_windows
+    cfg = tiny_config(epochs=2, robustness="logsumexp")
+    a, b = train(cfg, train_w, val_w), train(cfg, train_w, val_w)
+    c = train(cfg.with_updates(seed=1), train_w, val_w)
+    for key, value in a.model.state_dict().items():
+        assert torch.equal(value, b.model.state_dict()[key]), key
+    assert [h.train_loss for h in a.history] == [h.train_loss for h in b.history]
+    assert not all(torch.equal(v, c.model.state_dict()[k]) for k, v in a.model.state_dict().items())
+
+
+def test_stl_losses_lower_violation_on_the_training_crowd(tiny_windows):
+    train_w, val_w = tiny_windows
+    free = train(tiny_config(stl=False, epochs=6), train_w, val_w)
+    safe = train(
+        tiny_config(stl=True, alpha_heading=20.0, alpha_vel=20.0, epochs=6), train_w, val_w
+    )
+    best = lambda r: r.history[r.best_epoch - 1]  # noqa: E731
+    v_free = best(free).val_heading_violation + best(free).val_velocity_violation
+    v_safe = best(safe).val_heading_violation + best(safe).val_velocity_violation
+    assert v_safe < v_free
+
+
+def test_alpha_ramp_and_no_stl():
+    from planners.train import Trainer
+
+    t = Trainer.__new__(Trainer)
+    t.config = tiny_config(alpha_heading=10.0, alpha_vel=2.0, alpha_ramp_epochs=4)
+    assert t.alphas(1) == (2.5, 0.5) and t.alphas(4) == (10.0, 2.0) and t.alphas(9) == (10.0, 2.0)
+    t.config = tiny_config(stl=False)
+    assert t.alphas(5) == (0.0, 0.0)
+
+
+def test_bad_configs_are_user_errors(tiny_windows):
+    with pytest.raises(UserError, match="robustness"):
+        tiny_config(robustness="fuzzy")
+    with pytest.raises(UserError, match="epochs"):
+        tiny_config(epochs=0)
+    with pytest.raises(UserError, match="alpha_vel"):
+        tiny_config(alpha_vel=-1.0)
+    train_w, val_w = tiny_windows
+    with pytest.raises(UserError, match="no training windows"):
+        train(tiny_config(), train_w.subset(slice(0, 0)), val_w)
