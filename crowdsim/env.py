@@ -428,10 +428,11 @@ class CrowdEnv(ParallelEnv):
         obs, rew, term, trunc, infos = {}, {}, {}, {}, {}
         timeout = self._steps >= scene.max_steps
         dist_after = np.linalg.norm(self._goal - self._robot_state[:, :2], axis=1)
+        ped_pairs = contacts.ped_ped
         shared = {
             "step": self._steps,
             "time": self._steps * cfg.step_time,
-            "ped_ped_contacts": len(contacts.ped_ped),
+            "ped_ped_contacts": len(ped_pairs),
             "ped_wall_contacts": len(contacts.ped_wall),
             "pedestrians_present": int(world.crowd.active.sum()),
             "nan_events": world.nan_events,
@@ -482,7 +483,7 @@ class CrowdEnv(ParallelEnv):
                 continue
             j = scene.ped_agents[p]
             pid = int(world.crowd.ids[j])
-            hit = any(pid in pair for pair in contacts.ped_ped) or any(
+            hit = any(pid in pair for pair in ped_pairs) or any(
                 q == pid for _, q in contacts.robot_ped
             )
             reached = bool(ped_dist_after[p] < cfg.goal_radius)

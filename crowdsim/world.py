@@ -122,11 +122,27 @@ def _inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
 class StepContacts:
     """Contacts during one env step (unique pairs over its substeps)."""
 
-    ped_ped: set[tuple[int, int]] = field(default_factory=set)  # pedestrian id pairs
-    ped_wall: set[int] = field(default_factory=set)  # pedestrian ids touching a wall
     robot_ped: set[tuple[int, int]] = field(default_factory=set)  # (robot index, ped id)
     robot_wall: set[int] = field(default_factory=set)  # robot indices touching a wall
     min_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) m, surfaces
+    # per substep, as arrays (sets are built on first use: the hot path stays in numpy)
+    _pair_chunks: list[np.ndarray] = field(default_factory=list)
+    _wall_chunks: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def ped_ped(self) -> set[tuple[int, int]]:
+        """Pedestrian id pairs (smaller id first) that touched."""
+        if not self._pair_chunks:
+            return set()
+        pairs = np.unique(np.concatenate(self._pair_chunks), axis=0)
+        return set(map(tuple, pairs.tolist()))
+
+    @property
+    def ped_wall(self) -> set[int]:
+        """Pedestrian ids that touched a wall or polygon."""
+        if not self._wall_chunks:
+            return set()
+        return set(np.unique(np.concatenate(self._wall_chunks)).tolist())
 
     def as_dict(self) -> dict:
         return {
@@ -394,12 +410,11 @@ class World:
             pa, pb_ = a[both], b[both]
             ok = active[pa] & active[pb_]
             ia, ib = ids[pa[ok]], ids[pb_[ok]]
-            lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
-            self.contacts.ped_ped.update(zip(lo.tolist(), hi.tolist(), strict=False))
+            self.contacts._pair_chunks.append(np.stack([np.minimum(ia, ib), np.maximum(ia, ib)], 1))
         wall = ((a >= 0) & (b == -2)) | ((b >= 0) & (a == -2))
         if wall.any():
             ped = np.where(a[wall] >= 0, a[wall], b[wall])
-            self.contacts.ped_wall.update(ids[ped[active[ped]]].tolist())
+            self.contacts._wall_chunks.append(ids[ped[active[ped]]])
 
     def _check_robot_contacts(self) -> None:
         """Geometric robot contacts (kinematic bodies do not collide in Pymunk)."""

@@ -89,7 +89,7 @@ class SocialForceParams:
         return params
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def _accelerations(
     pos, vel, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind,
     cutoff, wall_cutoff,
