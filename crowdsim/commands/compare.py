@@ -23,6 +23,8 @@ from typing import Any
 from crowdsim.errors import UserError
 
 BASELINES = ("straight", "social_force")
+# rho below -1e-3 counts as a violation: the MPC saturating a bound gives rho = -1e-7 (float32)
+VIOLATION_TOL = 1e-3
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -90,8 +92,14 @@ def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
             (r["min_distance"] for r in rows if r["min_distance"] is not None), default=None
         ),
         "mean_min_distance": _mean([r["min_distance"] for r in rows]),
-        "velocity_violation_rate": sum((r["stl_robustness_velocity"] or 0.0) < 0 for r in rows) / n,
-        "heading_violation_rate": sum((r["stl_robustness_heading"] or 0.0) < 0 for r in rows) / n,
+        "velocity_violation_rate": sum(
+            (r["stl_robustness_velocity"] or 0.0) < -VIOLATION_TOL for r in rows
+        )
+        / n,
+        "heading_violation_rate": sum(
+            (r["stl_robustness_heading"] or 0.0) < -VIOLATION_TOL for r in rows
+        )
+        / n,
         "mean_stl_robustness_velocity": _mean([r["stl_robustness_velocity"] for r in rows]),
         "mean_stl_robustness_heading": _mean([r["stl_robustness_heading"] for r in rows]),
         "intimate_time": _mean([r["personal_space_intrusions"]["intimate"]["time"] for r in rows]),
@@ -141,11 +149,20 @@ def run(args: argparse.Namespace) -> int:
     from crowdsim.scenario import load_scenario
 
     seeds = parse_seeds(args.seeds)
-    base = load_scenario(args.scenario, args.overrides)
+    import yaml
+
+    try:
+        raw = yaml.safe_load(Path(args.scenario).read_text())
+        n_robots = len(raw.get("robots") or [None])
+    except (OSError, yaml.YAMLError, AttributeError, TypeError):
+        n_robots = 1  # load_scenario below reports the problem in one line
     scenarios = {
-        p: load_scenario(args.scenario, [*args.overrides, *planner_override(p, len(base.robots))])
+        p: load_scenario(args.scenario, [*args.overrides, *planner_override(p, n_robots)])
         for p in args.planner
     }
+    if len(set(args.planner)) != len(args.planner):
+        raise UserError("--planner: each planner once")
+    base = next(iter(scenarios.values()))
     out = Path(args.out) if args.out else None
     tmp = prepare_out_dir(out, args.force) if out is not None else None
     try:
@@ -187,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
         table.add_column(col, justify="left" if col == "planner" else "right")
     for s in summaries:
         table.add_row(*(get(s) for _, get in TABLE_COLUMNS))
-    Console(stderr=False).print(table)
+    Console(width=160).print(table)
     if out is not None:
         print(f"wrote {out}", file=sys.stderr)
     return 0

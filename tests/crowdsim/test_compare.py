@@ -1,0 +1,68 @@
+"""`crowdsim compare`: one scenario, several planners, a table over seeds."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from crowdsim.cli import main
+from crowdsim.commands.compare import parse_seeds, planner_override, summarise
+from crowdsim.errors import UserError
+from crowdsim.scenario import builtin_scenario_path
+
+
+def test_parse_seeds() -> None:
+    assert parse_seeds("0:3") == [0, 1, 2]
+    assert parse_seeds("4") == [4] and parse_seeds("1,5") == [1, 5]
+    with pytest.raises(UserError):
+        parse_seeds("a:b")
+
+
+def test_planner_override_names() -> None:
+    assert planner_override("straight", 2) == [
+        "robots.0.planner={name: straight}",
+        "robots.1.planner={name: straight}",
+    ]
+    assert planner_override("zara1_nostl", 1) == [
+        "robots.0.planner={name: cvae, checkpoint: zara1_nostl}"
+    ]
+
+
+def test_compare_two_baselines(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "cmp"
+    args = ["compare", str(builtin_scenario_path("demo")), "--planner", "straight",
+            "--planner", "social_force", "--seeds", "0:2", "--backend", "lip",
+            "--duration", "1.6", "--out", str(out), "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    table = capsys.readouterr().out
+    assert "straight" in table and "social_force" in table and "success" in table
+    data = json.loads((out / "compare.json").read_text())
+    assert [s["planner"] for s in data["summaries"]] == ["straight", "social_force"]
+    assert all(s["episodes"] == 2 for s in data["summaries"])
+    assert len(data["episodes"]["straight"]) == 2
+    assert (out / "compare.png").stat().st_size > 0
+    assert "| straight | 2 |" in (out / "compare.md").read_text()
+    assert main(args) == 2  # never overwritten without --force
+
+
+def test_summary_counts() -> None:
+    def robot(success, falls, rho_v, rho_h, hits):
+        return {
+            "success": success, "falls": falls, "min_distance": 1.0,
+            "collisions": {"total": hits, "robot_hit_person": hits, "person_hit_robot": 0},
+            "stl_robustness_velocity": rho_v, "stl_robustness_heading": rho_h,
+            "personal_space_intrusions": {"intimate": {"time": 0.0}},
+            "time_to_goal": 10.0 if success else None, "ade": None,
+        }  # fmt: skip
+
+    eps = [
+        {"robots": {"digit_0": robot(True, 0, 0.1, 0.2, 0)}},
+        {"robots": {"digit_0": robot(False, 1, -0.5, -1e-7, 2)}},
+    ]
+    s = summarise(eps)
+    assert s["success_rate"] == 0.5 and s["falls"] == 1 and s["collisions"] == 2
+    assert s["velocity_violation_rate"] == 0.5
+    assert s["heading_violation_rate"] == 0.0  # a saturated bound (-1e-7) is no violation
+    assert s["mean_time_to_goal"] == 10.0
