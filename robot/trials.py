@@ -113,17 +113,21 @@ def run_trial(
     push: tuple[float, tuple[float, float, float], float] | None = None,
     progress: Callable[[int], None] | None = None,
     record_bodies: bool = False,
+    heading: float | None = None,
 ) -> TrialResult:
     """Walk ``commands`` (n_steps x [v_sag, dth, v_lat]) from standing; stop at a fall.
 
     ``push`` = (time after walking starts, force N, duration s) applies one external push at
     the pelvis (disturbance tests only). ``progress(k)`` is called after each step;
-    ``record_bodies`` keeps the robot's body positions at every step end (for filmstrips).
+    ``record_bodies`` keeps the robot's body positions at every step end (for filmstrips);
+    ``heading`` fixes the initial heading (default: drawn from the seed).
     """
     commands = np.asarray(commands, dtype=float).reshape(-1, 3)
     sim = sim or DigitSim(seed=seed, n_pedestrian_slots=1)
     rng = np.random.default_rng(seed)
-    heading0 = float(rng.uniform(-math.pi, math.pi))
+    heading0 = float(rng.uniform(-math.pi, math.pi))  # drawn always: same stream either way
+    if heading is not None:
+        heading0 = float(heading)
     sim.reset(0.0, 0.0, heading0)
     # Initial root velocity perturbation: the only randomness of a trial.
     sim.data.qvel[0:2] += rng.normal(0.0, perturb, size=2)

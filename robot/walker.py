@@ -180,6 +180,9 @@ class WalkingController:
         self._pel_gains = np.array([p.kp_pelvis_rot, p.kd_pelvis_rot, p.kp_height, p.kd_height])
         self._sw_gains = np.array([p.kp_swing, p.kd_swing, p.kp_swing_rot, p.kd_swing_rot])
         self._zero2 = np.zeros(2)
+        p = self.params
+        self._gait = np.zeros(17)
+        self._gait[11:16] = (*p.max_step_sag, *p.max_step_lat, p.swing_apex)
 
     # ---------------------------------------------------------------- public
     def reset(self, data: mujoco.MjData, heading: float) -> None:
@@ -189,6 +192,9 @@ class WalkingController:
         self.alip = AlipParams(mass=m.mass, height=com_h, step_time=self.params.step_time)
         lt = self.alip.omega * self.params.step_time
         self._cosh_T, self._sinh_T = math.cosh(lt), math.sinh(lt)
+        a = self.alip
+        self._alip_vec = np.array([a.mass, a.omega, a.mass * a.height, self._cosh_T, self._sinh_T])
+        self._lat_unit = a.periodic_lateral_speed
         self.q_nominal = data.qpos.copy()
         mid = 0.5 * (data.site_xpos[m.soles[0]][:2] + data.site_xpos[m.soles[1]][:2])
         self.state = _State(
@@ -420,6 +426,9 @@ class WalkingController:
         dth = st.heading_next - st.heading
         tasks_ref = (st.heading + s * dth, sd / T * dth)  # pelvis yaw and yaw rate
 
+        if self.wbc.backend == "numba":
+            return self._single_support_fast(data, tau_phase, T, phi, s, sd, sdd, tasks_ref)
+
         # ALIP foot placement in the frame of the next heading.
         if tau_phase <= T - p.target_freeze:
             st.target = self._alip_target(data, T - tau_phase)
@@ -444,10 +453,6 @@ class WalkingController:
         Jsw, bsw = self._sole_jacobians(data, swing)
         Jst, bst = self._sole_jacobians(data, stance)
         passive = m.ankle_dofs["left" if stance == LEFT else "right"]
-        if self.wbc.backend == "numba":
-            return self._single_support_compiled(
-                data, tasks_ref, pos, vel, acc, yaw_d, yaw_rate, Jsw, bsw, Jst, bst, passive
-            )
         tasks = self._pelvis_tasks(data, *tasks_ref)
         foot = data.site_xpos[m.soles[swing]]
         vfoot = Jsw[:3] @ data.qvel
@@ -464,6 +469,44 @@ class WalkingController:
         tasks.append(Task(Jsw[:3], a_pos))
         tasks.append(Task(Jsw[3:], a_rot))
         return self.wbc.solve(data, [Jst], [bst], tasks, passive_dofs=passive)
+
+    def _single_support_fast(
+        self,
+        data: mujoco.MjData,
+        tau_phase: float,
+        T: float,
+        phi: float,
+        s: float,
+        sd: float,
+        sdd: float,
+        pelvis_ref: tuple[float, float],
+    ) -> np.ndarray:
+        """Compiled tick: ALIP target and swing reference in one kernel, then tasks + KKT."""
+        from robot.wbc_kernel import alip_swing_reference
+
+        m, p, st = self.map, self.params, self.state
+        stance, swing = st.stance, 1 - st.stance
+        g = self._gait
+        g[0], g[1], g[2], g[3] = st.heading_next, T - tau_phase, T, phi
+        g[4], g[5], g[6] = s, sd, sdd
+        g[7] = self.alip.mean_speed_factor * (st.command.v_sag + st.speed_bias)
+        g[8] = self._lat_unit * (p.step_width + st.width_bias)
+        g[9], g[10], g[16] = st.command.v_lat, float(stance == RIGHT), st.swing_yaw_start
+        alip_swing_reference(
+            data.xanchor[m.ankle_joint[stance]], data.subtree_com[m.pelvis],
+            data.subtree_linvel[m.pelvis], data.subtree_angmom[m.pelvis],
+            data.site_xpos[m.soles[stance]], st.swing_start, st.target, self._alip_vec, g,
+            tau_phase <= T - p.target_freeze, self._sw_ref,
+        )  # fmt: skip
+        ref = self._sw_ref
+        yaw_d = st.swing_yaw_start + s * (st.heading_next - st.swing_yaw_start)
+        Jsw, bsw = self._sole_jacobians(data, swing)
+        Jst, bst = self._sole_jacobians(data, stance)
+        passive = m.ankle_dofs["left" if stance == LEFT else "right"]
+        return self._single_support_compiled(
+            data, pelvis_ref, ref[0:3], ref[3:6], ref[6:9], yaw_d, ref[9], Jsw, bsw, Jst, bst,
+            passive,
+        )  # fmt: skip
 
     def _single_support_compiled(
         self,
@@ -488,7 +531,8 @@ class WalkingController:
         mujoco.mj_jacBody(self.model, data, jac[:3], jac[3:], m.pelvis)
         swing = 1 - self.state.stance
         ref = self._sw_ref
-        ref[0:3], ref[3:6], ref[6:9], ref[9] = pos, vel, acc, yaw_rate
+        if pos.base is not ref:  # called with separate arrays (not the kernel's views)
+            ref[0:3], ref[3:6], ref[6:9], ref[9] = pos, vel, acc, yaw_rate
         self._pel_ref[0], self._pel_ref[1] = pelvis_ref[1], p.pelvis_height
         nt = single_support_tasks(
             data.qvel, jac, _yaw_quat(pelvis_ref[0]), data.xquat[m.pelvis],

@@ -209,3 +209,69 @@ def single_support_tasks(
     for k in range(10):
         wt[k] = 1.0
     return 10
+
+
+@njit(cache=True)
+def alip_swing_reference(
+    pivot: np.ndarray,
+    com: np.ndarray,
+    vcom: np.ndarray,
+    angmom: np.ndarray,
+    sole: np.ndarray,
+    swing_start: np.ndarray,
+    target: np.ndarray,
+    alip: np.ndarray,
+    gait: np.ndarray,
+    update_target: bool,
+    ref: np.ndarray,
+) -> None:
+    """ALIP foot target (in/out ``target``) and swing reference ``ref`` (pos, vel, acc, yaw rate).
+
+    alip = (mass, l, mH, cosh(lT), sinh(lT)); gait = (heading_next, t_remaining, T, phi, s, sd,
+    sdd, L_sag_des / mH, lateral speed of the periodic gait, v_lat, stance is right (1/0),
+    sag min, sag max, lat min, lat max, apex, yaw start). Same arithmetic as
+    ``WalkingController._alip_target`` and the numpy swing trajectory.
+    """
+    mass, lam, mh, cT, sT = alip[0], alip[1], alip[2], alip[3], alip[4]
+    heading, t_rem, T, phi, s, sd, sdd = (
+        gait[0],
+        gait[1],
+        gait[2],
+        gait[3],
+        gait[4],
+        gait[5],
+        gait[6],
+    )
+    c, sn = np.cos(heading), np.sin(heading)
+    if update_target:
+        rx, ry, rz = com[0] - pivot[0], com[1] - pivot[1], com[2] - pivot[2]
+        Lx = angmom[0] + mass * (ry * vcom[2] - rz * vcom[1])
+        Ly = angmom[1] + mass * (rz * vcom[0] - rx * vcom[2])
+        x_sag, x_lat = c * rx + sn * ry, -sn * rx + c * ry
+        L_sag, L_lat = -sn * Lx + c * Ly, -(c * Lx + sn * Ly)
+        ch, sh = np.cosh(lam * t_rem), np.sinh(lam * t_rem)
+        xs_T = ch * x_sag + sh / (mh * lam) * L_sag
+        xl_T = ch * x_lat + sh / (mh * lam) * L_lat
+        Ls_T = mh * lam * sh * x_sag + ch * L_sag
+        Ll_T = mh * lam * sh * x_lat + ch * L_lat
+        right = gait[10] > 0.5
+        Ls_des = mh * gait[7]
+        Ll_des = mh * ((-gait[8] if right else gait[8]) + gait[9])
+        sag = xs_T - (Ls_des - cT * Ls_T) / (mh * lam * sT)
+        lat = xl_T - (Ll_des - cT * Ll_T) / (mh * lam * sT)
+        sag = min(max(sag, gait[11]), gait[12])
+        lo, hi = gait[13], gait[14]
+        lat = min(max(lat, lo), hi) if right else min(max(lat, -hi), -lo)
+        target[0] = sole[0] + sag * c - lat * sn
+        target[1] = sole[1] + sag * sn + lat * c
+    for i in range(2):
+        d = target[i] - swing_start[i]
+        ref[i] = swing_start[i] + s * d
+        ref[3 + i] = sd / T * d
+        ref[6 + i] = sdd / (T * T) * d
+    h, z0 = gait[15], swing_start[2]
+    pc = min(max(phi, 0.0), 1.0)
+    ref[2] = 16.0 * h * pc * pc * (1 - pc) ** 2 + z0 * (1.0 - s)
+    ref[5] = (16.0 * h * (2 * pc - 6 * pc * pc + 4 * pc**3) - z0 * sd) / T
+    ref[8] = (16.0 * h * (2 - 12 * pc + 12 * pc * pc) - z0 * sdd) / (T * T)
+    ref[9] = sd / T * (heading - gait[16])

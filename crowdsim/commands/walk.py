@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="walking time, s")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--heading", type=float, default=0.0, help="initial heading, rad (default 0)"
+    )
+    parser.add_argument(
         "--random", action="store_true", help="seeded random commands inside the envelope"
     )
     parser.add_argument("--model", type=Path, default=None, help="robot MJCF (default: ours)")
@@ -71,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
             sim=sim,
             progress=lambda _k: bar.update(1),
             record_bodies=args.plot is not None,
+            heading=args.heading,
         )
     summary = result.summary()
     keys = ("fell", "fall_time", "mean_speed", "speed_error", "heading_error", "real_time_factor")
