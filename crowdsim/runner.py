@@ -208,8 +208,57 @@ def _synthetic_custom(sc: Scenario, seed: int) -> dict[str, Any]:
     }
 
 
-def env_config(sc: Scenario, seed: int, n_steps: int) -> dict[str, Any]:
-    """Keyword arguments of :func:`crowdsim.env.parallel_env` for a scenario (no backend)."""
+# The env replays a registered scene's all_data file; other files, splits or start frames are
+# staged as that file in a private folder (the recording's lines from ``start_frame`` on).
+_STAGE_SCENE, _STAGE_RECORDING = "eth", "biwi_eth"
+
+
+def _replay_source(sc: Scenario, staging: Path | None) -> tuple[str, int, Path]:
+    """(scene, recording index, data folder) the env reads the replayed crowd from."""
+    from crowdsim.data.location import resolve_data_dir
+    from crowdsim.data.scenes import SCENES
+    from crowdsim.scenario import dataset_files
+
+    ds = sc.crowd.dataset
+    assert ds is not None
+    if ds.files is None and ds.split == "all_data" and ds.start_frame is None:
+        scene = SCENES[ds.scene.lower()]
+        names = [r.value for r in scene.recordings]
+        return scene.name, names.index(ds.recording) if ds.recording else 0, resolve_data_dir()
+    files = dataset_files(sc)
+    source = files[0]
+    if ds.files is not None and ds.recording is not None:
+        stems = [f.stem for f in files]
+        if ds.recording not in stems:
+            raise UserError(f"crowd.dataset.recording {ds.recording!r}; allowed: {stems}")
+        source = files[stems.index(ds.recording)]
+    if staging is None:
+        raise UserError("internal: replaying a file needs a staging folder")
+    from crowdsim.data.reader import read_tracks
+
+    read_tracks(source)  # a malformed file fails here, naming file:line
+    lines = source.read_text().splitlines()
+    if ds.start_frame is not None:
+        kept = [ln for ln in lines if ln.split() and float(ln.split()[0]) >= ds.start_frame]
+        if not kept:
+            raise UserError(
+                f"crowd.dataset.start_frame {ds.start_frame} is after the last frame of {source}"
+            )
+        lines = kept
+    folder = staging / "all_data"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{_STAGE_RECORDING}.txt").write_text("\n".join(lines) + "\n")
+    return _STAGE_SCENE, 0, staging
+
+
+def env_config(
+    sc: Scenario, seed: int, n_steps: int, staging: Path | None = None
+) -> dict[str, Any]:
+    """Keyword arguments of :func:`crowdsim.env.parallel_env` for a scenario (no backend).
+
+    ``staging`` is a scratch folder, needed when a dataset file, split or start frame other
+    than a registered scene's whole recording is replayed.
+    """
     robots = sc.robots
     cfg: dict[str, Any] = {
         "n_robots": len(robots),
@@ -221,21 +270,12 @@ def env_config(sc: Scenario, seed: int, n_steps: int) -> dict[str, Any]:
     }
     ds = sc.crowd.dataset
     if ds is not None:
-        from crowdsim.data.location import resolve_data_dir
-        from crowdsim.data.scenes import SCENES
-
-        if ds.files is not None or ds.start_frame is not None or ds.split != "all_data":
-            raise UserError(
-                "crowd.dataset: files, start_frame and split other than all_data are not "
-                "supported by the environment yet; use a registered scene"
-            )
-        scene = SCENES[ds.scene.lower()]
-        names = [r.value for r in scene.recordings]
+        scene, recording, data_dir = _replay_source(sc, staging)
         cfg.update(
-            scene=scene.name,
-            recording=names.index(ds.recording) if ds.recording else 0,
+            scene=scene,
+            recording=recording,
             substitute=ds.substitute if ds.substitute is not None else "auto",
-            data_dir=str(resolve_data_dir()),
+            data_dir=str(data_dir),
         )
         if ds.switch_radius is not None:
             cfg["pedestrian_model"] = "mixed"
@@ -342,8 +382,11 @@ def run_episode(
         _make_stack(r, rids[i], backends[i], seed, scenario) for i, r in enumerate(scenario.robots)
     ]
     _register_pool()
-    cfg = env_config(scenario, seed, n_steps)
-    env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="crowdsim-replay-") as staging:
+        cfg = env_config(scenario, seed, n_steps, Path(staging))
+        env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
     obs, _ = env.reset(seed=seed)
     world = env.world
     for s in stacks:

@@ -285,6 +285,17 @@ class Scenario(_Strict):
         if ds is not None and ds.substitute is not None and not subs:
             raise ValueError("crowd.dataset.substitute is set but no robot has 'substitute: true'")
         flows = self.crowd.reactive.flows if self.crowd.reactive else []
+        if ds is not None:
+            # the environment replays one recording with one robot in it (issue 3's env)
+            if len(self.robots) != 1:
+                raise ValueError("a crowd.dataset scene holds exactly one robot")
+            if flows:
+                raise ValueError(
+                    "crowd.reactive.flows cannot be added to a crowd.dataset replay; "
+                    "use crowd.dataset.switch_radius for a mixed replay + reactive crowd"
+                )
+            if self.obstacles:
+                raise ValueError("obstacles cannot be added to a crowd.dataset replay")
         for i, r in enumerate(self.robots):
             if not r.substitute and r.start is None and not flows:
                 raise ValueError(

@@ -1,6 +1,6 @@
 # Mixed replay + reactive: the ZARA1 crowd is replayed, but a replayed pedestrian who comes
-# within 2 m of Digit switches to the social force (and reacts to the robot), and a crossing
-# flow of 10 social-force pedestrians (without its walls) is added to the scene.
+# within 2 m of Digit switches to the social force toward its recorded goal (so the replayed
+# crowd reacts to the robot) and switches back to its recording once Digit is 3 m away.
 version: 1
 name: mixed_zara1
 seed: 0
@@ -11,10 +11,7 @@ crowd:
     substitute: auto
     switch_radius: 2.0
     switch_model: social_force
-  reactive:
-    model: social_force
-    flows:
-      - {kind: crossing, count: 10, offset: [1.0, 0.0], walls: false}
+    switch_back: true
 robots:
   - id: digit_0
     substitute: true

@@ -171,3 +171,38 @@ def test_cli_run_never_overwrites_and_leaves_no_partial_dir(tmp_path: Path, caps
     names = {p.name for p in out.iterdir()}
     assert "mine.txt" not in names and "metrics.json" in names and "episode.npz" in names
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_replay_of_a_user_file_from_a_start_frame(tmp_path: Path) -> None:
+    lines = []
+    for k in range(40):  # three pedestrians walking east, 2 m apart, 1 m/s
+        for pid, y in ((1, 0.0), (2, 2.0), (3, 4.0)):
+            if pid == 3 and k < 10:
+                continue  # pedestrian 3 enters at frame 100
+            lines.append(f"{10 * k}\t{pid}.0\t{0.4 * k:.2f}\t{y:.2f}")
+    (tmp_path / "walk.txt").write_text("\n".join(lines) + "\n")
+    (tmp_path / "s.yaml").write_text(
+        "version: 1\nname: walk\nduration: 2.0\n"
+        "crowd:\n  dataset:\n    files: [walk.txt]\n    start_frame: 100\n    substitute: 2\n"
+        "robots:\n  - {substitute: true, backend: lip, planner: {name: straight}}\n"
+    )
+    res = run_episode(load_scenario(tmp_path / "s.yaml"))
+    assert res.metrics["substituted_id"] == 2
+    track = res.record.robots["digit_0"]
+    assert track.com[0] == pytest.approx([4.0, 2.0])  # pedestrian 2 at frame 100
+    assert track.ground_truth[1] == pytest.approx([4.4, 2.0])
+    assert set(res.record.ped_ids.tolist()) == {1, 3}
+    assert res.metrics["robots"]["digit_0"]["ade"] is not None
+
+
+def test_dataset_scene_rejects_what_the_env_cannot_replay(tmp_path: Path) -> None:
+    from crowdsim.errors import UserError
+
+    (tmp_path / "walk.txt").write_text("0 1 0 0\n10 1 0.4 0\n")
+    (tmp_path / "s.yaml").write_text(
+        "version: 1\nname: walk\ncrowd:\n  dataset: {files: [walk.txt], substitute: auto}\n"
+        "obstacles: [{kind: box, center: [5, 5], size: [1, 1]}]\n"
+        "robots:\n  - {substitute: true, planner: {name: straight}}\n"
+    )
+    with pytest.raises(UserError, match="obstacles cannot be added"):
+        load_scenario(tmp_path / "s.yaml")

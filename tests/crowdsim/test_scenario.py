@@ -117,9 +117,13 @@ def test_missing_file_and_bad_yaml(tmp_path: Path) -> None:
 
 
 def test_missing_dataset_file(tmp_path: Path) -> None:
-    text = GOOD.replace("crowd:\n", "crowd:\n  dataset:\n    files: [missing.txt]\n", 1)
+    text = (
+        "version: 1\nname: d\ncrowd:\n  dataset:\n    files: [missing.txt]\n"
+        "    substitute: auto\nrobots:\n  - {substitute: true, planner: {name: straight}}\n"
+    )
     msg = error_of(write(tmp_path, text))
-    assert "crowd.dataset.files[0]" in msg and "missing.txt" in msg and "not found" in msg
+    assert "s.yaml:5: crowd.dataset.files[0]" in msg and "missing.txt" in msg
+    assert "not found" in msg
 
 
 def test_missing_checkpoint(tmp_path: Path) -> None:
