@@ -110,17 +110,29 @@ def test_turns_180_degrees_while_walking() -> None:
     assert np.linalg.norm(com[-1] - com[0]) > 0.8
 
 
-def test_lateral_push_is_recovered() -> None:
-    """A 100 N push for 0.1 s (10 N s) sideways at the pelvis while walking at 0.5 m/s."""
+def _push_run(side: float, at: float, newtons: float = 150.0):  # noqa: ANN202
     from robot.trials import ramp_commands, run_trial
 
     h = float(np.random.default_rng(0).uniform(-math.pi, math.pi))  # run_trial's heading
-    for side in (1.0, -1.0):
-        force = (-side * 100.0 * math.sin(h), side * 100.0 * math.cos(h), 0.0)
-        r = run_trial(ramp_commands(0.5, 0.0, 0.0, 15), seed=0, push=(3.0, force, 0.1))
-        assert not r.fell, (side, r.fall_reason)
-        assert r.step_speed[-1] == pytest.approx(0.5, abs=0.1)
-        assert abs(r.yaw[-1] - h) < 0.1
+    force = (-side * newtons * math.sin(h), side * newtons * math.cos(h), 0.0)
+    return h, run_trial(ramp_commands(0.5, 0.0, 0.0, 15), seed=0, push=(at, force, 0.1))
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_lateral_push_is_recovered(side: float) -> None:
+    """A 150 N push for 0.1 s (15 N s) sideways at the pelvis while walking at 0.5 m/s."""
+    h, r = _push_run(side, 3.0)
+    assert not r.fell, r.fall_reason
+    assert r.step_speed[-1] == pytest.approx(0.5, abs=0.1)
+    assert abs(math.remainder(r.yaw[-1] - h, 2 * math.pi)) < 0.1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("side", [1.0, -1.0])
+@pytest.mark.parametrize("at", [2.8, 2.9, 3.0, 3.1, 3.2, 3.3, 3.4, 3.5])
+def test_lateral_push_is_recovered_at_every_phase(side: float, at: float) -> None:
+    _, r = _push_run(side, at)
+    assert not r.fell, r.fall_reason
 
 
 def test_numba_and_numpy_controllers_agree() -> None:

@@ -1,0 +1,92 @@
+"""`crowdsim walk` and `crowdsim envelope`: reports, user errors, limits written in place."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from crowdsim.cli import main
+from robot.envelope import EnvelopeGrid, measure, safe_limits, write_limits
+from robot.limits import PUBLISHED
+
+
+def test_walk_reports_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "walk.json"
+    assert main(["walk", "--speed", "0.3", "--duration", "1.6", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    for key in ("fell", "fall_time", "mean_speed", "speed_error", "heading_error"):
+        assert key in text
+    report = json.loads(out.read_text())["summary"]
+    assert report["fell"] is False
+    assert report["real_time_factor"] > 0
+    # Nothing the user had is overwritten.
+    assert main(["walk", "--duration", "0.4", "--json", str(out)]) == 2
+    assert main(["walk", "--duration", "-1"]) == 2
+    assert main(["walk", "--model", str(tmp_path / "missing.xml")]) == 2
+
+
+def _rows(safe: dict[tuple[float, float, float], bool]) -> list[dict]:
+    return [
+        {"v_sag": v, "dth": d, "v_lat": vl, "mode": "held", "trials": 1, "falls": int(not ok),
+         "fall_fraction": float(not ok), "speed_error": 0.0}
+        for (v, d, vl), ok in safe.items()
+    ]  # fmt: skip
+
+
+def test_safe_limits_take_the_largest_safe_box() -> None:
+    grid = EnvelopeGrid(speeds=(-0.4, 0.0, 0.5, 1.0), turns=(0.0, 0.2, 0.4), laterals=(0.0, 0.3))
+    safe = {
+        (v, d, vl): not (v == 1.0 or d == 0.4 or (v == -0.4 and vl == 0.3))
+        for v in grid.speeds
+        for d in grid.turns
+        for vl in grid.laterals
+    }
+    lim = safe_limits(_rows(safe), grid)
+    assert lim is not None
+    assert (lim.v_sag_max, lim.dth_max) == (0.45, 0.18)  # 0.5 and 0.2 with the 0.9 margin
+    assert (lim.v_sag_min, lim.v_lat_max) in {(-0.36, 0.0), (0.0, 0.27)}
+    assert lim.step_time == PUBLISHED.step_time and lim.u_f_max == PUBLISHED.u_f_max
+
+
+def test_write_limits_replaces_only_the_measured_statement(tmp_path: Path) -> None:
+    original = Path(__file__).parents[2] / "robot" / "limits.py"
+    copy = tmp_path / "limits.py"
+    copy.write_text(original.read_text())
+    lim = PUBLISHED.with_updates(v_sag_max=0.8, dth_max=0.2)
+    write_limits(lim, copy)
+    write_limits(lim.with_updates(v_sag_max=0.7), copy)  # a second write replaces the first
+    spec = importlib.util.spec_from_file_location("limits_copy", copy)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["limits_copy"] = module  # dataclasses resolve annotations through it
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        del sys.modules["limits_copy"]
+    assert module.MEASURED.v_sag_max == 0.7 and module.MEASURED.dth_max == 0.2
+    assert module.DEFAULT_LIMITS is module.MEASURED
+    # Everything around the MEASURED statement is unchanged.
+    before, after = original.read_text(), copy.read_text()
+    head = before[: before.index("MEASURED: LocomotionLimits")]
+    tail = before[before.index("DEFAULT_LIMITS: LocomotionLimits") :]
+    assert after.startswith(head) and after.endswith(tail)
+
+
+def test_envelope_separates_safe_from_fatal_commands(tmp_path: Path) -> None:
+    grid = EnvelopeGrid(
+        speeds=(0.3, 2.5), turns=(0.0,), laterals=(0.0,), modes=("stepped",), seeds=(0,),
+        duration=2.4,
+    )  # fmt: skip
+    rows, trials = measure(grid)
+    falls = {r["v_sag"]: r["falls"] for r in rows}
+    assert falls == {0.3: 0, 2.5: 1}
+    assert all(t["fall_reason"] for t in trials if t["fell"])
+    out = tmp_path / "env.json"
+    out.write_text(json.dumps({"grid": grid.__dict__, "rows": rows, "trials": trials}))
+    plot = tmp_path / "env.png"
+    assert main(["envelope", "--from-json", str(out), "--plot", str(plot)]) == 0
+    assert plot.stat().st_size > 0
+    assert main(["envelope", "--from-json", str(tmp_path / "nope.json")]) == 2
