@@ -251,6 +251,36 @@ def _replay_source(sc: Scenario, staging: Path | None) -> tuple[str, int, Path]:
     return _STAGE_SCENE, 0, staging
 
 
+RANDOM_MIN_FRAMES = 20  # 8 s of track
+RANDOM_MIN_TRAVEL = 6.0  # m from start to end
+RANDOM_START_GAP = 0.6  # m to anyone over the first 2 s (robot disc 0.3 + pedestrian 0.25)
+RANDOM_START_FRAMES = 5
+
+
+def random_substitute(path: Path, seed: int) -> int:
+    """A pedestrian id drawn with ``seed`` among the recording's tracks of at least 8 s that
+    travel 6 m and keep 0.6 m from everyone over their first 2 s, so the robot does not start
+    in contact (``substitute: random``)."""
+    from crowdsim.data.reader import read_tracks
+
+    tracks = read_tracks(path)
+    pos, present = tracks.positions, tracks.present
+    first = present.argmax(axis=0)
+    last = tracks.n_frames - 1 - present[::-1].argmax(axis=0)
+    cols = np.arange(tracks.ids.size)
+    travel = np.linalg.norm(pos[last, cols] - pos[first, cols], axis=1)
+    ok = (present.sum(axis=0) >= RANDOM_MIN_FRAMES) & (travel >= RANDOM_MIN_TRAVEL)
+    for j in np.flatnonzero(ok):
+        rows = np.arange(first[j], min(first[j] + RANDOM_START_FRAMES, last[j] + 1))
+        d = np.linalg.norm(pos[rows] - pos[rows, j][:, None], axis=-1)
+        d[:, j] = np.inf
+        ok[j] = np.nanmin(np.where(np.isnan(d), np.inf, d)) >= RANDOM_START_GAP
+    ids = np.sort(tracks.ids[ok])
+    if ids.size == 0:
+        raise UserError(f"{path}: no track fit for substitute: random (8 s, 6 m, 0.6 m gap)")
+    return int(np.random.default_rng(seed).choice(ids))
+
+
 def env_config(
     sc: Scenario, seed: int, n_steps: int, staging: Path | None = None
 ) -> dict[str, Any]:
@@ -271,12 +301,13 @@ def env_config(
     ds = sc.crowd.dataset
     if ds is not None:
         scene, recording, data_dir = _replay_source(sc, staging)
-        cfg.update(
-            scene=scene,
-            recording=recording,
-            substitute=ds.substitute if ds.substitute is not None else "auto",
-            data_dir=str(data_dir),
-        )
+        substitute = ds.substitute if ds.substitute is not None else "auto"
+        if substitute == "random":
+            from crowdsim.data.scenes import SCENES
+
+            name = SCENES[scene].recordings[recording].value
+            substitute = random_substitute(data_dir / "all_data" / f"{name}.txt", seed)
+        cfg.update(scene=scene, recording=recording, substitute=substitute, data_dir=str(data_dir))
         if ds.switch_radius is not None:
             cfg["pedestrian_model"] = "mixed"
             cfg["model_params"] = {

@@ -69,7 +69,9 @@ class DatasetCrowd(_Strict):
     split: Literal["all_data", "train", "val"] = "all_data"
     files: list[str] | None = None  # ETH/UCY-format files, relative to the scenario file
     start_frame: int | None = Field(default=None, ge=0)  # dataset frame number; None = first
-    substitute: Literal["auto"] | int | None = None  # pedestrian id handed to a robot
+    # pedestrian handed to a robot: an id, "auto" (the env's choice) or "random" (drawn with
+    # the episode seed among tracks of 8 s and 6 m that start 0.6 m clear of everyone)
+    substitute: Literal["auto", "random"] | int | None = None
     switch_radius: float | None = Field(default=None, gt=0)  # mixed: replay -> reactive
     switch_model: Literal["social_force", "orca"] = "social_force"
     switch_back: bool = False
@@ -563,7 +565,7 @@ def _format_error(
     return f"{place}: {key}: got {_short(value)}; {msg}"
 
 
-_UNION_TAGS = {"wall", "polygon", "box", "str", "int", "literal['auto']", "none"}
+_UNION_TAGS = {"wall", "polygon", "box", "str", "int", "literal['auto','random']", "none"}
 
 
 def validate_scenario(

@@ -1,8 +1,12 @@
-# The paper's Fig. 5c-d experiment: the ZARA1 substitution with identical MPC and low-level
-# parameters for every planner, the MPC's bounds relaxed beyond Digit's envelope (the paper's
-# remark: with STL-trained paths the MPC need not be conservative). Whether Digit stays inside
-# its envelope then depends on the planner's paths:
+# The paper's Fig. 5c-d experiment: ZARA1 substitution with identical MPC and low-level
+# parameters for every planner, and the MPC's bounds relaxed beyond Digit's envelope (the
+# paper's remark: with STL-trained paths the MPC need not be conservative), so whether Digit
+# stays inside its envelope depends on the planner's paths:
 #   crowdsim compare scenarios/zara1_fig5.yaml --planner zara1_stl --planner zara1_nostl
+# Each seed substitutes a different pedestrian (random: tracks of 8 s and 6 m that start
+# 0.6 m clear of everyone). Replayed pedestrians within 1.5 m of Digit switch to the social
+# force (and back when it is 2.25 m away), so they avoid Digit instead of walking through it
+# as kinematic replays would: falls then come from the locomotion, not from being run over.
 version: 1
 name: zara1_fig5
 seed: 0
@@ -10,10 +14,9 @@ duration: 20.0
 crowd:
   dataset:
     scene: zara1
-    # auto: the longest track through the densest part, never within 0.6 m of anyone (most
-    # ZARA1 pedestrians walk in pairs, where Digit's footprint would touch the companion);
-    # in crowds_zara01 that is pedestrian 56, 15.5 m in 13.6 s
-    substitute: auto
+    substitute: random
+    switch_radius: 1.5
+    switch_back: true
 robots:
   - id: digit_0
     substitute: true

@@ -206,3 +206,18 @@ def test_dataset_scene_rejects_what_the_env_cannot_replay(tmp_path: Path) -> Non
     )
     with pytest.raises(UserError, match="obstacles cannot be added"):
         load_scenario(tmp_path / "s.yaml")
+
+
+def test_random_substitute_is_seeded_and_keeps_clear_starts(tmp_path: Path) -> None:
+    from crowdsim.runner import random_substitute
+
+    lines = []
+    for k in range(30):
+        for pid, y in ((1, 0.0), (2, 2.0), (3, 4.0), (4, 4.3)):  # 4 walks beside 3
+            lines.append(f"{10 * k} {pid} {0.4 * k:.2f} {y:.2f}")
+    lines += [f"{10 * k} 5 0.0 {8 + 0.01 * k:.2f}" for k in range(30)]  # 5 stands still
+    path = tmp_path / "t.txt"
+    path.write_text("\n".join(lines) + "\n")
+    drawn = [random_substitute(path, s) for s in range(20)]
+    assert set(drawn) == {1, 2}  # 3 and 4 start 0.3 m apart; 5 does not travel
+    assert drawn == [random_substitute(path, s) for s in range(20)]
