@@ -58,6 +58,7 @@ ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (FACTS: CBF pedestrian radius 0.
 SENSING_RADIUS = 4.0  # m, pedestrians the MPC considers (the paper's r)
 CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robot
 CONTACT_SLACK = 0.02  # m: discs this close count as touching in the 2D world
+CONTACT_GAP = 0.25  # s without touching (in either simulator) before a new contact counts
 
 
 def wrap(angle: float) -> float:
@@ -281,7 +282,8 @@ class RobotStack:
         self.ped_radius = float(ped_radius)
         self.ids_provider: Callable[[], np.ndarray] | None = None
         self.contacts: list[ContactEvent] = []
-        self._touching: set[int] = set()
+        self._last_touch: dict[int, float] = {}
+        self._open: dict[int, ContactEvent] = {}
         self.last: StepReport | None = None
         self.goal = np.zeros(2)
 
@@ -292,7 +294,8 @@ class RobotStack:
         self.mpc.reset()
         self.low.reset(np.asarray(position, float), float(heading))
         self.contacts = []
-        self._touching = set()
+        self._last_touch: dict[int, float] = {}
+        self._open: dict[int, ContactEvent] = {}
         self.last = None
         return self.state()
 
@@ -376,6 +379,9 @@ class RobotStack:
     def _detect_contacts(
         self, pos: np.ndarray, vel: np.ndarray, peds: np.ndarray, ids: np.ndarray
     ) -> None:
+        """Contact onsets: a pedestrian touching in Pymunk (discs) or MuJoCo (geoms) after
+        ``CONTACT_GAP`` s without touching in either starts one event."""
+        now = float(self.low.time)
         touching: dict[int, str] = {}
         if peds.shape[0]:
             d = np.linalg.norm(peds[:, :2] - pos, axis=1)
@@ -386,14 +392,20 @@ class RobotStack:
                 touching[pid] = "mujoco" if pid not in touching else "both"
         index = {int(i): k for k, i in enumerate(ids)}
         for pid, source in touching.items():
-            if pid in self._touching or pid not in index:
+            last = self._last_touch.get(pid)
+            self._last_touch[pid] = now
+            if last is not None and now - last <= CONTACT_GAP + 1e-9:
+                event = self._open.get(pid)
+                if event is not None and event.source != source and event.source != "both":
+                    event.source = "both"  # the other simulator confirms the same contact
+                continue
+            if pid not in index:
                 continue
             p = peds[index[pid]]
             who, rs, ps = attribute_contact(pos, vel, p[:2], p[2:4])
-            self.contacts.append(
-                ContactEvent(float(self.low.time), self.id, pid, who, rs, ps, source)
-            )
-        self._touching = set(touching)
+            event = ContactEvent(now, self.id, pid, who, rs, ps, source)
+            self.contacts.append(event)
+            self._open[pid] = event
 
 
 def _as_peds(pedestrians: np.ndarray) -> np.ndarray:

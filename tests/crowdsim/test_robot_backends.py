@@ -88,3 +88,22 @@ def test_mujoco_stack_walks_and_records_states() -> None:
     assert len(low.qpos_times) == 1 + 6 * 20  # 50 Hz over 2.4 s, plus the reset frame
     assert np.allclose(np.diff(low.qpos_times), 0.02)
     assert len(low.footsteps) >= 5
+
+
+def test_mujoco_person_walking_into_digit_is_one_attributed_contact() -> None:
+    robot = make_backend("mujoco")
+    robot.reset(np.zeros(2), 0.0)
+    robot.ids_provider = lambda: np.array([7])
+    for k in range(6):
+        s = robot.state()
+        path = np.array([s.x, s.y]) + np.column_stack([0.1 * np.arange(1, 9), np.zeros(8)])
+        robot.begin_step(path, np.array([5.0, 0.0]), np.zeros((0, 4)))
+        for j in range(8):
+            x = 2.0 - 1.0 * (0.4 * k + 0.05 * (j + 1))  # walks west at 1 m/s through Digit
+            robot.advance(0.05, np.array([[x, 0.0, -1.0, 0.0]]))
+        robot.end_step()
+    events = robot.contacts
+    assert len(events) == 1
+    assert events[0].ped_id == 7 and events[0].attribution == "person_hit_robot"
+    assert events[0].source == "both"  # seen by the Pymunk discs and the MuJoCo capsule
+    assert robot.state().x < 0.0  # pushed back: the contact is physical in MuJoCo
