@@ -198,7 +198,7 @@ class LiveViewer:
     # -- building commands ---------------------------------------------------------------
     def _static_commands(self) -> list[dict]:
         scene = sc.Scene()
-        sc.add_ground(scene, sc.scene_bounds(self.record))
+        sc.add_ground(scene, sc.scene_bounds(self.record), sc.focus_bounds(self.record))
         sc.add_obstacles(scene, self.record.obstacles)
         for rid in self.record.robots:
             base = f"{ROOT}/robots/{sc.safe_id(rid)}"

@@ -178,7 +178,7 @@ def render_html(
 
 
 def _title(record: EpisodeRecord) -> str:
-    parts = [record.meta.get(k, "") for k in ("scenario", "planner", "seed")]
+    parts = [record.meta.get(k, "") for k in ("scenario", "planners", "planner", "seed")]
     parts = [p for p in parts if p]
     return "crowdsim: " + " / ".join(parts) if parts else "crowdsim playback"
 

@@ -213,25 +213,46 @@ def grid_object(xmin: float, xmax: float, ymin: float, ymax: float, step: float 
     return mg.LineSegments(mg.PointsGeometry(position), mg.LineBasicMaterial(color=GRID_COLOUR))
 
 
-def scene_bounds(record: EpisodeRecord) -> tuple[float, float, float, float]:
-    """xmin, xmax, ymin, ymax of everything drawn on the ground (robots first, then people)."""
-    pts = [record.ped_positions.reshape(-1, 2)]
-    pts.append(record.obstacles.reshape(-1, 2))
-    for track in record.robots.values():
-        pts += [track.com, track.goal.reshape(1, 2)]
-    allpts = np.concatenate([p for p in pts if p.size], axis=0) if pts else np.zeros((0, 2))
+def _bounds(points: list[np.ndarray]) -> tuple[float, float, float, float] | None:
+    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in points]
+    allpts = np.concatenate(pts, axis=0) if pts else np.zeros((0, 2))
     allpts = allpts[np.all(np.isfinite(allpts), axis=1)]
     if len(allpts) == 0:
-        return -5.0, 5.0, -5.0, 5.0
+        return None
     lo, hi = allpts.min(axis=0), allpts.max(axis=0)
     return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
 
 
-def add_ground(scene: Scene, bounds: tuple[float, float, float, float]) -> None:
-    """Centre the scene, draw the grid, hide Meshcat's own grid and axes, place the camera."""
+def scene_bounds(record: EpisodeRecord) -> tuple[float, float, float, float]:
+    """xmin, xmax, ymin, ymax of everything drawn on the ground."""
+    pts = [record.ped_positions, record.obstacles]
+    for track in record.robots.values():
+        pts += [track.com, track.goal]
+    return _bounds(pts) or (-5.0, 5.0, -5.0, 5.0)
+
+
+def focus_bounds(record: EpisodeRecord) -> tuple[float, float, float, float]:
+    """The part the camera frames: the robots' start, path and goal (else the whole scene)."""
+    pts = []
+    for track in record.robots.values():
+        pts += [track.com, track.goal]
+    return _bounds(pts) or scene_bounds(record)
+
+
+def add_ground(
+    scene: Scene,
+    bounds: tuple[float, float, float, float],
+    focus: tuple[float, float, float, float] | None = None,
+) -> None:
+    """Grid over ``bounds``; the camera orbits the centre of ``focus`` (default: bounds).
+
+    Meshcat's camera orbits its origin, so the whole scene is shifted to put the focus there.
+    Meshcat's own grid and axes are hidden (they would sit at the shifted origin).
+    """
     xmin, xmax, ymin, ymax = bounds
+    fxmin, fxmax, fymin, fymax = focus or bounds
     margin = 2.0
-    cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+    cx, cy = 0.5 * (fxmin + fxmax), 0.5 * (fymin + fymax)
     scene.offset = np.array([-cx, -cy, 0.0])
     scene.set_transform(ROOT, translation(-cx, -cy, 0.0))
     scene.set_object(
@@ -239,12 +260,14 @@ def add_ground(scene: Scene, bounds: tuple[float, float, float, float]) -> None:
     )
     scene.set_property("/Grid", "visible", False)
     scene.set_property("/Axes", "visible", False)
-    extent = max(xmax - xmin, ymax - ymin, 6.0)
-    # camera from the -y side, looking down at ~40 degrees; Meshcat's camera frame is y-up
-    dist, height = 0.75 * extent, 0.55 * extent
+    extent = max(fxmax - fxmin, fymax - fymin, 5.0) + 2.0
+    # from the -y side, looking down at ~37 degrees; Meshcat's camera frame is y-up
+    dist, height = 0.9 * extent, 0.68 * extent
     scene.camera_position = (0.0, -dist, height)
-    scene.set_property("/Cameras/default/rotated/<object>", "position", [0.0, height, dist])
-    scene.set_property("/Cameras/default/rotated/<object>", "far", 10.0 * extent + 100.0)
+    camera = "/Cameras/default/rotated/<object>"
+    scene.set_property(camera, "position", [0.0, height, dist])
+    scene.set_property(camera, "fov", 50.0)
+    scene.set_property(camera, "far", 10.0 * max(xmax - xmin, ymax - ymin, extent) + 100.0)
 
 
 def add_obstacles(scene: Scene, segments: np.ndarray, height: float = 1.0) -> None:
@@ -471,7 +494,7 @@ def build_scene(record: EpisodeRecord, *, robot_fps: float | None = 60.0) -> Sce
     """The whole scene of an episode; MuJoCo states decimated to at most ``robot_fps``."""
     scene = Scene()
     scene.duration = float(record.times[-1] - record.times[0]) if record.n_frames else 0.0
-    add_ground(scene, scene_bounds(record))
+    add_ground(scene, scene_bounds(record), focus_bounds(record))
     add_obstacles(scene, record.obstacles)
     add_pedestrians(scene, record)
     robot = RobotModel.from_xml(record.model_xml) if record.model_xml else None

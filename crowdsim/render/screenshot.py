@@ -2,9 +2,10 @@
 
 Used by the browser tests and to make the pictures in docs/::
 
-    python -m crowdsim.render.screenshot RUN_DIR/playback.html --times 2 10 --out docs/img/playback
+    python -m crowdsim.render.screenshot RUN/playback.html --times 2 10 --out docs/img/playback
 
-writes ``docs/img/playback_t2.0.png`` and ``docs/img/playback_t10.0.png``. Needs selenium (the
+writes ``docs/img/playback_t2.0.png`` and ``docs/img/playback_t10.0.png`` (``--follow
+digit_0 --distance 5`` points the camera at that robot). Needs selenium (the
 ``test`` extra) and ``/usr/bin/chromium`` with ``/usr/bin/chromedriver``. Nothing is fetched:
 background networking, component updates, sync and QUIC are off and the profile is fresh.
 
@@ -99,6 +100,26 @@ def seek(driver, t: float) -> None:  # noqa: ANN001
     )
 
 
+_FOLLOW_JS = """
+var digit = viewer.scene_tree.find(["crowdsim", "robots", arguments[0], "digit"]);
+var body = Object.values(digit.children)[0];
+if (body === undefined) return false;
+body.object.updateWorldMatrix(true, false);
+var e = body.object.matrixWorld.elements;
+// Three.js world is y-up: Meshcat's (x, y, z) is Three's (x, z, -y)
+viewer.controls.target.set(e[12], 0.5, e[14]);
+viewer.camera.position.set(e[12] + arguments[1], arguments[2], e[14] + arguments[3]);
+viewer.controls.update();
+viewer.set_dirty();
+return true;
+"""
+
+
+def follow(driver, robot: str, distance: float = 5.0, height: float = 3.0) -> bool:  # noqa: ANN001
+    """Point the camera at robot ``robot`` (from the -y side at ``distance``, ``height``)."""
+    return bool(driver.execute_script(_FOLLOW_JS, robot, 0.0, height, distance))
+
+
 def capture(driver, t: float | None = None) -> np.ndarray:  # noqa: ANN001
     """The WebGL canvas as an (H, W, 4) uint8 array, after seeking to t if given."""
     from PIL import Image
@@ -110,11 +131,21 @@ def capture(driver, t: float | None = None) -> np.ndarray:  # noqa: ANN001
     return np.asarray(Image.open(io.BytesIO(data)).convert("RGBA"))
 
 
-def screenshot(driver, path: Path, t: float | None = None) -> Path:  # noqa: ANN001
+def screenshot(
+    driver,  # noqa: ANN001
+    path: Path,
+    t: float | None = None,
+    follow_robot: str | None = None,
+    distance: float = 5.0,
+) -> Path:
     """Save the whole page (canvas, Meshcat's controls and the legend) as PNG."""
     if t is not None:
         seek(driver, t)
-        time.sleep(0.3)  # let the render loop draw the sought frame
+    if follow_robot is not None:
+        driver.execute_script("viewer.render();")  # world matrices of the sought frame
+        if not follow(driver, follow_robot, distance, 0.8 * distance):
+            raise ValueError(f"no robot {follow_robot!r} in this playback")
+    time.sleep(0.3)  # let the render loop draw the frame
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     driver.save_screenshot(str(path))
@@ -127,11 +158,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--times", type=float, nargs="+", default=[0.0], help="seconds")
     parser.add_argument("--out", type=Path, required=True, help="output prefix (PNG per time)")
     parser.add_argument("--size", type=int, nargs=2, default=(1200, 760), metavar=("W", "H"))
+    parser.add_argument("--follow", default=None, metavar="ROBOT", help="camera on this robot")
+    parser.add_argument("--distance", type=float, default=5.0, help="camera distance (--follow)")
     args = parser.parse_args(argv)
     with chromium(*args.size) as driver:
         open_playback(driver, args.playback)
         for t in args.times:
-            out = screenshot(driver, Path(f"{args.out}_t{t:.1f}.png"), t)
+            out = screenshot(
+                driver, Path(f"{args.out}_t{t:.1f}.png"), t, args.follow, args.distance
+            )
             print(out)
     return 0
 
