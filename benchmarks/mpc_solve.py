@@ -91,7 +91,7 @@ def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, 
             rec["gap"].append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
             rec["status"][res.status] = rec["status"].get(res.status, 0) + 1
             ref_feasible = float(np.max(ref.slack, initial=0.0)) <= 1e-6
-            if ref_feasible and res.max_slack > 1e-6:
+            if ref_feasible and res.max_slack > cfg.slack_tol:
                 rec["viol"] += 1
             state = advance(state, res.u_f[0], res.u_dth[0])
             peds = peds.copy()

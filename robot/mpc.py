@@ -99,6 +99,41 @@ def safe_stop_inputs(
     return u
 
 
+_INF = 1.0e30  # OSQP's infinity
+
+
+class _Qp:
+    """Thin access to one set-up OSQP solver: in-place data updates, warm start, solve.
+
+    Goes straight to the compiled solver object when the Python wrapper exposes it (the
+    wrapper adds about 10 us of bookkeeping per call), else through the public methods."""
+
+    def __init__(self, solver: osqp.OSQP) -> None:
+        self._pub = solver
+        raw = getattr(solver, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "warm_start", "solve", "solution", "info")
+        self._raw = raw if raw is not None and all(hasattr(raw, a) for a in needed) else None
+
+    def update(self, q, l, u, px, ax) -> None:  # noqa: E741
+        if self._raw is not None:
+            self._raw.update_data_vec(q=q, l=l, u=u)
+            self._raw.update_data_mat(P_x=px, P_i=None, A_x=ax, A_i=None)
+        else:
+            self._pub.update(q=q, l=l, u=u, Px=px, Ax=ax)
+
+    def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
+        (self._raw or self._pub).warm_start(x, y)
+
+    def solve(self) -> tuple[int, int, np.ndarray, np.ndarray]:
+        """(status value, ADMM iterations, primal copy, dual copy)."""
+        if self._raw is not None:
+            self._raw.solve()
+            info, sol = self._raw.info, self._raw.solution
+            return int(info.status_val), int(info.iter), np.array(sol.x), np.array(sol.y)
+        out = self._pub.solve(raise_error=False)
+        return int(out.info.status_val), int(out.info.iter), np.array(out.x), np.array(out.y)
+
+
 class _Layout:
     """Variable and constraint indices of the QP in delta form.
 
@@ -265,12 +300,65 @@ class StepPlanner:
         self._A_var_pos = pos[len(ar) :]
         self._Ax = np.zeros(self._A.nnz)
         self._Ax[self._A_const_pos] = self._A_const_val
+        self._A_var = np.zeros(len(var_r))
         self._Px = np.zeros(self._P.nnz)
 
-        # bounds, rewritten in place at every linearisation
-        self._l = np.full(lay.nrow, -np.inf)
-        self._u = np.full(lay.nrow, np.inf)
-        self._inf_rows = np.zeros(lay.nrow, dtype=bool)
+        # P values in pattern order: per stage q < N (xx, xy, yy, 6 of the (th, xdot, u_f)
+        # block), stage N (xx, xy, yy, th, xdot), u_f,0, u_dth, slacks.  Cost parts are fixed.
+        cfg = self.config
+        w1 = 2.0 * np.asarray(cfg.running_weights, dtype=float)
+        w2 = 2.0 * np.asarray(cfg.terminal_weights, dtype=float)
+        r = 2.0 * np.asarray(cfg.input_weights, dtype=float)
+        base = 9 * np.arange(n - 1)
+        self._pp_xx = np.r_[base, 9 * (n - 1)]
+        self._pp_xy = self._pp_xx + 1
+        self._pp_yy = self._pp_xx + 2
+        self._pp_h3 = (base[:, None] + 3 + np.arange(6)).ravel()
+        self._iu3 = np.triu_indices(3)
+        self._hp_cost = np.zeros((n, 2, 2))
+        self._hp_cost[:, 0, 0], self._hp_cost[:, 1, 1] = w1[0], w1[1]
+        self._hp_cost[-1, 0, 0] += w2[0]
+        self._hp_cost[-1, 1, 1] += w2[1]
+        self._h3_cost = np.zeros((n - 1, 3, 3))
+        self._h3_cost[:, 0, 0], self._h3_cost[:, 1, 1], self._h3_cost[:, 2, 2] = w1[2], w1[3], r[0]
+        cost = np.zeros(len(self._P_pos))
+        cost[self._pp_xx] = self._hp_cost[:, 0, 0]
+        cost[self._pp_yy] = self._hp_cost[:, 1, 1]
+        cost[self._pp_h3] = self._h3_cost[:, self._iu3[0], self._iu3[1]].ravel()
+        tail = 9 * (n - 1) + 3
+        cost[tail : tail + 2] = [w1[2] + w2[2], w1[3] + w2[3]]
+        cost[tail + 2] = r[0]  # u_f,0
+        cost[tail + 3 : tail + 3 + n] = r[1]  # u_dth
+        cost[tail + 3 + n :] = cfg.slack_l2
+        self._pp_slack = np.arange(tail + 3 + n, len(cost))
+        self._P_stage_cost = cost
+        self._P_stage = cost.copy()
+
+        # bounds, rewritten in place at every linearisation (dynamics rows stay 0 = 0)
+        self._l = np.zeros(lay.nrow)
+        self._u = np.zeros(lay.nrow)
+        self._slices = {
+            name: slice(int(rows.min()), int(rows.max()) + 1) if rows.size else slice(0, 0)
+            for name, rows in (
+                ("v", lay.r_v),
+                ("u", lay.r_u),
+                ("e", lay.r_e),
+                ("com", lay.r_com),
+                ("cbf", lay.r_cbf),
+            )
+        }
+        self._u[self._slices["cbf"]] = _INF
+        self._q = np.zeros(lay.nvar)
+        self._zeros_g = np.zeros((n, k))
+        self._true_g = np.ones((n, k), dtype=bool)
+        self._zeros_z = np.zeros(lay.nvar)
+        self._zeros_y = np.zeros(lay.nrow)
+        # xdot_(q+1) = c^(q+1) xdot_0 + sum_i c^(q-i) d u_f,i
+        self._cpow = coef.c ** np.arange(1, n + 1)
+        lag = np.subtract.outer(np.arange(n), np.arange(n))
+        self._Lv = np.where(lag >= 0, coef.d * coef.c ** np.clip(lag, 0, None), 0.0)
+        self._traj_buf = np.zeros((n + 1, NX))
+        self._off_cache: dict[bytes, np.ndarray] = {}
 
     def _setup_osqp(self) -> None:
         """Set OSQP up once, on a representative linearisation: OSQP equilibrates the data at
@@ -289,7 +377,7 @@ class StepPlanner:
         )
         prob = build_problem(LipState(0.0, 0.0, 0.0, v), path, path[-1], peds, c, lim)
         u = prob.u_ref.copy()
-        self._solver = None
+        self._qp = None
         self._load_qp(prob, rollout(prob.s0, u, lim), u, None)
         P = self._P.copy()
         P.data[:] = self._Px
@@ -311,6 +399,7 @@ class StepPlanner:
             warm_starting=True,
             rho=self._rho0,
         )
+        self._qp = _Qp(self._solver)
 
     # ------------------------------------------------------------------ public API
     def reset(self) -> None:
@@ -319,7 +408,6 @@ class StepPlanner:
         per episode)."""
         self._u_warm: np.ndarray | None = None
         self._y_warm: np.ndarray | None = None
-        self._soft_next = False
         self._bound_before: frozenset[int] = frozenset()
         self._slack_before = False
         self._setup_osqp()
@@ -352,6 +440,7 @@ class StepPlanner:
         t0 = time.perf_counter()
         if inputs0 is not None:
             u0 = np.asarray(inputs0, dtype=float)
+            self._solver.update_settings(rho=self._rho0)  # and OSQP's initial step size
             res = self._sqp(prob, (u0, None))
         else:
             res = self._sqp(prob)
@@ -363,7 +452,8 @@ class StepPlanner:
         """Input indices of the pedestrians whose CBF rows bind (or need slack) in ``res``."""
         if res.status == "safe_stop" or not np.any(prob.active):
             return frozenset()
-        g = prob.cbf_values(rollout(prob.s0, np.column_stack([res.u_f, res.u_dth]), self.limits))
+        u = np.column_stack([res.u_f, res.u_dth])
+        _, g = self._evaluate(prob, self._rollout(prob.s0, u), u)
         rows = np.min(g, axis=0) < 10.0 * self.config.cbf_margin + 1e-2
         return frozenset(int(i) for i in prob.ped_index[rows[: len(prob.ped_index)]])
 
@@ -392,16 +482,22 @@ class StepPlanner:
         the plan with the lowest objective."""
         best, best_warm = first, (self._u_warm, self._y_warm)
         n, dth = self._lay.n, self.limits.dth_max
+        extra = 0
         for sign in (-1.0, 1.0):
             u0 = prob.u_ref.copy()
             u0[: max(1, n // 2), 1] = sign * dth
             u0[max(1, n // 2) :, 1] = 0.0
-            res = self._sqp(prob, (u0, None))
+            # a few iterations tell the sides apart; only the winner is refined
+            res = self._sqp(prob, (u0, None), max_iter=self.config.restart_iter)
+            extra += res.iterations
             if res.cost < best.cost - 1e-9:
                 best, best_warm = res, (self._u_warm, self._y_warm)
-        best.iterations = first.iterations + (best.iterations if best is not first else 0)
+        if best is not first:
+            best = self._sqp(prob, best_warm)
+            extra += best.iterations
+            best_warm = (self._u_warm, self._y_warm)
+        best.iterations = first.iterations + extra
         self._u_warm, self._y_warm = best_warm
-        self._soft_next = best.max_slack > self.config.slack_tol
         return best
 
     def peek_initial_inputs(self, prob: MpcProblem) -> np.ndarray:
@@ -428,67 +524,131 @@ class StepPlanner:
         return out
 
     def _sqp(
-        self, prob: MpcProblem, start: tuple[np.ndarray, np.ndarray | None] | None = None
+        self,
+        prob: MpcProblem,
+        start: tuple[np.ndarray, np.ndarray | None] | None = None,
+        max_iter: int | None = None,
     ) -> MpcResult:
-        cfg, lay, lim, coef = self.config, self._lay, self.limits, self._coef
+        cfg, lay = self.config, self._lay
         k = lay.k
         u_bar, y = self._initial_inputs(prob) if start is None else start
-        u_bar = project_inputs(prob.s0[3], u_bar, lim, coef)
-        s_bar = rollout(prob.s0, u_bar, lim)
-        merit = prob.objective(s_bar, u_bar)
-        max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
+        u_bar = self._project(prob.s0[3], u_bar)
+        s_bar = self._rollout(prob.s0, u_bar)
+        merit, g_bar = self._evaluate(prob, s_bar, u_bar)
+        if max_iter is None:
+            max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
         iters = qp_iters = 0
         converged = False
-        z_warm = np.zeros(lay.nvar)
-        soft = self._soft_next
+        z_warm = self._zeros_z
+        soft = False  # hard rows, slacks only where the nominal point misses
         for _ in range(max_iter):
             for _attempt in range(2):
                 self._load_qp(prob, s_bar, u_bar, y, soft)
-                self._solver.warm_start(x=z_warm, y=y if y is not None else np.zeros(lay.nrow))
-                out = self._solver.solve(raise_error=False)
-                qp_iters += int(out.info.iter)
-                solved = out.info.status_val in _OSQP_SOLVED and np.all(np.isfinite(out.x))
-                if soft or solved:
+                self._qp.warm_start(z_warm, y if y is not None else self._zeros_y)
+                status, n_it, dz, y_qp = self._qp.solve()
+                qp_iters += n_it
+                finite = bool(np.isfinite(dz).all())
+                if soft or (status in _OSQP_USABLE and finite):
                     break
-                # the hard CBF rows are infeasible (or OSQP could not tell): slack them
+                # the hard rows are infeasible: every CBF row gets a slack
                 soft, y = True, None
             iters += 1
-            if out.info.status_val not in _OSQP_USABLE or not np.all(np.isfinite(out.x)):
+            if status not in _OSQP_USABLE or not finite:
                 if iters == 1:
                     return self._safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters)
                 break
-            dz, y = out.x, out.y.copy()
+            y = y_qp
             du = dz[lay.iU]
             slope = float(self._q @ dz)
+            violated = bool(g_bar.min(initial=np.inf) < -cfg.slack_tol)
             if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
+                if violated and not soft:
+                    soft, y = True, None  # stuck with violated rows: slacks on every row
+                    continue
                 converged = True  # (almost) no descent left: a KKT point of the program
                 break
             alpha, accepted = 1.0, False
             for _ls in range(cfg.line_search_steps):
-                u_try = project_inputs(prob.s0[3], u_bar + alpha * du, lim, coef)
-                s_try = rollout(prob.s0, u_try, lim)
-                m_try = prob.objective(s_try, u_try)
+                u_try = self._project(prob.s0[3], u_bar + alpha * du)
+                s_try = self._rollout(prob.s0, u_try)
+                m_try, g_try = self._evaluate(prob, s_try, u_try)
                 if m_try <= merit + cfg.armijo * alpha * slope:
                     accepted = True
                     break
                 alpha *= 0.5
             if not accepted:
+                if violated and not soft:
+                    soft, y = True, None
+                    continue
                 converged = True
                 break
             step = float(np.max(np.abs(u_try - u_bar)))
-            u_bar, s_bar, merit = u_try, s_try, m_try
+            u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
             if step < cfg.tol:
                 converged = True
                 break
-        self._u_warm, self._y_warm = u_bar.copy(), y
-        g = prob.cbf_values(s_bar)
-        max_slack = float(np.max(np.maximum(0.0, -g))) if k and np.any(prob.active) else 0.0
-        self._soft_next = max_slack > cfg.slack_tol  # still infeasible next step, most likely
+        self._u_warm, self._y_warm = u_bar, y
+        max_slack = float(np.max(np.maximum(0.0, -g_bar))) if k else 0.0
         if max_slack > cfg.slack_tol:
-            status = "slack"
+            status_s = "slack"
         else:
-            status = "solved" if converged or cfg.rti else "max_iter"
-        return self._result(prob, s_bar, u_bar, status, iters, qp_iters, merit, max_slack)
+            status_s = "solved" if converged or cfg.rti else "max_iter"
+        self._g_last = g_bar
+        return self._result(prob, s_bar, u_bar, status_s, iters, qp_iters, merit, max_slack)
+
+    # ------------------------------------------------------------------ fast evaluation
+    def _rollout(self, s0: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """robot.lip.rollout with the velocity recursion's matrix precomputed."""
+        n, coef = self._lay.n, self._coef
+        out = self._traj_buf.copy()
+        out[0] = s0
+        xdot = out[:, 3]
+        xdot[1:] = self._cpow * s0[3] + self._Lv @ u[:, 0]
+        out[1:, 2] = s0[2] + np.cumsum(u[:, 1])
+        th = out[:-1, 2]
+        dx = coef.a * xdot[:-1] + coef.b * u[:, 0]
+        out[1:, 0] = s0[0] + np.cumsum(np.cos(th) * dx)
+        out[1:, 1] = s0[1] + np.cumsum(np.sin(th) * dx)
+        del n
+        return out
+
+    def _evaluate(self, prob: MpcProblem, s: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+        """(objective with the least slack, CBF values g (N, k); +inf for padding)."""
+        e = s[1:] - prob.ref
+        et = s[-1] - prob.target
+        eu = u - prob.u_ref
+        cost = float(np.sum(e * e * prob.w1) + np.dot(et * et, prob.w2) + np.sum(eu * eu * prob.r))
+        if self._lay.k == 0:
+            return cost, self._zeros_g
+        dx = s[:, 0:1] - prob.peds[:, :, 0]
+        dy = s[:, 1:2] - prob.peds[:, :, 1]
+        h = np.hypot(dx, dy) / prob.radius
+        g = h[1:] - (1.0 - prob.gamma) * h[:-1] - prob.gamma  # the "-1" of h folded in
+        if not prob.active.all():
+            g = np.where(prob.active > 0, g, np.inf)
+        viol = np.maximum(0.0, -g)
+        if viol.any():
+            v = viol.ravel()
+            cost += float(prob.rho1 * v.sum() + 0.5 * prob.rho2 * np.dot(v, v))
+        return cost, g
+
+    def _project(self, xdot0: float, u: np.ndarray) -> np.ndarray:
+        """``project_inputs`` only when a linear bound is missed (checked vectorised)."""
+        lim, coef = self.limits, self._coef
+        uf = u[:, 0]
+        xdot = self._cpow * xdot0 + self._Lv @ uf
+        prev = np.concatenate(([xdot0], xdot[:-1]))
+        com = coef.a * prev - coef.c * uf
+        tol = 1e-9
+        ok = (
+            uf.min() >= lim.u_f_min - tol
+            and uf.max() <= lim.u_f_max + tol
+            and np.abs(u[:, 1]).max() <= lim.dth_max + tol
+            and xdot.min() >= lim.v_sag_min - tol
+            and xdot.max() <= lim.v_sag_max + tol
+            and np.abs(com).max() <= lim.com_offset_max + tol
+        )
+        return u if ok else project_inputs(xdot0, u, lim, coef)
 
     def _load_qp(
         self,
@@ -501,106 +661,123 @@ class StepPlanner:
         """Linearise at the rollout (s, u) and write P, q, A, l, u of the delta QP in place.
 
         ``soft=False`` fixes the CBF slacks at zero (hard CBF rows, no penalty term): the
-        penalty's multipliers (rho_1 on every slack bound) are what makes ADMM slow, so the
-        slacks are only switched on when the hard rows are infeasible."""
+        penalty's multipliers (rho_1 on every slack bound) slow ADMM down, so the slacks are
+        only switched on when the hard rows are infeasible."""
         cfg, lay, lim, coef = self.config, self._lay, self.limits, self._coef
         n, k = lay.n, lay.k
-        a, b = coef.a, coef.b
+        a, b, gam, rad = coef.a, coef.b, prob.gamma, prob.radius
         th = s[:-1, 2]  # headings of the steps q = 0..N-1
         cth, sth = np.cos(th), np.sin(th)
         xs = a * s[:-1, 3] + b * u[:, 0]  # CoM advance of each step
 
-        # ---- CBF values and gradients
-        d = s[:, None, :2] - prob.peds  # (N+1, k, 2)
-        dist = np.sqrt(np.einsum("qkc,qkc->qk", d, d))
-        dist = np.maximum(dist, 1e-9)
-        h = dist / prob.radius - 1.0
-        nrm = d / dist[..., None]  # unit vectors
-        grad = nrm / prob.radius
+        # ---- CBF values and gradients (components kept apart: fewer, cheaper numpy calls)
+        dx = s[:, 0:1] - prob.peds[:, :, 0]  # (N+1, k)
+        dy = s[:, 1:2] - prob.peds[:, :, 1]
+        dist = np.maximum(np.hypot(dx, dy), 1e-9)
+        nx, ny = dx / dist, dy / dist
         act = prob.active
-        g = (h[1:] - (1.0 - prob.gamma) * h[:-1]) * act
-        s_bar = np.maximum(0.0, -g) if soft else np.zeros_like(g)
+        h = dist / rad - 1.0
+        g = (h[1:] - (1.0 - gam) * h[:-1]) * act
+        # slacks on the rows the nominal point misses (all rows once that QP was infeasible):
+        # a slack at its bound carries the penalty's multiplier rho_1, and many such large
+        # multipliers are what slows ADMM down, so satisfied rows stay hard
+        soft_rows = (g < cfg.cbf_margin) if not soft else self._true_g
+        s_bar = np.maximum(0.0, -g)
 
         # ---- A values (order as in _build_patterns)
-        dyn_state = np.column_stack(
-            [sth[1:] * xs[1:], -cth[1:] * a, -cth[1:] * xs[1:], -sth[1:] * a]
-        )
-        dyn_u = np.column_stack([-cth * b, -sth * b])
-        cbf_next = grad[1:] * act[None, :, None]
-        cbf_cur = -(1.0 - prob.gamma) * grad[1:-1] * act[None, :, None]
-        self._Ax[self._A_var_pos] = np.concatenate(
-            [dyn_state.ravel(), dyn_u.ravel(), cbf_next.ravel(), cbf_cur.ravel()]
-        )
+        av = self._A_var
+        m = 4 * (n - 1)
+        dyn = av[:m].reshape(n - 1, 4)
+        dyn[:, 0] = sth[1:] * xs[1:]
+        dyn[:, 1] = -a * cth[1:]
+        dyn[:, 2] = -cth[1:] * xs[1:]
+        dyn[:, 3] = -a * sth[1:]
+        du = av[m : m + 2 * n].reshape(n, 2)
+        du[:, 0] = -b * cth
+        du[:, 1] = -b * sth
+        m += 2 * n
+        gx, gy = nx * (act / rad), ny * (act / rad)
+        nxt = av[m : m + 2 * n * k].reshape(n, k, 2)
+        nxt[..., 0] = gx[1:]
+        nxt[..., 1] = gy[1:]
+        m += 2 * n * k
+        cur = av[m:].reshape(n - 1, k, 2)
+        cur[..., 0] = -(1.0 - gam) * gx[1:-1]
+        cur[..., 1] = -(1.0 - gam) * gy[1:-1]
+        self._Ax[self._A_var_pos] = av
 
         # ---- Hessian of the Lagrangian, per stage, convexified
-        w1, w2, r = prob.w1, prob.w2, prob.r
-        hp = np.zeros((n, 2, 2))
-        hp[:, 0, 0] = 2 * w1[0]
-        hp[:, 1, 1] = 2 * w1[1]
-        hp[-1, 0, 0] += 2 * w2[0]
-        hp[-1, 1, 1] += 2 * w2[1]
-        h3 = np.zeros((n - 1, 3, 3))
-        h3[:, 0, 0] = 2 * w1[2]
-        h3[:, 1, 1] = 2 * w1[3]
-        h3[:, 2, 2] = 2 * r[0]
+        pv = self._P_stage  # constant cost parts preset; Lagrangian parts added here
         if y is not None:
-            yd = y[lay.r_dyn]  # (N, 4)
+            yd = y[: 4 * n].reshape(n, 4)
             yx, yy = yd[1:, 0], yd[1:, 1]
-            h3[:, 0, 0] += yx * cth[1:] * xs[1:] + yy * sth[1:] * xs[1:]
-            h3[:, 0, 1] = yx * sth[1:] * a - yy * cth[1:] * a
-            h3[:, 0, 2] = yx * sth[1:] * b - yy * cth[1:] * b
-            h3[:, 1, 0] = h3[:, 0, 1]
-            h3[:, 2, 0] = h3[:, 0, 2]
-            yc = y[lay.r_cbf] * act  # (N, k)
+            h3 = self._h3_cost.copy()
+            h3[:, 0, 0] += (yx * cth[1:] + yy * sth[1:]) * xs[1:]
+            h3[:, 0, 1] = h3[:, 1, 0] = a * (yx * sth[1:] - yy * cth[1:])
+            h3[:, 0, 2] = h3[:, 2, 0] = b * (yx * sth[1:] - yy * cth[1:])
+            yc = y[lay.r_cbf[0, 0] :].reshape(n, k) * act
             # weight of h at S_m: y[m-1] (as S_(q+1)) - (1-gamma) y[m] (as S_q)
             wgt = yc.copy()
-            wgt[:-1] -= (1.0 - prob.gamma) * yc[1:]
-            outer = np.einsum("qki,qkj->qkij", nrm[1:], nrm[1:])
-            hh = (np.eye(2) - outer) / (prob.radius * dist[1:, :, None, None])
-            hp += np.einsum("qk,qkij->qij", wgt, hh)
+            wgt[:-1] -= (1.0 - gam) * yc[1:]
+            wgt /= rad * dist[1:]
+            # Hessian of ||p - p_j|| / r: (I - n n^T) / (r d)
+            hp = self._hp_cost.copy()
+            nx1, ny1 = nx[1:], ny[1:]
+            hp[:, 0, 0] += np.sum(wgt * (1.0 - nx1 * nx1), axis=1)
+            hp[:, 1, 1] += np.sum(wgt * (1.0 - ny1 * ny1), axis=1)
+            off = -np.sum(wgt * nx1 * ny1, axis=1)
+            hp[:, 0, 1] = hp[:, 1, 0] = off
             hp = _clip_psd(hp, cfg.hessian_floor)
             h3 = _clip_psd(h3, cfg.hessian_floor)
-        th_last = np.array([2 * (w1[2] + w2[2]), 2 * (w1[3] + w2[3])])
-        iu = np.triu_indices(3)
-        self._Px[self._P_pos] = np.concatenate(
-            [
-                _stage_values(hp, h3, iu, th_last),
-                [2 * r[0]],
-                np.full(n, 2 * r[1]),
-                np.full(n * k, prob.rho2),
-            ]
-        )
+            pv[self._pp_xx] = hp[:, 0, 0]
+            pv[self._pp_xy] = hp[:, 0, 1]
+            pv[self._pp_yy] = hp[:, 1, 1]
+            pv[self._pp_h3] = h3[:, self._iu3[0], self._iu3[1]].ravel()
+        else:
+            pv[:] = self._P_stage_cost
+        self._Px[self._P_pos] = pv
 
         # ---- gradient of the objective at the nominal point
-        e = s[1:] - prob.ref
-        gs = 2 * w1 * e
-        gs[-1] += 2 * w2 * (s[-1] - prob.target)
-        gu = 2 * r * (u - prob.u_ref)
-        ge = prob.rho1 + prob.rho2 * s_bar if soft else np.zeros_like(g)
-        self._q = np.concatenate([gs.ravel(), gu.ravel(), ge.ravel()])
+        qv = self._q
+        gs = qv[: 4 * n].reshape(n, 4)
+        np.multiply(prob.w1 * 2.0, s[1:] - prob.ref, out=gs)
+        gs[-1] += 2.0 * prob.w2 * (s[-1] - prob.target)
+        gu = qv[4 * n : 6 * n].reshape(n, 2)
+        np.multiply(prob.r * 2.0, u - prob.u_ref, out=gu)
+        # exact penalty rho_1 s + rho_2/2 s^2 at s = s_bar + ds; none on hard rows
+        qv[6 * n :] = np.where(soft_rows, prob.rho1 + prob.rho2 * s_bar, 0.0).ravel()
 
-        # ---- bounds of the delta QP
-        lo, hi = self._l, self._u
-        lo[lay.r_dyn.ravel()] = 0.0
-        hi[lay.r_dyn.ravel()] = 0.0
-        lo[lay.r_v] = lim.v_sag_min - s[1:, 3]
-        hi[lay.r_v] = lim.v_sag_max - s[1:, 3]
-        lo[lay.r_u[:, 0]] = lim.u_f_min - u[:, 0]
-        hi[lay.r_u[:, 0]] = lim.u_f_max - u[:, 0]
-        lo[lay.r_u[:, 1]] = -lim.dth_max - u[:, 1]
-        hi[lay.r_u[:, 1]] = lim.dth_max - u[:, 1]
-        lo[lay.r_e.ravel()] = -s_bar.ravel()
-        hi[lay.r_e.ravel()] = np.inf if soft else 0.0
+        # ---- bounds of the delta QP (row blocks are contiguous: see _Layout)
+        lo, hi, sl = self._l, self._u, self._slices
+        lo[sl["v"]] = lim.v_sag_min - s[1:, 3]
+        hi[sl["v"]] = lim.v_sag_max - s[1:, 3]
+        ul, uh = lo[sl["u"]].reshape(n, 2), hi[sl["u"]].reshape(n, 2)
+        ul[:, 0] = lim.u_f_min - u[:, 0]
+        uh[:, 0] = lim.u_f_max - u[:, 0]
+        ul[:, 1] = -lim.dth_max - u[:, 1]
+        uh[:, 1] = lim.dth_max - u[:, 1]
+        # s = s_bar + ds >= 0; hard rows fix it at zero
+        lo[sl["e"]] = np.where(soft_rows, -s_bar, 0.0).ravel()
+        hi[sl["e"]] = np.where(soft_rows, _INF, 0.0).ravel()
         com = a * s[:-1, 3] - coef.c * u[:, 0]
-        lo[lay.r_com] = -lim.com_offset_max - com
-        hi[lay.r_com] = lim.com_offset_max - com
-        cl = cfg.cbf_margin - g - s_bar
-        cl = np.where(act[None, :] > 0, cl, -np.inf)
-        lo[lay.r_cbf.ravel()] = cl.ravel()
+        lo[sl["com"]] = -lim.com_offset_max - com
+        hi[sl["com"]] = lim.com_offset_max - com
+        cl = (cfg.cbf_margin - g - np.where(soft_rows, s_bar, 0.0)).ravel()
+        cl[self._cbf_off_rows(act)] = -_INF
+        lo[sl["cbf"]] = cl
         # guard against round-off making l > u on rows that are exactly satisfied
         np.minimum(lo, hi, out=lo)
-        if self._solver is not None:
-            self._solver.update(q=self._q, l=lo, u=hi, Px=self._Px, Ax=self._Ax)
+        if self._qp is not None:
+            self._qp.update(qv, lo, hi, self._Px, self._Ax)
+
+    def _cbf_off_rows(self, act: np.ndarray) -> np.ndarray:
+        """Flat CBF row mask (N*k,) of padded pedestrians (their rows are never active)."""
+        key = act.tobytes()
+        cached = self._off_cache.get(key)
+        if cached is None:
+            cached = np.tile(act <= 0, self._lay.n)
+            self._off_cache[key] = cached
+        return cached
 
     # ------------------------------------------------------------------ results
     def _result(
@@ -676,17 +853,3 @@ def _clip_psd(blocks: np.ndarray, floor: float) -> np.ndarray:
         return blocks
     lam = np.maximum(lam, floor)
     return np.einsum("...ij,...j,...kj->...ik", vec, lam, vec)
-
-
-def _stage_values(
-    hp: np.ndarray, h3: np.ndarray, iu: tuple[np.ndarray, np.ndarray], th_last: np.ndarray
-) -> np.ndarray:
-    """P values of the stage blocks in pattern order (per stage: xx, xy, yy, then the
-    (th, xdot, u_f) upper triangle, or the terminal (th, xdot) diagonal)."""
-    n = hp.shape[0]
-    pos = np.column_stack([hp[:, 0, 0], hp[:, 0, 1], hp[:, 1, 1]])
-    tri = h3[:, iu[0], iu[1]]  # (N-1, 6)
-    body = np.concatenate([pos[:-1], tri], axis=1).ravel()
-    last = np.concatenate([pos[-1], th_last])
-    del n
-    return np.concatenate([body, last])

@@ -21,7 +21,6 @@ from :mod:`robot.limits`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,15 +69,16 @@ class MpcConfig:
     # restarts from turning right / left (the CBF is non-convex): "never", when the plan needs
     # slack ("slack"), or whenever a CBF row binds ("active")
     restarts: str = "active"
+    restart_iter: int = 3  # SQP iterations per restart before the best start is refined
     tol: float = 1.0e-4  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-4  # ... or when the predicted decrease is below this (relative)
     line_search_steps: int = 8
     armijo: float = 1.0e-4
     hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
     # OSQP
-    osqp_eps: float = 1.0e-4
+    osqp_eps: float = 1.0e-3
     osqp_polish: bool = True
-    osqp_max_iter: int = 1000
+    osqp_max_iter: int = 300
 
     @property
     def radius(self) -> float:
@@ -153,15 +153,6 @@ def _fit_path(path: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([path, np.repeat(path[-1:], n - path.shape[0], axis=0)])
 
 
-def _unwrap_from(theta0: float, raw: np.ndarray) -> np.ndarray:
-    out = np.empty_like(raw)
-    prev = theta0
-    for i, a in enumerate(raw):
-        prev = prev + math.atan2(math.sin(a - prev), math.cos(a - prev))
-        out[i] = prev
-    return out
-
-
 def build_problem(
     state: LipState | np.ndarray,
     path_world: np.ndarray,
@@ -194,12 +185,11 @@ def build_problem(
     seg = np.diff(pts, axis=0)
     length = np.hypot(seg[:, 0], seg[:, 1])
     raw = np.arctan2(seg[:, 1], seg[:, 0])
-    held = s0[2]
-    for i in range(n):  # a standing segment keeps the heading before it
-        if length[i] < 1e-3:
-            raw[i] = held
-        held = raw[i]
-    seg_heading = _unwrap_from(float(s0[2]), raw)
+    # a standing segment keeps the heading before it (the robot's own heading at first)
+    moving = length >= 1e-3
+    last = np.maximum.accumulate(np.where(moving, np.arange(n), -1))
+    raw = np.where(last >= 0, raw[np.maximum(last, 0)], s0[2])
+    seg_heading = np.unwrap(np.concatenate([[s0[2]], raw]))[1:]
     seg_speed = np.clip(
         mean_to_end_velocity(length / limits.step_time, limits), limits.v_sag_min, limits.v_sag_max
     )
@@ -229,7 +219,8 @@ def build_problem(
     peds = peds[np.all(np.isfinite(peds[:, :4]), axis=1), :4]
     times = limits.step_time * np.arange(n + 1)
     pred = peds[None, :, :2] + times[:, None, None] * peds[None, :, 2:4]  # (N+1, n, 2)
-    closeness = np.min(np.linalg.norm(pred - pts[:, None, :], axis=2), axis=0) if len(peds) else []
+    rel = pred - pts[:, None, :]
+    closeness = np.min(np.hypot(rel[..., 0], rel[..., 1]), axis=0) if len(peds) else []
     order = np.argsort(closeness, kind="stable")[:k]
     chosen = np.full((n + 1, k, 2), 0.0)
     chosen[:] = s0[:2] + np.array([_FAR, _FAR])

@@ -266,15 +266,9 @@ def test_qp_derivatives_match_finite_differences(planner) -> None:
 def test_osqp_failure_gives_a_safe_stop(planner, monkeypatch) -> None:
     planner.reset()
 
-    class Failed:
-        class info:
-            status_val = -1
-            iter = 0
-
-        x = np.full(planner._lay.nvar, np.nan)
-        y = np.zeros(planner._lay.nrow)
-
-    monkeypatch.setattr(planner._solver, "solve", lambda raise_error=False: Failed())
+    lay = planner._lay
+    failed = (-1, 0, np.full(lay.nvar, np.nan), np.zeros(lay.nrow))  # status, iters, x, y
+    monkeypatch.setattr(planner._qp, "solve", lambda: failed)
     state = LipState(0.0, 0.0, 0.2, 0.9)
     res = planner.solve(state, _straight_path(state, np.array([5.0, 0.0])), [5.0, 0.0], NO_PEDS)
     assert res.status == "safe_stop"
