@@ -10,7 +10,7 @@
 version: 1
 name: zara1_fig5
 seed: 0
-duration: 20.0
+duration: 30.0
 crowd:
   dataset:
     scene: zara1
