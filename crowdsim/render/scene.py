@@ -249,8 +249,10 @@ def add_ground(
     Meshcat's camera orbits its origin, so the whole scene is shifted to put the focus there.
     Meshcat's own grid and axes are hidden (they would sit at the shifted origin).
     """
-    xmin, xmax, ymin, ymax = bounds
     fxmin, fxmax, fymin, fymax = focus or bounds
+    # the grid reaches at least 6 m around the focus (a live view knows little at its start)
+    xmin, xmax = min(bounds[0], fxmin - 6.0), max(bounds[1], fxmax + 6.0)
+    ymin, ymax = min(bounds[2], fymin - 6.0), max(bounds[3], fymax + 6.0)
     margin = 2.0
     cx, cy = 0.5 * (fxmin + fxmax), 0.5 * (fymin + fymax)
     scene.offset = np.array([-cx, -cy, 0.0])
