@@ -124,6 +124,13 @@ def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
     return table
 
 
+def _one_thread() -> None:
+    """One small network per step: torch's thread pool only adds overhead (and contention)."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
@@ -137,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(path, overrides)
     out = Path(args.out) if args.out else default_out_dir(scenario.name)
     tmp = prepare_out_dir(out, args.force)
+    _one_thread()
     try:
         result = run_episode(
             scenario,
