@@ -21,7 +21,9 @@ numpy/numba pinned to one thread).
 Keys of OUT: ``project``, ``pysocialforce``, ``jupedsim`` (each N -> simulated s per wall s at
 the simulator's default step), ``pysocialforce_dt005``, ``jupedsim_dt005`` (the peers at the
 project's 0.05 s step), ``agent_steps_per_s`` (per simulator and N), ``dt`` (per simulator),
-``ratio_vs_jupedsim`` and ``ratio_vs_pysocialforce`` (project / peer, per N).
+``ratio_vs_jupedsim`` and ``ratio_vs_pysocialforce`` (project / peer, per N); a run that
+fails (JuPedSim's social force model leaves the room at dt = 0.05 s in dense crowds) is
+``null`` with its message under ``failures``.
 """
 
 from __future__ import annotations
@@ -97,9 +99,9 @@ def project_runner(n: int) -> tuple[Callable[[], None], float]:
 
 # --- PySocialForce -------------------------------------------------------------------------
 def pysocialforce_runner(n: int, dt: float | None) -> tuple[Callable[[], None], float]:
+    logging.disable(logging.INFO)  # PySocialForce logs at DEBUG on the root logger
     import pysocialforce as psf
 
-    logging.getLogger().setLevel(logging.WARNING)
     start, goal = scene(n)
     state = np.concatenate([start, np.zeros((n, 2)), goal, np.full((n, 1), 0.5)], axis=1)
     walls = [[0, ROOM, 0, 0], [ROOM, ROOM, 0, ROOM], [0, ROOM, ROOM, ROOM], [0, 0, 0, ROOM]]
@@ -184,25 +186,41 @@ def main(argv: list[str] | None = None) -> int:
         seconds = min(args.seconds, span.get(name, args.seconds))
         if name == "pysocialforce_dt005" and n >= 1000:
             seconds = 0.25
-        rate, dt = measure(lambda name=name, n=n: sims[name](n), seconds, args.repeats)
+        try:
+            rate, dt = measure(lambda name=name, n=n: sims[name](n), seconds, args.repeats)
+        except RuntimeError as exc:  # JuPedSim stops when its integration leaves the room
+            tqdm.write(f"{name} N={n}: failed ({exc}); recorded as null")
+            result[name][str(n)] = None
+            result["agent_steps_per_s"][name][str(n)] = None
+            result.setdefault("failures", {})[f"{name}/{n}"] = str(exc)
+            continue
         result[name][str(n)] = rate
         result["agent_steps_per_s"][name][str(n)] = rate / dt * n
         result["dt"][name] = dt
     for peer in ("jupedsim", "pysocialforce"):
         result[f"ratio_vs_{peer}"] = {
-            str(n): result["project"][str(n)] / result[peer][str(n)] for n in args.sizes
+            str(n): None
+            if not result[peer][str(n)] or not result["project"][str(n)]
+            else result["project"][str(n)] / result[peer][str(n)]
+            for n in args.sizes
         }
     table = Table(title="social-force crowd in a 40 x 40 m room: simulated s per wall s")
     table.add_column("simulator (dt)")
     for n in args.sizes:
         table.add_column(f"N={n}", justify="right")
     for name in sims:
-        table.add_row(f"{name} ({result['dt'][name]:g} s)",
-                      *[f"{result[name][str(n)]:.2f}" for n in args.sizes])  # fmt: skip
+        cells = [
+            "failed" if result[name][str(n)] is None else f"{result[name][str(n)]:.2f}"
+            for n in args.sizes
+        ]
+        table.add_row(f"{name} ({result['dt'].get(name, float('nan')):g} s)", *cells)
     console = Console()
     console.print(table)
     for peer in ("jupedsim", "pysocialforce"):
-        ratios = ", ".join(f"N={n}: {result[f'ratio_vs_{peer}'][str(n)]:.1f}x" for n in args.sizes)
+        r = result[f"ratio_vs_{peer}"]
+        ratios = ", ".join(
+            f"N={n}: " + ("n/a" if r[str(n)] is None else f"{r[str(n)]:.1f}x") for n in args.sizes
+        )
         console.print(f"project / {peer} (default steps): {ratios}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,8 @@ and away from the robots' starts; the same seed gives the same crowd.
 * ``corridor``: bidirectional flow along a walled corridor; the robot walks its length.
 * ``circle``: pedestrians on a circle swap to the antipodes; the robot crosses the circle.
 
-Pictures of each flow (docs/img/flow_*.png) come from ``python -m crowdsim.flows --plot docs/img``.
+Pictures of each flow (docs/images/flow_*.png) come from
+``python -m crowdsim.flows --plot docs/images``.
 
 Example:
     >>> import numpy as np
@@ -175,7 +176,13 @@ def _circle(n: int, rng: np.random.Generator, m: int) -> Flow:
                 r_start + half, r_goal + half, (region,), np.zeros(n, np.int64))  # fmt: skip
 
 
-def plot_flows(out_dir: str, n: int = 40, seed: int = 0, seconds: float = 20.0) -> list[str]:
+def plot_flows(
+    out_dir: str,
+    n: int = 40,
+    seed: int = 0,
+    seconds: float = 20.0,
+    names: tuple[str, ...] = FLOW_NAMES,
+) -> list[str]:
     """Draw each flow with social-force trajectories; returns the written PNG paths."""
     from pathlib import Path
 
@@ -190,7 +197,7 @@ def plot_flows(out_dir: str, n: int = 40, seed: int = 0, seconds: float = 20.0) 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for name in FLOW_NAMES:
+    for name in names:
         rng = np.random.default_rng(seed)
         flow = make_flow(name, n, rng)
         world = World(flow.crowd, SocialForce(), flow.obstacles, n_robots=1)
@@ -234,8 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from tqdm import tqdm
 
-    for path in tqdm(plot_flows(args.plot, args.n, args.seed), desc="flows"):
-        tqdm.write(f"wrote {path}")
+    written = []
+    for name in tqdm(FLOW_NAMES, desc="flows"):
+        written += plot_flows(args.plot, args.n, args.seed, names=(name,))
+    print(f"wrote {', '.join(written)}")
     return 0
 
 
