@@ -10,11 +10,14 @@ on its problems.
 
     python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
 
-Keys of OUT: median_ms, p95_ms, ipopt_median_ms, speedup (IPOPT median / SQP median),
-cost_gap (95th percentile of (J_sqp - J_ipopt) / max(J_ipopt, 1)), cost_gap_median,
-h_min (smallest h of the executed robot path against every pedestrian), feasible_violations
-(steps where IPOPT found h >= 0 feasible but the SQP plan needed slack), rti_* (the same
-figures in RTI mode), n_problems, statuses.
+Keys of OUT: median_ms, p95_ms, ipopt_median_ms (wall time), speedup (IPOPT median / SQP
+median), cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup (thread CPU time: steadier on a
+shared machine), cost_gap (95th percentile of (J_sqp - J_ipopt) / max(J_ipopt, 1)),
+cost_gap_median, h_min_plan_feasible (smallest planned h over the problems IPOPT solves with
+h >= 0, i.e. feasible ones), feasible_violations (feasible problems whose SQP plan needed
+slack), infeasible_problems (IPOPT needed slack too: non-reactive pedestrians walking into
+the robot), h_min (smallest h of the executed robot path against every pedestrian, those
+infeasible encounters included), rti_* (the same figures in RTI mode), n_problems, statuses.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -73,8 +77,8 @@ def straight_path(state: LipState, goal: np.ndarray, n: int) -> np.ndarray:
 def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, desc: str, **kw):
     cfg = MpcConfig(rti=rti, **kw)
     planner = StepPlanner(cfg)
-    rec = {"ms": [], "ipopt_ms": [], "gap": [], "status": {}, "viol": 0, "h_min": np.inf}
-    rec["iters"] = []
+    rec = {"ms": [], "ipopt_ms": [], "cpu": [], "ipopt_cpu": [], "gap": [], "status": {}}
+    rec.update(viol=0, h_min=np.inf, h_plan=np.inf, infeasible=0, iters=[])
     bar = tqdm(total=scenes * steps, desc=desc, leave=False)
     for k in range(scenes):
         state, goal, peds = scene(seed + k)
@@ -83,16 +87,25 @@ def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, 
             path = straight_path(state, goal, cfg.horizon)
             prob = build_problem(state, path, goal, peds, cfg)
             init = planner.peek_initial_inputs(prob)
+            c0 = time.thread_time()
             res = planner.solve(state, path, goal, peds)
+            c1 = time.thread_time()
             ref = ipopt.solve(prob, init)
+            c2 = time.thread_time()
+            rec["cpu"].append(1e3 * (c1 - c0))
+            rec["ipopt_cpu"].append(1e3 * (c2 - c1))
             rec["ms"].append(1e3 * res.solve_time)
             rec["ipopt_ms"].append(1e3 * ref.solve_time)
             rec["iters"].append(res.iterations)
             rec["gap"].append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
             rec["status"][res.status] = rec["status"].get(res.status, 0) + 1
             ref_feasible = float(np.max(ref.slack, initial=0.0)) <= 1e-6
-            if ref_feasible and res.max_slack > cfg.slack_tol:
-                rec["viol"] += 1
+            if ref_feasible:
+                rec["h_plan"] = min(rec["h_plan"], res.min_h)
+                if res.max_slack > cfg.slack_tol:
+                    rec["viol"] += 1
+            else:
+                rec["infeasible"] += 1
             state = advance(state, res.u_f[0], res.u_dth[0])
             peds = peds.copy()
             peds[:, :2] += DEFAULT_LIMITS.step_time * peds[:, 2:4]
@@ -105,6 +118,7 @@ def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, 
 
 def summarise(rec: dict, prefix: str = "") -> dict:
     ms, ip = np.array(rec["ms"]), np.array(rec["ipopt_ms"])
+    cpu, ipc = np.array(rec["cpu"]), np.array(rec["ipopt_cpu"])
     gap = np.array(rec["gap"])
     return {
         f"{prefix}median_ms": float(np.median(ms)),
@@ -113,8 +127,13 @@ def summarise(rec: dict, prefix: str = "") -> dict:
         f"{prefix}speedup": float(np.median(ip) / np.median(ms)),
         f"{prefix}cost_gap": float(np.percentile(gap, 95)),
         f"{prefix}cost_gap_median": float(np.median(gap)),
+        f"{prefix}cpu_median_ms": float(np.median(cpu)),
+        f"{prefix}ipopt_cpu_median_ms": float(np.median(ipc)),
+        f"{prefix}cpu_speedup": float(np.median(ipc) / np.median(cpu)),
         f"{prefix}h_min": float(rec["h_min"]),
+        f"{prefix}h_min_plan_feasible": float(rec["h_plan"]),
         f"{prefix}feasible_violations": int(rec["viol"]),
+        f"{prefix}infeasible_problems": int(rec["infeasible"]),
         f"{prefix}mean_sqp_iterations": float(np.mean(rec["iters"])),
         f"{prefix}statuses": rec["status"],
     }
@@ -137,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     out.update(summarise(rti, "rti_"))
     out["n_problems"] = len(full["ms"])
     out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
-    for key in ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cost_gap", "h_min"):
+    keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
+    for key in keys + ("h_min_plan_feasible", "feasible_violations"):
         print(f"{key:>18}: SQP {out[key]:.4g}   RTI {out['rti_' + key]:.4g}")
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2) + "\n")

@@ -507,13 +507,36 @@ class StepPlanner:
 
     # ------------------------------------------------------------------ SQP
     def _initial_inputs(self, prob: MpcProblem) -> tuple[np.ndarray, np.ndarray | None]:
-        """The previous plan shifted by one step (last input repeated) and its shifted duals;
-        the reference inputs on a cold start."""
+        """The previous plan shifted by one step and its shifted duals; the reference inputs
+        on a cold start.  A few cheap variants (the new last input: repeated, the reference,
+        the reference without turning; on a cold start: turning right or left first) are
+        rolled out and the one with the lowest objective is kept: a start that already
+        respects the CBF saves QPs, and in RTI mode it is most of the accuracy."""
+        n = self._lay.n
         if self._u_warm is None:
-            return prob.u_ref.copy(), None
-        u = np.concatenate([self._u_warm[1:], self._u_warm[-1:]])
-        y = None if self._y_warm is None else self._shift_duals(self._y_warm)
-        return u, y
+            cands = [prob.u_ref.copy()]
+            half = max(1, n // 2)
+            for sign in (-1.0, 1.0):
+                u0 = prob.u_ref.copy()
+                u0[:half, 1] = sign * self.limits.dth_max
+                u0[half:, 1] = 0.0
+                cands.append(u0)
+            y = None
+        else:
+            base = np.concatenate([self._u_warm[1:], self._u_warm[-1:]])
+            cands = [base]
+            for tail in (prob.u_ref[-1], (prob.u_ref[-1, 0], 0.0)):
+                u0 = base.copy()
+                u0[-1] = tail
+                cands.append(u0)
+            y = None if self._y_warm is None else self._shift_duals(self._y_warm)
+        best, best_m = cands[0], np.inf
+        for u0 in cands:
+            u0 = self._project(prob.s0[3], u0)
+            m, _ = self._evaluate(prob, self._rollout(prob.s0, u0), u0)
+            if m < best_m - 1e-12:
+                best, best_m = u0, m
+        return best, y
 
     def _shift_duals(self, y: np.ndarray) -> np.ndarray:
         lay = self._lay
@@ -847,9 +870,35 @@ class StepPlanner:
 
 
 def _clip_psd(blocks: np.ndarray, floor: float) -> np.ndarray:
-    """Per-block eigenvalue clipping (batched symmetric eigendecomposition)."""
-    lam, vec = np.linalg.eigh(blocks)
-    if np.all(lam >= floor):
+    """Per-block eigenvalue clipping (batched symmetric eigendecomposition) of the blocks
+    that are not already positive definite (Sylvester's criterion, checked vectorised)."""
+    if blocks.shape[-1] == 2:
+        return _clip_psd_2x2(blocks, floor)
+    m1 = blocks[:, 0, 0]
+    m2 = m1 * blocks[:, 1, 1] - blocks[:, 0, 1] ** 2
+    bad = (m1 < floor) | (m2 < floor * floor) | (np.linalg.det(blocks) < floor**3)
+    if not bad.any():
         return blocks
+    out = blocks.copy()
+    lam, vec = np.linalg.eigh(blocks[bad])
     lam = np.maximum(lam, floor)
-    return np.einsum("...ij,...j,...kj->...ik", vec, lam, vec)
+    out[bad] = np.einsum("...ij,...j,...kj->...ik", vec, lam, vec)
+    return out
+
+
+def _clip_psd_2x2(blocks: np.ndarray, floor: float) -> np.ndarray:
+    """Closed-form eigenvalue clipping of symmetric 2x2 blocks."""
+    a, b, c = blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 1]
+    mid, rad = 0.5 * (a + c), np.hypot(0.5 * (a - c), b)
+    lo, hi = mid - rad, mid + rad
+    if np.all(lo >= floor):
+        return blocks
+    # eigenvector of the larger eigenvalue: angle phi with tan(2 phi) = 2b / (a - c)
+    phi = 0.5 * np.arctan2(2.0 * b, a - c)
+    cs, sn = np.cos(phi), np.sin(phi)
+    l1, l2 = np.maximum(hi, floor), np.maximum(lo, floor)
+    out = np.empty_like(blocks)
+    out[:, 0, 0] = l1 * cs * cs + l2 * sn * sn
+    out[:, 1, 1] = l1 * sn * sn + l2 * cs * cs
+    out[:, 0, 1] = out[:, 1, 0] = (l1 - l2) * cs * sn
+    return out

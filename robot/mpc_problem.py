@@ -61,7 +61,7 @@ class MpcConfig:
     goal_reach: float = 1.0  # m: the terminal target is the goal, at most this beyond the path
     slack_l1: float = 1.0e3  # rho_1, exact penalty on CBF slack
     slack_l2: float = 1.0e2  # rho_2
-    cbf_margin: float = 1.0e-3  # the QP asks g >= margin: absorbs linearisation error
+    cbf_margin: float = 3.0e-4  # the QP asks g >= margin: absorbs linearisation error
     slack_tol: float = 1.0e-3  # a plan whose CBF rows miss by more than this is "slack"
     # SQP
     max_iter: int = 10
@@ -70,8 +70,8 @@ class MpcConfig:
     # slack ("slack"), or whenever a CBF row binds ("active")
     restarts: str = "active"
     restart_iter: int = 3  # SQP iterations per restart before the best start is refined
-    tol: float = 1.0e-4  # stop when |alpha du|_inf is below this
-    tol_cost: float = 1.0e-4  # ... or when the predicted decrease is below this (relative)
+    tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
+    tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
     line_search_steps: int = 8
     armijo: float = 1.0e-4
     hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks

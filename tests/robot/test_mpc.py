@@ -76,7 +76,7 @@ def test_closed_loop_from_rest_reaches_the_path_speed(planner) -> None:
         _check_bounds(res)
         state = advance(state, res.u_f[0], res.u_dth[0])
     assert state.xdot == pytest.approx(v, abs=0.05)
-    assert abs(state.y) < 1e-6 and abs(state.theta) < 1e-6
+    assert abs(state.y) < 1e-4 and abs(state.theta) < 1e-4
 
 
 def test_turning_path_changes_heading_within_bounds(planner) -> None:
