@@ -153,8 +153,13 @@ class CrowdEnv(ParallelEnv):
         c = self.config
         return WorldConfig(
             step_time=c.step_time, substep=c.substep, robot_radius=c.robot_radius,
-            robots_visible=c.robots_visible,
+            robots_visible=c.robots_visible, leave_at_goal=self._leave_at_goal(),
         )  # fmt: skip
+
+    def _leave_at_goal(self) -> bool:
+        if self.config.leave_at_goal is not None:
+            return bool(self.config.leave_at_goal)
+        return self.config.scene in ("crossing", "corridor")  # streams exit; a circle stays
 
     def _build_scene(self, rng: np.random.Generator) -> _Scene:
         cfg = self.config

@@ -57,6 +57,8 @@ class EnvConfig:
     substep: float = 0.05  # s, Pymunk substep (backends advance in lock-step)
     robot_radius: float = 0.3  # m
     robots_visible: bool = True  # pedestrians see and avoid robots
+    leave_at_goal: bool | None = None  # reactive pedestrians leave at their goal (default:
+    # yes for the crossing and corridor streams, no elsewhere)
     goal_radius: float = 0.3  # m, robot within this of its goal: reached
     terminate_on_collision: bool = True
     robot_starts: list | None = None  # (n_robots, 2) override of the scene's starts

@@ -6,8 +6,9 @@ bounds and one start/goal per robot. Starts are drawn without overlap inside the
 and away from the robots' starts; the same seed gives the same crowd.
 
 * ``crossing``: two perpendicular streams (west -> east, south -> north) in a walled square;
-  the robot crosses diagonally through both.
+  the robot crosses diagonally through both. Pedestrians leave at their goal (in the env).
 * ``corridor``: bidirectional flow along a walled corridor; the robot walks its length.
+  Pedestrians leave at their goal (in the env).
 * ``circle``: pedestrians on a circle swap to the antipodes; the robot crosses the circle.
 
 Pictures of each flow (docs/images/flow_*.png) come from
@@ -192,7 +193,7 @@ def plot_flows(
     import matplotlib.pyplot as plt
 
     from crowdsim.pedestrians import SocialForce
-    from crowdsim.world import World
+    from crowdsim.world import World, WorldConfig
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -200,7 +201,8 @@ def plot_flows(
     for name in names:
         rng = np.random.default_rng(seed)
         flow = make_flow(name, n, rng)
-        world = World(flow.crowd, SocialForce(), flow.obstacles, n_robots=1)
+        config = WorldConfig(leave_at_goal=name != "circle")  # as in the env
+        world = World(flow.crowd, SocialForce(), flow.obstacles, n_robots=1, config=config)
         world.reset(rng, robot_positions=flow.robot_start)
         still = np.concatenate([flow.robot_start, np.zeros((1, 2))], axis=1)
         trace = [world.crowd.position.copy()]

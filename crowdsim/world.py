@@ -35,7 +35,7 @@ import pymunk
 import pymunk.batch as pb
 
 from crowdsim.errors import UserError
-from crowdsim.pedestrians.base import Clock, CrowdState, PedestrianModel, Surroundings
+from crowdsim.pedestrians.base import Clock, CrowdState, PedestrianModel, Surroundings, arrived
 
 ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
 _PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everything
@@ -55,6 +55,7 @@ class WorldConfig:
     wall_radius: float = 0.05  # m, half thickness of wall segments
     robot_radius: float = ROBOT_RADIUS
     robots_visible: bool = True  # pedestrians see and avoid robots (models' "agents")
+    leave_at_goal: bool = False  # reactive pedestrians leave the world when they arrive
 
     @property
     def substeps(self) -> int:
@@ -387,6 +388,8 @@ class World:
         self.model.sync(crowd, self.clock)
         crowd.position[self.controlled] = keep_pos
         crowd.active[self.controlled] = keep_active
+        if self.config.leave_at_goal:
+            crowd.active &= ~(~kinematic & arrived(crowd))
         self._check_robot_contacts()
 
     def _record_contacts(self, active: np.ndarray) -> None:

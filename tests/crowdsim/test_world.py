@@ -81,3 +81,13 @@ def test_no_nan_reaches_the_state() -> None:
 def test_config_validation() -> None:
     with pytest.raises(UserError, match="multiple"):
         WorldConfig(step_time=0.4, substep=0.03).validate()
+
+
+def test_leave_at_goal_removes_arrived_pedestrians() -> None:
+    crowd = CrowdState.create([[0.0, 0.0], [0.0, 2.0]], [[2.0, 0.0], [30.0, 2.0]])
+    world = World(crowd, Push(), n_robots=0, config=WorldConfig(leave_at_goal=True))
+    world.reset(np.random.default_rng(0))
+    for _ in range(5):
+        world.step()
+    assert world.crowd.active.tolist() == [False, True]
+    assert world.pedestrians().shape == (1, 4)
