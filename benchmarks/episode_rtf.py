@@ -1,6 +1,7 @@
 """Real-time factor of a coupled ZARA1 substitution episode, against its parts run alone.
 
-Measures ``crowdsim.runner.run_episode`` on scenarios/zara1_substitution.yaml (30 s by default)
+Measures ``crowdsim.runner.run_episode`` on scenarios/zara1_substitution.yaml (30 s by default;
+replayed pedestrians near Digit switch to ORCA unless ``--replay-only``)
 with the ``mujoco`` backend (planner -> MPC -> Digit in MuJoCo, Pymunk crowd in lock-step) and
 the ``lip`` backend (planner -> MPC -> LIP step map), and in the same run the peers that bound
 what the coupling costs:
@@ -30,10 +31,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _scenario(planner: str | None):
+# Replayed pedestrians walk through Digit (kinematic), and a 1.2 m/s push knocks it over after
+# about 10 s; near Digit they switch to ORCA here so the episode runs its course.
+MIXED = [
+    "crowd.dataset.switch_radius=2.0",
+    "crowd.dataset.switch_model=orca",
+    "crowd.dataset.switch_back=true",
+]
+
+
+def _scenario(planner: str | None, replay_only: bool = False):
     from crowdsim.scenario import load_scenario
 
-    overrides = []
+    overrides = [] if replay_only else list(MIXED)
     if planner in ("straight", "social_force"):
         overrides.append(f"robots.0.planner={{name: {planner}}}")
     elif planner:
@@ -110,14 +120,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--planner", default=None, help="override the scenario's planner (default: zara1_stl)"
     )
+    parser.add_argument(
+        "--replay-only", action="store_true", help="pure replay (no ORCA switching near Digit)"
+    )
     args = parser.parse_args(argv)
     os.environ.setdefault("CROWDSIM_DATA", str(ROOT.parent / "shared" / "datasets" / "eth_ucy"))
     import torch
 
     torch.set_num_threads(1)
-    sc = _scenario(args.planner)
+    sc = _scenario(args.planner, args.replay_only)
     results: dict = {"scenario": sc.name, "planner": sc.robots[0].planner.checkpoint
-                     or sc.robots[0].planner.name, "duration": args.duration}  # fmt: skip
+                     or sc.robots[0].planner.name, "duration": args.duration,
+                     "overrides": [] if args.replay_only else MIXED}  # fmt: skip
     coupled(sc, "lip", 2.0)  # warm-up: imports, numba compilation
     for name, fn in (
         ("mujoco", lambda: coupled(sc, "mujoco", args.duration)),

@@ -4,9 +4,10 @@
 # stays inside its envelope depends on the planner's paths:
 #   crowdsim compare scenarios/zara1_fig5.yaml --planner zara1_stl --planner zara1_nostl
 # Each seed substitutes a different pedestrian (random: tracks of 8 s and 6 m that start
-# 0.6 m clear of everyone). Replayed pedestrians within 1.5 m of Digit switch to the social
-# force (and back when it is 2.25 m away), so they avoid Digit instead of walking through it
-# as kinematic replays would: falls then come from the locomotion, not from being run over.
+# 0.6 m clear of everyone). Replayed pedestrians within 2 m of Digit switch to ORCA (and back
+# to their recording when it is 3 m away), so they avoid Digit instead of walking through it
+# as kinematic replays do (measured: a replayed, or social-force, pedestrian walks into Digit
+# at 1.2 m/s and knocks it over): falls then come from the locomotion, not from being run over.
 version: 1
 name: zara1_fig5
 seed: 0
@@ -15,7 +16,8 @@ crowd:
   dataset:
     scene: zara1
     substitute: random
-    switch_radius: 1.5
+    switch_radius: 2.0
+    switch_model: orca
     switch_back: true
 robots:
   - id: digit_0
