@@ -111,6 +111,7 @@ def _mpc_config(robot: RobotSpec):  # noqa: ANN202 - MpcConfig
             f"mpc.params: unknown key {bad[0]!r}; allowed: {', '.join(sorted(allowed))}"
         )
     kw: dict[str, Any] = {
+        "rti": robot.mpc.name == "rti",
         "horizon": robot.mpc.horizon,
         "gamma": robot.mpc.gamma,
         "n_pedestrians": robot.mpc.neighbours,

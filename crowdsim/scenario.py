@@ -196,7 +196,9 @@ class LimitOverrides(_Strict):
 
 
 class MpcSpec(_Strict):
-    horizon: int = Field(default=8, ge=1, le=20)
+    # "sqp": the OSQP sequential QP to convergence; "rti": real-time iteration (one QP a step)
+    name: Literal["sqp", "rti"] = "sqp"
+    horizon: int = Field(default=8, ge=2, le=20)
     gamma: float = Field(default=0.3, gt=0, le=1)
     neighbours: int = Field(default=3, ge=0, le=20)  # k closest pedestrians in the CBF
     limits: LimitOverrides = Field(default_factory=LimitOverrides)

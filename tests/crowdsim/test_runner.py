@@ -221,3 +221,15 @@ def test_random_substitute_is_seeded_and_keeps_clear_starts(tmp_path: Path) -> N
     drawn = [random_substitute(path, s) for s in range(20)]
     assert set(drawn) == {1, 2}  # 3 and 4 start 0.3 m apart; 5 does not travel
     assert drawn == [random_substitute(path, s) for s in range(20)]
+
+
+def test_mpc_and_limits_by_name_from_the_scenario() -> None:
+    from crowdsim.runner import _limits_for, _mpc_config
+
+    sc = demo(
+        "robots.0.mpc={name: rti, horizon: 6, limits: {v_sag_max: 1.5}, params: {gamma: 0.5}}"
+    )
+    cfg = _mpc_config(sc.robots[0])
+    assert cfg.rti and cfg.horizon == 6 and cfg.gamma == 0.5
+    assert _limits_for(sc.robots[0]).v_sag_max == 1.5
+    assert _limits_for(demo().robots[0]).v_sag_max == 1.0  # robot/limits.py otherwise
