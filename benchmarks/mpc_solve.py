@@ -1,23 +1,30 @@
 """Step-planner solve time: OSQP sequential QP (robot/mpc.py) against CasADi + IPOPT.
 
 The standard set: seeded crowded scenes (Digit walking 8 m to a goal through a crowd of 10
-pedestrians on constant-velocity tracks, some head-on, some crossing), played in closed loop
-with the LIP step map for 25 walking steps each.  At every step the SQP solves the program
-(warm-started, as in an episode) and IPOPT solves the very same program (built once in
-CasADi with the problem data as parameters, started from the same initial guess).  The real-
-time-iteration mode (one QP per step) runs its own closed loop on the same scenes, with IPOPT
-on its problems.
+pedestrians on constant-velocity tracks: oncoming close to its line, crossing, standing or
+strolling), played in closed loop with the LIP step map for 25 walking steps each.  At every
+step the SQP solves the program (warm-started, as in an episode) and IPOPT solves the very
+same program (built once in CasADi with the problem data as parameters, started from the
+same initial guess).  Three closed loops run on the same scenes, each with IPOPT on its own
+problems: the default SQP, the SQP with restarts whenever a pedestrian binds ("binding_*"),
+and the real-time-iteration mode, one QP per step ("rti_*").
 
     python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
 
-Keys of OUT: median_ms, p95_ms, ipopt_median_ms (wall time), speedup (IPOPT median / SQP
-median), cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup (thread CPU time: steadier on a
-shared machine), cost_gap (95th percentile of (J_sqp - J_ipopt) / max(J_ipopt, 1)),
-cost_gap_median, h_min_plan_feasible (smallest planned h over the problems IPOPT solves with
-h >= 0, i.e. feasible ones), feasible_violations (feasible problems whose SQP plan needed
-slack), infeasible_problems (IPOPT needed slack too: non-reactive pedestrians walking into
-the robot), h_min (smallest h of the executed robot path against every pedestrian, those
-infeasible encounters included), rti_* (the same figures in RTI mode), n_problems, statuses.
+Keys of OUT (and with the prefixes binding_, rti_):
+  median_ms, p95_ms, ipopt_median_ms  wall time per solve; speedup = IPOPT / SQP medians
+  cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup  thread CPU time (steadier when the
+                                      machine is shared)
+  cost_gap, cost_gap_median           95th percentile / median of
+                                      (J_sqp - J_ipopt) / max(J_ipopt, 1)
+  h_min_plan_feasible                 smallest planned h over the feasible problems that
+                                      start outside every disc, h(S_0) >= 0 (the paper's case)
+  feasible_violations                 feasible problems whose SQP plan needed CBF slack
+  infeasible_problems                 problems IPOPT also needs slack for (non-reactive
+                                      pedestrians walking into the robot)
+  h_min                               smallest h of the executed path against every
+                                      pedestrian, infeasible encounters included
+  mean_sqp_iterations, statuses, n_problems, command
 """
 
 from __future__ import annotations
@@ -100,7 +107,8 @@ def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, 
             rec["gap"].append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
             rec["status"][res.status] = rec["status"].get(res.status, 0) + 1
             ref_feasible = float(np.max(ref.slack, initial=0.0)) <= 1e-6
-            if ref_feasible:
+            h0 = float(np.min(prob.h_values(prob.s0[None])[0], initial=np.inf))
+            if ref_feasible and h0 >= 0.0:  # the paper's setting: h(S_0) >= 0, feasible
                 rec["h_plan"] = min(rec["h_plan"], res.min_h)
                 if res.max_slack > cfg.slack_tol:
                     rec["viol"] += 1
@@ -151,14 +159,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ipopt = IpoptStepPlanner(MpcConfig())
     full = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP")
+    acc = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP+", restarts="binding")
     rti = run(args.scenes, args.steps, args.seed, True, ipopt, "RTI")
     out = summarise(full)
+    out.update(summarise(acc, "binding_"))
     out.update(summarise(rti, "rti_"))
     out["n_problems"] = len(full["ms"])
     out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
     for key in keys + ("h_min_plan_feasible", "feasible_violations"):
-        print(f"{key:>18}: SQP {out[key]:.4g}   RTI {out['rti_' + key]:.4g}")
+        print(
+            f"{key:>20}: SQP {out[key]:.4g}   SQP+ {out['binding_' + key]:.4g}"
+            f"   RTI {out['rti_' + key]:.4g}"
+        )
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0

@@ -18,7 +18,7 @@ fails the result is a safe-stop plan (decelerate within bounds, no heading chang
 Example:
     >>> import numpy as np
     >>> from robot.lip import LipState, advance
-    >>> from robot.mpc import StepPlanner
+    >>> from robot.mpc import StepPlanner, apply_first_step
     >>> planner = StepPlanner()
     >>> state = LipState(x=0.0, y=0.0, theta=0.0, xdot=0.5)
     >>> path = np.column_stack([0.18 * np.arange(1, 9), np.zeros(8)])
@@ -28,7 +28,9 @@ Example:
     True
     >>> bool(res.min_h >= 0.0)
     True
-    >>> nxt = advance(state, res.u_f[0], res.u_dth[0])  # the `lip` backend's step
+    >>> nxt = apply_first_step(state, res)  # the `lip` backend's step (robot.lip.advance)
+    >>> nxt == advance(state, res.u_f[0], res.u_dth[0])
+    True
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState, rollout, wrap_angle
 from robot.mpc_problem import NU, NX, MpcConfig, MpcProblem, build_problem, project_inputs
 
-__all__ = ["MpcConfig", "MpcResult", "StepPlanner", "safe_stop_inputs"]
+__all__ = ["MpcConfig", "MpcResult", "StepPlanner", "apply_first_step", "safe_stop_inputs"]
 
 _OSQP_SOLVED = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # statuses whose primal iterate is used as a search direction (the line search on the true
@@ -80,6 +82,16 @@ class MpcResult:
         """World positions of the N planned stance feet (N, 2): p_q + [cos, sin](th_q) u_f,q."""
         th = self.states[:-1, 2]
         return self.states[:-1, :2] + self.u_f[:, None] * np.column_stack([np.cos(th), np.sin(th)])
+
+
+def apply_first_step(
+    state: LipState, result: MpcResult, limits: LocomotionLimits = DEFAULT_LIMITS
+) -> LipState:
+    """The ``lip`` backend's walking step: ``state`` advanced by the plan's first input with
+    the LIP step map (robot.lip.advance)."""
+    from robot.lip import advance
+
+    return advance(state, float(result.u_f[0]), float(result.u_dth[0]), limits)
 
 
 def safe_stop_inputs(
@@ -396,6 +408,7 @@ class StepPlanner:
             eps_abs=c.osqp_eps,
             eps_rel=c.osqp_eps,
             max_iter=c.osqp_max_iter,
+            check_termination=c.osqp_check_termination,
             warm_starting=True,
             rho=self._rho0,
         )
@@ -428,7 +441,8 @@ class StepPlanner:
             )
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
-            res = self._maybe_restart(prob, self._sqp(prob), fresh=False)
+            fresh = self.config.restarts == "binding"
+            res = self._maybe_restart(prob, self._sqp(prob), fresh=fresh)
         except (FloatingPointError, ValueError, np.linalg.LinAlgError, ArithmeticError):
             res = self._safe_stop(state, None)
         res.solve_time = time.perf_counter() - t0
@@ -464,6 +478,7 @@ class StepPlanner:
         mode = self.config.restarts
         if self.config.rti or mode == "never" or res.status == "safe_stop":
             return res
+        mode = "active" if mode == "binding" else mode
         binding = self._binding(prob, res)
         new = binding if fresh else binding - self._bound_before
         wants = (res.status == "slack" and (fresh or not self._slack_before)) or (

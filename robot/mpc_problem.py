@@ -67,7 +67,8 @@ class MpcConfig:
     max_iter: int = 10
     rti: bool = False  # real-time iteration: one QP per call
     # restarts from turning right / left (the CBF is non-convex): "never", when the plan needs
-    # slack ("slack"), or whenever a CBF row binds ("active")
+    # slack ("slack"), when a pedestrian starts to bind ("active"), whenever one binds
+    # ("binding")
     restarts: str = "active"
     restart_iter: int = 3  # SQP iterations per restart before the best start is refined
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
@@ -79,6 +80,7 @@ class MpcConfig:
     osqp_eps: float = 1.0e-3
     osqp_polish: bool = True
     osqp_max_iter: int = 300
+    osqp_check_termination: int = 25  # ADMM iterations between convergence checks
 
     @property
     def radius(self) -> float:

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from robot.limits import DEFAULT_LIMITS
 from robot.lip import LipState, advance, rollout, steady_state_foot_placement, steady_step_length
-from robot.mpc import StepPlanner, safe_stop_inputs
+from robot.mpc import StepPlanner, apply_first_step, safe_stop_inputs
 from robot.mpc_problem import MpcConfig, build_problem
 
 LIM = DEFAULT_LIMITS
@@ -74,7 +74,11 @@ def test_closed_loop_from_rest_reaches_the_path_speed(planner) -> None:
         path = np.column_stack([state.x + step * np.arange(1, 9), np.zeros(8)])
         res = planner.solve(state, path, path[-1] + [5.0, 0.0], NO_PEDS)
         _check_bounds(res)
-        state = advance(state, res.u_f[0], res.u_dth[0])
+        nxt = apply_first_step(state, res)
+        assert nxt == advance(state, res.u_f[0], res.u_dth[0])
+        # the plan's predicted next state is what the step map gives
+        np.testing.assert_allclose(nxt.as_array(), res.states[1], atol=1e-12)
+        state = nxt
     assert state.xdot == pytest.approx(v, abs=0.05)
     assert abs(state.y) < 1e-4 and abs(state.theta) < 1e-4
 
