@@ -193,3 +193,21 @@ def test_stl_violation_of_the_commanded_path() -> None:
 def test_bad_configuration_fails_at_construction(config, message) -> None:
     with pytest.raises(UserError, match=message):
         crowdsim.parallel_env(**config)
+
+
+@pytest.mark.parametrize(("visible", "touched"), [(True, False), (False, True)])
+def test_pedestrians_see_the_robot_by_default(visible, touched) -> None:
+    custom = {
+        "bounds": [0, 0, 12, 4],
+        "pedestrians": [{"start": [10.0, 2.0], "goal": [0.5, 2.0]}],
+        "robots": [{"start": [5.0, 2.0], "goal": [5.0, 3.5]}],
+    }
+    env = crowdsim.parallel_env(scene="custom", custom=custom, pedestrian_model="orca",
+                                robots_visible=visible, terminate_on_collision=False,
+                                max_steps=25, **FAST)  # fmt: skip
+    env.reset(seed=0)
+    hit = False
+    while env.agents:  # the robot stands still on the pedestrian's line
+        *_, infos = env.step({"digit_0": np.zeros((8, 2), np.float32)})
+        hit |= infos["digit_0"]["collision"]
+    assert hit is touched

@@ -91,3 +91,16 @@ def test_leave_at_goal_removes_arrived_pedestrians() -> None:
         world.step()
     assert world.crowd.active.tolist() == [False, True]
     assert world.pedestrians().shape == (1, 4)
+
+
+def test_polygons_hold_too() -> None:
+    square = np.array([[2.0, -1.0], [3.0, -1.0], [3.0, 1.0], [2.0, 1.0]])
+    start = grid(9, 0.0, -0.6)
+    crowd = CrowdState.create(start, np.tile([6.0, 0.05], (9, 1)))
+    world = World(crowd, Push(), Obstacles(polygons=(square,)), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    for _ in range(10):
+        world.step()
+        # discs slide round the block: centres stay outside it, at most a few cm of overlap
+        assert world.obstacles.clearance(world.crowd.position).min() > 0.15
+    assert (world.crowd.position[:, 0] > 3.0).any()  # and some got past it
