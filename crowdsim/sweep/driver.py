@@ -15,6 +15,7 @@ Example (an injected episode function; the CLI and the benchmark use the real ru
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -23,7 +24,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crowdsim.sweep.execute import EpisodeFn, make_executor, task_meta
+from crowdsim.sweep.execute import (
+    EpisodeFn,
+    InProcessExecutor,
+    make_executor,
+    sigint_as_keyboard_interrupt,
+    task_meta,
+)
 from crowdsim.sweep.store import ResultStore, columns_of
 from crowdsim.sweep.summary import write_summary
 from crowdsim.sweep.tasks import Task
@@ -79,7 +86,13 @@ def run_sweep(
     )
     order = [t.task_id for t in tasks]
     ran = 0
-    with ResultStore(out) as store:
+    # in-process, Ctrl-C must not be swallowed by a QP solve (see sigint_as_keyboard_interrupt)
+    guard = (
+        sigint_as_keyboard_interrupt()
+        if isinstance(run_exec, InProcessExecutor)
+        else contextlib.nullcontext()
+    )
+    with guard, ResultStore(out) as store:
         if manifest is not None:
             _write_json(out / MANIFEST, manifest)
         for task in tasks:

@@ -23,11 +23,15 @@ Example (in-process, an injected episode function instead of the simulator):
 
 from __future__ import annotations
 
+import _thread
+import contextlib
 import logging
 import os
+import signal
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +108,48 @@ def run_task(task: Task, episode_fn: EpisodeFn | None = None) -> dict[str, Any]:
             key = f"metric.{key}"
         row[key] = value
     return row
+
+
+@contextlib.contextmanager
+def sigint_as_keyboard_interrupt() -> Iterator[None]:
+    """Make Ctrl-C stop an in-process sweep even in the middle of a QP solve.
+
+    OSQP (the MPC's solver) replaces the SIGINT handler during every solve and swallows the
+    signal: the solve returns "interrupted", the MPC falls back, the episode goes on and would
+    be stored as finished, with a result no rerun reproduces. Here SIGINT is blocked for the
+    threads of this sweep and a watcher thread takes it (``sigwait``) and raises
+    ``KeyboardInterrupt`` in the main thread at its next Python instruction, so OSQP never sees
+    the signal and the interrupted episode leaves no row. Only in the main thread on POSIX,
+    and only while Python's default SIGINT handler is installed; elsewhere a no-op.
+    """
+    usable = (
+        hasattr(signal, "pthread_sigmask")
+        and hasattr(signal, "sigwait")
+        and threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    )
+    if not usable:
+        yield
+        return
+    stop = threading.Event()
+
+    def watch() -> None:
+        while True:
+            signal.sigwait({signal.SIGINT})
+            if stop.is_set():
+                return
+            _thread.interrupt_main()
+
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    watcher = threading.Thread(target=watch, name="crowdsim-sweep-sigint", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        signal.pthread_kill(watcher.ident, signal.SIGINT)
+        watcher.join(timeout=2.0)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class InProcessExecutor:

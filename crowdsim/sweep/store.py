@@ -14,7 +14,7 @@ Example:
     >>> d = tempfile.mkdtemp()
     >>> with ResultStore(d) as store:
     ...     store.append({"task_id": "a1", "status": "ok", "digit_0.success": True})
-    >>> sorted(ResultStore(d).finished_ids())
+    >>> [row["task_id"] for row in read_rows(d)]
     ['a1']
 """
 
@@ -92,17 +92,22 @@ class ResultStore:
     folder's lock and flushes the table on exit.
     """
 
-    def __init__(self, out_dir: str | Path, fmt: Format | None = None) -> None:
+    def __init__(
+        self, out_dir: str | Path, fmt: Format | None = None, *, write: bool = True
+    ) -> None:
         self.dir = Path(out_dir)
         if self.dir.exists() and not self.dir.is_dir():
             raise UserError(f"{self.dir} exists and is not a folder")
-        self.dir.mkdir(parents=True, exist_ok=True)
+        self.writable = write
+        if write:
+            self.dir.mkdir(parents=True, exist_ok=True)
         self.fmt: Format = self._choose_format(fmt)
         self.path = self.dir / f"{TABLE}.{self.fmt}"
         self.journal_path = self.dir / JOURNAL
         self._lock_path = self.dir / LOCK
-        self._acquire_lock()
         self._journal = None
+        if write:
+            self._acquire_lock()
         try:
             self._rows: dict[str, dict[str, Any]] = {}
             for row in self._read_table():
@@ -152,7 +157,8 @@ class ResultStore:
         raise UserError(f"cannot lock {self.dir} ({self._lock_path})")
 
     def _release_lock(self) -> None:
-        self._lock_path.unlink(missing_ok=True)
+        if self.writable:
+            self._lock_path.unlink(missing_ok=True)
 
     # -- reading -----------------------------------------------------------------------------
 
@@ -200,6 +206,8 @@ class ResultStore:
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Record one finished episode durably (journal line, fsynced)."""
+        if not self.writable:
+            raise ValueError("this store was opened read-only")
         row = {k: _plain(v) for k, v in row.items()}
         if "task_id" not in row:
             raise ValueError("a row needs a task_id")
@@ -232,7 +240,7 @@ class ResultStore:
         ``order``: task ids in the sweep's order; their rows come first in that order, rows of
         other tasks (earlier sweeps into the same folder) follow, never dropped.
         """
-        if not self._dirty and self.path.is_file():
+        if not self.writable or (not self._dirty and self.path.is_file()):
             return self.path
         rows = self._ordered(order)
         tmp = self.dir / f".{self.path.name}.tmp-{os.getpid()}"
@@ -274,6 +282,14 @@ class ResultStore:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def read_rows(out_dir: str | Path) -> list[dict[str, Any]]:
+    """Every row of a sweep folder (table and journal), without locking it: safe while a
+    sweep is writing there, and it writes nothing."""
+    if not Path(out_dir).is_dir():
+        raise UserError(f"{out_dir}: no such sweep folder")
+    return ResultStore(out_dir, write=False).rows()
 
 
 def _alive(pid: int) -> bool:

@@ -3,7 +3,7 @@ from __future__ import annotations
 import pytest
 
 from crowdsim.sweep import expand_tasks, run_sweep
-from crowdsim.sweep.store import ResultStore
+from crowdsim.sweep.store import read_rows
 
 from .fakes import fake_episode, fake_loader
 
@@ -49,9 +49,7 @@ def test_interrupted_sweep_resumes_and_skips_finished(tmp_path) -> None:
     first = Interrupt(after=7)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(tasks, tmp_path, episode_fn=first)
-    store = ResultStore(tmp_path)
-    assert len(store.rows()) == 7  # all finished rows were kept
-    store.close()
+    assert len(read_rows(tmp_path)) == 7  # all finished rows were kept
     assert "17 of 24 episodes have not run yet" in (tmp_path / "summary.md").read_text()
 
     second = Interrupt(after=10**6)
@@ -80,4 +78,4 @@ def test_extending_a_sweep_reuses_its_episodes(tmp_path) -> None:
     fewer = run_sweep(_tasks(range(2)), tmp_path, episode_fn=fake_episode)
     assert fewer.ran == 0
     assert "also holds 16 rows of other sweeps" in (tmp_path / "summary.md").read_text()
-    assert len(ResultStore(tmp_path).rows()) == 24
+    assert len(read_rows(tmp_path)) == 24

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from crowdsim.errors import UserError
-from crowdsim.sweep.store import JOURNAL, ResultStore, have_pyarrow
+from crowdsim.sweep.store import JOURNAL, ResultStore, have_pyarrow, read_rows
 
 FORMATS = [
     "csv",
@@ -43,10 +43,10 @@ def test_roundtrip_exact(tmp_path, fmt: str) -> None:
             store.append(r)
     assert (tmp_path / f"episodes.{fmt}").is_file()
     assert not (tmp_path / JOURNAL).exists()  # folded into the table
-    back = {r["task_id"]: r for r in ResultStore(tmp_path).rows()}
+    back = {r["task_id"]: r for r in read_rows(tmp_path)}
     for r in ROWS:
         assert _same(r, back[r["task_id"]]), (r, back[r["task_id"]])
-    assert ResultStore(tmp_path).finished_ids(include_failed=False) == {"a", "c"}
+    assert ResultStore(tmp_path, write=False).finished_ids(include_failed=False) == {"a", "c"}
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
@@ -65,7 +65,7 @@ def test_journal_survives_a_kill(tmp_path, fmt: str) -> None:
     assert again.finished_ids() == {"a", "c"}
     again.close()
     assert not (tmp_path / JOURNAL).exists()
-    assert {r["task_id"] for r in ResultStore(tmp_path).rows()} == {"a", "c"}
+    assert {r["task_id"] for r in read_rows(tmp_path)} == {"a", "c"}
 
 
 def test_rows_replace_by_task_id_and_keep_order(tmp_path) -> None:
@@ -74,7 +74,7 @@ def test_rows_replace_by_task_id_and_keep_order(tmp_path) -> None:
             store.append(r)
         store.append({**ROWS[1], "status": "ok", "error": None})  # a retried episode
         store.flush(order=["c", "b"])
-    rows = ResultStore(tmp_path).rows()
+    rows = read_rows(tmp_path)
     assert [r["task_id"] for r in rows] == ["c", "b", "a"]  # other rows kept, at the end
     assert rows[1]["status"] == "ok"
 

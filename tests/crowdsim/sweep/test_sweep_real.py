@@ -13,7 +13,7 @@ from crowdsim.metrics import flatten_metrics
 from crowdsim.runner import run_episode
 from crowdsim.scenario import load_scenario
 from crowdsim.sweep import expand_tasks, run_sweep
-from crowdsim.sweep.store import META_COLUMNS, ResultStore, is_timing
+from crowdsim.sweep.store import META_COLUMNS, is_timing, read_rows
 
 SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
 PAIR = [SCENARIOS / "crossing.yaml", SCENARIOS / "corridor.yaml"]
@@ -33,7 +33,7 @@ def test_ray_sweep_rows_equal_episodes_run_one_by_one(tmp_path) -> None:
     assert len(tasks) == 6
     result = run_sweep(tasks, tmp_path, workers=2, executor="ray")
     assert result.failed == 0, [r["error"] for r in result.rows]
-    rows = ResultStore(tmp_path).rows()  # read back from episodes.parquet
+    rows = read_rows(tmp_path)  # read back from episodes.parquet
     assert len(rows) == 6
     for task, row in zip(tasks, rows, strict=True):
         assert (row["task_id"], row["seed"], row["scenario"]) == (
@@ -56,7 +56,7 @@ def test_cli_sweep_resumes_and_records_failures(tmp_path, capsys) -> None:
     base = ["sweep", str(PAIR[1]), "--seeds", "0:2", "--backend", "lip", "--out", str(out)]
     base += [f"--set={s}" for s in SHORT]
     assert main([*base, "--quiet"]) == 0
-    first = ResultStore(out).rows()
+    first = read_rows(out)
     assert len(first) == 2 and all(r["status"] == "ok" for r in first)
     # an unknown key is refused before anything runs
     assert main([*base, "--seeds", "0:3", "--set", "mpc_bad=1"]) == 2
@@ -70,7 +70,7 @@ def test_cli_sweep_resumes_and_records_failures(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert "resuming" in err and "2 of 6 episodes already finished" in err
     assert "3 episodes failed" in err
-    rows = ResultStore(out).rows()
+    rows = read_rows(out)
     assert len(rows) == 6
     bad = [r for r in rows if r["status"] == "failed"]
     good = [r for r in rows if r["status"] == "ok"]
