@@ -213,13 +213,12 @@ class CrowdEnv(ParallelEnv):
         tracks = read_tracks(root / "all_data" / f"{scene.recordings[cfg.recording].value}.txt")
         sub = substitute(tracks, cfg.substitute)
         replay = ReplayModel(sub.remaining, start_row=sub.start_row)
-        if model_name == "replay":
-            model = make_model("replay", replay=replay, **cfg.model_params)
-        else:
-            model = make_model(model_name if model_name == "mixed" else "mixed", replay=replay,
-                               **(cfg.model_params if model_name == "mixed" else
-                                  {"reactive": model_name, "switch_radius": 1e9,
-                                   "reactive_params": cfg.model_params}))  # fmt: skip
+        if model_name in ("replay", "mixed"):
+            model = make_model(model_name, replay=replay, **cfg.model_params)
+        else:  # a reactive model on a dataset scene: everybody reactive from the first frame
+            params = {"reactive": model_name, "switch_radius": float("inf"),
+                      "reactive_params": cfg.model_params}  # fmt: skip
+            model = make_model("mixed", replay=replay, **params)
         crowd = replay.initial_crowd()
         pts = tracks.positions[tracks.present]
         lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0

@@ -5,7 +5,8 @@ from then on a reactive model (social force or ORCA) drives it toward its record
 a replayed crowd reacts to the robot. With ``switch_back`` a reactive pedestrian whose
 robots are all farther than ``back_radius`` steers back toward where its recording is now and
 rejoins the replay when within ``rejoin_tolerance`` of it. Reactive pedestrians whose
-recording has ended leave at their goal.
+recording has ended leave at their goal. ``switch_radius=inf`` makes every pedestrian reactive
+from its first frame (a dataset scene with a reactive model).
 
 Example:
     >>> import numpy as np
@@ -86,6 +87,8 @@ class MixedModel(PedestrianModel):
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
         dist = self._robot_distance(crowd, surroundings)
+        if np.isinf(self.switch_radius):  # everybody reactive from the first frame
+            self.is_reactive |= crowd.active
         self.is_reactive |= crowd.active & (dist < self.switch_radius)
         rep = self.replay.drive(crowd, surroundings, clock)  # also sets replayed velocities
         view = crowd

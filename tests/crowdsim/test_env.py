@@ -211,3 +211,14 @@ def test_pedestrians_see_the_robot_by_default(visible, touched) -> None:
         *_, infos = env.step({"digit_0": np.zeros((8, 2), np.float32)})
         hit |= infos["digit_0"]["collision"]
     assert hit is touched
+
+
+def test_reactive_model_on_a_dataset_scene_starts_from_the_data(data_dir) -> None:
+    env = crowdsim.parallel_env(scene="zara1", data_dir=str(data_dir), pedestrian_model="orca",
+                                robots_visible=False, **FAST)  # fmt: skip
+    env.reset(seed=0)
+    rest, row = env.substitution.remaining, env.substitution.start_row
+    present = rest.present[row]
+    np.testing.assert_array_equal(env.world.crowd.position[present], rest.positions[row, present])
+    env.step({"digit_0": np.zeros((8, 2), np.float32)})
+    assert env.world.model.is_reactive[env.world.crowd.active].all()
