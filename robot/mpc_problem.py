@@ -82,6 +82,29 @@ class MpcConfig:
     osqp_max_iter: int = 300
     osqp_check_termination: int = 25  # ADMM iterations between convergence checks
 
+    def __post_init__(self) -> None:
+        def bad(key: str, allowed: str) -> None:
+            raise ValueError(f"MpcConfig.{key} = {getattr(self, key)!r}; allowed: {allowed}")
+
+        if int(self.horizon) != self.horizon or self.horizon < 2:
+            bad("horizon", "an integer >= 2")
+        if int(self.n_pedestrians) != self.n_pedestrians or self.n_pedestrians < 0:
+            bad("n_pedestrians", "an integer >= 0")
+        if not 0.0 < self.gamma <= 1.0:
+            bad("gamma", "0 < gamma <= 1")
+        for key, size in (("running_weights", 4), ("terminal_weights", 4), ("input_weights", 2)):
+            w = tuple(getattr(self, key))
+            if len(w) != size or min(w) < 0.0:
+                bad(key, f"{size} non-negative numbers")
+        if self.radius <= 0.0:
+            bad("cbf_radius", "a positive radius (or None: pedestrian + robot radius)")
+        if self.restarts not in ("never", "slack", "active", "binding"):
+            bad("restarts", "never, slack, active, binding")
+        if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
+            bad("max_iter", "iteration limits >= 1")
+        if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
+            bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
+
     @property
     def radius(self) -> float:
         if self.cbf_radius is not None:

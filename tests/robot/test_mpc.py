@@ -149,6 +149,15 @@ def test_closed_loop_head_on_encounter_keeps_h_nonnegative(ped0) -> None:
     assert state.x > ped[0]  # it got past the pedestrian, not just stood still
 
 
+@pytest.mark.parametrize(
+    "bad", [{"horizon": 1}, {"gamma": 0.0}, {"restarts": "sometimes"}, {"running_weights": (1,)}]
+)
+def test_bad_config_is_rejected_with_its_key(bad) -> None:
+    key = next(iter(bad))
+    with pytest.raises(ValueError, match=key if key != "running_weights" else "weights"):
+        MpcConfig(**bad)
+
+
 def test_k_closest_pedestrians_are_used() -> None:
     state = LipState(0.0, 0.0, 0.0, 0.5)
     path = _straight_path(state, np.array([5.0, 0.0]))
