@@ -60,7 +60,7 @@ class TrainConfig:
     kl_weight: float = 0.02  # chosen on val minADE_20 (0.005 / 0.02 / 0.1 / 0.5 tried)
     endpoint_weight: float = 1.0
     traj_weight: float = 1.0
-    epochs: int = 60  # maximum; early stopping usually ends sooner
+    epochs: int = 100  # maximum; early stopping usually ends sooner
     patience: int = 8
     batch_size: int = 256
     lr: float = 1e-3

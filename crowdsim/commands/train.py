@@ -26,7 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the paper's inputs only (no encoder of the robot's own past positions)",
     )
     parser.add_argument("--robustness", choices=["exact", "logsumexp"], default="exact")
-    parser.add_argument("--epochs", type=int, default=None, help="maximum epochs (default 60)")
+    parser.add_argument(
+        "--epochs",
+        type=int,
+        default=None,
+        help="maximum epochs (default 100; early stopping on val)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     parser.add_argument("--data", default=None, help="ETH/UCY folder (default: CROWDSIM_DATA)")
