@@ -76,6 +76,7 @@ class MpcResult:
     cost: float  # objective of the program (tracking + slack penalty)
     max_slack: float  # largest CBF violation of the plan (0 when the CBF holds)
     pedestrians: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    _g: np.ndarray | None = field(default=None, repr=False, compare=False)  # CBF rows (N, k)
 
     @property
     def footsteps(self) -> np.ndarray:
@@ -422,6 +423,7 @@ class StepPlanner:
         self._u_warm: np.ndarray | None = None
         self._y_warm: np.ndarray | None = None
         self._bound_before: frozenset[int] = frozenset()
+        self._steps_bound = 0
         self._slack_before = False
         self._setup_osqp()
 
@@ -466,8 +468,10 @@ class StepPlanner:
         """Input indices of the pedestrians whose CBF rows bind (or need slack) in ``res``."""
         if res.status == "safe_stop" or not np.any(prob.active):
             return frozenset()
-        u = np.column_stack([res.u_f, res.u_dth])
-        _, g = self._evaluate(prob, self._rollout(prob.s0, u), u)
+        g = res._g
+        if g is None:
+            u = np.column_stack([res.u_f, res.u_dth])
+            _, g = self._evaluate(prob, self._rollout(prob.s0, u), u)
         rows = np.min(g, axis=0) < 10.0 * self.config.cbf_margin + 1e-2
         return frozenset(int(i) for i in prob.ped_index[rows[: len(prob.ped_index)]])
 
@@ -480,7 +484,10 @@ class StepPlanner:
             return res
         mode = "active" if mode == "binding" else mode
         binding = self._binding(prob, res)
-        new = binding if fresh else binding - self._bound_before
+        self._steps_bound = self._steps_bound + 1 if binding else 0
+        every = self.config.restart_every
+        recheck = every > 0 and self._steps_bound > 0 and self._steps_bound % every == 0
+        new = binding if (fresh or recheck) else binding - self._bound_before
         wants = (res.status == "slack" and (fresh or not self._slack_before)) or (
             mode == "active" and bool(new)
         )
@@ -547,8 +554,8 @@ class StepPlanner:
             y = None if self._y_warm is None else self._shift_duals(self._y_warm)
         best, best_m = cands[0], np.inf
         for u0 in cands:
-            u0 = self._project(prob.s0[3], u0)
-            m, _ = self._evaluate(prob, self._rollout(prob.s0, u0), u0)
+            u0, s0 = self._feasible_rollout(prob.s0, u0)
+            m, _ = self._evaluate(prob, s0, u0)
             if m < best_m - 1e-12:
                 best, best_m = u0, m
         return best, y
@@ -570,8 +577,7 @@ class StepPlanner:
         cfg, lay = self.config, self._lay
         k = lay.k
         u_bar, y = self._initial_inputs(prob) if start is None else start
-        u_bar = self._project(prob.s0[3], u_bar)
-        s_bar = self._rollout(prob.s0, u_bar)
+        u_bar, s_bar = self._feasible_rollout(prob.s0, u_bar)
         merit, g_bar = self._evaluate(prob, s_bar, u_bar)
         if max_iter is None:
             max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
@@ -607,8 +613,7 @@ class StepPlanner:
                 break
             alpha, accepted = 1.0, False
             for _ls in range(cfg.line_search_steps):
-                u_try = self._project(prob.s0[3], u_bar + alpha * du)
-                s_try = self._rollout(prob.s0, u_try)
+                u_try, s_try = self._feasible_rollout(prob.s0, u_bar + alpha * du)
                 m_try, g_try = self._evaluate(prob, s_try, u_try)
                 if m_try <= merit + cfg.armijo * alpha * slope:
                     accepted = True
@@ -631,10 +636,41 @@ class StepPlanner:
             status_s = "slack"
         else:
             status_s = "solved" if converged or cfg.rti else "max_iter"
-        self._g_last = g_bar
-        return self._result(prob, s_bar, u_bar, status_s, iters, qp_iters, merit, max_slack)
+        res = self._result(prob, s_bar, u_bar, status_s, iters, qp_iters, merit, max_slack)
+        res._g = g_bar
+        return res
 
     # ------------------------------------------------------------------ fast evaluation
+    def _feasible_rollout(self, s0: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(inputs holding every linear bound, their rollout): the velocity recursion is
+        computed once for the bound check and the rollout; ``project_inputs`` runs only when a
+        bound is missed."""
+        lim, coef = self.limits, self._coef
+        uf = u[:, 0]
+        xdot = self._cpow * s0[3] + self._Lv @ uf
+        com = coef.a * np.concatenate(([s0[3]], xdot[:-1])) - coef.c * uf
+        tol = 1e-9
+        if not (
+            uf.min() >= lim.u_f_min - tol
+            and uf.max() <= lim.u_f_max + tol
+            and np.abs(u[:, 1]).max() <= lim.dth_max + tol
+            and xdot.min() >= lim.v_sag_min - tol
+            and xdot.max() <= lim.v_sag_max + tol
+            and np.abs(com).max() <= lim.com_offset_max + tol
+        ):
+            u = project_inputs(s0[3], u, lim, coef)
+            uf = u[:, 0]
+            xdot = self._cpow * s0[3] + self._Lv @ uf
+        out = self._traj_buf.copy()
+        out[0] = s0
+        out[1:, 3] = xdot
+        out[1:, 2] = s0[2] + np.cumsum(u[:, 1])
+        th = out[:-1, 2]
+        dx = coef.a * out[:-1, 3] + coef.b * uf
+        out[1:, 0] = s0[0] + np.cumsum(np.cos(th) * dx)
+        out[1:, 1] = s0[1] + np.cumsum(np.sin(th) * dx)
+        return u, out
+
     def _rollout(self, s0: np.ndarray, u: np.ndarray) -> np.ndarray:
         """robot.lip.rollout with the velocity recursion's matrix precomputed."""
         n, coef = self._lay.n, self._coef

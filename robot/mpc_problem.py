@@ -70,6 +70,7 @@ class MpcConfig:
     # slack ("slack"), when a pedestrian starts to bind ("active"), whenever one binds
     # ("binding")
     restarts: str = "active"
+    restart_every: int = 0  # with "active": also re-check the sides every this many steps
     restart_iter: int = 3  # SQP iterations per restart before the best start is refined
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
