@@ -69,6 +69,8 @@ class WalkerParams:
     kd_com: float = 15.0
     ki_speed: float = 0.3  # per step, on the measured mean step speed
     ki_width: float = 0.3  # per step, on the measured step width
+    yaw_relief_weight: float = 1e-3  # pelvis yaw task weight while the foot/hip yaw saturates
+    foot_yaw_friction: float = 0.04  # m: |foot yaw moment| <= this x normal force
     kp_posture: float = 100.0
     kd_posture: float = 20.0
     posture_weight: float = 1e-2
@@ -180,6 +182,11 @@ class WalkingController:
         self._pel_gains = np.array([p.kp_pelvis_rot, p.kd_pelvis_rot, p.kp_height, p.kd_height])
         self._sw_gains = np.array([p.kp_swing, p.kd_swing, p.kp_swing_rot, p.kd_swing_rot])
         self._zero2 = np.zeros(2)
+        self._data: mujoco.MjData | None = None
+        self._mz_index = np.array([5], dtype=np.int64)  # yaw moment in the stance wrench
+        self._hip_yaw_dof = [rmap.dof_adr[f"{side}_hip_yaw"] for side in ("left", "right")]
+        act = {int(dof): a for a, dof in enumerate(rmap.actuated_dofs)}
+        self._hip_yaw_limit = [float(rmap.torque_limit[act[d]]) for d in self._hip_yaw_dof]
         p = self.params
         self._gait = np.zeros(17)
         self._gait[11:16] = (*p.max_step_sag, *p.max_step_lat, p.swing_apex)
@@ -228,6 +235,7 @@ class WalkingController:
 
     def control(self, data: mujoco.MjData) -> np.ndarray:
         """Actuator controls for the current tick."""
+        self._data = data
         mujoco.mj_subtreeVel(self.model, data)
         st = self.state
         t = float(data.time)
@@ -352,7 +360,12 @@ class WalkingController:
         z = data.xpos[m.pelvis][2]
         vz = jac[2] @ data.qvel
         a_z = p.kp_height * (p.pelvis_height - z) - p.kd_height * vz
-        return [Task(jac[3:], a_rot), Task(jac[2:3], np.array([a_z]))]
+        # Yaw is its own task so that it can yield when the stance hip yaw saturates.
+        return [
+            Task(jac[3:5], a_rot[:2]),
+            Task(jac[5:6], a_rot[2:3]),
+            Task(jac[2:3], np.array([a_z])),
+        ]
 
     def _sole_jacobians(self, data: mujoco.MjData, side: int) -> tuple[np.ndarray, np.ndarray]:
         m = self.map
@@ -468,7 +481,20 @@ class WalkingController:
         )
         tasks.append(Task(Jsw[:3], a_pos))
         tasks.append(Task(Jsw[3:], a_rot))
-        return self.wbc.solve(data, [Jst], [bst], tasks, passive_dofs=passive)
+
+        def solve(weight: float, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
+            tasks[1] = Task(tasks[1].jac, tasks[1].accel, weight)
+            return self.wbc.solve(data, [Jst], [bst], tasks, fixed, tau_fixed, wrench)
+
+        return self._with_yaw_relief(solve, Jst, passive)
+
+    def _raw_torque(self, dof: int, contact_jacs: list[np.ndarray]) -> float:
+        """Unsaturated torque of ``dof`` in the last solve."""
+        w, d = self.wbc, self._data
+        tau = w.M[dof] @ w.last_qdd + d.qfrc_bias[dof] - d.qfrc_passive[dof]
+        for i, J in enumerate(contact_jacs):
+            tau -= J[:, dof] @ w.last_force[6 * i : 6 * i + 6]
+        return float(tau)
 
     def _single_support_fast(
         self,
@@ -542,12 +568,45 @@ class WalkingController:
         )  # fmt: skip
         M = w.mass_matrix(data)
         h = data.qfrc_bias - data.qfrc_passive
-        tau = kkt_torques(
-            M, h, data.qvel, Jst, bst, w._jt[:nt], w._at[:nt], w._wt[:nt], w._base64,
-            passive, self._zero2, w.wrench_cost, w.eps_qdd, w.kd_contact, w._act64,
-            w.torque_limit, w._sol,
-        )  # fmt: skip
-        w.last_force = w._sol[self.nv : self.nv + 6]
+
+        def solve(weight: float, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
+            w._wt[2] = weight  # row 2 is the pelvis yaw task
+            fix_i, fix_v = (w._no_dofs, w._no_vals) if wrench is None else wrench
+            tau = kkt_torques(
+                M, h, data.qvel, Jst, bst, w._jt[:nt], w._at[:nt], w._wt[:nt], w._base64,
+                fixed, tau_fixed, fix_i, fix_v, w.wrench_cost, w.eps_qdd, w.kd_contact,
+                w._act64, w.torque_limit, w._sol,
+            )  # fmt: skip
+            w.last_qdd = w._sol[: self.nv]
+            w.last_force = w._sol[self.nv : self.nv + 6]
+            return tau
+
+        return self._with_yaw_relief(solve, Jst, passive)
+
+    def _with_yaw_relief(self, solve, Jst: np.ndarray, passive: np.ndarray) -> np.ndarray:  # noqa: ANN001
+        """Solve; if the stance foot's yaw moment exceeds what friction gives, or the stance
+        hip yaw saturates, pin them at their limits and let the pelvis yaw give instead.
+
+        At speed the swinging leg's momentum needs a yaw moment that a box foot cannot hold
+        (it spins on the floor); the torso's yaw then takes it, as arms would on a person.
+        """
+        p, w = self.params, self.wbc
+        stance = self.state.stance
+        tau = solve(1.0, passive, self._zero2, None)
+        fz = max(float(w.last_force[2]), 0.0)
+        cap = p.foot_yaw_friction * fz
+        mz = float(w.last_force[5])
+        wrench = None
+        if abs(mz) > cap:
+            wrench = (self._mz_index, np.array([math.copysign(cap, mz)]))
+            tau = solve(p.yaw_relief_weight, passive, self._zero2, wrench)
+        hy = self._hip_yaw_dof[stance]
+        raw = self._raw_torque(hy, [Jst])
+        lim = self._hip_yaw_limit[stance]
+        if abs(raw) > lim:
+            fixed = np.append(passive, hy)
+            tau_fixed = np.array([0.0, 0.0, math.copysign(lim, raw)])
+            tau = solve(p.yaw_relief_weight, fixed, tau_fixed, wrench)
         return tau
 
     def _alip_target(self, data: mujoco.MjData, t_remaining: float) -> np.ndarray:

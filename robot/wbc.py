@@ -85,6 +85,7 @@ class TaskSpaceController:
         self._wt = np.zeros(64)
         self._sol = np.zeros(self.nv + 12)
         self._no_dofs = np.zeros(0, dtype=np.int64)
+        self._no_vals = np.zeros(0)
         self._base64 = self.base.astype(np.int64)
         self._act64 = self.actuated.astype(np.int64)
         self.last_qdd = np.zeros(self.nv)
@@ -102,16 +103,19 @@ class TaskSpaceController:
         tasks: list[Task],
         passive_dofs: np.ndarray | None = None,
         passive_torque: np.ndarray | None = None,
+        fixed_wrench: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Return saturated actuator torques for the current state (after mj_step1/mj_forward).
 
         ``contact_jacs`` are 6 x nv Jacobians of the stance soles and ``contact_bias`` their
         ``Jdot qd`` terms; ``passive_dofs`` are qvel indices whose torque is fixed to
-        ``passive_torque`` (zero by default: the ALIP's passive ankles).
+        ``passive_torque`` (zero by default: the ALIP's passive ankles); ``fixed_wrench`` =
+        (indices into the stacked contact wrenches, values) pins those components (a foot's
+        yaw moment at its friction limit).
         """
         if self.backend == "numba":
             return self._solve_compiled(
-                data, contact_jacs, contact_bias, tasks, passive_dofs, passive_torque
+                data, contact_jacs, contact_bias, tasks, passive_dofs, passive_torque, fixed_wrench
             )
         nv = self.nv
         M = self.mass_matrix(data)
@@ -135,6 +139,12 @@ class TaskSpaceController:
             tau_p = np.zeros(len(pd)) if passive_torque is None else passive_torque
             rows_c.append(np.hstack([M[pd], -Jc[:, pd].T]))
             rhs_c.append(tau_p - h[pd])
+        if fixed_wrench is not None and len(fixed_wrench[0]):
+            idx_w, val_w = fixed_wrench
+            rows = np.zeros((len(idx_w), n))
+            rows[np.arange(len(idx_w)), nv + np.asarray(idx_w)] = 1.0
+            rows_c.append(rows)
+            rhs_c.append(np.asarray(val_w, dtype=float))
         C = np.vstack(rows_c)
         d = np.concatenate(rhs_c)
 
@@ -173,6 +183,7 @@ class TaskSpaceController:
         tasks: list[Task],
         passive_dofs: np.ndarray | None,
         passive_torque: np.ndarray | None,
+        fixed_wrench: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         from robot.wbc_kernel import kkt_torques
 
@@ -193,11 +204,12 @@ class TaskSpaceController:
             nt += k
         passive = self._no_dofs if passive_dofs is None else np.asarray(passive_dofs, np.int64)
         tau_p = np.zeros(len(passive)) if passive_torque is None else passive_torque
+        fix_i, fix_v = (self._no_dofs, self._no_vals) if fixed_wrench is None else fixed_wrench
         sol = self._sol
         tau = kkt_torques(
             M, h, data.qvel, Jc, cb, self._jt[:nt], self._at[:nt], self._wt[:nt],
-            self._base64, passive, tau_p, self.wrench_cost, self.eps_qdd, self.kd_contact,
-            self._act64, self.torque_limit, sol,
+            self._base64, passive, tau_p, np.asarray(fix_i, np.int64), np.asarray(fix_v, float),
+            self.wrench_cost, self.eps_qdd, self.kd_contact, self._act64, self.torque_limit, sol,
         )  # fmt: skip
         self.last_qdd = sol[: self.nv].copy()
         self.last_force = sol[self.nv : self.nv + nc].copy()

@@ -24,6 +24,8 @@ def kkt_torques(
     base: np.ndarray,
     passive: np.ndarray,
     tau_passive: np.ndarray,
+    fix_idx: np.ndarray,
+    fix_val: np.ndarray,
     wrench_cost: np.ndarray,
     eps_qdd: float,
     kd_contact: float,
@@ -38,7 +40,8 @@ def kkt_torques(
     n = nv + nc
     nb = base.shape[0]
     npas = passive.shape[0]
-    m = nb + nc + npas
+    nfix = fix_idx.shape[0]
+    m = nb + nc + npas + nfix
     size = n + m
     K = np.zeros((size, size))
     r = np.zeros(size)
@@ -86,6 +89,11 @@ def kkt_torques(
             K[row, nv + c] = -Jc[c, q]
             K[nv + c, row] = -Jc[c, q]
         r[row] = tau_passive[p] - h[q]
+        row += 1
+    for f in range(nfix):
+        K[row, nv + fix_idx[f]] = 1.0
+        K[nv + fix_idx[f], row] = 1.0
+        r[row] = fix_val[f]
         row += 1
     sol = np.linalg.solve(K, r)
     for i in range(n):
