@@ -211,13 +211,16 @@ class ResultStore:
         row = {k: _plain(v) for k, v in row.items()}
         if "task_id" not in row:
             raise ValueError("a row needs a task_id")
-        if self._journal is None:
-            self._journal = open(self.journal_path, "a", encoding="utf-8")  # noqa: SIM115
-        self._journal.write(json.dumps(row, allow_nan=True) + "\n")
-        self._journal.flush()
-        os.fsync(self._journal.fileno())
+        line = json.dumps(row, allow_nan=True) + "\n"
+        # memory first: a KeyboardInterrupt anywhere below still leaves the row in the table
+        # that close() writes, so a journaled row is never lost
         self._rows[str(row["task_id"])] = row
         self._dirty = True
+        if self._journal is None:
+            self._journal = open(self.journal_path, "a", encoding="utf-8")  # noqa: SIM115
+        self._journal.write(line)
+        self._journal.flush()
+        os.fsync(self._journal.fileno())
 
     def relabel(self, task_id: str, meta: Mapping[str, Any]) -> None:
         """Give a stored row the labels of the task that now names it (scenario, overrides,
