@@ -12,15 +12,17 @@ and goals go to
 * JuPedSim's SocialForceModel, at its default step (0.01 s) and at 0.05 s.
 
 Each is timed over a fixed span of simulated time after a warm-up (numba compilation and
-set-up excluded), ``--repeats`` times; the medians are reported as simulated seconds per
-wall-clock second and agent-steps per second. Everything runs on one core (thread pools of
-numpy/numba pinned to one thread).
+set-up excluded), ``--repeats`` times, interleaved round robin so that load bursts on a shared
+machine hit all simulators alike; the medians are reported as simulated seconds per second of
+this process's CPU time (= one core; wall-clock figures are kept too) and agent-steps per
+second. Everything runs in one thread (numpy/numba thread pools pinned to one thread).
 
     python benchmarks/crowd_throughput.py --json OUT [--sizes 50 200 1000] [--repeats 3]
 
-Keys of OUT: ``project``, ``pysocialforce``, ``jupedsim`` (each N -> simulated s per wall s at
+Keys of OUT: ``project``, ``pysocialforce``, ``jupedsim`` (each N -> simulated s per CPU s at
 the simulator's default step), ``pysocialforce_dt005``, ``jupedsim_dt005`` (the peers at the
-project's 0.05 s step), ``agent_steps_per_s`` (per simulator and N), ``dt`` (per simulator),
+project's 0.05 s step), ``wall`` (the same per wall-clock second), ``agent_steps_per_s`` (per
+simulator and N), ``dt`` (per simulator),
 ``ratio_vs_jupedsim`` and ``ratio_vs_pysocialforce`` (project / peer, per N); a run that
 fails (JuPedSim's social force model leaves the room at dt = 0.05 s in dense crowds) is
 ``null`` with its message under ``failures``.
@@ -71,13 +73,20 @@ def scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return start, goal
 
 
-def time_run(step: Callable[[], None], dt: float, sim_seconds: float, min_steps: int = 3) -> float:
-    """Wall seconds per simulated second of ``step`` (advancing dt each call)."""
+def time_run(
+    step: Callable[[], None], dt: float, sim_seconds: float, min_steps: int = 3
+) -> tuple[float, float]:
+    """(CPU, wall) seconds per simulated second of ``step`` (advancing dt each call).
+
+    CPU time of this (single-threaded) process is what one core delivers; on a shared machine
+    it is not inflated by other jobs the way wall time is.
+    """
     steps = max(min_steps, int(round(sim_seconds / dt)))
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     for _ in range(steps):
         step()
-    return (time.perf_counter() - t0) / (steps * dt)
+    span = steps * dt
+    return (time.process_time() - c0) / span, (time.perf_counter() - t0) / span
 
 
 # --- this project --------------------------------------------------------------------------
@@ -148,17 +157,15 @@ def jupedsim_runner(n: int, dt: float) -> tuple[Callable[[], None], float]:
     return sim.iterate, dt
 
 
-def measure(make: Callable[[], tuple[Callable[[], None], float]], sim_seconds: float,
-            repeats: int, warmup_steps: int = 5) -> tuple[float, float]:  # fmt: skip
-    """Median simulated s per wall s and the simulator's dt (fresh scene per repeat)."""
-    rates = []
-    dt = 0.0
-    for _ in range(repeats):
-        step, dt = make()
-        for _ in range(warmup_steps):
-            step()
-        rates.append(1.0 / time_run(step, dt, sim_seconds))
-    return statistics.median(rates), dt
+def measure_once(
+    make: Callable[[], tuple[Callable[[], None], float]], sim_seconds: float, warmup_steps: int = 5
+) -> tuple[float, float, float]:
+    """(simulated s per CPU s, per wall s, dt) of one fresh scene after a warm-up."""
+    step, dt = make()
+    for _ in range(warmup_steps):
+        step()
+    cpu, wall = time_run(step, dt, sim_seconds)
+    return 1.0 / cpu, 1.0 / wall, dt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -180,23 +187,38 @@ def main(argv: list[str] | None = None) -> int:
     }
     # the slow peers get a shorter simulated span (their rate is per simulated second anyway)
     span = {"pysocialforce": 10.0, "pysocialforce_dt005": 0.5, "jupedsim_dt005": 10.0}
-    result: dict = {k: {} for k in sims} | {"agent_steps_per_s": {k: {} for k in sims}, "dt": {}}
-    jobs = [(name, n) for n in args.sizes for name in sims]
-    for name, n in tqdm(jobs, desc="crowd throughput"):
+    keys = list(sims)
+    result: dict = {k: {} for k in keys}
+    result |= {"wall": {k: {} for k in keys}, "agent_steps_per_s": {k: {} for k in keys}}
+    result |= {"dt": {}, "repeats": args.repeats, "timer": "process CPU time (one core)"}
+    samples: dict = {(k, n): ([], []) for k in keys for n in args.sizes}
+    failed: set = set()
+    # repeats are interleaved (round robin over simulators), so a burst of load on the shared
+    # machine hits every simulator alike instead of one of them
+    jobs = [(r, name, n) for r in range(args.repeats) for n in args.sizes for name in keys]
+    for _, name, n in tqdm(jobs, desc="crowd throughput"):
+        if (name, n) in failed:
+            continue
         seconds = min(args.seconds, span.get(name, args.seconds))
         if name == "pysocialforce_dt005" and n >= 1000:
             seconds = 0.25
         try:
-            rate, dt = measure(lambda name=name, n=n: sims[name](n), seconds, args.repeats)
+            cpu, wall, dt = measure_once(lambda name=name, n=n: sims[name](n), seconds)
         except RuntimeError as exc:  # JuPedSim stops when its integration leaves the room
             tqdm.write(f"{name} N={n}: failed ({exc}); recorded as null")
-            result[name][str(n)] = None
-            result["agent_steps_per_s"][name][str(n)] = None
+            failed.add((name, n))
             result.setdefault("failures", {})[f"{name}/{n}"] = str(exc)
             continue
-        result[name][str(n)] = rate
-        result["agent_steps_per_s"][name][str(n)] = rate / dt * n
+        samples[(name, n)][0].append(cpu)
+        samples[(name, n)][1].append(wall)
         result["dt"][name] = dt
+    for (name, n), (cpu, wall) in samples.items():
+        ok = (name, n) not in failed and cpu
+        result[name][str(n)] = statistics.median(cpu) if ok else None
+        result["wall"][name][str(n)] = statistics.median(wall) if ok else None
+        result["agent_steps_per_s"][name][str(n)] = (
+            statistics.median(cpu) / result["dt"][name] * n if ok else None
+        )
     for peer in ("jupedsim", "pysocialforce"):
         result[f"ratio_vs_{peer}"] = {
             str(n): None
@@ -204,11 +226,11 @@ def main(argv: list[str] | None = None) -> int:
             else result["project"][str(n)] / result[peer][str(n)]
             for n in args.sizes
         }
-    table = Table(title="social-force crowd in a 40 x 40 m room: simulated s per wall s")
+    table = Table(title="social-force crowd, 40 x 40 m room: simulated s per CPU s (one core)")
     table.add_column("simulator (dt)")
     for n in args.sizes:
         table.add_column(f"N={n}", justify="right")
-    for name in sims:
+    for name in keys:
         cells = [
             "failed" if result[name][str(n)] is None else f"{result[name][str(n)]:.2f}"
             for n in args.sizes

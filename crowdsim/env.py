@@ -285,7 +285,7 @@ class CrowdEnv(ParallelEnv):
         self._hmask = np.zeros((PAST_LEN, n_ent), bool)
         if scene.replay is not None:
             self._prefill_history(scene)
-        self._push_history(world)
+        self._write_current(world)
         # robots have stood still at their start for the last 3.2 s
         m0 = world.crowd.n
         self._hist[:, m0:] = scene.robot_start[None]
@@ -302,7 +302,7 @@ class CrowdEnv(ParallelEnv):
             if row < 0:
                 continue
             present = (rep.first <= row) & (row <= rep.last)
-            slot = PAST_LEN - 1 - back
+            slot = PAST_LEN - 1 - back  # slots 0..6 = rows start-7 .. start-1; 7 = now
             n = rep.ids.size
             self._hist[slot, :n] = np.nan_to_num(rep.positions[row])
             self._hmask[slot, :n] = present
@@ -310,6 +310,9 @@ class CrowdEnv(ParallelEnv):
     def _push_history(self, world: World) -> None:
         self._hist[:-1] = self._hist[1:]
         self._hmask[:-1] = self._hmask[1:]
+        self._write_current(world)
+
+    def _write_current(self, world: World) -> None:
         n = world.crowd.n
         self._hist[-1, :n] = np.where(world.crowd.active[:, None], world.crowd.position, 0.0)
         self._hmask[-1, :n] = world.crowd.active

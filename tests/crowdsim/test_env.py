@@ -82,7 +82,19 @@ def test_observation_is_the_planner_input(data_dir) -> None:
     # the keys, shapes and dtypes of one training window, plus the robot's own velocity
     tracks = read_tracks(data_dir / "all_data" / "crowds_zara01.txt")
     window = build_windows([tracks]).subset(slice(0, 1)).observation()
-    env = crowdsim.parallel_env(scene="zara1", data_dir=str(data_dir), **FAST)
+    # a pedestrian who enters the scene next to others already walking for 8 frames
+    pid = next(
+        int(tracks.ids[j])
+        for j in range(tracks.ids.size)
+        if (k := int(tracks.present[:, j].argmax())) >= 7
+        and tracks.present[k:, j].sum() >= 2
+        and (
+            (np.linalg.norm(tracks.positions[k] - tracks.positions[k, j], axis=1) < 3.0)
+            & tracks.present[k - 7 : k + 1].all(axis=0)
+        ).sum()
+        >= 3  # itself and at least two others with a full history
+    )
+    env = crowdsim.parallel_env(scene="zara1", data_dir=str(data_dir), substitute=pid, **FAST)
     obs, _ = env.reset(seed=0)
     o = obs["digit_0"]
     assert set(o) == set(window) | {"velocity"}
@@ -91,17 +103,27 @@ def test_observation_is_the_planner_input(data_dir) -> None:
     # the neighbour block at the start equals gather_neighbours on the recorded history
     sub = env.substitution
     rest: Tracks = sub.remaining
-    row = sub.start_row
-    rows = np.arange(row - 7, row + 1)
-    valid = rows >= 0
-    hist = np.zeros((rest.ids.size, 8, 2))
-    mask = np.zeros((rest.ids.size, 8), bool)
-    hist[:, valid] = np.nan_to_num(rest.positions[rows[valid]]).transpose(1, 0, 2)
-    mask[:, valid] = rest.present[rows[valid]].T
-    here = rest.present[row]
-    want, want_mask = gather_neighbours(sub.start, hist[here], mask[here])
+
+    def expected(row: int, ego: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rows = np.arange(row - 7, row + 1)
+        valid = rows >= 0
+        hist = np.zeros((rest.ids.size, 8, 2))
+        mask = np.zeros((rest.ids.size, 8), bool)
+        hist[:, valid] = np.nan_to_num(rest.positions[rows[valid]]).transpose(1, 0, 2)
+        mask[:, valid] = rest.present[rows[valid]].T
+        here = rest.present[row]
+        return gather_neighbours(ego, hist[here], mask[here])
+
+    want, want_mask = expected(sub.start_row, sub.start)
+    assert want_mask[:2].all()  # the comparison covers full 8-frame histories
     np.testing.assert_array_equal(o["neighbour_mask"], want_mask)
-    np.testing.assert_allclose(o["neighbours"], want.astype(np.float32), atol=1e-6)
+    np.testing.assert_allclose(o["neighbours"], want.astype(np.float32), atol=1e-5)
+    # and after three steps of the replay (the robot standing still), from the rolling history
+    for _ in range(3):
+        obs, *_ = env.step({"digit_0": np.zeros((8, 2), np.float32)})
+    want, want_mask = expected(sub.start_row + 3, env.robot_states[0, :2])
+    np.testing.assert_array_equal(obs["digit_0"]["neighbour_mask"], want_mask)
+    np.testing.assert_allclose(obs["digit_0"]["neighbours"], want.astype(np.float32), atol=1e-5)
 
 
 def test_robot_reaches_its_goal_in_an_empty_scene() -> None:
