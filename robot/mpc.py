@@ -428,6 +428,7 @@ class StepPlanner:
         self._y_warm: np.ndarray | None = None
         self._bound_before: frozenset[int] = frozenset()
         self._steps_bound = 0
+        self._cost_before = math.inf
         self._slack_before = False
         self._setup_osqp()
 
@@ -447,8 +448,12 @@ class StepPlanner:
             )
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
-            fresh = self.config.restarts == "binding"
-            res = self._maybe_restart(prob, self._sqp(prob), fresh=fresh)
+            cold = self._u_warm is None
+            fresh = cold or self.config.restarts == "binding"
+            # a cold start (first step of an episode) gets twice the iterations: it has no
+            # previous plan to start near
+            budget = None if (self.config.rti or not cold) else 2 * self.config.max_iter
+            res = self._maybe_restart(prob, self._sqp(prob, max_iter=budget), fresh=fresh)
         except (FloatingPointError, ValueError, np.linalg.LinAlgError, ArithmeticError):
             res = self._safe_stop(state, None)
         res.solve_time = time.perf_counter() - t0
@@ -492,14 +497,17 @@ class StepPlanner:
         every = self.config.restart_every
         recheck = every > 0 and self._steps_bound > 0 and self._steps_bound % every == 0
         new = binding if (fresh or recheck) else binding - self._bound_before
+        # a plan much dearer than the last one: the side chosen earlier may have gone bad
+        jump = bool(binding) and res.cost > self.config.restart_jump * self._cost_before
         wants = (res.status == "slack" and (fresh or not self._slack_before)) or (
-            mode == "active" and bool(new)
+            mode == "active" and (bool(new) or jump)
         )
         if wants:
             res = self._restart_to_escape(prob, res)
             binding = self._binding(prob, res)
         self._bound_before = binding
         self._slack_before = res.status == "slack"
+        self._cost_before = res.cost
         return res
 
     def _restart_to_escape(self, prob: MpcProblem, first: MpcResult) -> MpcResult:

@@ -70,6 +70,7 @@ class MpcConfig:
     # slack ("slack"), when a pedestrian starts to bind ("active"), whenever one binds
     # ("binding")
     restarts: str = "active"
+    restart_jump: float = 1.15  # ... or when the plan costs this many times the last one
     restart_every: int = 0  # with "active": also re-check the sides every this many steps
     restart_iter: int = 3  # SQP iterations per restart before the best start is refined
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
@@ -103,6 +104,8 @@ class MpcConfig:
             bad("restarts", "never, slack, active, binding")
         if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
             bad("max_iter", "iteration limits >= 1")
+        if self.restart_jump <= 1.0:
+            bad("restart_jump", "a factor > 1")
         if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
             bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
 
