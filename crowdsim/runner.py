@@ -209,47 +209,123 @@ def _synthetic_custom(sc: Scenario, seed: int) -> dict[str, Any]:
     }
 
 
-# The env replays a registered scene's all_data file; other files, splits or start frames are
-# staged as that file in a private folder (the recording's lines from ``start_frame`` on).
+# The env replays a registered scene's all_data file; other files, splits or start frames, and
+# the observed start of a substitution, are staged as such a file in a private folder.
 _STAGE_SCENE, _STAGE_RECORDING = "eth", "biwi_eth"
+OBSERVED_FRAMES = 8  # PAST_LEN: the substituted pedestrian's history handed to the robot
 
 
-def _replay_source(sc: Scenario, staging: Path | None) -> tuple[str, int, Path]:
-    """(scene, recording index, data folder) the env reads the replayed crowd from."""
+@dataclass
+class ReplaySetup:
+    """How the env replays a scenario's dataset crowd."""
+
+    env: dict[str, Any]  # scene, recording, substitute, data_dir
+    history: np.ndarray | None = None  # (8, 2) substituted pedestrian's observed positions
+
+
+def _source_file(sc: Scenario) -> Path:
     from crowdsim.data.location import resolve_data_dir
     from crowdsim.data.scenes import SCENES
     from crowdsim.scenario import dataset_files
 
     ds = sc.crowd.dataset
     assert ds is not None
-    if ds.files is None and ds.split == "all_data" and ds.start_frame is None:
+    if ds.files is None and ds.split == "all_data":
         scene = SCENES[ds.scene.lower()]
-        names = [r.value for r in scene.recordings]
-        return scene.name, names.index(ds.recording) if ds.recording else 0, resolve_data_dir()
+        rec = ds.recording or scene.recordings[0].value
+        return resolve_data_dir() / "all_data" / f"{rec}.txt"
     files = dataset_files(sc)
-    source = files[0]
     if ds.files is not None and ds.recording is not None:
         stems = [f.stem for f in files]
         if ds.recording not in stems:
             raise UserError(f"crowd.dataset.recording {ds.recording!r}; allowed: {stems}")
-        source = files[stems.index(ds.recording)]
-    if staging is None:
-        raise UserError("internal: replaying a file needs a staging folder")
-    from crowdsim.data.reader import read_tracks
+        return files[stems.index(ds.recording)]
+    return files[0]
 
-    read_tracks(source)  # a malformed file fails here, naming file:line
-    lines = source.read_text().splitlines()
+
+def replay_setup(sc: Scenario, seed: int, staging: Path | None) -> ReplaySetup:
+    """Stage the replayed recording for the env and choose the substituted pedestrian.
+
+    With ``crowd.dataset.observed`` (default) the robot takes over the substituted pedestrian
+    after its first 8 frames (3.2 s): the recording is staged without those frames of that
+    pedestrian (so the env starts the robot at its 8th), and they are returned as the robot's
+    observed past, as in the planner's training windows.
+    """
+    from crowdsim.data.reader import read_tracks
+    from crowdsim.data.scenes import SCENES
+    from crowdsim.substitution import choose_pedestrian
+
+    ds = sc.crowd.dataset
+    assert ds is not None
+    source = _source_file(sc)
+    tracks = read_tracks(source)  # a malformed file fails here, naming file:line
+    lines = [ln for ln in source.read_text().splitlines() if ln.split()]
+    staged = ds.files is not None or ds.split != "all_data" or ds.start_frame is not None
     if ds.start_frame is not None:
-        kept = [ln for ln in lines if ln.split() and float(ln.split()[0]) >= ds.start_frame]
-        if not kept:
+        lines = [ln for ln in lines if float(ln.split()[0]) >= ds.start_frame]
+        if not lines:
             raise UserError(
                 f"crowd.dataset.start_frame {ds.start_frame} is after the last frame of {source}"
             )
-        lines = kept
+        staging_tracks = True
+    else:
+        staging_tracks = False
+    substitute: Any = ds.substitute if ds.substitute is not None else "auto"
+    history = None
+    if ds.substitute is not None:
+        if staging_tracks:  # choose among what is left after start_frame
+            tracks = _tracks_of_lines(lines, source)
+        if substitute == "auto":
+            substitute = choose_pedestrian(tracks)
+        elif substitute == "random":
+            substitute = random_substitute(tracks, seed)
+        substitute = int(substitute)
+        if ds.observed:
+            frames, pos = tracks.track(substitute) if substitute in tracks.ids else ([], [])
+            if len(frames) > OBSERVED_FRAMES + 1:
+                history = np.asarray(pos[:OBSERVED_FRAMES], float)
+                cut = int(frames[OBSERVED_FRAMES - 1])
+                lines = [
+                    ln
+                    for ln in lines
+                    if not (
+                        int(round(float(ln.split()[1]))) == substitute
+                        and float(ln.split()[0]) < cut
+                    )
+                ]
+                staged = True
+    if not staged:
+        scene = SCENES[ds.scene.lower()]
+        names = [r.value for r in scene.recordings]
+        recording = names.index(ds.recording) if ds.recording else 0
+        return ReplaySetup(
+            {
+                "scene": scene.name,
+                "recording": recording,
+                "substitute": substitute,
+                "data_dir": str(source.parents[1]),
+            }  # fmt: skip
+        )
+    if staging is None:
+        raise UserError("internal: replaying a staged file needs a staging folder")
     folder = staging / "all_data"
     folder.mkdir(parents=True, exist_ok=True)
     (folder / f"{_STAGE_RECORDING}.txt").write_text("\n".join(lines) + "\n")
-    return _STAGE_SCENE, 0, staging
+    env = {"scene": _STAGE_SCENE, "recording": 0, "substitute": substitute,
+           "data_dir": str(staging)}  # fmt: skip
+    return ReplaySetup(env, history)
+
+
+def _tracks_of_lines(lines: list[str], source: Path):  # noqa: ANN202 - Tracks
+    import tempfile
+
+    from crowdsim.data.reader import read_tracks
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / source.name
+        path.write_text("\n".join(lines) + "\n")
+        tracks = read_tracks(path)
+    return tracks
 
 
 RANDOM_MIN_FRAMES = 20  # 8 s of track
@@ -258,13 +334,15 @@ RANDOM_START_GAP = 0.6  # m to anyone over the first 2 s (robot disc 0.3 + pedes
 RANDOM_START_FRAMES = 5
 
 
-def random_substitute(path: Path, seed: int) -> int:
-    """A pedestrian id drawn with ``seed`` among the recording's tracks of at least 8 s that
-    travel 6 m and keep 0.6 m from everyone over their first 2 s, so the robot does not start
-    in contact (``substitute: random``)."""
-    from crowdsim.data.reader import read_tracks
+def random_substitute(tracks: Any, seed: int) -> int:
+    """A pedestrian id drawn with ``seed`` among the tracks of at least 8 s that travel 6 m
+    and keep 0.6 m from everyone over their first 2 s, so the robot does not start in contact
+    (``substitute: random``). ``tracks`` is a :class:`~crowdsim.data.reader.Tracks` or a
+    path to an ETH/UCY-format file."""
+    from crowdsim.data.reader import Tracks, read_tracks
 
-    tracks = read_tracks(path)
+    if not isinstance(tracks, Tracks):
+        tracks = read_tracks(tracks)
     pos, present = tracks.positions, tracks.present
     first = present.argmax(axis=0)
     last = tracks.n_frames - 1 - present[::-1].argmax(axis=0)
@@ -278,12 +356,18 @@ def random_substitute(path: Path, seed: int) -> int:
         ok[j] = np.nanmin(np.where(np.isnan(d), np.inf, d)) >= RANDOM_START_GAP
     ids = np.sort(tracks.ids[ok])
     if ids.size == 0:
-        raise UserError(f"{path}: no track fit for substitute: random (8 s, 6 m, 0.6 m gap)")
+        raise UserError(
+            f"{tracks.source}: no track fit for substitute: random (8 s, 6 m, 0.6 m gap)"
+        )
     return int(np.random.default_rng(seed).choice(ids))
 
 
 def env_config(
-    sc: Scenario, seed: int, n_steps: int, staging: Path | None = None
+    sc: Scenario,
+    seed: int,
+    n_steps: int,
+    staging: Path | None = None,
+    replay: ReplaySetup | None = None,
 ) -> dict[str, Any]:
     """Keyword arguments of :func:`crowdsim.env.parallel_env` for a scenario (no backend).
 
@@ -301,14 +385,7 @@ def env_config(
     }
     ds = sc.crowd.dataset
     if ds is not None:
-        scene, recording, data_dir = _replay_source(sc, staging)
-        substitute = ds.substitute if ds.substitute is not None else "auto"
-        if substitute == "random":
-            from crowdsim.data.scenes import SCENES
-
-            name = SCENES[scene].recordings[recording].value
-            substitute = random_substitute(data_dir / "all_data" / f"{name}.txt", seed)
-        cfg.update(scene=scene, recording=recording, substitute=substitute, data_dir=str(data_dir))
+        cfg.update((replay or replay_setup(sc, seed, staging)).env)
         if ds.switch_radius is not None:
             cfg["pedestrian_model"] = "mixed"
             cfg["model_params"] = {
@@ -417,7 +494,8 @@ def run_episode(
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="crowdsim-replay-") as staging:
-        cfg = env_config(scenario, seed, n_steps, Path(staging))
+        replay = replay_setup(scenario, seed, Path(staging)) if scenario.crowd.dataset else None
+        cfg = env_config(scenario, seed, n_steps, Path(staging), replay)
         env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
     obs, _ = env.reset(seed=seed)
     world = env.world
@@ -469,6 +547,8 @@ def run_episode(
             rec.robots[rid].com[k] = stacks[i].com()
             rec.robots[rid].heading[k] = st.heading
 
+    history = replay.history if replay is not None else None
+    observed = [i for i, r in enumerate(scenario.robots) if r.substitute and history is not None]
     viewer = _live_viewer(scenario, rec)
     notes: list[str] = []
     record_frame(0)
@@ -478,6 +558,9 @@ def run_episode(
     try:
         while env.agents and k < n_steps:
             alive = [i for i, rid in enumerate(rids) if rid in env.agents]
+            if k < OBSERVED_FRAMES - 1:
+                for i in observed:
+                    _observed_past(obs[rids[i]], history, k, env.robot_states[i, :2])
             actions = {}
             for key, members in groups.items():
                 members = [i for i in members if i in alive]
@@ -555,6 +638,15 @@ def run_episode(
     if out_dir is not None:
         write_outputs(result, Path(out_dir))
     return result
+
+
+def _observed_past(o: dict, history: np.ndarray, k: int, here: np.ndarray) -> None:
+    """In step k < 7 the robot's past before its start is the substituted pedestrian's."""
+    past = np.array(o["ego_past"], dtype=np.float32)
+    for idx in range(OBSERVED_FRAMES):
+        if k - (OBSERVED_FRAMES - 1) + idx < 0:
+            past[idx] = history[k + idx] - here
+    o["ego_past"] = past
 
 
 def _step_states(stacks: list, rids: list[str], t0: float) -> dict:

@@ -72,6 +72,9 @@ class DatasetCrowd(_Strict):
     # pedestrian handed to a robot: an id, "auto" (the env's choice) or "random" (drawn with
     # the episode seed among tracks of 8 s and 6 m that start 0.6 m clear of everyone)
     substitute: Literal["auto", "random"] | int | None = None
+    # the robot takes over the substituted pedestrian after its first 8 frames (3.2 s), with
+    # them as its observed past (the planner's training windows); false: from its first frame
+    observed: bool = True
     switch_radius: float | None = Field(default=None, gt=0)  # mixed: replay -> reactive
     switch_model: Literal["social_force", "orca"] = "social_force"
     switch_back: bool = False

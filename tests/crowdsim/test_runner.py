@@ -186,13 +186,32 @@ def test_replay_of_a_user_file_from_a_start_frame(tmp_path: Path) -> None:
         "crowd:\n  dataset:\n    files: [walk.txt]\n    start_frame: 100\n    substitute: 2\n"
         "robots:\n  - {substitute: true, backend: lip, planner: {name: straight}}\n"
     )
-    res = run_episode(load_scenario(tmp_path / "s.yaml"))
+    res = run_episode(load_scenario(tmp_path / "s.yaml", ["crowd.dataset.observed=false"]))
     assert res.metrics["substituted_id"] == 2
     track = res.record.robots["digit_0"]
     assert track.com[0] == pytest.approx([4.0, 2.0])  # pedestrian 2 at frame 100
     assert track.ground_truth[1] == pytest.approx([4.4, 2.0])
     assert set(res.record.ped_ids.tolist()) == {1, 3}
     assert res.metrics["robots"]["digit_0"]["ade"] is not None
+    # observed (default): the robot takes over after the pedestrian's first 8 frames
+    res = run_episode(load_scenario(tmp_path / "s.yaml"))
+    track = res.record.robots["digit_0"]
+    assert track.com[0] == pytest.approx([6.8, 2.0])  # frame 170 = 100 + 7 frames
+    assert track.ground_truth[1] == pytest.approx([7.2, 2.0])
+
+
+def test_observed_past_is_the_substituted_pedestrians() -> None:
+    from crowdsim.runner import _observed_past
+
+    history = np.stack([np.arange(8) * 0.4, np.zeros(8)], 1)  # walked 2.8 m east in 3.2 s
+    here = history[-1]
+    obs = {"ego_past": np.zeros((8, 2), np.float32)}
+    _observed_past(obs, history, 0, here)
+    assert obs["ego_past"][:, 0] == pytest.approx(np.arange(-7, 1) * 0.4)
+    obs = {"ego_past": np.full((8, 2), 9.0, np.float32)}  # 9: the robot's own positions
+    _observed_past(obs, history, 3, here + [0.3, 0.0])
+    assert obs["ego_past"][:4, 0] == pytest.approx(history[3:7, 0] - 3.1)
+    assert (obs["ego_past"][4:] == 9.0).all()
 
 
 def test_dataset_scene_rejects_what_the_env_cannot_replay(tmp_path: Path) -> None:
