@@ -10,13 +10,18 @@ planner so that no planner weights are needed) runs in three ways, interleaved o
 
 For each run: the wall time of the whole ``run_sweep`` call (Ray start and shutdown included)
 and the steady-state rate (episodes finished after every worker's first one, over the time
-they took: no runtime start, no first-episode imports). Every run's rows must equal the
-in-process rows (metrics without wall-clock columns); the script fails otherwise.
+they took: no runtime start, no first-episode imports), the CPU seconds per episode and the
+cores the episodes got (their CPU time over the time from the first episode's start to the
+last one's end: on a machine shared with other work this, not the worker count, caps the
+speed-up). Every run's rows must equal the in-process rows (metrics without wall-clock
+columns); the script fails otherwise. Run it on a tree nobody edits meanwhile: Ray workers
+import the code afresh, and a changed module changes their episodes.
 
     python benchmarks/sweep_scaling.py --json OUT [--episodes 24] [--duration 8] [--repeats 3]
 
 Keys of OUT: per mode (``inprocess``, ``ray-1``, ``ray-2``) ``wall_s`` (median),
-``epm`` (episodes/min end to end, median), ``steady_epm`` (median), ``runs`` (all of them);
+``epm`` (episodes/min end to end, median), ``steady_epm``, ``episode_cpu_s``,
+``cores_used`` (medians), ``runs`` (all of them);
 ``speedup_2_workers`` (ray-2 / ray-1 steady_epm), ``speedup_2_workers_end_to_end``,
 ``ray1_over_inprocess_wall`` and ``ray2_over_inprocess_wall`` (wall time ratios),
 ``rows_identical``, ``episodes``, ``duration``, ``cpus``, ``loadavg_before/after``.
@@ -43,7 +48,9 @@ MODES = {"inprocess": ("inprocess", 1), "ray-1": ("ray", 1), "ray-2": ("ray", 2)
 
 def one_run(tasks: list, mode: str) -> tuple[dict, list[dict]]:
     executor, workers = MODES[mode]
-    done: list[float] = []
+    done: list[float] = []  # completion times, in completion order
+    cpu_done: list[float] = []  # CPU seconds of those episodes
+    starts: list[float] = []  # when they started
     with tempfile.TemporaryDirectory(prefix=f"sweep-bench-{mode}-") as out:
         t0 = time.perf_counter()
         result = run_sweep(
@@ -51,7 +58,11 @@ def one_run(tasks: list, mode: str) -> tuple[dict, list[dict]]:
             out,
             workers=workers,
             executor=executor,
-            on_row=lambda row: done.append(time.perf_counter()),
+            on_row=lambda row: (
+                done.append(time.perf_counter()),
+                cpu_done.append(row["episode_cpu_s"] or 0.0),
+                starts.append(done[-1] - (row["episode_wall_s"] or 0.0)),
+            ),
         )
         wall = time.perf_counter() - t0
     n = len(tasks)
@@ -61,7 +72,17 @@ def one_run(tasks: list, mode: str) -> tuple[dict, list[dict]]:
     # steady state: the episodes that finished after each worker had finished its first
     warm = done[workers - 1]
     steady = (n - workers) / (done[-1] - warm) * 60.0 if done[-1] > warm else float("nan")
-    run = {"wall_s": wall, "epm": n / wall * 60.0, "steady_epm": steady}
+    # CPU the episodes got (summed over workers): with other load on the machine this, not
+    # the worker count, bounds the speed-up
+    # (from the first episode's start to the last one's end)
+    window = done[-1] - min(starts)
+    run = {
+        "wall_s": wall,
+        "epm": n / wall * 60.0,
+        "steady_epm": steady,
+        "episode_cpu_s": sum(cpu_done) / n,
+        "cores_used": sum(cpu_done) / window if window > 0 else float("nan"),
+    }
     return run, result.rows
 
 
@@ -117,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     for mode, rs in runs.items():
         out[mode] = {
-            key: statistics.median(r[key] for r in rs) for key in ("wall_s", "epm", "steady_epm")
+            key: statistics.median(r[key] for r in rs)
+            for key in ("wall_s", "epm", "steady_epm", "episode_cpu_s", "cores_used")
         }
         out[mode]["runs"] = rs
     out["speedup_2_workers"] = out["ray-2"]["steady_epm"] / out["ray-1"]["steady_epm"]
@@ -125,12 +147,16 @@ def main(argv: list[str] | None = None) -> int:
     out["ray1_over_inprocess_wall"] = out["ray-1"]["wall_s"] / out["inprocess"]["wall_s"]
     out["ray2_over_inprocess_wall"] = out["ray-2"]["wall_s"] / out["inprocess"]["wall_s"]
     Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
-    print("| mode | wall (s) | episodes/min | steady episodes/min |", file=sys.stderr)
-    print("|---|---|---|---|", file=sys.stderr)
+    print(
+        "| mode | wall (s) | episodes/min | steady episodes/min | CPU s/episode | cores used |",
+        file=sys.stderr,
+    )
+    print("|---|---|---|---|---|---|", file=sys.stderr)
     for mode in MODES:
         m = out[mode]
         print(
-            f"| {mode} | {m['wall_s']:.1f} | {m['epm']:.1f} | {m['steady_epm']:.1f} |",
+            f"| {mode} | {m['wall_s']:.1f} | {m['epm']:.1f} | {m['steady_epm']:.1f} | "
+            f"{m['episode_cpu_s']:.2f} | {m['cores_used']:.2f} |",
             file=sys.stderr,
         )
     print(

@@ -62,6 +62,7 @@ def task_meta(task: Task) -> dict[str, Any]:
         "status": "ok",
         "error": None,
         "episode_wall_s": None,
+        "episode_cpu_s": None,
     }
     for ov in task.overrides:
         key, value = ov.split("=", 1)
@@ -80,9 +81,11 @@ def one_line_error(exc: BaseException) -> str:
     return msg
 
 
-def failed_row(task: Task, error: str, wall: float | None = None) -> dict[str, Any]:
+def failed_row(
+    task: Task, error: str, wall: float | None = None, cpu: float | None = None
+) -> dict[str, Any]:
     row = task_meta(task)
-    row.update(status="failed", error=error, episode_wall_s=wall)
+    row.update(status="failed", error=error, episode_wall_s=wall, episode_cpu_s=cpu)
     return row
 
 
@@ -92,14 +95,16 @@ def run_task(task: Task, episode_fn: EpisodeFn | None = None) -> dict[str, Any]:
     from crowdsim.metrics import flatten_metrics
 
     fn = episode_fn or real_episode
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()  # wall and CPU time of this process
     try:
         metrics = fn(task.spec, task.seed, task.backend)
         flat = flatten_metrics(metrics)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, by design
-        return failed_row(task, one_line_error(exc), time.perf_counter() - t0)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        return failed_row(task, one_line_error(exc), wall, cpu)
     row = task_meta(task)
     row["episode_wall_s"] = time.perf_counter() - t0
+    row["episode_cpu_s"] = time.process_time() - c0
     for key, value in flat.items():
         value = value.item() if hasattr(value, "item") else value
         if key in row:  # a metric named like a meta column (the runner's "seed") never

@@ -44,6 +44,7 @@ META_COLUMNS = (
     "status",
     "error",
     "episode_wall_s",
+    "episode_cpu_s",
 )
 LABEL_COLUMNS = frozenset({"scenario", "scenario_file", "overrides"})
 OVERRIDE_PREFIX = "set."  # one column per --set key, holding the value text
@@ -53,7 +54,14 @@ STRING_COLUMNS = frozenset(
 
 # Metrics that measure the machine, not the episode: they differ between two runs of the same
 # task (compare rows without them; the summary still reports them).
-TIMING_METRICS = ("wall_time", "real_time_factor", "planner_ms", "mpc_ms", "episode_wall_s")
+TIMING_METRICS = (
+    "wall_time",
+    "real_time_factor",
+    "planner_ms",
+    "mpc_ms",
+    "episode_wall_s",
+    "episode_cpu_s",
+)
 
 Format = Literal["parquet", "csv"]
 

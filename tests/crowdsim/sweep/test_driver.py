@@ -3,7 +3,7 @@ from __future__ import annotations
 import pytest
 
 from crowdsim.sweep import expand_tasks, run_sweep
-from crowdsim.sweep.store import read_rows
+from crowdsim.sweep.store import is_timing, read_rows
 
 from .fakes import fake_episode, fake_loader
 
@@ -64,7 +64,7 @@ def test_interrupted_sweep_resumes_and_skips_finished(tmp_path) -> None:
     assert len(result.rows) == 24
     # the resumed table equals an uninterrupted sweep's, row for row
     fresh = run_sweep(tasks, tmp_path / "fresh", episode_fn=fake_episode)
-    strip = lambda rows: [{k: v for k, v in r.items() if k != "episode_wall_s"} for r in rows]  # noqa: E731
+    strip = lambda rows: [{k: v for k, v in r.items() if not is_timing(k)} for r in rows]  # noqa: E731
     assert strip(result.rows) == strip(fresh.rows)
     # a third run has nothing to do; --retry-failed reruns only the failed ones
     assert run_sweep(tasks, tmp_path, episode_fn=second).ran == 0

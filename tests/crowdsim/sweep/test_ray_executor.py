@@ -8,6 +8,7 @@ import pytest
 
 from crowdsim.sweep import expand_tasks, run_sweep
 from crowdsim.sweep.execute import RayExecutor, make_executor
+from crowdsim.sweep.store import is_timing
 
 from . import fakes
 
@@ -15,7 +16,7 @@ ray = pytest.importorskip("ray")
 
 
 def _strip(rows):
-    return [{k: v for k, v in r.items() if k != "episode_wall_s"} for r in rows]
+    return [{k: v for k, v in r.items() if not is_timing(k)} for r in rows]
 
 
 def test_ray_rows_equal_in_process_and_crashes_are_recorded(tmp_path, monkeypatch) -> None:
