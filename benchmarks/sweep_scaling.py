@@ -1,8 +1,8 @@
 """Sweep throughput: episodes per minute with 1 and 2 Ray workers, and in-process vs Ray.
 
 The same sweep (the real runner, ``lip`` backend: ``scenarios/crossing.yaml`` and
-``scenarios/corridor.yaml`` x seeds, ``--duration`` simulated seconds each, the straight-line
-planner so that no planner weights are needed) runs in three ways, interleaved over
+``scenarios/corridor.yaml`` x seeds, ``--duration`` simulated seconds each, the shipped STL
+CVAE planner ``univ_stl``) runs in three ways, interleaved over
 ``--repeats`` rounds, each into a fresh folder:
 
 - ``inprocess``: ``--workers 1`` without Ray (the episodes one after another in this process);
@@ -17,7 +17,7 @@ speed-up). Every run's rows must equal the in-process rows (metrics without wall
 columns); the script fails otherwise. Run it on a tree nobody edits meanwhile: Ray workers
 import the code afresh, and a changed module changes their episodes.
 
-    python benchmarks/sweep_scaling.py --json OUT [--episodes 24] [--duration 8] [--repeats 3]
+    python benchmarks/sweep_scaling.py --json OUT [--episodes 120] [--duration 20] [--repeats 3]
 
 Keys of OUT: per mode (``inprocess``, ``ray-1``, ``ray-2``) ``wall_s`` (median),
 ``epm`` (episodes/min end to end, median), ``steady_epm``, ``episode_cpu_s``,
@@ -93,8 +93,8 @@ def comparable(rows: list[dict]) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", required=True, help="write the results here")
-    parser.add_argument("--episodes", type=int, default=24, help="episodes per sweep (even)")
-    parser.add_argument("--duration", type=float, default=8.0, help="simulated s per episode")
+    parser.add_argument("--episodes", type=int, default=120, help="episodes per sweep (even)")
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated s per episode")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args(argv)
     # one thread per episode everywhere (Ray workers run with OMP_NUM_THREADS=1 too)
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     seeds = list(range(max(1, args.episodes // len(SCENARIOS))))
-    overrides = [f"duration={args.duration}", "robots.0.planner={name: straight}"]
+    overrides = [f"duration={args.duration}", "robots.0.planner={name: cvae, checkpoint: univ_stl}"]
     tasks = expand_tasks(SCENARIOS, seeds, overrides, backend="lip")
     load_before = os.getloadavg()
     runs: dict[str, list[dict]] = {m: [] for m in MODES}

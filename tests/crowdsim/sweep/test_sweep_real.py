@@ -17,8 +17,9 @@ from crowdsim.sweep.store import META_COLUMNS, is_timing, read_rows
 
 SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
 PAIR = [SCENARIOS / "crossing.yaml", SCENARIOS / "corridor.yaml"]
-# short episodes; the straight-line planner needs no planner weights
-SHORT = ["duration=3.2", "robots.0.planner={name: straight}"]
+# short episodes with the learned planner (a shipped checkpoint: torch inference in every
+# step, in the test process and in the Ray workers alike)
+SHORT = ["duration=3.2", "robots.0.planner={name: cvae, checkpoint: univ_stl}"]
 
 
 def _equal(a, b) -> bool:
