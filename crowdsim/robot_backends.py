@@ -285,6 +285,7 @@ class RobotStack:
         self._last_touch: dict[int, float] = {}
         self._open: dict[int, ContactEvent] = {}
         self.last: StepReport | None = None
+        self.errors: list[str] = []  # MPC exceptions (each made a safe stop)
         self.goal = np.zeros(2)
 
     # --- RobotBackend -----------------------------------------------------------------
@@ -297,6 +298,7 @@ class RobotStack:
         self._last_touch: dict[int, float] = {}
         self._open: dict[int, ContactEvent] = {}
         self.last = None
+        self.errors = []
         return self.state()
 
     def begin_step(
@@ -311,7 +313,13 @@ class RobotStack:
             peds = peds[near]
         path = np.asarray(path_world, float).reshape(-1, 2)
         t0 = time.perf_counter()
-        res = self.mpc.solve(state, path, self.goal, peds)
+        try:
+            res = self.mpc.solve(state, path, self.goal, peds)
+        except Exception as exc:  # noqa: BLE001 - the MPC promises never to raise; if it
+            # does, the robot stops safely (as on a solver failure) and the episode goes on
+            res = self._safe_stop(state)
+            res.status = "error"
+            self.errors.append(f"{type(exc).__name__}: {exc}")
         ms = (time.perf_counter() - t0) * 1e3
         if self.low.fell:  # a fallen robot gets no more commands
             self.low.command(0.0, 0.0, 0.0, 0.0)
@@ -326,6 +334,20 @@ class RobotStack:
             mpc_ms=ms,
             min_h=float(res.min_h),
         )
+
+    def _safe_stop(self, state: LipState):  # noqa: ANN202 - MpcResult
+        """Decelerate within the bounds, no heading change (robot.mpc.safe_stop_inputs)."""
+        from robot.lip import rollout
+        from robot.mpc import MpcResult, safe_stop_inputs
+
+        n = self.mpc.config.horizon
+        u = safe_stop_inputs(state.xdot, n, self.limits)
+        states = rollout(state.as_array(), u, self.limits)
+        return MpcResult(
+            u_f=u[:, 0], u_dth=u[:, 1], states=states, v_sag_cmd=float(states[1, 3]),
+            dth_cmd=0.0, status="safe_stop", iterations=0, qp_iterations=0, solve_time=0.0,
+            min_h=float("inf"), cost=float("nan"), max_slack=0.0,
+        )  # fmt: skip
 
     def advance(self, dt: float, pedestrians: np.ndarray) -> RobotState:
         """One substep of the low level with the pedestrians (n, 4) at their current state."""

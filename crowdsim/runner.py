@@ -624,6 +624,11 @@ def run_episode(
             track.qpos_times = np.asarray(low.qpos_times, float)
             track.qpos = np.asarray(low.qpos, float)
         log.contacts += stacks[i].contacts
+        if stacks[i].errors:
+            notes.append(
+                f"{rid}: the MPC raised {len(stacks[i].errors)} time(s) (safe stop each time); "
+                f"first: {stacks[i].errors[0]}"
+            )
     log.contacts.sort(key=lambda e: (e.time, e.robot, e.ped_id))
 
     metrics = episode_metrics(rec, log)
@@ -634,6 +639,7 @@ def run_episode(
         planners={rid: rec.meta["planners"].split(",")[i] for i, rid in enumerate(rids)},
         substituted_id=sub.ped_id if sub is not None else None,
     )
+    metrics["notes"] = list(notes)
     result = EpisodeResult(metrics, rec, seed, scenario, out_dir, notes)
     if out_dir is not None:
         write_outputs(result, Path(out_dir))

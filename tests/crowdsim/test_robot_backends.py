@@ -107,3 +107,19 @@ def test_mujoco_person_walking_into_digit_is_one_attributed_contact() -> None:
     assert events[0].ped_id == 7 and events[0].attribution == "person_hit_robot"
     assert events[0].source == "both"  # seen by the Pymunk discs and the MuJoCo capsule
     assert robot.state().x < 0.0  # pushed back: the contact is physical in MuJoCo
+
+
+def test_an_mpc_exception_makes_a_safe_stop_not_a_crash() -> None:
+    robot = make_backend("lip")
+    robot.reset(np.zeros(2), 0.0)
+    walk(robot, 3)
+    v_before = robot.low.state.xdot
+
+    def broken(*args, **kwargs):
+        raise TypeError("solver bug")
+
+    robot.mpc.solve = broken
+    _, infos = walk(robot, 1)
+    assert infos[0]["mpc_status"] == "error" and infos[0]["dth_cmd"] == 0.0
+    assert robot.errors == ["TypeError: solver bug"]
+    assert abs(robot.low.state.xdot) < abs(v_before)  # decelerating
