@@ -120,6 +120,7 @@ class TrainResult:
     history: list[EpochLog]
     best_epoch: int
     seconds: float
+    cpu_seconds: float = 0.0  # process CPU time: the wall time on a dedicated core (1 thread)
 
     def metrics(self) -> dict:
         best = self.history[self.best_epoch - 1]
@@ -128,6 +129,7 @@ class TrainResult:
             "epochs_run": len(self.history),
             "train_seconds": round(self.seconds, 2),
             "seconds_per_epoch": round(self.seconds / max(len(self.history), 1), 3),
+            "train_cpu_seconds": round(self.cpu_seconds, 2),
             "val_min_ade": best.val_min_ade,
             "val_heading_violation": best.val_heading_violation,
             "val_velocity_violation": best.val_velocity_violation,
@@ -251,7 +253,7 @@ class Trainer:
         n = self.train_data["goal"].shape[0]
         best_score, best_state, best_epoch = math.inf, None, 0
         history: list[EpochLog] = []
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         stale = 0
         for epoch in range(1, c.epochs + 1):
             t0 = time.perf_counter()
@@ -292,7 +294,14 @@ class Trainer:
         assert best_state is not None
         model.load_state_dict(best_state)
         model.eval()
-        return TrainResult(model, c, history, best_epoch, time.perf_counter() - start)
+        return TrainResult(
+            model,
+            c,
+            history,
+            best_epoch,
+            time.perf_counter() - start,
+            time.process_time() - cpu_start,
+        )
 
 
 def train(

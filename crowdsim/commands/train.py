@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from crowdsim.data import resolve_data_dir, scene_by_name
+    from crowdsim.data import leave_one_out, resolve_data_dir, scene_by_name
     from crowdsim.errors import UserError
     from planners.checkpoint import save_checkpoint
     from planners.data import load_split
@@ -72,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig.from_dict({**config.to_dict(), **changes})
 
     data_dir = resolve_data_dir(args.data)
+    split = leave_one_out(scene.name, data_dir)
     windows = load_split(scene.name, data_dir)
     trainer = Trainer(config, windows.train, windows.val, DEFAULT_LIMITS)
     print(
@@ -96,14 +97,19 @@ def run(args: argparse.Namespace) -> int:
     metrics = result.metrics()
     metrics["n_train_windows"] = len(windows.train)
     metrics["n_val_windows"] = len(windows.val)
-    train_config = {**config.to_dict(), "limits": DEFAULT_LIMITS.as_dict(), "data": str(data_dir)}
+    split_files = {
+        "train_files": [p.name for p in split.train],
+        "val_files": [p.name for p in split.val],
+    }
+    train_config = {**config.to_dict(), "limits": DEFAULT_LIMITS.as_dict(), **split_files}
     save_checkpoint(out, result.model, train_config, metrics, force=args.force)
     print(
         f"best epoch {metrics['best_epoch']}/{metrics['epochs_run']}: val minADE_"
         f"{config.val_samples} {metrics['val_min_ade']:.3f} m, val violation heading "
         f"{metrics['val_heading_violation']:.4f} rad, velocity "
-        f"{metrics['val_velocity_violation']:.4f} m/s; {metrics['train_seconds']:.0f} s "
-        f"({metrics['seconds_per_epoch']:.2f} s/epoch) -> {out}",
+        f"{metrics['val_velocity_violation']:.4f} m/s; {metrics['train_seconds']:.0f} s wall, "
+        f"{metrics['train_cpu_seconds']:.0f} s CPU ({metrics['seconds_per_epoch']:.2f} s/epoch) "
+        f"-> {out}",
         file=sys.stderr,
     )
     return 0
