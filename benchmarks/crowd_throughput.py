@@ -13,16 +13,17 @@ and goals go to
 
 Each is timed over a fixed span of simulated time after a warm-up (numba compilation and
 set-up excluded), ``--repeats`` times, interleaved round robin so that load bursts on a shared
-machine hit all simulators alike; the medians are reported as simulated seconds per second of
-this process's CPU time (= one core; wall-clock figures are kept too) and agent-steps per
-second. Everything runs in one thread (numpy/numba thread pools pinned to one thread).
+machine hit all simulators alike; the medians are reported as simulated seconds per wall-clock
+second and per second of this process's CPU time (what one core delivers, not inflated by
+other jobs on a shared machine), and agent-steps per second. Everything runs in one thread
+(numpy/numba thread pools pinned to one thread).
 
     python benchmarks/crowd_throughput.py --json OUT [--sizes 50 200 1000] [--repeats 3]
 
-Keys of OUT: ``project``, ``pysocialforce``, ``jupedsim`` (each N -> simulated s per CPU s at
+Keys of OUT: ``project``, ``pysocialforce``, ``jupedsim`` (each N -> simulated s per wall s at
 the simulator's default step), ``pysocialforce_dt005``, ``jupedsim_dt005`` (the peers at the
-project's 0.05 s step), ``wall`` (the same per wall-clock second), ``agent_steps_per_s`` (per
-simulator and N), ``dt`` (per simulator),
+project's 0.05 s step), ``cpu`` (the same per CPU second), ``agent_steps_per_s`` (wall, per
+simulator and N), ``dt`` (per simulator), ``cpu_ratio_vs_*`` (project / peer on CPU time),
 ``ratio_vs_jupedsim`` and ``ratio_vs_pysocialforce`` (project / peer, per N); a run that
 fails (JuPedSim's social force model leaves the room at dt = 0.05 s in dense crowds) is
 ``null`` with its message under ``failures``.
@@ -189,8 +190,8 @@ def main(argv: list[str] | None = None) -> int:
     span = {"pysocialforce": 10.0, "pysocialforce_dt005": 0.5, "jupedsim_dt005": 10.0}
     keys = list(sims)
     result: dict = {k: {} for k in keys}
-    result |= {"wall": {k: {} for k in keys}, "agent_steps_per_s": {k: {} for k in keys}}
-    result |= {"dt": {}, "repeats": args.repeats, "timer": "process CPU time (one core)"}
+    result |= {"cpu": {k: {} for k in keys}, "agent_steps_per_s": {k: {} for k in keys}}
+    result |= {"dt": {}, "repeats": args.repeats}
     samples: dict = {(k, n): ([], []) for k in keys for n in args.sizes}
     failed: set = set()
     # repeats are interleaved (round robin over simulators), so a burst of load on the shared
@@ -214,36 +215,45 @@ def main(argv: list[str] | None = None) -> int:
         result["dt"][name] = dt
     for (name, n), (cpu, wall) in samples.items():
         ok = (name, n) not in failed and cpu
-        result[name][str(n)] = statistics.median(cpu) if ok else None
-        result["wall"][name][str(n)] = statistics.median(wall) if ok else None
+        result[name][str(n)] = statistics.median(wall) if ok else None
+        result["cpu"][name][str(n)] = statistics.median(cpu) if ok else None
         result["agent_steps_per_s"][name][str(n)] = (
-            statistics.median(cpu) / result["dt"][name] * n if ok else None
+            statistics.median(wall) / result["dt"][name] * n if ok else None
         )
     for peer in ("jupedsim", "pysocialforce"):
+        cpu = result["cpu"]
+        result[f"cpu_ratio_vs_{peer}"] = {
+            str(n): None
+            if not cpu[peer][str(n)] or not cpu["project"][str(n)]
+            else cpu["project"][str(n)] / cpu[peer][str(n)]
+            for n in args.sizes
+        }
         result[f"ratio_vs_{peer}"] = {
             str(n): None
             if not result[peer][str(n)] or not result["project"][str(n)]
             else result["project"][str(n)] / result[peer][str(n)]
             for n in args.sizes
         }
-    table = Table(title="social-force crowd, 40 x 40 m room: simulated s per CPU s (one core)")
+    table = Table(title="social-force crowd, 40 x 40 m room: simulated s per wall s (per CPU s)")
     table.add_column("simulator (dt)")
     for n in args.sizes:
         table.add_column(f"N={n}", justify="right")
     for name in keys:
         cells = [
-            "failed" if result[name][str(n)] is None else f"{result[name][str(n)]:.2f}"
+            "failed"
+            if result[name][str(n)] is None
+            else f"{result[name][str(n)]:.2f} ({result['cpu'][name][str(n)]:.2f})"
             for n in args.sizes
         ]
         table.add_row(f"{name} ({result['dt'].get(name, float('nan')):g} s)", *cells)
     console = Console()
     console.print(table)
     for peer in ("jupedsim", "pysocialforce"):
-        r = result[f"ratio_vs_{peer}"]
+        r = result[f"cpu_ratio_vs_{peer}"]
         ratios = ", ".join(
             f"N={n}: " + ("n/a" if r[str(n)] is None else f"{r[str(n)]:.1f}x") for n in args.sizes
         )
-        console.print(f"project / {peer} (default steps): {ratios}")
+        console.print(f"project / {peer} (default steps, CPU time): {ratios}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))
