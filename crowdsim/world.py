@@ -201,6 +201,7 @@ class World:
             shape.friction = 0.0
             space.add(shape)
         self._ped_bodies: list[pymunk.Body] = []
+        self._ped_shapes: list[pymunk.Circle] = []
         for i in range(self.crowd.n):
             body = pymunk.Body(float(self.crowd.mass[i]), float("inf"))
             body.position = (_PARK + i, _PARK)
@@ -209,6 +210,7 @@ class World:
             shape.elasticity = 0.0
             space.add(body, shape)
             self._ped_bodies.append(body)
+            self._ped_shapes.append(shape)
         self._robot_bodies: list[pymunk.Body] = []
         for r in range(self.n_robots):
             body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -252,6 +254,14 @@ class World:
         self._park = np.stack([_PARK + np.arange(self.crowd.n), np.full(self.crowd.n, _PARK)], 1)
         self._order_dirty = False
 
+    def _sync_body_properties(self) -> None:
+        """Per-pedestrian radius and mass of a new episode's crowd (a loop at reset only)."""
+        for i, (body, shape) in enumerate(zip(self._ped_bodies, self._ped_shapes, strict=True)):
+            if shape.radius != self.crowd.radius[i]:
+                shape.unsafe_set_radius(float(self.crowd.radius[i]))
+            if body.body_type == pymunk.Body.DYNAMIC and body.mass != self.crowd.mass[i]:
+                body.mass = float(self.crowd.mass[i])
+
     def _set_kinematic(self, kinematic: np.ndarray) -> None:
         for i in np.flatnonzero(kinematic != self._kinematic):
             body = self._ped_bodies[i]
@@ -287,6 +297,11 @@ class World:
     ) -> None:
         """Start an episode: pedestrians from ``crowd`` (default: the construction crowd)."""
         self.crowd = (crowd if crowd is not None else self._initial).copy()
+        if self.crowd.n != len(self._ped_bodies):
+            raise UserError(
+                f"world: reset with {self.crowd.n} pedestrians, built for {len(self._ped_bodies)}"
+            )
+        self._sync_body_properties()
         self.clock = Clock(0, self.config.substep, self.config.substeps)
         self.robot_state = np.zeros((self.n_robots, 4))
         if robot_positions is not None:

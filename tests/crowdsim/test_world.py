@@ -104,3 +104,14 @@ def test_polygons_hold_too() -> None:
         # discs slide round the block: centres stay outside it, at most a few cm of overlap
         assert world.obstacles.clearance(world.crowd.position).min() > 0.15
     assert (world.crowd.position[:, 0] > 3.0).any()  # and some got past it
+
+
+def test_reset_takes_a_new_crowd_with_its_own_discs() -> None:
+    crowd = CrowdState.create([[0.0, 0.0], [3.0, 0.0]], [[0.0, 0.0], [3.0, 0.0]])
+    world = World(crowd, Push(), n_robots=0)
+    big = CrowdState.create([[0.0, 0.0], [1.2, 0.0]], [[0.0, 0.0], [1.2, 0.0]], radius=0.7)
+    world.reset(np.random.default_rng(0), crowd=big)
+    world.step()  # the 0.7 m discs 1.2 m apart overlap by 0.2 m: the physics separates them
+    assert np.linalg.norm(world.crowd.position[0] - world.crowd.position[1]) > 1.3
+    with pytest.raises(UserError, match="built for 2"):
+        world.reset(np.random.default_rng(0), crowd=CrowdState.create([[0.0, 0.0]], [[1.0, 0.0]]))
