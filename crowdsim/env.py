@@ -441,6 +441,7 @@ class CrowdEnv(ParallelEnv):
             "time": self._steps * cfg.step_time,
             "ped_ped_contacts": len(ped_pairs),
             "ped_wall_contacts": len(contacts.ped_wall),
+            "wall_corrections": contacts.wall_corrections,
             "pedestrians_present": int(world.crowd.active.sum()),
             "nan_events": world.nan_events,
         }

@@ -35,6 +35,7 @@ import pymunk
 import pymunk.batch as pb
 
 from crowdsim.errors import UserError
+from crowdsim.pedestrians._grid import uncross_walls
 from crowdsim.pedestrians.base import Clock, CrowdState, PedestrianModel, Surroundings, arrived
 
 ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
@@ -126,6 +127,7 @@ class StepContacts:
     robot_ped: set[tuple[int, int]] = field(default_factory=set)  # (robot index, ped id)
     robot_wall: set[int] = field(default_factory=set)  # robot indices touching a wall
     min_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) m, surfaces
+    wall_corrections: int = 0  # discs put back behind a wall the solver let them cross
     # per substep, as arrays (sets are built on first use: the hot path stays in numpy)
     _pair_chunks: list[np.ndarray] = field(default_factory=list)
     _wall_chunks: list[np.ndarray] = field(default_factory=list)
@@ -151,6 +153,7 @@ class StepContacts:
             "ped_wall_contacts": len(self.ped_wall),
             "robot_ped_contacts": sorted(self.robot_ped),
             "robot_wall_contacts": sorted(self.robot_wall),
+            "wall_corrections": self.wall_corrections,
         }
 
 
@@ -175,6 +178,7 @@ class World:
         self.n_robots = int(n_robots)
         self._initial = crowd.copy()
         self._segments = self.obstacles.all_segments()
+        self._segments4 = np.ascontiguousarray(self._segments.reshape(-1, 4))
         self.crowd = crowd.copy()
         self.robot_state = np.zeros((self.n_robots, 4))  # x, y, vx, vy
         self.clock = Clock(0, self.config.substep, self.config.substeps)
@@ -387,8 +391,14 @@ class World:
         new_pos = out[self._rows_ped, :2]
         new_vel = out[self._rows_ped, 2:]
         dyn = dyn_all[idx]
+        before = crowd.position.copy()
         crowd.position[idx[dyn]] = new_pos[dyn]
         crowd.velocity[idx[dyn]] = new_vel[dyn]
+        if self._segments4.shape[0]:
+            self.contacts.wall_corrections += uncross_walls(
+                before, crowd.position, crowd.velocity, crowd.radius, dyn_all,
+                self._segments4, self.config.wall_radius,
+            )  # fmt: skip
         kin = active & kinematic
         crowd.position[kin] = drive.target[kin]
         crowd.velocity[kin] = velocity[kin]

@@ -6,6 +6,8 @@ neighbours are in its own and the 8 surrounding cells, so each query is O(local 
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -72,3 +74,59 @@ def closest_on_segment(px: float, py: float, seg: np.ndarray):
         t = ((px - ax) * dx + (py - ay) * dy) / ll
         t = min(1.0, max(0.0, t))
     return ax + t * dx, ay + t * dy
+
+
+@numba.njit(cache=True)
+def _orient(ax, ay, bx, by, px, py):
+    return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+
+
+@numba.njit(cache=True)
+def uncross_walls(prev, pos, vel, radius, movable, seg, wall_radius):
+    """Put back discs whose centre crossed a wall segment or entered its thickness.
+
+    The rigid-body solver keeps discs off walls in all but extreme pressure (hundreds of bodies
+    pushing at once), where its iterations cannot carry the wall's reaction through the crowd;
+    this is the guarantee behind "no pedestrian passes through a wall". A disc whose centre
+    path prev -> pos crosses a segment, or whose centre lies inside the wall's thickness, is
+    placed back on the side it came from, touching the wall, with no velocity into it.
+    Returns the number of corrections (in place on ``pos`` and ``vel``).
+    """
+    fixes = 0
+    for i in range(pos.shape[0]):
+        if not movable[i]:
+            continue
+        for k in range(seg.shape[0]):
+            ax, ay, bx, by = seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3]
+            p0x, p0y = prev[i, 0], prev[i, 1]
+            p1x, p1y = pos[i, 0], pos[i, 1]
+            o1 = _orient(ax, ay, bx, by, p0x, p0y)
+            o2 = _orient(ax, ay, bx, by, p1x, p1y)
+            o3 = _orient(p0x, p0y, p1x, p1y, ax, ay)
+            o4 = _orient(p0x, p0y, p1x, p1y, bx, by)
+            crossed = o1 * o2 < 0.0 and o3 * o4 < 0.0
+            cx, cy = closest_on_segment(p1x, p1y, seg[k])
+            inside = (p1x - cx) ** 2 + (p1y - cy) ** 2 < wall_radius * wall_radius
+            if not (crossed or inside):
+                continue
+            dx, dy = bx - ax, by - ay
+            ll = math.sqrt(dx * dx + dy * dy)
+            if ll < 1e-12:
+                nx, ny = p0x - cx, p0y - cy
+                nn = math.sqrt(nx * nx + ny * ny)
+                if nn < 1e-12:
+                    continue
+                nx, ny = nx / nn, ny / nn
+            else:
+                side = o1 if o1 != 0.0 else -o2
+                s = 1.0 if side > 0.0 else -1.0
+                nx, ny = -dy / ll * s, dx / ll * s  # unit normal toward where it came from
+            gap = radius[i] + wall_radius
+            pos[i, 0] = cx + nx * gap
+            pos[i, 1] = cy + ny * gap
+            vn = vel[i, 0] * nx + vel[i, 1] * ny
+            if vn < 0.0:
+                vel[i, 0] -= vn * nx
+                vel[i, 1] -= vn * ny
+            fixes += 1
+    return fixes

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from crowdsim.errors import UserError
 from crowdsim.pedestrians import CrowdState, Drive, PedestrianModel, SocialForce
@@ -115,3 +117,41 @@ def test_reset_takes_a_new_crowd_with_its_own_discs() -> None:
     assert np.linalg.norm(world.crowd.position[0] - world.crowd.position[1]) > 1.3
     with pytest.raises(UserError, match="built for 2"):
         world.reset(np.random.default_rng(0), crowd=CrowdState.create([[0.0, 0.0]], [[1.0, 0.0]]))
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    n=st.integers(2, 40),
+    seed=st.integers(0, 2**31 - 1),
+    speed=st.floats(0.2, 3.0),
+)
+def test_any_pushing_crowd_stays_inside_its_box_and_finite(n, seed, speed) -> None:
+    rng = np.random.default_rng(seed)
+    start = grid(n, 0.5, 0.5, spacing=0.55)
+    goal = rng.uniform(-20, 20, (n, 2))  # anywhere, mostly outside the 4 x 4 m box
+
+    class Fast(Push):
+        def drive(self, crowd, surroundings, clock):
+            d = crowd.goal - crowd.position
+            unit = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+            return Drive.reactive(crowd, speed * unit)
+
+    world = World(CrowdState.create(start, goal), Fast(), Obstacles.box(0, 0, 4, 4), n_robots=0)
+    world.reset(rng)
+    for _ in range(6):
+        world.step()
+    p = world.crowd.position
+    assert np.isfinite(p).all() and (p > 0).all() and (p < 4).all()
+
+
+@pytest.mark.slow
+def test_walls_hold_for_a_thousand_pedestrians() -> None:
+    """Long form of test_walls_hold_at_high_density: 1000 pushing for 20 s in 18 x 18 m."""
+    start = grid(1000, 0.6, 0.6, spacing=0.55)
+    crowd = CrowdState.create(start, np.tile([60.0, 9.0], (1000, 1)))
+    world = World(crowd, Push(), Obstacles.box(0, 0, 18, 18), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    for _ in range(50):
+        world.step()
+    p = world.crowd.position
+    assert (p > 0.0).all() and (p < 18.0).all()
