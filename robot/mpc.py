@@ -46,10 +46,21 @@ from dataclasses import dataclass, field
 import numpy as np
 import osqp
 import scipy.sparse as sp
+from numba import njit
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState, rollout, wrap_angle
-from robot.mpc_problem import NU, NX, MpcConfig, MpcProblem, build_problem, project_inputs
+from robot.mpc_problem import (
+    NU,
+    NX,
+    MpcConfig,
+    MpcProblem,
+    _objective,
+    _project_rollout,
+    build_problem,
+    problem_kernel_args,
+    project_inputs,
+)
 
 __all__ = ["MpcConfig", "MpcResult", "StepPlanner", "apply_first_step", "safe_stop_inputs"]
 
@@ -168,6 +179,33 @@ class _Layout:
         r = 0
         self.r_dyn = np.arange(r, r + NX * n).reshape(n, NX)
         r += NX * n
+        self.r_v = np.arange(r, r + n)
+        r += n
+        self.r_u = np.arange(r, r + NU * n).reshape(n, NU)
+        r += NU * n
+        self.r_e = np.arange(r, r + k * n).reshape(n, k)
+        r += k * n
+        self.r_com = np.arange(r, r + n)
+        r += n
+        self.r_cbf = np.arange(r, r + k * n).reshape(n, k)
+        r += k * n
+        self.nrow = r
+
+
+class _CondensedLayout:
+    """Variable and constraint indices of the condensed QP (the states eliminated).
+
+    Variables: du_0..du_(N-1) (2N), slacks (kN).
+    Rows: xdot bounds (N), input bounds (2N), slack bounds (kN), CoM offset (N), CBF (kN).
+    """
+
+    def __init__(self, n: int, k: int):
+        self.n, self.k = n, k
+        self.iU = np.arange(NU * n).reshape(n, NU)
+        self.iE = NU * n + np.arange(k * n).reshape(n, k)
+        self.nvar = (NU + k) * n
+        self.r_dyn = np.zeros((n, 0), dtype=int)
+        r = 0
         self.r_v = np.arange(r, r + n)
         r += n
         self.r_u = np.arange(r, r + NU * n).reshape(n, NU)
@@ -367,15 +405,77 @@ class StepPlanner:
         self._u[self._slices["cbf"]] = _INF
         self._q = np.zeros(lay.nvar)
         self._zeros_g = np.zeros((n, k))
-        self._true_g = np.ones((n, k), dtype=bool)
         self._zeros_z = np.zeros(lay.nvar)
         self._zeros_y = np.zeros(lay.nrow)
         # xdot_(q+1) = c^(q+1) xdot_0 + sum_i c^(q-i) d u_f,i
         self._cpow = coef.c ** np.arange(1, n + 1)
         lag = np.subtract.outer(np.arange(n), np.arange(n))
         self._Lv = np.where(lag >= 0, coef.d * coef.c ** np.clip(lag, 0, None), 0.0)
-        self._traj_buf = np.zeros((n + 1, NX))
-        self._off_cache: dict[bytes, np.ndarray] = {}
+        lim = self.limits
+        self._lims = np.array(
+            [lim.u_f_min, lim.u_f_max, lim.dth_max, lim.v_sag_min, lim.v_sag_max,
+             lim.com_offset_max]
+        )  # fmt: skip
+        self._coef4 = np.array([coef.a, coef.b, coef.c, coef.d])
+        self._kargs_for: MpcProblem | None = None
+        self._kargs_val: tuple = ()
+        self._build_condensed()
+
+    def _build_condensed(self) -> None:
+        """Patterns and constant values of the condensed QP (states eliminated): the velocity
+        and CoM rows are linear in u_f, so only P, q, the bounds and the CBF rows change."""
+        lay = _CondensedLayout(self._lay.n, self._lay.k)
+        self._clay = lay
+        n, k, coef = lay.n, lay.k, self._coef
+        iU, iE = lay.iU, lay.iE
+        # d xdot_m / d u_f,i = d c^(m-1-i) (i < m); d dx_m / d u_f,i (dx_m = a xdot_m + b u_f,m)
+        lag = np.subtract.outer(np.arange(n + 1), np.arange(n))
+        dxd = np.where(lag >= 1, coef.d * coef.c ** np.clip(lag - 1, 0, None), 0.0)
+        dmat = coef.a * dxd[:n] + coef.b * np.eye(n)
+        self._c_dxd, self._c_dmat = dxd, dmat
+        nu = NU * n
+        # du = T dw, w = (xdot_(q+1), u_dth,q): u_f,q = (xdot_(q+1) - c xdot_q) / d
+        tm = np.eye(nu)
+        for q in range(n):
+            tm[2 * q, 2 * q] = 1.0 / coef.d
+            if q >= 1:
+                tm[2 * q, 2 * q - 2] = -coef.c / coef.d
+        self._c_tmat = tm
+        pr, pc = np.triu_indices(nu)
+        pr = np.r_[pr, iE.ravel()]
+        pc = np.r_[pc, iE.ravel()]
+        self._cP, self._cP_pos = _csc_positions(pr, pc, (lay.nvar, lay.nvar))
+        ar, ac, av = [], [], []
+        cd, c2 = coef.c / coef.d, coef.a + coef.c * coef.c / coef.d
+        for q in range(n):
+            ar += [lay.r_v[q], lay.r_u[q, 0], lay.r_u[q, 1], lay.r_com[q]]
+            ac += [iU[q, 0], iU[q, 0], iU[q, 1], iU[q, 0]]
+            av += [1.0, 1.0 / coef.d, 1.0, -cd]
+            if q >= 1:  # u_f,q and the CoM offset a xdot_q - c u_f,q also depend on xdot_q
+                ar += [lay.r_u[q, 0], lay.r_com[q]]
+                ac += [iU[q - 1, 0], iU[q - 1, 0]]
+                av += [-cd, c2]
+        ar += list(lay.r_e.ravel()) + list(lay.r_cbf.ravel())
+        ac += list(iE.ravel()) + list(iE.ravel())
+        av += [1.0] * (2 * k * n)
+        var_r, var_c = [], []
+        for q in range(n):
+            for j in range(k):
+                var_r += [lay.r_cbf[q, j]] * (2 * q + 2)
+                var_c += list(range(2 * q + 2))
+        self._cA, pos = _csc_positions(
+            np.array(ar + var_r, dtype=int), np.array(ac + var_c, dtype=int), (lay.nrow, lay.nvar)
+        )
+        self._cA_var_pos = pos[len(ar) :]
+        self._cAx = np.zeros(self._cA.nnz)
+        self._cAx[pos[: len(ar)]] = av
+        self._cPx = np.zeros(self._cP.nnz)
+        self._cq = np.zeros(lay.nvar)
+        self._cl = np.zeros(lay.nrow)
+        self._cu = np.zeros(lay.nrow)
+        self._cu[lay.r_cbf.ravel()] = _INF
+        self._c_zeros_z = np.zeros(lay.nvar)
+        self._c_zeros_y = np.zeros(lay.nrow)
 
     def _setup_osqp(self) -> None:
         """Set OSQP up once, on a representative linearisation: OSQP equilibrates the data at
@@ -395,19 +495,24 @@ class StepPlanner:
         prob = build_problem(LipState(0.0, 0.0, 0.0, v), path, path[-1], peds, c, lim)
         u = prob.u_ref.copy()
         self._qp = None
-        self._load_qp(prob, rollout(prob.s0, u, lim), u, None)
-        P = self._P.copy()
-        P.data[:] = self._Px
-        A = self._A.copy()
-        A.data[:] = self._Ax
-        self._rho0 = 0.1  # OSQP's default initial step size
+        if c.qp_form == "condensed":
+            self._load_cqp(prob, rollout(prob.s0, u, lim), u, None, False)
+            P, A = self._cP.copy(), self._cA.copy()
+            P.data[:], A.data[:] = self._cPx, self._cAx
+            q, lo, hi = self._cq, self._cl, self._cu
+        else:
+            self._load_qp(prob, rollout(prob.s0, u, lim), u, None)
+            P, A = self._P.copy(), self._A.copy()
+            P.data[:], A.data[:] = self._Px, self._Ax
+            q, lo, hi = self._q, self._l, self._u
+        self._rho0 = c.osqp_rho
         self._solver = osqp.OSQP()
         self._solver.setup(
             P,
-            self._q,
+            q,
             A,
-            self._l,
-            self._u,
+            lo,
+            hi,
             verbose=False,
             polishing=c.osqp_polish,
             eps_abs=c.osqp_eps,
@@ -573,7 +678,7 @@ class StepPlanner:
         return best, y
 
     def _shift_duals(self, y: np.ndarray) -> np.ndarray:
-        lay = self._lay
+        lay = self._clay if self.config.qp_form == "condensed" else self._lay
         out = y.copy()
         for rows in (lay.r_dyn, lay.r_v, lay.r_u, lay.r_e, lay.r_com, lay.r_cbf):
             r = rows.reshape(lay.n, -1)
@@ -595,12 +700,17 @@ class StepPlanner:
             max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
         iters = qp_iters = 0
         converged = False
-        z_warm = self._zeros_z
+        if cfg.qp_form == "condensed":
+            load, qvec, iU, tmat = self._load_cqp, self._cq, self._clay.iU, self._c_tmat
+            z_warm, y_zero = self._c_zeros_z, self._c_zeros_y
+        else:
+            load, qvec, iU, tmat = self._load_qp, self._q, lay.iU, None
+            z_warm, y_zero = self._zeros_z, self._zeros_y
         soft = False  # hard rows, slacks only where the nominal point misses
         for _ in range(max_iter):
             for _attempt in range(2):
-                self._load_qp(prob, s_bar, u_bar, y, soft)
-                self._qp.warm_start(z_warm, y if y is not None else self._zeros_y)
+                load(prob, s_bar, u_bar, y, soft)
+                self._qp.warm_start(z_warm, y if y is not None else y_zero)
                 status, n_it, dz, y_qp = self._qp.solve()
                 qp_iters += n_it
                 finite = bool(np.isfinite(dz).all())
@@ -614,8 +724,8 @@ class StepPlanner:
                     return self._safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters)
                 break
             y = y_qp
-            du = dz[lay.iU]
-            slope = float(self._q @ dz)
+            du = dz[iU] if tmat is None else (tmat @ dz[: tmat.shape[0]]).reshape(-1, NU)
+            slope = float(qvec @ dz)
             violated = bool(g_bar.min(initial=np.inf) < -cfg.slack_tol)
             if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
                 if violated and not soft:
@@ -653,88 +763,38 @@ class StepPlanner:
         return res
 
     # ------------------------------------------------------------------ fast evaluation
+    def _kargs(self, prob: MpcProblem) -> tuple:
+        """The problem's arrays as the compiled kernels take them (cached per problem)."""
+        if self._kargs_for is not prob:
+            self._kargs_for, self._kargs_val = prob, problem_kernel_args(prob)
+        return self._kargs_val
+
     def _feasible_rollout(self, s0: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(inputs holding every linear bound, their rollout): the velocity recursion is
-        computed once for the bound check and the rollout; ``project_inputs`` runs only when a
-        bound is missed."""
-        lim, coef = self.limits, self._coef
-        uf = u[:, 0]
-        xdot = self._cpow * s0[3] + self._Lv @ uf
-        com = coef.a * np.concatenate(([s0[3]], xdot[:-1])) - coef.c * uf
-        tol = 1e-9
-        if not (
-            uf.min() >= lim.u_f_min - tol
-            and uf.max() <= lim.u_f_max + tol
-            and np.abs(u[:, 1]).max() <= lim.dth_max + tol
-            and xdot.min() >= lim.v_sag_min - tol
-            and xdot.max() <= lim.v_sag_max + tol
-            and np.abs(com).max() <= lim.com_offset_max + tol
-        ):
-            u = project_inputs(s0[3], u, lim, coef)
-            uf = u[:, 0]
-            xdot = self._cpow * s0[3] + self._Lv @ uf
-        out = self._traj_buf.copy()
-        out[0] = s0
-        out[1:, 3] = xdot
-        out[1:, 2] = s0[2] + np.cumsum(u[:, 1])
-        th = out[:-1, 2]
-        dx = coef.a * out[:-1, 3] + coef.b * uf
-        out[1:, 0] = s0[0] + np.cumsum(np.cos(th) * dx)
-        out[1:, 1] = s0[1] + np.cumsum(np.sin(th) * dx)
-        return u, out
+        """(inputs holding every linear bound, their rollout), in one compiled pass."""
+        u_out = np.empty((self._lay.n, NU))
+        s_out = np.empty((self._lay.n + 1, NX))
+        _project_rollout(s0, np.ascontiguousarray(u, dtype=float), self._lims, self._coef4,
+                         u_out, s_out)  # fmt: skip
+        return u_out, s_out
 
     def _rollout(self, s0: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """robot.lip.rollout with the velocity recursion's matrix precomputed."""
-        n, coef = self._lay.n, self._coef
-        out = self._traj_buf.copy()
-        out[0] = s0
-        xdot = out[:, 3]
-        xdot[1:] = self._cpow * s0[3] + self._Lv @ u[:, 0]
-        out[1:, 2] = s0[2] + np.cumsum(u[:, 1])
-        th = out[:-1, 2]
-        dx = coef.a * xdot[:-1] + coef.b * u[:, 0]
-        out[1:, 0] = s0[0] + np.cumsum(np.cos(th) * dx)
-        out[1:, 1] = s0[1] + np.cumsum(np.sin(th) * dx)
-        del n
-        return out
+        """robot.lip.rollout of inputs that hold the bounds."""
+        return self._feasible_rollout(s0, u)[1]
 
     def _evaluate(self, prob: MpcProblem, s: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
         """(objective with the least slack, CBF values g (N, k); +inf for padding)."""
-        e = s[1:] - prob.ref
-        et = s[-1] - prob.target
-        eu = u - prob.u_ref
-        cost = float(np.sum(e * e * prob.w1) + np.dot(et * et, prob.w2) + np.sum(eu * eu * prob.r))
-        if self._lay.k == 0:
-            return cost, self._zeros_g
-        dx = s[:, 0:1] - prob.peds[:, :, 0]
-        dy = s[:, 1:2] - prob.peds[:, :, 1]
-        h = np.hypot(dx, dy) / prob.radius
-        g = h[1:] - (1.0 - prob.gamma) * h[:-1] - prob.gamma  # the "-1" of h folded in
-        if not prob.active.all():
-            g = np.where(prob.active > 0, g, np.inf)
-        viol = np.maximum(0.0, -g)
-        if viol.any():
-            v = viol.ravel()
-            cost += float(prob.rho1 * v.sum() + 0.5 * prob.rho2 * np.dot(v, v))
-        return cost, g
+        g = np.empty((self._lay.n, self._lay.k))
+        ref, target, u_ref, w, peds, active, cbf = self._kargs(prob)
+        cost = _objective(s, u, ref, target, u_ref, w, peds, active, cbf, g)
+        return float(cost), g
 
-    def _project(self, xdot0: float, u: np.ndarray) -> np.ndarray:
-        """``project_inputs`` only when a linear bound is missed (checked vectorised)."""
-        lim, coef = self.limits, self._coef
-        uf = u[:, 0]
-        xdot = self._cpow * xdot0 + self._Lv @ uf
-        prev = np.concatenate(([xdot0], xdot[:-1]))
-        com = coef.a * prev - coef.c * uf
-        tol = 1e-9
-        ok = (
-            uf.min() >= lim.u_f_min - tol
-            and uf.max() <= lim.u_f_max + tol
-            and np.abs(u[:, 1]).max() <= lim.dth_max + tol
-            and xdot.min() >= lim.v_sag_min - tol
-            and xdot.max() <= lim.v_sag_max + tol
-            and np.abs(com).max() <= lim.com_offset_max + tol
-        )
-        return u if ok else project_inputs(xdot0, u, lim, coef)
+    def _try(
+        self, prob: MpcProblem, u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+        """(projected inputs, rollout, objective, CBF values) of an input sequence."""
+        u_out, s_out = self._feasible_rollout(prob.s0, u)
+        m, g = self._evaluate(prob, s_out, u_out)
+        return u_out, s_out, m, g
 
     def _load_qp(
         self,
@@ -749,121 +809,38 @@ class StepPlanner:
         ``soft=False`` fixes the CBF slacks at zero (hard CBF rows, no penalty term): the
         penalty's multipliers (rho_1 on every slack bound) slow ADMM down, so the slacks are
         only switched on when the hard rows are infeasible."""
-        cfg, lay, lim, coef = self.config, self._lay, self.limits, self._coef
-        n, k = lay.n, lay.k
-        a, b, gam, rad = coef.a, coef.b, prob.gamma, prob.radius
-        th = s[:-1, 2]  # headings of the steps q = 0..N-1
-        cth, sth = np.cos(th), np.sin(th)
-        xs = a * s[:-1, 3] + b * u[:, 0]  # CoM advance of each step
+        ref, target, u_ref, w, peds, active, cbf = self._kargs(prob)
+        use_y = y is not None
+        _load_kernel(
+            np.ascontiguousarray(s), np.ascontiguousarray(u),
+            y if use_y else self._zeros_y, use_y, soft,
+            ref, target, u_ref, w, peds, active, cbf,
+            self._lims, self._coef4, self.config.cbf_margin, self.config.hessian_floor,
+            self._P_stage_cost, self._P_pos, self._A_var_pos, int(self._lay.r_cbf[0, 0])
+            if self._lay.k else self._lay.nrow,
+            self._Px, self._Ax, self._q, self._l, self._u,
+        )  # fmt: skip
+        if self._qp is not None and self.config.qp_form == "sparse":
+            self._qp.update(self._q, self._l, self._u, self._Px, self._Ax)
 
-        # ---- CBF values and gradients (components kept apart: fewer, cheaper numpy calls)
-        dx = s[:, 0:1] - prob.peds[:, :, 0]  # (N+1, k)
-        dy = s[:, 1:2] - prob.peds[:, :, 1]
-        dist = np.maximum(np.hypot(dx, dy), 1e-9)
-        nx, ny = dx / dist, dy / dist
-        act = prob.active
-        h = dist / rad - 1.0
-        g = (h[1:] - (1.0 - gam) * h[:-1]) * act
-        # slacks on the rows the nominal point misses (all rows once that QP was infeasible):
-        # a slack at its bound carries the penalty's multiplier rho_1, and many such large
-        # multipliers are what slows ADMM down, so satisfied rows stay hard
-        soft_rows = (g < cfg.cbf_margin) if not soft else self._true_g
-        s_bar = np.maximum(0.0, -g)
-
-        # ---- A values (order as in _build_patterns)
-        av = self._A_var
-        m = 4 * (n - 1)
-        dyn = av[:m].reshape(n - 1, 4)
-        dyn[:, 0] = sth[1:] * xs[1:]
-        dyn[:, 1] = -a * cth[1:]
-        dyn[:, 2] = -cth[1:] * xs[1:]
-        dyn[:, 3] = -a * sth[1:]
-        du = av[m : m + 2 * n].reshape(n, 2)
-        du[:, 0] = -b * cth
-        du[:, 1] = -b * sth
-        m += 2 * n
-        gx, gy = nx * (act / rad), ny * (act / rad)
-        nxt = av[m : m + 2 * n * k].reshape(n, k, 2)
-        nxt[..., 0] = gx[1:]
-        nxt[..., 1] = gy[1:]
-        m += 2 * n * k
-        cur = av[m:].reshape(n - 1, k, 2)
-        cur[..., 0] = -(1.0 - gam) * gx[1:-1]
-        cur[..., 1] = -(1.0 - gam) * gy[1:-1]
-        self._Ax[self._A_var_pos] = av
-
-        # ---- Hessian of the Lagrangian, per stage, convexified
-        pv = self._P_stage  # constant cost parts preset; Lagrangian parts added here
-        if y is not None:
-            yd = y[: 4 * n].reshape(n, 4)
-            yx, yy = yd[1:, 0], yd[1:, 1]
-            h3 = self._h3_cost.copy()
-            h3[:, 0, 0] += (yx * cth[1:] + yy * sth[1:]) * xs[1:]
-            h3[:, 0, 1] = h3[:, 1, 0] = a * (yx * sth[1:] - yy * cth[1:])
-            h3[:, 0, 2] = h3[:, 2, 0] = b * (yx * sth[1:] - yy * cth[1:])
-            yc = y[lay.r_cbf[0, 0] :].reshape(n, k) * act
-            # weight of h at S_m: y[m-1] (as S_(q+1)) - (1-gamma) y[m] (as S_q)
-            wgt = yc.copy()
-            wgt[:-1] -= (1.0 - gam) * yc[1:]
-            wgt /= rad * dist[1:]
-            # Hessian of ||p - p_j|| / r: (I - n n^T) / (r d)
-            hp = self._hp_cost.copy()
-            nx1, ny1 = nx[1:], ny[1:]
-            hp[:, 0, 0] += np.sum(wgt * (1.0 - nx1 * nx1), axis=1)
-            hp[:, 1, 1] += np.sum(wgt * (1.0 - ny1 * ny1), axis=1)
-            off = -np.sum(wgt * nx1 * ny1, axis=1)
-            hp[:, 0, 1] = hp[:, 1, 0] = off
-            hp = _clip_psd(hp, cfg.hessian_floor)
-            h3 = _clip_psd(h3, cfg.hessian_floor)
-            pv[self._pp_xx] = hp[:, 0, 0]
-            pv[self._pp_xy] = hp[:, 0, 1]
-            pv[self._pp_yy] = hp[:, 1, 1]
-            pv[self._pp_h3] = h3[:, self._iu3[0], self._iu3[1]].ravel()
-        else:
-            pv[:] = self._P_stage_cost
-        self._Px[self._P_pos] = pv
-
-        # ---- gradient of the objective at the nominal point
-        qv = self._q
-        gs = qv[: 4 * n].reshape(n, 4)
-        np.multiply(prob.w1 * 2.0, s[1:] - prob.ref, out=gs)
-        gs[-1] += 2.0 * prob.w2 * (s[-1] - prob.target)
-        gu = qv[4 * n : 6 * n].reshape(n, 2)
-        np.multiply(prob.r * 2.0, u - prob.u_ref, out=gu)
-        # exact penalty rho_1 s + rho_2/2 s^2 at s = s_bar + ds; none on hard rows
-        qv[6 * n :] = np.where(soft_rows, prob.rho1 + prob.rho2 * s_bar, 0.0).ravel()
-
-        # ---- bounds of the delta QP (row blocks are contiguous: see _Layout)
-        lo, hi, sl = self._l, self._u, self._slices
-        lo[sl["v"]] = lim.v_sag_min - s[1:, 3]
-        hi[sl["v"]] = lim.v_sag_max - s[1:, 3]
-        ul, uh = lo[sl["u"]].reshape(n, 2), hi[sl["u"]].reshape(n, 2)
-        ul[:, 0] = lim.u_f_min - u[:, 0]
-        uh[:, 0] = lim.u_f_max - u[:, 0]
-        ul[:, 1] = -lim.dth_max - u[:, 1]
-        uh[:, 1] = lim.dth_max - u[:, 1]
-        # s = s_bar + ds >= 0; hard rows fix it at zero
-        lo[sl["e"]] = np.where(soft_rows, -s_bar, 0.0).ravel()
-        hi[sl["e"]] = np.where(soft_rows, _INF, 0.0).ravel()
-        com = a * s[:-1, 3] - coef.c * u[:, 0]
-        lo[sl["com"]] = -lim.com_offset_max - com
-        hi[sl["com"]] = lim.com_offset_max - com
-        cl = (cfg.cbf_margin - g - np.where(soft_rows, s_bar, 0.0)).ravel()
-        cl[self._cbf_off_rows(act)] = -_INF
-        lo[sl["cbf"]] = cl
-        # guard against round-off making l > u on rows that are exactly satisfied
-        np.minimum(lo, hi, out=lo)
+    def _load_cqp(
+        self, prob: MpcProblem, s: np.ndarray, u: np.ndarray, y: np.ndarray | None, soft: bool
+    ) -> None:
+        """The condensed QP at the rollout (s, u), written in place (see _load_qp)."""
+        ref, target, u_ref, w, peds, active, cbf = self._kargs(prob)
+        use_y = y is not None
+        lay = self._clay
+        _condensed_kernel(
+            np.ascontiguousarray(s), np.ascontiguousarray(u),
+            y if use_y else self._c_zeros_y, use_y, soft,
+            ref, target, u_ref, w, peds, active, cbf,
+            self._lims, self._coef4, self.config.cbf_margin, self.config.condensed_floor,
+            self._c_dmat, self._c_dxd, self._c_tmat, float(self.config.slack_l2),
+            self._cP_pos, self._cA_var_pos, int(lay.r_cbf[0, 0]) if lay.k else lay.nrow,
+            self._cPx, self._cAx, self._cq, self._cl, self._cu,
+        )  # fmt: skip
         if self._qp is not None:
-            self._qp.update(qv, lo, hi, self._Px, self._Ax)
-
-    def _cbf_off_rows(self, act: np.ndarray) -> np.ndarray:
-        """Flat CBF row mask (N*k,) of padded pedestrians (their rows are never active)."""
-        key = act.tobytes()
-        cached = self._off_cache.get(key)
-        if cached is None:
-            cached = np.tile(act <= 0, self._lay.n)
-            self._off_cache[key] = cached
-        return cached
+            self._qp.update(self._cq, self._cl, self._cu, self._cPx, self._cAx)
 
     # ------------------------------------------------------------------ results
     def _result(
@@ -932,36 +909,398 @@ class StepPlanner:
         return res
 
 
-def _clip_psd(blocks: np.ndarray, floor: float) -> np.ndarray:
-    """Per-block eigenvalue clipping (batched symmetric eigendecomposition) of the blocks
-    that are not already positive definite (Sylvester's criterion, checked vectorised)."""
-    if blocks.shape[-1] == 2:
-        return _clip_psd_2x2(blocks, floor)
-    m1 = blocks[:, 0, 0]
-    m2 = m1 * blocks[:, 1, 1] - blocks[:, 0, 1] ** 2
-    bad = (m1 < floor) | (m2 < floor * floor) | (np.linalg.det(blocks) < floor**3)
-    if not bad.any():
-        return blocks
-    out = blocks.copy()
-    lam, vec = np.linalg.eigh(blocks[bad])
-    lam = np.maximum(lam, floor)
-    out[bad] = np.einsum("...ij,...j,...kj->...ik", vec, lam, vec)
-    return out
+@njit(cache=True)
+def _bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, r0, lo, hi):  # pragma: no cover
+    """Bounds of the delta QP's rows from row r0 on (blocks: v N, u 2N, slack kN, CoM N,
+    CBF kN); hard CBF rows fix their slack at zero."""
+    n, k = u.shape[0], active.shape[0]
+    a, c = coef4[0], coef4[2]
+    u_f_min, u_f_max, dth_max, v_min, v_max, com_max = lims
+    big = 1.0e30
+    r = r0
+    for q in range(n):
+        lo[r + q] = v_min - s[q + 1, 3]
+        hi[r + q] = v_max - s[q + 1, 3]
+    r += n
+    for q in range(n):
+        lo[r + 2 * q] = u_f_min - u[q, 0]
+        hi[r + 2 * q] = u_f_max - u[q, 0]
+        lo[r + 2 * q + 1] = -dth_max - u[q, 1]
+        hi[r + 2 * q + 1] = dth_max - u[q, 1]
+    r += 2 * n
+    for q in range(n):
+        for j in range(k):
+            lo[r + q * k + j] = -s_bar[q, j] if soft_rows[q, j] else 0.0
+            hi[r + q * k + j] = big if soft_rows[q, j] else 0.0
+    r += k * n
+    for q in range(n):
+        com = a * s[q, 3] - c * u[q, 0]
+        lo[r + q] = -com_max - com
+        hi[r + q] = com_max - com
+    r += n
+    for q in range(n):
+        for j in range(k):
+            if active[j] <= 0.0:
+                lo[r + q * k + j] = -big
+            else:
+                sl = s_bar[q, j] if soft_rows[q, j] else 0.0
+                lo[r + q * k + j] = margin - g[q, j] - sl
+    for i in range(lo.shape[0]):
+        if lo[i] > hi[i]:
+            lo[i] = hi[i]
 
 
-def _clip_psd_2x2(blocks: np.ndarray, floor: float) -> np.ndarray:
-    """Closed-form eigenvalue clipping of symmetric 2x2 blocks."""
-    a, b, c = blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 1]
-    mid, rad = 0.5 * (a + c), np.hypot(0.5 * (a - c), b)
-    lo, hi = mid - rad, mid + rad
-    if np.all(lo >= floor):
-        return blocks
-    # eigenvector of the larger eigenvalue: angle phi with tan(2 phi) = 2b / (a - c)
-    phi = 0.5 * np.arctan2(2.0 * b, a - c)
-    cs, sn = np.cos(phi), np.sin(phi)
-    l1, l2 = np.maximum(hi, floor), np.maximum(lo, floor)
-    out = np.empty_like(blocks)
-    out[:, 0, 0] = l1 * cs * cs + l2 * sn * sn
-    out[:, 1, 1] = l1 * sn * sn + l2 * cs * cs
-    out[:, 0, 1] = out[:, 1, 0] = (l1 - l2) * cs * sn
-    return out
+# ---------------------------------------------------------------------- compiled linearisation
+@njit(cache=True)
+def _clip3(m, floor):  # pragma: no cover - compiled
+    """Eigenvalue clipping of one symmetric 3x3 block (in place) unless it is already
+    positive definite (Sylvester's criterion)."""
+    m1 = m[0, 0]
+    m2 = m1 * m[1, 1] - m[0, 1] * m[0, 1]
+    det = (
+        m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+        - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+        + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
+    )
+    if m1 >= floor and m2 >= floor * floor and det >= floor**3:
+        return
+    lam, vec = np.linalg.eigh(m)
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for e in range(3):
+                acc += vec[i, e] * max(lam[e], floor) * vec[j, e]
+            m[i, j] = acc
+
+
+@njit(cache=True)
+def _load_kernel(  # pragma: no cover - compiled
+    s, u, y, use_y, soft, prob_ref, prob_target, prob_uref, w, peds, active, cbf,
+    lims, coef4, margin, floor, p_cost, p_pos, a_pos, r_cbf0,
+    px, ax, qv, lo, hi,
+):  # fmt: skip
+    """The delta QP at the rollout (s, u): A's variable entries, P (Lagrangian Hessian from
+    the duals y, convexified per stage), q, l, u, written in place (see StepPlanner._load_qp
+    for the layout)."""
+    n = u.shape[0]
+    k = active.shape[0]
+    a, b = coef4[0], coef4[1]
+    rad, gam, rho1, rho2 = cbf
+    cth = np.empty(n)
+    sth = np.empty(n)
+    xs = np.empty(n)
+    for q in range(n):
+        cth[q] = math.cos(s[q, 2])
+        sth[q] = math.sin(s[q, 2])
+        xs[q] = a * s[q, 3] + b * u[q, 0]
+    dist = np.empty((n + 1, k))
+    nx = np.empty((n + 1, k))
+    ny = np.empty((n + 1, k))
+    for q in range(n + 1):
+        for j in range(k):
+            dx = s[q, 0] - peds[q, j, 0]
+            dy = s[q, 1] - peds[q, j, 1]
+            dd = max(math.hypot(dx, dy), 1e-9)
+            dist[q, j] = dd
+            nx[q, j] = dx / dd
+            ny[q, j] = dy / dd
+    g = np.empty((n, k))
+    soft_rows = np.empty((n, k), dtype=np.bool_)
+    s_bar = np.empty((n, k))
+    for q in range(n):
+        for j in range(k):
+            gg = ((dist[q + 1, j] / rad - 1.0) - (1.0 - gam) * (dist[q, j] / rad - 1.0)) * active[j]
+            g[q, j] = gg
+            soft_rows[q, j] = soft or gg < margin
+            s_bar[q, j] = max(0.0, -gg)
+
+    # ---- A: variable entries in the order of _build_patterns
+    m = 0
+    av = np.empty(a_pos.shape[0])
+    for q in range(1, n):
+        av[m] = sth[q] * xs[q]
+        av[m + 1] = -a * cth[q]
+        av[m + 2] = -cth[q] * xs[q]
+        av[m + 3] = -a * sth[q]
+        m += 4
+    for q in range(n):
+        av[m] = -b * cth[q]
+        av[m + 1] = -b * sth[q]
+        m += 2
+    for q in range(n):
+        for j in range(k):
+            av[m] = nx[q + 1, j] * active[j] / rad
+            av[m + 1] = ny[q + 1, j] * active[j] / rad
+            m += 2
+    for q in range(1, n):
+        for j in range(k):
+            av[m] = -(1.0 - gam) * nx[q, j] * active[j] / rad
+            av[m + 1] = -(1.0 - gam) * ny[q, j] * active[j] / rad
+            m += 2
+    for i in range(av.shape[0]):
+        ax[a_pos[i]] = av[i]
+
+    # ---- P: cost parts, plus the Lagrangian's curvature from the duals, per stage clipped
+    pv = p_cost.copy()
+    if use_y:
+        blk = np.empty((3, 3))
+        for q in range(1, n):  # (theta_q, xdot_q, u_f,q) block of stage q
+            yx, yy = y[4 * q], y[4 * q + 1]
+            base = 9 * (q - 1)
+            blk[0, 0] = p_cost[base + 3] + (yx * cth[q] + yy * sth[q]) * xs[q]
+            blk[0, 1] = a * (yx * sth[q] - yy * cth[q])
+            blk[0, 2] = b * (yx * sth[q] - yy * cth[q])
+            blk[1, 1] = p_cost[base + 6]
+            blk[1, 2] = 0.0
+            blk[2, 2] = p_cost[base + 8]
+            blk[1, 0], blk[2, 0], blk[2, 1] = blk[0, 1], blk[0, 2], blk[1, 2]
+            _clip3(blk, floor)
+            pv[base + 3] = blk[0, 0]
+            pv[base + 4] = blk[0, 1]
+            pv[base + 5] = blk[0, 2]
+            pv[base + 6] = blk[1, 1]
+            pv[base + 7] = blk[1, 2]
+            pv[base + 8] = blk[2, 2]
+        for q in range(n):  # (x, y) block of S_(q+1)
+            hxx, hxy, hyy = 0.0, 0.0, 0.0
+            for j in range(k):
+                wgt = y[r_cbf0 + q * k + j] * active[j]
+                if q + 1 < n:
+                    wgt -= (1.0 - gam) * y[r_cbf0 + (q + 1) * k + j] * active[j]
+                wgt /= rad * dist[q + 1, j]
+                ex, ey = nx[q + 1, j], ny[q + 1, j]
+                hxx += wgt * (1.0 - ex * ex)
+                hyy += wgt * (1.0 - ey * ey)
+                hxy -= wgt * ex * ey
+            base = 9 * q
+            p00 = p_cost[base] + hxx
+            p11 = p_cost[base + 2] + hyy
+            mid = 0.5 * (p00 + p11)
+            rr = math.hypot(0.5 * (p00 - p11), hxy)
+            if mid - rr < floor:
+                phi = 0.5 * math.atan2(2.0 * hxy, p00 - p11)
+                cs, sn = math.cos(phi), math.sin(phi)
+                l1, l2 = max(mid + rr, floor), max(mid - rr, floor)
+                p00 = l1 * cs * cs + l2 * sn * sn
+                p11 = l1 * sn * sn + l2 * cs * cs
+                hxy = (l1 - l2) * cs * sn
+            pv[base] = p00
+            pv[base + 1] = hxy
+            pv[base + 2] = p11
+    for i in range(pv.shape[0]):
+        px[p_pos[i]] = pv[i]
+
+    # ---- q: objective gradient at the nominal point; exact penalty on soft rows
+    for q in range(n):
+        for i in range(4):
+            qv[4 * q + i] = 2.0 * w[i] * (s[q + 1, i] - prob_ref[q, i])
+        for i in range(2):
+            qv[4 * n + 2 * q + i] = 2.0 * w[8 + i] * (u[q, i] - prob_uref[q, i])
+    for i in range(4):
+        qv[4 * (n - 1) + i] += 2.0 * w[4 + i] * (s[n, i] - prob_target[i])
+    for q in range(n):
+        for j in range(k):
+            qv[6 * n + q * k + j] = rho1 + rho2 * s_bar[q, j] if soft_rows[q, j] else 0.0
+
+    _bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 4 * n, lo, hi)
+
+
+@njit(cache=True)
+def _cbf_geometry(s, peds, active, rad, gam, margin, soft):  # pragma: no cover - compiled
+    """Distances and unit normals to the pedestrians (N+1, k), CBF values g (N, k), which rows
+    carry a slack and the least slack s_bar."""
+    n, k = s.shape[0] - 1, active.shape[0]
+    dist = np.empty((n + 1, k))
+    nx = np.empty((n + 1, k))
+    ny = np.empty((n + 1, k))
+    for q in range(n + 1):
+        for j in range(k):
+            dx = s[q, 0] - peds[q, j, 0]
+            dy = s[q, 1] - peds[q, j, 1]
+            dd = max(math.hypot(dx, dy), 1e-9)
+            dist[q, j] = dd
+            nx[q, j] = dx / dd
+            ny[q, j] = dy / dd
+    g = np.empty((n, k))
+    soft_rows = np.empty((n, k), dtype=np.bool_)
+    s_bar = np.empty((n, k))
+    for q in range(n):
+        for j in range(k):
+            gg = ((dist[q + 1, j] / rad - 1.0) - (1.0 - gam) * (dist[q, j] / rad - 1.0)) * active[j]
+            g[q, j] = gg
+            soft_rows[q, j] = soft or gg < margin
+            s_bar[q, j] = max(0.0, -gg)
+    return dist, nx, ny, g, soft_rows, s_bar
+
+
+@njit(cache=True)
+def _condensed_kernel(  # pragma: no cover - compiled
+    s, u, y, use_y, soft, prob_ref, prob_target, prob_uref, w, peds, active, cbf,
+    lims, coef4, margin, floor, dmat, dxd, tmat, slack_l2, p_pos, a_pos, r_cbf0,
+    px, ax, qv, lo, hi,
+):  # fmt: skip
+    """The condensed delta QP (variables du (2N), slacks (kN)) at the rollout (s, u).
+
+    The states are functions of the inputs: theta and xdot are linear in u, the positions
+    p_q = p_0 + sum_m [cos, sin](theta_m) dx_m are not.  P = the Hessian of the Lagrangian in
+    the inputs (Gauss-Newton part of the tracking cost, the positions' second derivatives
+    weighted by the residuals and by the CBF duals y, the CBF distances' curvature), made
+    convex by eigenvalue clipping; A's CBF rows are the chain-rule gradients; q the gradient.
+    ``dmat[m, i]`` = d dx_m / d u_f,i, ``dxd[m, i]`` = d xdot_m / d u_f,i (constants).
+
+    The QP's variables are not du but dw = (dxdot_(q+1), du_dth,q): du = tmat dw.  xdot grows
+    as cosh(wT)^q with u_f (the LIP is unstable), so P in the inputs has eigenvalues from 1 to
+    1e6 and ADMM crawls; in the end-of-step velocities every row and P are well scaled."""
+    n = u.shape[0]
+    k = active.shape[0]
+    nu = 2 * n
+    a, b = coef4[0], coef4[1]
+    rad, gam, rho1, rho2 = cbf
+    cth = np.empty(n)
+    sth = np.empty(n)
+    dxs = np.empty(n)
+    for m in range(n):
+        cth[m] = math.cos(s[m, 2])
+        sth[m] = math.sin(s[m, 2])
+        dxs[m] = a * s[m, 3] + b * u[m, 0]
+    # Jacobians of the positions (N+1, 2, 2N); theta_q: ones on u_dth,j (j < q);
+    # xdot_q: dxd[q] on u_f
+    jp = np.zeros((n + 1, 2, nu))
+    for q in range(1, n + 1):
+        m = q - 1
+        for c in range(nu):
+            jp[q, 0, c] = jp[m, 0, c]
+            jp[q, 1, c] = jp[m, 1, c]
+        for i in range(m + 1):
+            jp[q, 0, 2 * i] += cth[m] * dmat[m, i]
+            jp[q, 1, 2 * i] += sth[m] * dmat[m, i]
+        for j in range(m):
+            jp[q, 0, 2 * j + 1] -= sth[m] * dxs[m]
+            jp[q, 1, 2 * j + 1] += cth[m] * dxs[m]
+    # weighted residuals (gradients of the tracking cost in the states) and curvatures
+    res = np.empty((n + 1, 4))
+    wq = np.empty((n + 1, 4))
+    for i in range(4):
+        res[0, i] = 0.0
+        wq[0, i] = 0.0
+    for q in range(1, n + 1):
+        for i in range(4):
+            res[q, i] = 2.0 * w[i] * (s[q, i] - prob_ref[q - 1, i])
+            wq[q, i] = 2.0 * w[i]
+    for i in range(4):
+        res[n, i] += 2.0 * w[4 + i] * (s[n, i] - prob_target[i])
+        wq[n, i] += 2.0 * w[4 + i]
+
+    dist, nx, ny, g, soft_rows, s_bar = _cbf_geometry(s, peds, active, rad, gam, margin, soft)
+
+    # ---- gradient
+    for c in range(nu):
+        qv[c] = 2.0 * w[8 + c % 2] * (u[c // 2, c % 2] - prob_uref[c // 2, c % 2])
+    for q in range(1, n + 1):
+        for i in range(q):
+            qv[2 * i] += res[q, 0] * jp[q, 0, 2 * i] + res[q, 1] * jp[q, 1, 2 * i]
+            qv[2 * i] += res[q, 3] * dxd[q, i]
+        for j in range(q):
+            qv[2 * j + 1] += res[q, 0] * jp[q, 0, 2 * j + 1] + res[q, 1] * jp[q, 1, 2 * j + 1]
+            qv[2 * j + 1] += res[q, 2]
+    qw = tmat.T @ qv[:nu]
+    for c in range(nu):
+        qv[c] = qw[c]
+    for q in range(n):
+        for j in range(k):
+            qv[nu + q * k + j] = rho1 + rho2 * s_bar[q, j] if soft_rows[q, j] else 0.0
+
+    # ---- Hessian: Gauss-Newton part
+    hm = np.zeros((nu, nu))
+    for c in range(nu):
+        hm[c, c] = 2.0 * w[8 + c % 2]
+    for q in range(1, n + 1):
+        for c1 in range(2 * q):
+            jx1, jy1 = jp[q, 0, c1], jp[q, 1, c1]
+            jt1 = 1.0 if (c1 % 2 == 1) else 0.0
+            jv1 = dxd[q, c1 // 2] if (c1 % 2 == 0) else 0.0
+            for c2 in range(c1, 2 * q):
+                jt2 = 1.0 if (c2 % 2 == 1) else 0.0
+                jv2 = dxd[q, c2 // 2] if (c2 % 2 == 0) else 0.0
+                hm[c1, c2] += (
+                    wq[q, 0] * jx1 * jp[q, 0, c2]
+                    + wq[q, 1] * jy1 * jp[q, 1, c2]
+                    + wq[q, 2] * jt1 * jt2
+                    + wq[q, 3] * jv1 * jv2
+                )
+    if use_y:
+        # weights of the positions p_m (m = 1..N): residuals plus the duals of h(S_m)
+        wx = res[:, 0].copy()
+        wy = res[:, 1].copy()
+        for m in range(1, n + 1):
+            for j in range(k):
+                cw = y[r_cbf0 + (m - 1) * k + j] * active[j]
+                if m < n:
+                    cw -= (1.0 - gam) * y[r_cbf0 + m * k + j] * active[j]
+                cw /= rad
+                wx[m] += cw * nx[m, j]
+                wy[m] += cw * ny[m, j]
+                # curvature of the distance: (I - n n^T) / d = t t^T / d, t = (-ny, nx)
+                cd = cw / dist[m, j]
+                if cd != 0.0:
+                    for c1 in range(2 * m):
+                        v1 = -ny[m, j] * jp[m, 0, c1] + nx[m, j] * jp[m, 1, c1]
+                        for c2 in range(c1, 2 * m):
+                            v2 = -ny[m, j] * jp[m, 0, c2] + nx[m, j] * jp[m, 1, c2]
+                            hm[c1, c2] += cd * v1 * v2
+        # second derivatives of the positions: step m' contributes through theta_m' and dx_m'
+        sx, sy = 0.0, 0.0
+        for mp in range(n - 1, -1, -1):
+            sx += wx[mp + 1]
+            sy += wy[mp + 1]
+            alpha = -dxs[mp] * (sx * cth[mp] + sy * sth[mp])
+            beta = -sx * sth[mp] + sy * cth[mp]
+            for j1 in range(mp):  # theta_m' = theta_0 + sum_(j < m') u_dth,j
+                for j2 in range(j1, mp):
+                    hm[2 * j1 + 1, 2 * j2 + 1] += alpha
+                for i in range(mp + 1):  # dx_m' on u_f,i
+                    c1, c2 = 2 * j1 + 1, 2 * i
+                    if c1 < c2:
+                        hm[c1, c2] += beta * dmat[mp, i]
+                    else:
+                        hm[c2, c1] += beta * dmat[mp, i]
+    for c1 in range(nu):
+        for c2 in range(c1):
+            hm[c1, c2] = hm[c2, c1]
+    hm = tmat.T @ hm @ tmat
+    if use_y:
+        for c1 in range(nu):
+            for c2 in range(c1):
+                hm[c1, c2] = hm[c2, c1] = 0.5 * (hm[c1, c2] + hm[c2, c1])
+        lam, vec = np.linalg.eigh(hm)
+        if lam[0] < floor:
+            for e in range(nu):
+                lam[e] = max(lam[e], floor)
+            hm = (vec * lam) @ vec.T
+    # P in pattern order: upper triangle row by row, then the slack diagonal
+    m = 0
+    for c1 in range(nu):
+        for c2 in range(c1, nu):
+            px[p_pos[m]] = hm[c1, c2]
+            m += 1
+    for _e in range(n * k):
+        px[p_pos[m]] = slack_l2
+        m += 1
+
+    # ---- A: the CBF rows' gradients in the inputs (columns 0..2q+1 of row (q, j))
+    m = 0
+    row = np.empty(nu)
+    for q in range(n):
+        for j in range(k):
+            f = active[j] / rad
+            for c in range(nu):
+                row[c] = f * (
+                    nx[q + 1, j] * jp[q + 1, 0, c]
+                    + ny[q + 1, j] * jp[q + 1, 1, c]
+                    - (1.0 - gam) * (nx[q, j] * jp[q, 0, c] + ny[q, j] * jp[q, 1, c])
+                )
+            roww = row @ tmat
+            for c in range(2 * q + 2):
+                ax[a_pos[m]] = roww[c]
+                m += 1
+    _bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 0, lo, hi)

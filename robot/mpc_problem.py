@@ -21,9 +21,11 @@ from :mod:`robot.limits`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import (
@@ -83,6 +85,11 @@ class MpcConfig:
     osqp_polish: bool = True
     osqp_max_iter: int = 300
     osqp_check_termination: int = 25  # ADMM iterations between convergence checks
+    osqp_rho: float = 0.1  # OSQP's initial ADMM step size
+    # "condensed": the states eliminated, a dense QP in the 2N inputs (+ slacks), Hessian
+    # clipped as a whole at condensed_floor; "sparse": states and inputs, per-stage clipping
+    qp_form: str = "sparse"
+    condensed_floor: float = 1.0e-2
 
     def __post_init__(self) -> None:
         def bad(key: str, allowed: str) -> None:
@@ -100,6 +107,8 @@ class MpcConfig:
                 bad(key, f"{size} non-negative numbers")
         if self.radius <= 0.0:
             bad("cbf_radius", "a positive radius (or None: pedestrian + robot radius)")
+        if self.qp_form not in ("condensed", "sparse"):
+            bad("qp_form", "condensed, sparse")
         if self.restarts not in ("never", "slack", "active", "binding"):
             bad("restarts", "never, slack, active, binding")
         if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
@@ -301,3 +310,86 @@ def project_inputs(
         u[q, 0] = uf
         xdot = c * xdot + d * uf
     return u
+
+
+# ---------------------------------------------------------------------- compiled evaluation
+# The SQP evaluates the program dozens of times per walking step (line search, start
+# variants); as numpy expressions each evaluation was ~30 small array calls (~0.2 ms on the
+# development machine), compiled it is a few microseconds.
+
+
+@njit(cache=True)
+def _project_rollout(s0, u_in, lims, coef4, u_out, s_out):  # pragma: no cover - compiled
+    """``project_inputs`` followed by the LIP rollout, in one pass (writes u_out, s_out)."""
+    u_f_min, u_f_max, dth_max, v_min, v_max, com_max = lims
+    a, b, c, d = coef4
+    n = u_in.shape[0]
+    xdot = s0[3]
+    th = s0[2]
+    x = s0[0]
+    y = s0[1]
+    for i in range(4):
+        s_out[0, i] = s0[i]
+    for q in range(n):
+        dth = min(max(u_in[q, 1], -dth_max), dth_max)
+        lo, hi = u_f_min, u_f_max
+        vlo, vhi = (v_max - c * xdot) / d, (v_min - c * xdot) / d
+        if max(lo, vlo) <= min(hi, vhi):
+            lo, hi = max(lo, vlo), min(hi, vhi)
+        clo, chi = (a * xdot - com_max) / c, (a * xdot + com_max) / c
+        if max(lo, clo) <= min(hi, chi):
+            lo, hi = max(lo, clo), min(hi, chi)
+        uf = min(max(u_in[q, 0], lo), hi)
+        u_out[q, 0] = uf
+        u_out[q, 1] = dth
+        dx = a * xdot + b * uf
+        x += math.cos(th) * dx
+        y += math.sin(th) * dx
+        th += dth
+        xdot = c * xdot + d * uf
+        s_out[q + 1, 0] = x
+        s_out[q + 1, 1] = y
+        s_out[q + 1, 2] = th
+        s_out[q + 1, 3] = xdot
+
+
+@njit(cache=True)
+def _objective(s, u, ref, target, u_ref, w, peds, active, cbf, g_out):  # pragma: no cover
+    """Objective with the least slack and the CBF values g (N, k), +inf for padding.
+
+    ``w`` = (w1[4], w2[4], r[2]); ``cbf`` = (radius, gamma, rho_1, rho_2)."""
+    n = u.shape[0]
+    k = active.shape[0]
+    cost = 0.0
+    for q in range(n):
+        for i in range(4):
+            e = s[q + 1, i] - ref[q, i]
+            cost += w[i] * e * e
+        for i in range(2):
+            e = u[q, i] - u_ref[q, i]
+            cost += w[8 + i] * e * e
+    for i in range(4):
+        e = s[n, i] - target[i]
+        cost += w[4 + i] * e * e
+    rad, gam, rho1, rho2 = cbf
+    for j in range(k):
+        if active[j] <= 0.0:
+            for q in range(n):
+                g_out[q, j] = np.inf
+            continue
+        hp = math.hypot(s[0, 0] - peds[0, j, 0], s[0, 1] - peds[0, j, 1]) / rad
+        for q in range(n):
+            hn = math.hypot(s[q + 1, 0] - peds[q + 1, j, 0], s[q + 1, 1] - peds[q + 1, j, 1]) / rad
+            g = hn - (1.0 - gam) * hp - gam  # the "-1" of h folded in
+            g_out[q, j] = g
+            if g < 0.0:
+                cost += rho1 * (-g) + 0.5 * rho2 * g * g
+            hp = hn
+    return cost
+
+
+def problem_kernel_args(prob: MpcProblem) -> tuple:
+    """The problem's data as the compiled kernels take it (built once per problem)."""
+    w = np.concatenate([prob.w1, prob.w2, prob.r]).astype(float)
+    cbf = np.array([prob.radius, prob.gamma, prob.rho1, prob.rho2])
+    return (prob.ref, prob.target, prob.u_ref, w, prob.peds, prob.active, cbf)
