@@ -36,7 +36,7 @@ def median_ms(fn, repeats: int, warmup: int = 20) -> float:
 
 
 def epoch_seconds(holdout: str, epochs: int) -> dict | None:
-    """Seconds per training epoch on a real split (None without CROWDSIM_DATA)."""
+    """Seconds per training epoch (validation included) on a real split (None without data)."""
     from crowdsim.data import resolve_data_dir
     from crowdsim.errors import UserError
     from planners.data import load_split
@@ -50,7 +50,10 @@ def epoch_seconds(holdout: str, epochs: int) -> dict | None:
     for stl in (False, True):
         cfg = TrainConfig(holdout=holdout, stl=stl, epochs=epochs, alpha_ramp_epochs=0)
         result = train(cfg, data.train, data.val)
-        out["stl" if stl else "nostl"] = result.seconds / len(result.history)
+        key = "stl" if stl else "nostl"
+        out[f"{key}_wall_s"] = result.seconds / len(result.history)
+        # CPU time of the (single-threaded) run: its wall time on a dedicated core
+        out[f"{key}_cpu_s"] = result.cpu_seconds / len(result.history)
     out["n_train_windows"] = len(data.train)
     return out
 

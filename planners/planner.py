@@ -150,7 +150,7 @@ class CVAEPlanner:
         self, paths: torch.Tensor, goal: torch.Tensor, heading: torch.Tensor
     ) -> torch.Tensor:
         b, k = paths.shape[:2]
-        rho = self.specs.robustness(paths, heading[:, None].expand(b, k))
+        rho = self.specs.margins(paths, heading[:, None].expand(b, k))
         worst = torch.minimum(rho["velocity"], rho["heading"])
         start = torch.linalg.vector_norm(goal, dim=-1)[:, None]
         progress = start - torch.linalg.vector_norm(paths[:, :, -1] - goal[:, None], dim=-1)

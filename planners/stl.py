@@ -128,6 +128,21 @@ class LocomotionSpecs:
             "heading": self._dth(dth_signal).reshape(lead),
         }
 
+    def margins(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Exact robustness in closed form (min over steps of the bound margins).
+
+        Equal to :meth:`robustness` with ``method="exact"`` (tested), without stlcgpp's
+        per-formula graph: used where speed matters (best-of-K selection at run time).
+        """
+        lim = self.limits
+        sig = self.signals(path, heading0)
+        vel = torch.minimum(
+            torch.minimum(lim.v_sag_max - sig.v_sag, sig.v_sag - lim.v_sag_min),
+            torch.minimum(lim.v_lat_max - sig.v_lat, sig.v_lat + lim.v_lat_max),
+        )
+        head = lim.dth_max - sig.dth.abs()
+        return {"velocity": vel.amin(-1), "heading": head.amin(-1)}
+
     def losses(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-path losses ReLU(-rho) of both specifications (the paper's Eqs. 1-2)."""
         rho = self.robustness(path, heading0)

@@ -27,6 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--robustness", choices=["exact", "logsumexp"], default="exact")
     parser.add_argument(
+        "--target",
+        choices=["raw", "compliant"],
+        default="raw",
+        help="reconstruct the recorded future (raw, the paper) or its projection onto the "
+        "envelope (compliant)",
+    )
+    parser.add_argument(
         "--epochs",
         type=int,
         default=None,
@@ -64,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
         "alpha_heading": alpha if args.alpha_heading is None else args.alpha_heading,
         "alpha_vel": alpha if args.alpha_vel is None else args.alpha_vel,
         "robustness": args.robustness,
+        "target": args.target,
     }
     if args.epochs is not None:
         changes["epochs"] = args.epochs

@@ -88,6 +88,9 @@ def test_stlcgpp_matches_closed_form_on_a_batch():
     vel, head = closed_form(s.v_sag.numpy(), s.v_lat.numpy(), s.dth.numpy())
     np.testing.assert_allclose(rho["velocity"].numpy(), vel, atol=1e-5)
     np.testing.assert_allclose(rho["heading"].numpy(), head, atol=1e-5)
+    fast = specs.margins(paths, heading0)  # the closed form used for best-of-K at run time
+    np.testing.assert_allclose(fast["velocity"].numpy(), vel, atol=1e-5)
+    np.testing.assert_allclose(fast["heading"].numpy(), head, atol=1e-5)
 
 
 @functools.cache
