@@ -330,15 +330,15 @@ def _tracks_of_lines(lines: list[str], source: Path):  # noqa: ANN202 - Tracks
 
 RANDOM_MIN_FRAMES = 20  # 8 s of track
 RANDOM_MIN_TRAVEL = 6.0  # m from start to end
-RANDOM_START_GAP = 0.6  # m to anyone over the first 2 s (robot disc 0.3 + pedestrian 0.25)
-RANDOM_START_FRAMES = 5
+RANDOM_START_GAP = 0.6  # m to anyone near the start (robot disc 0.3 + pedestrian 0.25)
+RANDOM_START_FRAMES = 13  # the first 5.2 s: the 3.2 s observed start plus 2 s of walking
 
 
 def random_substitute(tracks: Any, seed: int) -> int:
     """A pedestrian id drawn with ``seed`` among the tracks of at least 8 s that travel 6 m
-    and keep 0.6 m from everyone over their first 2 s, so the robot does not start in contact
-    (``substitute: random``). ``tracks`` is a :class:`~crowdsim.data.reader.Tracks` or a
-    path to an ETH/UCY-format file."""
+    and keep 0.6 m from everyone over their first 5.2 s (the observed 3.2 s and 2 s more), so
+    the robot does not start in contact (``substitute: random``). ``tracks``: a
+    :class:`~crowdsim.data.reader.Tracks` or the path of an ETH/UCY-format file."""
     from crowdsim.data.reader import Tracks, read_tracks
 
     if not isinstance(tracks, Tracks):

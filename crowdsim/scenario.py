@@ -70,7 +70,7 @@ class DatasetCrowd(_Strict):
     files: list[str] | None = None  # ETH/UCY-format files, relative to the scenario file
     start_frame: int | None = Field(default=None, ge=0)  # dataset frame number; None = first
     # pedestrian handed to a robot: an id, "auto" (the env's choice) or "random" (drawn with
-    # the episode seed among tracks of 8 s and 6 m that start 0.6 m clear of everyone)
+    # the episode seed among tracks of 8 s and 6 m keeping 0.6 m from everyone for 5.2 s)
     substitute: Literal["auto", "random"] | int | None = None
     # the robot takes over the substituted pedestrian after its first 8 frames (3.2 s), with
     # them as its observed past (the planner's training windows); false: from its first frame

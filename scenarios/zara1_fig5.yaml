@@ -3,8 +3,8 @@
 # paper's remark: with STL-trained paths the MPC need not be conservative), so whether Digit
 # stays inside its envelope depends on the planner's paths:
 #   crowdsim compare scenarios/zara1_fig5.yaml --planner zara1_stl --planner zara1_nostl
-# Each seed substitutes a different pedestrian (random: tracks of 8 s and 6 m that start
-# 0.6 m clear of everyone). Replayed pedestrians within 2 m of Digit switch to ORCA (and back
+# Each seed substitutes a different pedestrian (random: tracks of 8 s and 6 m that keep 0.6 m
+# from everyone over their first 5.2 s). Replayed pedestrians within 2 m of Digit switch to ORCA (and back
 # to their recording when it is 3 m away), so they avoid Digit instead of walking through it
 # as kinematic replays do (measured: a replayed, or social-force, pedestrian walks into Digit
 # at 1.2 m/s and knocks it over): falls then come from the locomotion, not from being run over.
