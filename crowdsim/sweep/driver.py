@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from crowdsim.errors import UserError
 from crowdsim.sweep.execute import (
     EpisodeFn,
     InProcessExecutor,
@@ -31,7 +32,7 @@ from crowdsim.sweep.execute import (
     sigint_as_keyboard_interrupt,
     task_meta,
 )
-from crowdsim.sweep.store import ResultStore, columns_of
+from crowdsim.sweep.store import JOURNAL, TABLE, ResultStore, columns_of
 from crowdsim.sweep.summary import write_summary
 from crowdsim.sweep.tasks import Task
 
@@ -77,6 +78,7 @@ def run_sweep(
     finished row and writing the summary of what is there, then propagates.
     """
     out = Path(out_dir)
+    _check_sweep_folder(out)
     run_exec = make_executor(
         workers=workers,
         executor=executor,
@@ -145,6 +147,18 @@ def run_sweep(
         failed=sum(r.get("status") != "ok" for r in rows),
         rows=rows,
     )
+
+
+def _check_sweep_folder(out: Path) -> None:
+    """A sweep writes only into a new folder or one of its own (never over a user's files)."""
+    if not out.is_dir():
+        return
+    own = (MANIFEST, f"{TABLE}.parquet", f"{TABLE}.csv", JOURNAL)
+    if any(out.iterdir()) and not any((out / name).exists() for name in own):
+        raise UserError(
+            f"{out} exists and is not a sweep folder (no {TABLE}.parquet/.csv or {MANIFEST}); "
+            "choose a new --out (nothing was written)"
+        )
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:

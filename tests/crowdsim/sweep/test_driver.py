@@ -79,3 +79,13 @@ def test_extending_a_sweep_reuses_its_episodes(tmp_path) -> None:
     assert fewer.ran == 0
     assert "also holds 16 rows of other sweeps" in (tmp_path / "summary.md").read_text()
     assert len(read_rows(tmp_path)) == 24
+
+
+def test_never_writes_into_a_folder_that_is_not_a_sweep(tmp_path) -> None:
+    from crowdsim.errors import UserError
+
+    (tmp_path / "summary.md").write_text("my notes")
+    with pytest.raises(UserError, match="not a sweep folder"):
+        run_sweep(_tasks(range(1)), tmp_path, episode_fn=fake_episode)
+    assert (tmp_path / "summary.md").read_text() == "my notes"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.md"]
