@@ -75,6 +75,14 @@ def _mean(values: list[float]) -> float | None:
     return sum(vals) / len(vals) if vals else None
 
 
+def _fell_alone(r: dict[str, Any]) -> bool:
+    if not r["falls"]:
+        return False
+    t = r.get("fall_time")
+    events = r["collisions"].get("events", [])
+    return not any(t is None or e["time"] <= t + 1e-9 for e in events)
+
+
 def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Aggregate robot-level metrics over episodes (every robot of every episode counts)."""
     rows = [r for ep in episodes for r in ep["robots"].values()]
@@ -85,6 +93,8 @@ def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "success_rate": sum(r["success"] for r in rows) / n,
         "falls": sum(r["falls"] for r in rows),
         "fall_rate": sum(r["falls"] for r in rows) / n,
+        # falls with no contact before them: the locomotion failed, nobody knocked Digit over
+        "falls_without_contact": sum(_fell_alone(r) for r in rows),
         "collisions": sum(r["collisions"]["total"] for r in rows),
         "robot_hit_person": sum(r["collisions"]["robot_hit_person"] for r in rows),
         "person_hit_robot": sum(r["collisions"]["person_hit_robot"] for r in rows),
@@ -121,6 +131,7 @@ TABLE_COLUMNS = (
     ("episodes", lambda s: _f(s["episodes"])),
     ("success", lambda s: _f(s["success_rate"], True)),
     ("falls", lambda s: f"{s['falls']}/{s['robots']}"),
+    ("falls without contact", lambda s: f"{s['falls_without_contact']}/{s['robots']}"),
     (
         "collisions (robot/person hit)",
         lambda s: f"{s['collisions']} ({s['robot_hit_person']}/{s['person_hit_robot']})",

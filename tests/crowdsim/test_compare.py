@@ -51,7 +51,9 @@ def test_summary_counts() -> None:
     def robot(success, falls, rho_v, rho_h, hits):
         return {
             "success": success, "falls": falls, "min_distance": 1.0,
-            "collisions": {"total": hits, "robot_hit_person": hits, "person_hit_robot": 0},
+            "collisions": {"total": hits, "robot_hit_person": hits, "person_hit_robot": 0,
+                           "events": [{"time": 1.0}] * hits},
+            "fall_time": 5.0 if falls else None,
             "stl_robustness_velocity": rho_v, "stl_robustness_heading": rho_h,
             "personal_space_intrusions": {"intimate": {"time": 0.0}},
             "time_to_goal": 10.0 if success else None, "ade": None,
@@ -63,6 +65,9 @@ def test_summary_counts() -> None:
     ]
     s = summarise(eps)
     assert s["success_rate"] == 0.5 and s["falls"] == 1 and s["collisions"] == 2
+    assert s["falls_without_contact"] == 0  # that fall came after a contact
+    eps.append({"robots": {"digit_0": robot(False, 1, -0.5, -0.5, 0)}})
+    assert summarise(eps)["falls_without_contact"] == 1
     assert s["velocity_violation_rate"] == 0.5
     assert s["heading_violation_rate"] == 0.0  # a saturated bound (-1e-7) is no violation
     assert s["mean_time_to_goal"] == 10.0
