@@ -7,11 +7,12 @@ step the SQP solves the program (warm-started, as in an episode) and IPOPT solve
 same program (built once in CasADi with the problem data as parameters, started from the
 same initial guess).  Three closed loops run on the same scenes, each with IPOPT on its own
 problems: the default SQP, the SQP with restarts whenever a pedestrian binds ("binding_*"),
-and the real-time-iteration mode, one QP per step ("rti_*").
+the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the sparse QP form
+(states and inputs as variables, ``MpcConfig(qp_form="sparse")``, "sparse_*").
 
     python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
 
-Keys of OUT (and with the prefixes binding_, rti_):
+Keys of OUT (and with the prefixes binding_, rti_, sparse_):
   median_ms, p95_ms, ipopt_median_ms  wall time per solve; speedup = IPOPT / SQP medians
   cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup  thread CPU time (steadier when the
                                       machine is shared)
@@ -161,16 +162,19 @@ def main(argv: list[str] | None = None) -> int:
     full = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP")
     acc = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP+", restarts="binding")
     rti = run(args.scenes, args.steps, args.seed, True, ipopt, "RTI")
+    sparse = run(args.scenes, args.steps, args.seed, False, ipopt, "sparse", qp_form="sparse")
     out = summarise(full)
     out.update(summarise(acc, "binding_"))
     out.update(summarise(rti, "rti_"))
+    out.update(summarise(sparse, "sparse_"))
     out["n_problems"] = len(full["ms"])
     out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
+    keys += ("cpu_median_ms", "ipopt_cpu_median_ms")
     for key in keys + ("h_min_plan_feasible", "feasible_violations"):
         print(
             f"{key:>20}: SQP {out[key]:.4g}   SQP+ {out['binding_' + key]:.4g}"
-            f"   RTI {out['rti_' + key]:.4g}"
+            f"   RTI {out['rti_' + key]:.4g}   sparse {out['sparse_' + key]:.4g}"
         )
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2) + "\n")

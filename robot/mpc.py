@@ -519,6 +519,7 @@ class StepPlanner:
             eps_rel=c.osqp_eps,
             max_iter=c.osqp_max_iter,
             check_termination=c.osqp_check_termination,
+            adaptive_rho_interval=c.osqp_adaptive_rho_interval,
             warm_starting=True,
             rho=self._rho0,
         )
@@ -629,7 +630,7 @@ class StepPlanner:
             # a few iterations tell the sides apart; only the winner is refined
             res = self._sqp(prob, (u0, None), max_iter=self.config.restart_iter)
             extra += res.iterations
-            if res.cost < best.cost - 1e-9:
+            if self._better(res, best):
                 best, best_warm = res, (self._u_warm, self._y_warm)
         if best is not first:
             best = self._sqp(prob, best_warm)
@@ -638,6 +639,14 @@ class StepPlanner:
         best.iterations = first.iterations + extra
         self._u_warm, self._y_warm = best_warm
         return best
+
+    def _better(self, res: MpcResult, than: MpcResult) -> bool:
+        """A plan that meets the CBF beats one with slack, whatever their costs (the penalty
+        rho_1 is finite: a slack plan can be cheaper than the detour); else the cheaper."""
+        tol = self.config.slack_tol
+        if (res.max_slack > tol) != (than.max_slack > tol):
+            return than.max_slack > tol
+        return res.cost < than.cost - 1e-9
 
     def peek_initial_inputs(self, prob: MpcProblem) -> np.ndarray:
         """The initial input guess (N, 2) the next call would start from (benchmarks)."""
@@ -834,8 +843,9 @@ class StepPlanner:
             np.ascontiguousarray(s), np.ascontiguousarray(u),
             y if use_y else self._c_zeros_y, use_y, soft,
             ref, target, u_ref, w, peds, active, cbf,
-            self._lims, self._coef4, self.config.cbf_margin, self.config.condensed_floor,
-            self._c_dmat, self._c_dxd, self._c_tmat, float(self.config.slack_l2),
+            self._lims, self._coef4, self.config.cbf_margin, self.config.cbf_soft_below,
+            self.config.condensed_floor, self._c_dmat, self._c_dxd, self._c_tmat,
+            float(self.config.slack_l2),
             self._cP_pos, self._cA_var_pos, int(lay.r_cbf[0, 0]) if lay.k else lay.nrow,
             self._cPx, self._cAx, self._cq, self._cl, self._cu,
         )  # fmt: skip
@@ -1106,7 +1116,7 @@ def _load_kernel(  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _cbf_geometry(s, peds, active, rad, gam, margin, soft):  # pragma: no cover - compiled
+def _cbf_geometry(s, peds, active, rad, gam, soft_below, soft):  # pragma: no cover - compiled
     """Distances and unit normals to the pedestrians (N+1, k), CBF values g (N, k), which rows
     carry a slack and the least slack s_bar."""
     n, k = s.shape[0] - 1, active.shape[0]
@@ -1128,7 +1138,7 @@ def _cbf_geometry(s, peds, active, rad, gam, margin, soft):  # pragma: no cover 
         for j in range(k):
             gg = ((dist[q + 1, j] / rad - 1.0) - (1.0 - gam) * (dist[q, j] / rad - 1.0)) * active[j]
             g[q, j] = gg
-            soft_rows[q, j] = soft or gg < margin
+            soft_rows[q, j] = soft or gg < soft_below
             s_bar[q, j] = max(0.0, -gg)
     return dist, nx, ny, g, soft_rows, s_bar
 
@@ -1136,7 +1146,7 @@ def _cbf_geometry(s, peds, active, rad, gam, margin, soft):  # pragma: no cover 
 @njit(cache=True)
 def _condensed_kernel(  # pragma: no cover - compiled
     s, u, y, use_y, soft, prob_ref, prob_target, prob_uref, w, peds, active, cbf,
-    lims, coef4, margin, floor, dmat, dxd, tmat, slack_l2, p_pos, a_pos, r_cbf0,
+    lims, coef4, margin, soft_below, floor, dmat, dxd, tmat, slack_l2, p_pos, a_pos, r_cbf0,
     px, ax, qv, lo, hi,
 ):  # fmt: skip
     """The condensed delta QP (variables du (2N), slacks (kN)) at the rollout (s, u).
@@ -1191,7 +1201,7 @@ def _condensed_kernel(  # pragma: no cover - compiled
         res[n, i] += 2.0 * w[4 + i] * (s[n, i] - prob_target[i])
         wq[n, i] += 2.0 * w[4 + i]
 
-    dist, nx, ny, g, soft_rows, s_bar = _cbf_geometry(s, peds, active, rad, gam, margin, soft)
+    dist, nx, ny, g, soft_rows, s_bar = _cbf_geometry(s, peds, active, rad, gam, soft_below, soft)
 
     # ---- gradient
     for c in range(nu):

@@ -86,10 +86,16 @@ class MpcConfig:
     osqp_max_iter: int = 300
     osqp_check_termination: int = 25  # ADMM iterations between convergence checks
     osqp_rho: float = 0.1  # OSQP's initial ADMM step size
+    # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
+    # factorisation and so made results depend on the machine's load
+    osqp_adaptive_rho_interval: int = 25
     # "condensed": the states eliminated, a dense QP in the 2N inputs (+ slacks), Hessian
     # clipped as a whole at condensed_floor; "sparse": states and inputs, per-stage clipping
-    qp_form: str = "sparse"
+    qp_form: str = "condensed"
     condensed_floor: float = 1.0e-2
+    # condensed form: a CBF row gets a slack when the iterate misses it by more than this
+    # (rows that bind within round-off stay hard: slack multipliers of rho_1 slow ADMM down)
+    cbf_soft_below: float = -1.0e-4
 
     def __post_init__(self) -> None:
         def bad(key: str, allowed: str) -> None:

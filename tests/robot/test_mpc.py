@@ -333,3 +333,76 @@ def test_deterministic_and_reset(planner, capfd) -> None:
     # library code never prints (OSQP's C messages included)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def test_condensed_qp_derivatives_match_finite_differences() -> None:
+    """Condensed form (variables w = (xdot_(q+1), u_dth,q), du = T dw): q is the objective's
+    gradient in w, the CBF and velocity rows of A are the Jacobians, P (unclipped) is the
+    Hessian of the Lagrangian with the CBF duals."""
+    cfg = MpcConfig(qp_form="condensed", condensed_floor=-1e12)
+    pl = StepPlanner(cfg)
+    lay = pl._clay
+    rng = np.random.default_rng(1)
+    state = LipState(0.0, 0.0, 0.3, 0.5)
+    path = np.column_stack([0.2 * np.arange(1, 9), 0.05 * np.arange(1, 9)])
+    peds = np.array([[1.0, 0.5, -0.3, 0.1], [2, -0.2, 0, 0], [0.5, 1.0, 0.2, -0.2]])
+    prob = build_problem(state, path, np.array([3.0, 1.0]), peds, cfg)
+    u = rng.uniform(-0.05, 0.2, (8, 2))
+    y = rng.normal(size=lay.nrow)
+    pl._qp = None  # fill the buffers only (the unclipped P is not a valid OSQP matrix)
+    pl._load_cqp(prob, rollout(prob.s0, u), u, y, True)
+    tm = pl._c_tmat
+
+    def states(w):
+        return rollout(prob.s0, (tm @ w).reshape(8, 2))
+
+    def f(w):
+        return prob.tracking_cost(states(w), (tm @ w).reshape(8, 2))
+
+    def g(w):
+        return prob.cbf_values(states(w)).ravel()
+
+    def lag(w):
+        return f(w) + y[lay.r_cbf.ravel()] @ g(w)
+
+    w0 = np.linalg.solve(tm, u.ravel())
+    eye, eps = np.eye(16), 1e-6
+    grad = np.array([(f(w0 + eps * e) - f(w0 - eps * e)) / (2 * eps) for e in eye])
+    np.testing.assert_allclose(pl._cq[:16], grad, atol=1e-4)
+    A = pl._cA.copy()
+    A.data = pl._cAx.copy()
+    A = A.toarray()
+    jac = np.array([(g(w0 + eps * e) - g(w0 - eps * e)) / (2 * eps) for e in eye]).T
+    np.testing.assert_allclose(A[lay.r_cbf.ravel(), :16], jac, atol=1e-6)
+    jv = np.array(
+        [(states(w0 + eps * e)[1:, 3] - states(w0 - eps * e)[1:, 3]) / (2 * eps) for e in eye]
+    ).T
+    np.testing.assert_allclose(A[lay.r_v, :16], jv, atol=1e-6)
+    P = pl._cP.copy()
+    P.data = pl._cPx.copy()
+    P = P.toarray()
+    P = (np.triu(P) + np.triu(P, 1).T)[:16, :16]
+    h = 1e-4
+    fd = np.empty((16, 16))
+    for i in range(16):
+        for j in range(16):
+            ei, ej = eye[i] * h, eye[j] * h
+            fd[i, j] = (
+                lag(w0 + ei + ej) - lag(w0 + ei - ej) - lag(w0 - ei + ej) + lag(w0 - ei - ej)
+            ) / (4 * h * h)
+    np.testing.assert_allclose(P, fd, atol=2e-3 * max(1.0, np.abs(fd).max()))
+
+
+@pytest.mark.parametrize("form", ["condensed", "sparse"])
+def test_both_qp_forms_pass_a_pedestrian(form) -> None:
+    planner = StepPlanner(MpcConfig(qp_form=form))
+    state = LipState(0.0, 0.0, 0.0, 0.5)
+    goal = np.array([8.0, 0.0])
+    ped = np.array([5.0, 0.15, -0.5, 0.0])
+    for _ in range(15):
+        res = planner.solve(state, _straight_path(state, goal), goal, ped[None])
+        assert res.status in ("solved", "max_iter") and res.min_h >= -1e-6
+        _check_bounds(res)
+        state = advance(state, res.u_f[0], res.u_dth[0])
+        ped[:2] += LIM.step_time * ped[2:]
+    assert state.x > ped[0]
