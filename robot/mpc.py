@@ -757,10 +757,17 @@ class StepPlanner:
                 converged = True
                 break
             step = float(np.max(np.abs(u_try - u_bar)))
+            gain = merit - m_try
             u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
             if step < cfg.tol:
                 converged = True
                 break
+            # a full step that gained (almost) nothing: after it the next QP's predicted
+            # decrease would be smaller still, so that QP is skipped
+            if alpha == 1.0 and gain < cfg.tol_gain * (1.0 + abs(merit)):
+                if g_bar.min(initial=np.inf) >= -cfg.slack_tol or soft:
+                    converged = True
+                    break
         self._u_warm, self._y_warm = u_bar, y
         max_slack = float(np.max(np.maximum(0.0, -g_bar))) if k else 0.0
         if max_slack > cfg.slack_tol:

@@ -77,11 +77,12 @@ class MpcConfig:
     restart_iter: int = 3  # SQP iterations per restart before the best start is refined
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
+    tol_gain: float = 1.0e-3  # ... or when a full step gained less than this (relative); 0: off
     line_search_steps: int = 8
     armijo: float = 1.0e-4
     hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
     # OSQP
-    osqp_eps: float = 1.0e-3
+    osqp_eps: float = 1.0e-2  # with polishing (exact once ADMM has found the active set)
     osqp_polish: bool = True
     osqp_max_iter: int = 300
     osqp_check_termination: int = 25  # ADMM iterations between convergence checks
