@@ -6,7 +6,8 @@ seconds either ``held`` (speed ramped 0.2 m/s per step, as a step planner does) 
 (applied at once). Odd seeds mirror the turn and the lateral speed (the robot is symmetric);
 every seed also changes the initial heading and root-velocity perturbation. A cell is safe if
 no trial in it fell. The safe limits are the largest box [v_min, v_max] x [0, dth_max] x
-[0, v_lat_max] of safe cells (all cells inside it safe), shrunk by ``margin`` (x0.9).
+[0, v_lat_max] of safe cells (all cells inside it safe; largest in the balanced sense of
+:func:`safe_limits`), shrunk by ``margin`` (x0.9).
 
 Example:
     >>> from robot.envelope import EnvelopeGrid, measure
@@ -20,6 +21,7 @@ Example:
 from __future__ import annotations
 
 import itertools
+import json
 import re
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -39,7 +41,7 @@ BASELINE_STEPS = 5  # 2 s
 class EnvelopeGrid:
     """Commands tested and how (SI units)."""
 
-    speeds: tuple[float, ...] = (-0.6, -0.4, -0.2, 0.0, 0.3, 0.6, 0.9, 1.2, 1.5)
+    speeds: tuple[float, ...] = (-0.6, -0.4, -0.2, 0.0, 0.3, 0.6, 0.75, 0.9, 1.05, 1.2, 1.5)
     turns: tuple[float, ...] = (0.0, 0.15, 0.3, 0.45)
     laterals: tuple[float, ...] = (0.0, 0.3, 0.6)
     modes: tuple[str, ...] = ("held", "stepped")
@@ -134,7 +136,12 @@ def measure(
 def safe_limits(
     rows: list[dict], grid: EnvelopeGrid, base: LocomotionLimits = PUBLISHED
 ) -> LocomotionLimits | None:
-    """Largest box of safe cells (containing standing still), shrunk by ``grid.margin``."""
+    """Largest box of safe cells (containing standing still), shrunk by ``grid.margin``.
+
+    "Largest" is balanced: the box whose smallest extent, relative to the same extent of the
+    published envelope (``base``), is largest (ties broken by relative volume), so that no
+    axis is traded away for another.
+    """
     safe: dict[tuple[float, float, float], bool] = {}
     for r in rows:
         key = (r["v_sag"], r["dth"], r["v_lat"])
@@ -156,7 +163,13 @@ def safe_limits(
         ]
         if not all(safe.get(k, False) for k in box):
             continue
-        score = (hi - lo + 0.1) * (dmax + 0.05) * (lmax + 0.1)
+        # Balanced: the smallest extent relative to the published envelope's, then volume.
+        rel = (
+            (hi - lo) / (base.v_sag_max - base.v_sag_min),
+            dmax / base.dth_max,
+            lmax / base.v_lat_max,
+        )
+        score = min(rel) + 1e-3 * rel[0] * rel[1] * rel[2]
         if score > best_score:
             best, best_score = (lo, hi, dmax, lmax), score
     if best is None:
@@ -188,7 +201,10 @@ def write_limits(limits: LocomotionLimits, path: Path | None = None) -> Path:
     changed = {
         k: v for k, v in asdict(limits).items() if v != getattr(PUBLISHED, k) or k == "source"
     }
-    body = "".join(f"    {k}={v!r},\n" for k, v in changed.items())
+    # Double-quoted strings, one field per line: the file stays `ruff format` clean.
+    body = "".join(
+        f"    {k}={json.dumps(v) if isinstance(v, str) else repr(v)},\n" for k, v in changed.items()
+    )
     stmt = f"MEASURED: LocomotionLimits | None = LocomotionLimits(\n{body})"
     path.write_text(_MEASURED_RE.sub(lambda _m: stmt, text))
     return path

@@ -80,15 +80,22 @@ def plot_walk(result: TrialResult, path: Path, frames: int = 8) -> None:
     plt.close(fig)
 
 
-def plot_envelope(rows: list[dict], path: Path, limits: dict | None = None) -> None:
-    """Fall fraction per (speed, heading change) cell; one panel per (lateral speed, mode)."""
+def plot_envelope(
+    rows: list[dict], path: Path, limits: dict | None = None, margin: float = 0.9
+) -> None:
+    """Fall fraction per (speed, heading change) cell; one panel per (lateral speed, mode).
+
+    The safe box (``limits``) is drawn dashed in the panels whose lateral speed it covers
+    (limits / ``margin`` is the grid box it was derived from).
+    """
     laterals = sorted({r["v_lat"] for r in rows})
     modes = sorted({r["mode"] for r in rows})
     speeds = sorted({r["v_sag"] for r in rows})
     turns = sorted({r["dth"] for r in rows})
     fig, axes = plt.subplots(
-        len(modes), len(laterals), figsize=(4.2 * len(laterals), 3.6 * len(modes)), squeeze=False
-    )
+        len(modes), len(laterals), figsize=(4.6 * len(laterals), 3.8 * len(modes)),
+        squeeze=False, constrained_layout=True,
+    )  # fmt: skip
     for i, mode in enumerate(modes):
         for j, vl in enumerate(laterals):
             ax = axes[i, j]
@@ -100,17 +107,21 @@ def plot_envelope(rows: list[dict], path: Path, limits: dict | None = None) -> N
                 frac, origin="lower", cmap="RdYlGn_r", vmin=0, vmax=1, aspect="auto",
                 extent=(-0.5, len(speeds) - 0.5, -0.5, len(turns) - 0.5),
             )  # fmt: skip
-            ax.set_xticks(range(len(speeds)), [f"{v:g}" for v in speeds], fontsize=7)
+            ax.set_xticks(range(len(speeds)), [f"{v:g}" for v in speeds], fontsize=7, rotation=60)
             ax.set_yticks(range(len(turns)), [f"{d:g}" for d in turns], fontsize=7)
-            ax.set_xlabel("commanded speed (m/s)")
-            ax.set_ylabel("heading change (rad/step)")
+            if i == len(modes) - 1:
+                ax.set_xlabel("commanded speed (m/s)")
+            if j == 0:
+                ax.set_ylabel("heading change (rad/step)")
             ax.set_title(f"{mode}, lateral {vl:g} m/s", fontsize=9)
-            if limits:
+            if limits and vl <= limits["v_lat_max"] / margin + 1e-9:
                 lo = np.interp(limits["v_sag_min"], speeds, range(len(speeds)))
                 hi = np.interp(limits["v_sag_max"], speeds, range(len(speeds)))
                 top = np.interp(limits["dth_max"], turns, range(len(turns)))
                 ax.plot([lo, hi, hi, lo, lo], [-0.5, -0.5, top, top, -0.5], "k--", lw=1)
-    fig.colorbar(im, ax=axes, shrink=0.8, label="fraction of seeds that fell")
-    fig.suptitle("Digit's measured envelope (dashed: the safe limits written to robot/limits.py)")
+    fig.colorbar(im, ax=axes, shrink=0.8, label="fraction of trials that fell")
+    fig.suptitle(
+        "Digit's measured envelope: falls per cell (dashed: the safe limits in robot/limits.py)"
+    )
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -73,12 +73,40 @@ def test_pedestrian_capsule_pushes_the_robot() -> None:
     assert sim.pedestrian_contacts() == []
 
 
+def measured_envelope():  # noqa: ANN201 - LocomotionLimits
+    """The envelope measured in docs/digit_envelope.json (robot.limits.MEASURED once written)."""
+    from robot.limits import MEASURED, PUBLISHED
+
+    if MEASURED is not None:
+        return MEASURED
+    return PUBLISHED.with_updates(v_sag_min=-0.36, v_sag_max=0.675, v_lat_max=0.27, dth_max=0.27)
+
+
+def test_measured_envelope_matches_the_stored_trials() -> None:
+    import json
+    from pathlib import Path
+
+    from robot.envelope import EnvelopeGrid, safe_limits
+
+    saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
+    grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
+                           for k, v in saved["grid"].items()})  # fmt: skip
+    lim = safe_limits(saved["rows"], grid)
+    ref = measured_envelope()
+    assert (lim.v_sag_min, lim.v_sag_max, lim.v_lat_max, lim.dth_max) == (
+        ref.v_sag_min,
+        ref.v_sag_max,
+        ref.v_lat_max,
+        ref.dth_max,
+    )
+
+
 def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
-    from robot.limits import DEFAULT_LIMITS
     from robot.trials import random_commands, run_trial
 
     n = int(round(seconds / 0.4))
-    return run_trial(random_commands(np.random.default_rng(seed), n, DEFAULT_LIMITS), seed=seed)
+    limits = measured_envelope()
+    return run_trial(random_commands(np.random.default_rng(seed), n, limits), seed=seed)
 
 
 def test_random_commands_inside_the_envelope_short() -> None:
