@@ -6,16 +6,21 @@ the robot's LIP state, the social planner's waypoints, the goal and the pedestri
 in :mod:`robot.mpc_problem` and docs/mpc.md).  The low level walks the first step with the
 commanded end-of-step sagittal velocity ``v_sag_cmd`` and heading change ``dth_cmd``.
 
-Solver: a sequential QP in OSQP.  The sparse QP is set up once; every iteration writes the
-values of P, q, A, l, u in place and warm-starts primal (zero step) and dual (the last QP's
-multipliers; shifted by one stage between calls).  P is the Hessian of the Lagrangian built
-from the QP duals, made convex per stage by eigenvalue clipping; each step is accepted by a
-backtracking line search on the true objective (rollout of the nonlinear step map, exact
-penalty on CBF violation), so iterates are dynamically feasible and the linear bounds hold
-exactly.  CBF rows are hard except those the current iterate misses, which get slacks with
-the exact penalty (every row does once the hard rows are infeasible).  The CBF is non-convex:
-when a pedestrian starts to bind, the SQP also starts from turning right and left and keeps
-the best.  If OSQP fails the result is a safe-stop plan (decelerate within bounds, no heading
+Solver: a sequential QP in OSQP.  By default the QP is condensed: the states are functions of
+the inputs, and the variables are the end-of-step velocities and heading changes (the LIP is
+unstable, so a QP in the foot placements would be scaled 1 : 1e6).  The QP is set up once;
+every iteration writes the values of P, q, A, l, u in place (compiled with numba) and
+warm-starts primal (zero step) and dual (the last QP's multipliers; shifted by one stage
+between calls).  P is the Hessian of the Lagrangian in the inputs (tracking residuals and CBF
+duals weighting the positions' second derivatives), made convex by eigenvalue clipping; each
+step is accepted by a backtracking line search on the true objective (rollout of the nonlinear
+step map, exact penalty on CBF violation), so iterates are dynamically feasible and the linear
+bounds hold exactly.  CBF rows are hard except those the current iterate misses, which get
+slacks with the exact penalty (every row does once the hard rows are infeasible).  The CBF is
+non-convex: when a pedestrian starts to bind, the SQP also starts from turning right and left
+and keeps the best (a plan that meets the CBF beats a cheaper one with slack).
+``MpcConfig(qp_form="sparse")`` keeps states and inputs as variables (per-stage Hessian
+blocks).  If OSQP fails the result is a safe-stop plan (decelerate within bounds, no heading
 change) with ``status = "safe_stop"``.  No call raises for numerical reasons and no result
 holds NaN.  ``MpcConfig(rti=True)``: one QP per call (real-time iteration).
 
