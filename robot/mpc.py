@@ -1128,6 +1128,27 @@ def _load_kernel(  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _above_floor(m, floor):  # pragma: no cover - compiled
+    """Whether every eigenvalue of the symmetric m is >= floor: a Cholesky factorisation of
+    m - floor I (a few microseconds, against ~15 for the eigendecomposition it saves)."""
+    n = m.shape[0]
+    low = np.zeros((n, n))
+    for j in range(n):
+        acc = m[j, j] - floor
+        for p in range(j):
+            acc -= low[j, p] * low[j, p]
+        if acc <= 0.0:
+            return False
+        low[j, j] = math.sqrt(acc)
+        for i in range(j + 1, n):
+            acc = m[i, j]
+            for p in range(j):
+                acc -= low[i, p] * low[j, p]
+            low[i, j] = acc / low[j, j]
+    return True
+
+
+@njit(cache=True)
 def _cbf_geometry(s, peds, active, rad, gam, soft_below, soft):  # pragma: no cover - compiled
     """Distances and unit normals to the pedestrians (N+1, k), CBF values g (N, k), which rows
     carry a slack and the least slack s_bar."""
@@ -1294,8 +1315,8 @@ def _condensed_kernel(  # pragma: no cover - compiled
         for c1 in range(nu):
             for c2 in range(c1):
                 hm[c1, c2] = hm[c2, c1] = 0.5 * (hm[c1, c2] + hm[c2, c1])
-        lam, vec = np.linalg.eigh(hm)
-        if lam[0] < floor:
+        if not _above_floor(hm, floor):
+            lam, vec = np.linalg.eigh(hm)
             for e in range(nu):
                 lam[e] = max(lam[e], floor)
             hm = (vec * lam) @ vec.T
