@@ -4,6 +4,7 @@ equals the same episodes run one by one; the CLI end to end, with resume and fai
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -28,12 +29,15 @@ def _equal(a, b) -> bool:
     return a == b and type(a) is type(b)
 
 
-def test_ray_sweep_rows_equal_episodes_run_one_by_one(tmp_path) -> None:
-    pytest.importorskip("ray")
+def test_ray_sweep_rows_equal_episodes_run_one_by_one(tmp_path, monkeypatch) -> None:
+    ray = pytest.importorskip("ray")
+    monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "1")  # the executor must turn it off
     tasks = expand_tasks(PAIR, [0, 1, 2], SHORT, backend="lip")
     assert len(tasks) == 6
     result = run_sweep(tasks, tmp_path, workers=2, executor="ray")
     assert result.failed == 0, [r["error"] for r in result.rows]
+    assert not ray.is_initialized()  # a short-lived local runtime: gone with the sweep
+    assert os.environ["RAY_USAGE_STATS_ENABLED"] == "0"
     rows = read_rows(tmp_path)  # read back from episodes.parquet
     assert len(rows) == 6
     for task, row in zip(tasks, rows, strict=True):
