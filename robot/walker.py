@@ -187,6 +187,7 @@ class WalkingController:
         self._hip_yaw_dof = [rmap.dof_adr[f"{side}_hip_yaw"] for side in ("left", "right")]
         act = {int(dof): a for a, dof in enumerate(rmap.actuated_dofs)}
         self._hip_yaw_limit = [float(rmap.torque_limit[act[d]]) for d in self._hip_yaw_dof]
+        self._hip_yaw_act = [act[d] for d in self._hip_yaw_dof]
         p = self.params
         self._gait = np.zeros(17)
         self._gait[11:16] = (*p.max_step_sag, *p.max_step_lat, p.swing_apex)
@@ -202,6 +203,7 @@ class WalkingController:
         a = self.alip
         self._alip_vec = np.array([a.mass, a.omega, a.mass * a.height, self._cosh_T, self._sinh_T])
         self._lat_unit = a.periodic_lateral_speed
+        self._speed_factor = a.mean_speed_factor
         self.q_nominal = data.qpos.copy()
         mid = 0.5 * (data.site_xpos[m.soles[0]][:2] + data.site_xpos[m.soles[1]][:2])
         self.state = _State(
@@ -515,7 +517,7 @@ class WalkingController:
         g = self._gait
         g[0], g[1], g[2], g[3] = st.heading_next, T - tau_phase, T, phi
         g[4], g[5], g[6] = s, sd, sdd
-        g[7] = self.alip.mean_speed_factor * (st.command.v_sag + st.speed_bias)
+        g[7] = self._speed_factor * (st.command.v_sag + st.speed_bias)
         g[8] = self._lat_unit * (p.step_width + st.width_bias)
         g[9], g[10], g[16] = st.command.v_lat, float(stance == RIGHT), st.swing_yaw_start
         alip_swing_reference(
@@ -575,7 +577,7 @@ class WalkingController:
             tau = kkt_torques(
                 M, h, data.qvel, Jst, bst, w._jt[:nt], w._at[:nt], w._wt[:nt], w._base64,
                 fixed, tau_fixed, fix_i, fix_v, w.wrench_cost, w.eps_qdd, w.kd_contact,
-                w._act64, w.torque_limit, w._sol,
+                w._act64, w.torque_limit, w._sol, w._raw,
             )  # fmt: skip
             w.last_qdd = w._sol[: self.nv]
             w.last_force = w._sol[self.nv : self.nv + 6]
@@ -601,7 +603,10 @@ class WalkingController:
             wrench = (self._mz_index, np.array([math.copysign(cap, mz)]))
             tau = solve(p.yaw_relief_weight, passive, self._zero2, wrench)
         hy = self._hip_yaw_dof[stance]
-        raw = self._raw_torque(hy, [Jst])
+        if w.backend == "numba":
+            raw = float(w._raw[self._hip_yaw_act[stance]])
+        else:
+            raw = self._raw_torque(hy, [Jst])
         lim = self._hip_yaw_limit[stance]
         if abs(raw) > lim:
             fixed = np.append(passive, hy)

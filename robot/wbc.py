@@ -86,6 +86,7 @@ class TaskSpaceController:
         self._sol = np.zeros(self.nv + 12)
         self._no_dofs = np.zeros(0, dtype=np.int64)
         self._no_vals = np.zeros(0)
+        self._raw = np.zeros(len(self.actuated))  # unsaturated torques of the last solve
         self._base64 = self.base.astype(np.int64)
         self._act64 = self.actuated.astype(np.int64)
         self.last_qdd = np.zeros(self.nv)
@@ -210,6 +211,7 @@ class TaskSpaceController:
             M, h, data.qvel, Jc, cb, self._jt[:nt], self._at[:nt], self._wt[:nt],
             self._base64, passive, tau_p, np.asarray(fix_i, np.int64), np.asarray(fix_v, float),
             self.wrench_cost, self.eps_qdd, self.kd_contact, self._act64, self.torque_limit, sol,
+            self._raw,
         )  # fmt: skip
         self.last_qdd = sol[: self.nv].copy()
         self.last_force = sol[self.nv : self.nv + nc].copy()

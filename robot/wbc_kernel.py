@@ -32,8 +32,10 @@ def kkt_torques(
     actuated: np.ndarray,
     tau_limit: np.ndarray,
     sol_out: np.ndarray,
+    raw_out: np.ndarray,
 ) -> np.ndarray:
-    """Torques (saturated) and, in ``sol_out[:nv + nc]``, the accelerations and wrenches."""
+    """Torques (saturated); ``sol_out[:nv + nc]`` gets the accelerations and wrenches and
+    ``raw_out`` the torques before saturation."""
     nv = M.shape[0]
     nc = Jc.shape[0]
     nt = Jt.shape[0]
@@ -108,6 +110,7 @@ def kkt_torques(
         for c in range(nc):
             s -= Jc[c, q] * sol[nv + c]
         lim = tau_limit[a]
+        raw_out[a] = s
         tau[a] = min(max(s, -lim), lim)
     return tau
 
