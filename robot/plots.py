@@ -42,7 +42,14 @@ def plot_walk(result: TrialResult, path: Path, frames: int = 8) -> None:
     e = np.array([math.cos(heading0), math.sin(heading0)])
     if result.bodies:
         segs = _segments()
-        picks = np.linspace(0, len(result.bodies) - 1, min(frames, len(result.bodies))).astype(int)
+        picks = np.linspace(0, len(result.bodies) - 1, 3 * frames).astype(int)
+        # Keep frames at least 0.4 m apart along the heading so that the figures do not overlap.
+        kept: list[int] = []
+        for k in picks:
+            s0 = float(np.asarray(result.bodies[k])[0, :2] @ e)
+            if all(abs(s0 - float(np.asarray(result.bodies[q])[0, :2] @ e)) > 0.4 for q in kept):
+                kept.append(int(k))
+        picks = kept[:frames]
         for j, k in enumerate(picks):
             pts = np.asarray(result.bodies[k])
             s = pts[:, :2] @ e
