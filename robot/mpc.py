@@ -446,6 +446,13 @@ class StepPlanner:
             if q >= 1:
                 tm[2 * q, 2 * q - 2] = -coef.c / coef.d
         self._c_tmat = tm
+        # T column by column: at most two non-zeros (row index, value), for the kernel
+        self._c_tidx = np.zeros((nu, 2), dtype=np.int64)
+        self._c_tval = np.zeros((nu, 2))
+        for col in range(nu):
+            nz = np.flatnonzero(tm[:, col])
+            self._c_tidx[col, : nz.size] = nz
+            self._c_tval[col, : nz.size] = tm[nz, col]
         pr, pc = np.triu_indices(nu)
         pr = np.r_[pr, iE.ravel()]
         pc = np.r_[pc, iE.ravel()]
@@ -856,7 +863,7 @@ class StepPlanner:
             y if use_y else self._c_zeros_y, use_y, soft,
             ref, target, u_ref, w, peds, active, cbf,
             self._lims, self._coef4, self.config.cbf_margin, self.config.cbf_soft_below,
-            self.config.condensed_floor, self._c_dmat, self._c_dxd, self._c_tmat,
+            self.config.condensed_floor, self._c_dmat, self._c_dxd, self._c_tidx, self._c_tval,
             float(self.config.slack_l2),
             self._cP_pos, self._cA_var_pos, int(lay.r_cbf[0, 0]) if lay.k else lay.nrow,
             self._cPx, self._cAx, self._cq, self._cl, self._cu,
@@ -1128,6 +1135,31 @@ def _load_kernel(  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _t_vec(v, tidx, tval):  # pragma: no cover - compiled
+    """T^T v for T given column by column by its non-zeros."""
+    out = np.empty(tidx.shape[0])
+    for a in range(tidx.shape[0]):
+        out[a] = v[tidx[a, 0]] * tval[a, 0] + v[tidx[a, 1]] * tval[a, 1]
+    return out
+
+
+@njit(cache=True)
+def _t_congruence(h, tidx, tval):  # pragma: no cover - compiled
+    """T^T H T for T given column by column by its non-zeros."""
+    n = tidx.shape[0]
+    out = np.empty((n, n))
+    for a in range(n):
+        for b in range(a, n):
+            acc = 0.0
+            for k in range(2):
+                for m in range(2):
+                    acc += tval[a, k] * tval[b, m] * h[tidx[a, k], tidx[b, m]]
+            out[a, b] = acc
+            out[b, a] = acc
+    return out
+
+
+@njit(cache=True)
 def _above_floor(m, floor):  # pragma: no cover - compiled
     """Whether every eigenvalue of the symmetric m is >= floor: a Cholesky factorisation of
     m - floor I (a few microseconds, against ~15 for the eigendecomposition it saves)."""
@@ -1179,7 +1211,7 @@ def _cbf_geometry(s, peds, active, rad, gam, soft_below, soft):  # pragma: no co
 @njit(cache=True)
 def _condensed_kernel(  # pragma: no cover - compiled
     s, u, y, use_y, soft, prob_ref, prob_target, prob_uref, w, peds, active, cbf,
-    lims, coef4, margin, soft_below, floor, dmat, dxd, tmat, slack_l2, p_pos, a_pos, r_cbf0,
+    lims, coef4, margin, soft_below, floor, dmat, dxd, tidx, tval, slack_l2, p_pos, a_pos, r_cbf0,
     px, ax, qv, lo, hi,
 ):  # fmt: skip
     """The condensed delta QP (variables du (2N), slacks (kN)) at the rollout (s, u).
@@ -1191,7 +1223,8 @@ def _condensed_kernel(  # pragma: no cover - compiled
     convex by eigenvalue clipping; A's CBF rows are the chain-rule gradients; q the gradient.
     ``dmat[m, i]`` = d dx_m / d u_f,i, ``dxd[m, i]`` = d xdot_m / d u_f,i (constants).
 
-    The QP's variables are not du but dw = (dxdot_(q+1), du_dth,q): du = tmat dw.  xdot grows
+    The QP's variables are not du but dw = (dxdot_(q+1), du_dth,q): du = T dw, T given column by
+    column as its (at most two) non-zeros ``tidx``, ``tval``.  xdot grows
     as cosh(wT)^q with u_f (the LIP is unstable), so P in the inputs has eigenvalues from 1 to
     1e6 and ADMM crawls; in the end-of-step velocities every row and P are well scaled."""
     n = u.shape[0]
@@ -1246,7 +1279,7 @@ def _condensed_kernel(  # pragma: no cover - compiled
         for j in range(q):
             qv[2 * j + 1] += res[q, 0] * jp[q, 0, 2 * j + 1] + res[q, 1] * jp[q, 1, 2 * j + 1]
             qv[2 * j + 1] += res[q, 2]
-    qw = tmat.T @ qv[:nu]
+    qw = _t_vec(qv[:nu], tidx, tval)
     for c in range(nu):
         qv[c] = qw[c]
     for q in range(n):
@@ -1310,7 +1343,7 @@ def _condensed_kernel(  # pragma: no cover - compiled
     for c1 in range(nu):
         for c2 in range(c1):
             hm[c1, c2] = hm[c2, c1]
-    hm = tmat.T @ hm @ tmat
+    hm = _t_congruence(hm, tidx, tval)
     if use_y:
         for c1 in range(nu):
             for c2 in range(c1):
@@ -1342,7 +1375,7 @@ def _condensed_kernel(  # pragma: no cover - compiled
                     + ny[q + 1, j] * jp[q + 1, 1, c]
                     - (1.0 - gam) * (nx[q, j] * jp[q, 0, c] + ny[q, j] * jp[q, 1, c])
                 )
-            roww = row @ tmat
+            roww = _t_vec(row, tidx, tval)
             for c in range(2 * q + 2):
                 ax[a_pos[m]] = roww[c]
                 m += 1
