@@ -55,6 +55,7 @@ class TrainConfig:
     alpha_ramp_epochs: int = 3  # alphas ramp linearly from 0 over these epochs (0 = off)
     stl_prior_samples: int = 1  # also apply the STL losses to this many prior samples
     target: str = "raw"  # reconstruct the "raw" future or its envelope-"compliant" projection
+    stl_margin: float = 0.0  # hinge margin of the STL losses, as a fraction of v_max / dth_max
     robustness: str = "exact"  # "exact" or "logsumexp"
     temperature: float = 20.0  # of the log-sum-exp min/max
     kl_weight: float = 0.02  # chosen on val minADE_20 (0.005 / 0.02 / 0.1 / 0.5 tried)
@@ -81,7 +82,7 @@ class TrainConfig:
         for name in ("epochs", "batch_size", "val_samples", "threads"):
             if getattr(self, name) < 1:
                 raise UserError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("alpha_heading", "alpha_vel", "kl_weight", "lr"):
+        for name in ("alpha_heading", "alpha_vel", "kl_weight", "lr", "stl_margin"):
             if not math.isfinite(getattr(self, name)) or getattr(self, name) < 0:
                 raise UserError(f"{name} must be a finite number >= 0, got {getattr(self, name)}")
 
@@ -208,8 +209,13 @@ class Trainer:
                 paths.append(model.decode(env, z_prior))
             paths_t = torch.stack(paths, 1)  # (B, 1 + P, 8, 2)
             heading = batch["heading"][:, None].expand(paths_t.shape[:2])
-            stl = self.specs.losses(paths_t, heading)
-            loss = loss + alphas[0] * stl["heading"].mean() + alphas[1] * stl["velocity"].mean()
+            rho = self.specs.robustness(paths_t, heading)
+            # ReLU(m - rho): m > 0 keeps plans strictly inside the envelope, not on its edge
+            m_vel = c.stl_margin * self.limits.v_sag_max
+            m_dth = c.stl_margin * self.limits.dth_max
+            l_dth = torch.relu(m_dth - rho["heading"]).mean()
+            l_vel = torch.relu(m_vel - rho["velocity"]).mean()
+            loss = loss + alphas[0] * l_dth + alphas[1] * l_vel
         return loss
 
     @torch.no_grad()

@@ -72,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         "alpha_vel": alpha if args.alpha_vel is None else args.alpha_vel,
         "robustness": args.robustness,
         "target": args.target,
+        "stl_margin": args.stl_margin,
     }
     if args.epochs is not None:
         changes["epochs"] = args.epochs
