@@ -82,3 +82,19 @@ def test_bad_configs_are_user_errors(tiny_windows):
     train_w, val_w = tiny_windows
     with pytest.raises(UserError, match="no training windows"):
         train(tiny_config(), train_w.subset(slice(0, 0)), val_w)
+
+
+def test_compliant_targets_are_the_projected_futures(tiny_windows):
+    from planners.projection import project_paths
+    from planners.train import Trainer
+
+    train_w, val_w = tiny_windows
+    t = Trainer(tiny_config(target="compliant"), train_w, val_w)
+    expected = project_paths(train_w.future, train_w.heading)
+    np.testing.assert_allclose(t.train_data["future"].numpy(), expected, atol=1e-5)
+    raw = Trainer(tiny_config(), train_w, val_w)
+    np.testing.assert_allclose(raw.train_data["future"].numpy(), train_w.future, atol=1e-5)
+    with pytest.raises(UserError, match="target"):
+        tiny_config(target="imagined")
+    with pytest.raises(UserError, match="stl_margin"):
+        tiny_config(stl_margin=-0.1)
