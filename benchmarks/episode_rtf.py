@@ -85,6 +85,8 @@ def digit_alone(duration: float) -> dict:
 
 
 def lip_direct(sc, duration: float) -> dict:
+    import tempfile
+
     import numpy as np
 
     from crowdsim.env import parallel_env
@@ -92,7 +94,8 @@ def lip_direct(sc, duration: float) -> dict:
 
     n = int(math.ceil(duration / 0.4))
     planner = make_planner(sc.robots[0].planner, sc.base_dir)
-    env = parallel_env(**env_config(sc, 0, n), backend="lip_direct")
+    with tempfile.TemporaryDirectory() as staging:  # the observed-start replay is staged
+        env = parallel_env(**env_config(sc, 0, n, Path(staging)), backend="lip_direct")
     obs, _ = env.reset(seed=0)
     steps = 0
     t0 = time.perf_counter()
