@@ -12,23 +12,14 @@ from crowdsim.scenario import builtin_scenario_path, load_scenario
 
 ROOT = Path(__file__).parents[2]
 FILES = sorted((ROOT / "scenarios").glob("*.yaml")) + [builtin_scenario_path("demo")]
-DATASET = {"zara1_substitution", "univ_substitution", "zara1_fig5", "mixed_zara1"}
+DATASET = {"zara1_substitution", "univ_substitution", "zara1_fig5", "univ_fig5", "mixed_zara1"}
 MUJOCO_SHORT = "zara1_fig5"  # the one file run with its MuJoCo backend in CI
-
-
-def _missing_weights(path: Path) -> list[str]:
-    import yaml
-
-    data = yaml.safe_load(path.read_text())
-    names = [r.get("planner", {}).get("checkpoint") for r in data["robots"]]
-    weights = ROOT / "planners" / "weights"
-    return sorted({n for n in names if n and not (weights / f"{n}.pt").is_file()})
 
 
 def test_the_issue_scenarios_are_shipped() -> None:
     names = {p.stem for p in FILES}
     needed = {"zara1_substitution", "univ_substitution", "crossing", "corridor", "circle_swap",
-              "mixed_zara1", "two_robots", "demo"}  # fmt: skip
+              "mixed_zara1", "two_robots", "demo", "zara1_fig5", "univ_fig5"}  # fmt: skip
     assert needed <= names
 
 
@@ -37,9 +28,6 @@ def test_scenario_validates_and_runs_short(path: Path, request, monkeypatch) -> 
     if path.stem in DATASET:
         data = request.getfixturevalue("data_dir")
         monkeypatch.setenv("CROWDSIM_DATA", str(data))
-    missing = _missing_weights(path)
-    if missing:  # the planner issue ships them; until then the file cannot validate
-        pytest.skip(f"shipped planner weights not there yet: {missing}")
     sc = load_scenario(path)
     assert sc.name == path.stem
     backend = None if path.stem == MUJOCO_SHORT else "lip"
