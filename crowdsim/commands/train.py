@@ -39,6 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="maximum epochs (default 100; early stopping on val)",
     )
+    parser.add_argument(
+        "--stl-margin",
+        type=float,
+        default=0.0,
+        help="hinge margin of the STL losses as a fraction of v_max and dth_max (default 0)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     parser.add_argument("--data", default=None, help="ETH/UCY folder (default: CROWDSIM_DATA)")
