@@ -319,7 +319,8 @@ class RobotStack:
             # does, the robot stops safely (as on a solver failure) and the episode goes on
             res = self._safe_stop(state)
             res.status = "error"
-            self.errors.append(f"{type(exc).__name__}: {exc}")
+            first_line = (str(exc).strip().splitlines() or [""])[0][:200]
+            self.errors.append(f"{type(exc).__name__}: {first_line}")
         ms = (time.perf_counter() - t0) * 1e3
         if self.low.fell:  # a fallen robot gets no more commands
             self.low.command(0.0, 0.0, 0.0, 0.0)
