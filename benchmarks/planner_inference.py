@@ -35,6 +35,15 @@ def median_ms(fn, repeats: int, warmup: int = 20) -> float:
     return statistics.median(times) * 1e3
 
 
+def cpu_ms_per_call(fn, repeats: int) -> float:
+    """Process CPU time per call: what a dedicated core would take, robust to other load."""
+    fn()
+    t0 = time.process_time()
+    for _ in range(repeats):
+        fn()
+    return (time.process_time() - t0) / repeats * 1e3
+
+
 def epoch_seconds(holdout: str, epochs: int) -> dict | None:
     """Seconds per training epoch (validation included) on a real split (None without data)."""
     from crowdsim.data import resolve_data_dir
@@ -83,6 +92,16 @@ def main() -> int:
         "cvm_s_k20_one_robot_ms": median_ms(lambda: cvm_s.plan(one, samples=20), args.repeats),
         "cvm_s_k1_100_robots_ms": median_ms(lambda: cvm_s.plan(hundred), args.repeats),
     }
+    # the machine may be shared: CPU time per call is what an idle core would take
+    results["cvae_k20_one_robot_cpu_ms"] = cpu_ms_per_call(
+        lambda: planner.plan(one, samples=20), args.repeats
+    )
+    results["cvae_k1_100_robots_cpu_ms"] = cpu_ms_per_call(
+        lambda: planner.plan(hundred), args.repeats
+    )
+    results["cvm_s_k20_one_robot_cpu_ms"] = cpu_ms_per_call(
+        lambda: cvm_s.plan(one, samples=20), args.repeats
+    )
     results["ratio_cvae_vs_cvm_s_k20_one_robot"] = (
         results["cvae_k20_one_robot_ms"] / results["cvm_s_k20_one_robot_ms"]
     )
