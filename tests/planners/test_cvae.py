@@ -119,7 +119,10 @@ def test_checkpoint_of_another_version_or_shape_fails_clearly(tmp_path):
         load_checkpoint(tmp_path / "missing.pt")
 
 
-@pytest.mark.parametrize("name", ["univ_stl", "univ_nostl", "zara1_stl", "zara1_nostl"])
+@pytest.mark.parametrize(
+    "name",
+    ["univ_stl", "univ_nostl", "zara1_stl", "zara1_nostl", "eth_stl", "hotel_stl", "zara2_stl"],
+)
 def test_shipped_weights_load_and_plan(name):
     path = planners.weights_path(name)
     assert path.stat().st_size < 5 * 2**20
