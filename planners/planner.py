@@ -101,6 +101,7 @@ class CVAEPlanner:
         self.limits = limits
         self.info = info
         self._specs: LocomotionSpecs | None = None
+        self._gen = torch.Generator()
 
     @property
     def specs(self) -> LocomotionSpecs:
@@ -116,8 +117,9 @@ class CVAEPlanner:
     def latents(self, batch: int, samples: int, seed: int | None) -> torch.Tensor:
         if samples == 1:
             return torch.zeros(batch, 1, self.config.z_dim)
-        gen = torch.Generator().manual_seed(0 if seed is None else int(seed))
-        return torch.randn(batch, samples, self.config.z_dim, generator=gen) * self.sample_sigma
+        self._gen.manual_seed(0 if seed is None else int(seed))  # reused: cheaper than a new one
+        z = torch.randn(batch, samples, self.config.z_dim, generator=self._gen)
+        return z if self.sample_sigma == 1.0 else z * self.sample_sigma
 
     def plan_tensor(
         self, obs: dict[str, torch.Tensor], samples: int, seed: int | None
