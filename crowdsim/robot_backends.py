@@ -375,7 +375,8 @@ class RobotStack:
                 v_sag_end=r.v_sag_cmd,
                 dtheta=r.dth_cmd,
                 mpc_status=r.status,
-                mpc_ms=r.mpc_ms,
+                # no wall-clock solve time here: infos must be identical for equal seeds
+                # (PettingZoo's seed test); the runner reads it from `self.last`
                 min_h=r.min_h,
             )
         return info
