@@ -135,6 +135,9 @@ def safe_stop_inputs(
 _INF = 1.0e30  # OSQP's infinity
 
 
+_OSQP_SIGINT = int(osqp.constant("OSQP_SIGINT"))
+
+
 class _Qp:
     """Thin access to one set-up OSQP solver: in-place data updates, warm start, solve.
 
@@ -162,9 +165,15 @@ class _Qp:
         if self._raw is not None:
             self._raw.solve()
             info, sol = self._raw.info, self._raw.solution
-            return int(info.status_val), int(info.iter), np.array(sol.x), np.array(sol.y)
-        out = self._pub.solve(raise_error=False)
-        return int(out.info.status_val), int(out.info.iter), np.array(out.x), np.array(out.y)
+            status, iters, x, y = int(info.status_val), int(info.iter), sol.x, sol.y
+        else:
+            out = self._pub.solve(raise_error=False)
+            status, iters, x, y = int(out.info.status_val), int(out.info.iter), out.x, out.y
+        # OSQP catches Ctrl-C inside its solve and returns a status instead; give it back to
+        # Python, or an interrupted run would record a safe-stop plan as its result.
+        if status == _OSQP_SIGINT:
+            raise KeyboardInterrupt
+        return status, iters, np.array(x), np.array(y)
 
 
 class _Layout:
