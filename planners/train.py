@@ -68,6 +68,9 @@ class TrainConfig:
     weight_decay: float = 0.0
     grad_clip: float = 5.0  # max gradient norm (atan2 makes heading gradients ~1/|step|)
     rotation_augment: bool = True
+    # share of training windows whose ego history is replaced by standing still (all ego_past
+    # = 0) with the real heading and future kept: teaches "from rest, walk toward the goal"
+    rest_augmentation: float = 0.0
     val_samples: int = 20
     sample_sigma: float = 1.0
     seed: int = 0
@@ -85,6 +88,8 @@ class TrainConfig:
         for name in ("alpha_heading", "alpha_vel", "kl_weight", "lr", "stl_margin"):
             if not math.isfinite(getattr(self, name)) or getattr(self, name) < 0:
                 raise UserError(f"{name} must be a finite number >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.rest_augmentation <= 1.0:
+            raise UserError(f"rest_augmentation must be in [0, 1], got {self.rest_augmentation}")
 
     @property
     def model_config(self) -> CVAEConfig:
@@ -141,6 +146,26 @@ class TrainResult:
 def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
     """KL(q || N(0, I)) summed over latent dims, averaged over the batch (not a batch sum)."""
     return (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(-1)).mean()
+
+
+def rest_augment(
+    batch: dict[str, torch.Tensor], probability: float, gen: torch.Generator
+) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+    """Replace the ego history of a random share of windows by standing at the current position.
+
+    Each window is chosen independently with ``probability`` (one draw from ``gen`` per window);
+    a chosen window's ``ego_past`` becomes all zeros while its heading (the robot's facing, from
+    the real past) and its future target stay. Returns the new batch and the (B,) bool mask.
+    Humans who stand mostly keep standing, so without this a planner with an ego-history
+    encoder plans near-zero speed for a robot starting from rest.
+    """
+    b = batch["goal"].shape[0]
+    chosen = torch.rand(b, generator=gen) < probability
+    out = dict(batch)
+    out["ego_past"] = torch.where(
+        chosen[:, None, None], torch.zeros_like(batch["ego_past"]), batch["ego_past"]
+    )
+    return out, chosen
 
 
 def reconstruction_losses(
@@ -271,6 +296,8 @@ class Trainer:
                 if c.rotation_augment:
                     angle = torch.rand(batch["goal"].shape[0], generator=gen) * (2 * math.pi)
                     batch = rotate(batch, angle)
+                if c.rest_augmentation > 0:  # no draw when off: old runs stay bitwise the same
+                    batch, _ = rest_augment(batch, c.rest_augmentation, gen)
                 loss = self.step_loss(model, batch, gen, alphas)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()

@@ -45,6 +45,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=0.0,
         help="hinge margin of the STL losses as a fraction of v_max and dth_max (default 0)",
     )
+    parser.add_argument(
+        "--rest-augmentation",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="share of training windows whose ego history is replaced by standing still, "
+        "heading and future kept (teaches starting from rest; default 0)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     parser.add_argument("--data", default=None, help="ETH/UCY folder (default: CROWDSIM_DATA)")
@@ -79,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         "robustness": args.robustness,
         "target": args.target,
         "stl_margin": args.stl_margin,
+        "rest_augmentation": args.rest_augmentation,
     }
     if args.epochs is not None:
         changes["epochs"] = args.epochs

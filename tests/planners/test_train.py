@@ -4,8 +4,9 @@ import torch
 
 from crowdsim.errors import UserError
 from planners.cvae import CVAEConfig
+from planners.data import window_tensors
 from planners.planner import CVAEPlanner
-from planners.train import TrainConfig, kl_divergence, train
+from planners.train import TrainConfig, kl_divergence, rest_augment, train
 
 TINY_MODEL = CVAEConfig(
     ped_hidden=(16,), ego_hidden=(16,), traj_hidden=(16,), latent_hidden=(16,),
@@ -98,3 +99,39 @@ def test_compliant_targets_are_the_projected_futures(tiny_windows):
         tiny_config(target="imagined")
     with pytest.raises(UserError, match="stl_margin"):
         tiny_config(stl_margin=-0.1)
+
+
+def test_rest_augmentation_probability_and_determinism(tiny_windows):
+    batch = window_tensors(tiny_windows[0])
+    n = batch["goal"].shape[0]
+    reps = {k: v.repeat((40,) + (1,) * (v.dim() - 1)) for k, v in batch.items()}
+    out, chosen = rest_augment(reps, 0.25, torch.Generator().manual_seed(3))
+    assert abs(float(chosen.float().mean()) - 0.25) < 0.03  # 40 x n windows, binomial
+    assert torch.all(out["ego_past"][chosen] == 0)
+    assert torch.equal(out["ego_past"][~chosen], reps["ego_past"][~chosen])
+    moving = reps["ego_past"].abs().sum((1, 2)) > 0
+    assert bool((chosen & moving).any())  # real histories were replaced
+    for key in ("heading", "future", "goal", "neighbours", "neighbour_mask"):
+        assert torch.equal(out[key], reps[key]), key  # the facing and the target are kept
+    again, chosen2 = rest_augment(reps, 0.25, torch.Generator().manual_seed(3))
+    assert torch.equal(chosen, chosen2) and torch.equal(again["ego_past"], out["ego_past"])
+    other = rest_augment(reps, 0.25, torch.Generator().manual_seed(4))[1]
+    assert not torch.equal(chosen, other)
+    assert not rest_augment(batch, 0.0, torch.Generator())[1].any()
+    assert rest_augment(batch, 1.0, torch.Generator())[1].sum() == n
+
+
+def test_rest_augmentation_in_training(tiny_windows):
+    train_w, val_w = tiny_windows
+    cfg = tiny_config(epochs=2, rest_augmentation=0.3)
+    a, b = train(cfg, train_w, val_w), train(cfg, train_w, val_w)
+    plain = train(cfg.with_updates(rest_augmentation=0.0), train_w, val_w)
+    for key, value in a.model.state_dict().items():
+        assert torch.equal(value, b.model.state_dict()[key]), key  # deterministic
+    assert not all(
+        torch.equal(v, plain.model.state_dict()[k]) for k, v in a.model.state_dict().items()
+    )
+    assert TrainConfig.from_dict(cfg.to_dict()).rest_augmentation == 0.3
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(UserError):
+            tiny_config(rest_augmentation=bad)
