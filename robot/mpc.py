@@ -1031,26 +1031,7 @@ def _load_kernel(  # pragma: no cover - compiled
         cth[q] = math.cos(s[q, 2])
         sth[q] = math.sin(s[q, 2])
         xs[q] = a * s[q, 3] + b * u[q, 0]
-    dist = np.empty((n + 1, k))
-    nx = np.empty((n + 1, k))
-    ny = np.empty((n + 1, k))
-    for q in range(n + 1):
-        for j in range(k):
-            dx = s[q, 0] - peds[q, j, 0]
-            dy = s[q, 1] - peds[q, j, 1]
-            dd = max(math.hypot(dx, dy), 1e-9)
-            dist[q, j] = dd
-            nx[q, j] = dx / dd
-            ny[q, j] = dy / dd
-    g = np.empty((n, k))
-    soft_rows = np.empty((n, k), dtype=np.bool_)
-    s_bar = np.empty((n, k))
-    for q in range(n):
-        for j in range(k):
-            gg = ((dist[q + 1, j] / rad - 1.0) - (1.0 - gam) * (dist[q, j] / rad - 1.0)) * active[j]
-            g[q, j] = gg
-            soft_rows[q, j] = soft or gg < margin
-            s_bar[q, j] = max(0.0, -gg)
+    dist, nx, ny, g, soft_rows, s_bar = _cbf_geometry(s, peds, active, rad, gam, margin, soft)
 
     # ---- A: variable entries in the order of _build_patterns
     m = 0
