@@ -15,6 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
+from crowdsim.commands._outputs import check_output_file
 from crowdsim.errors import UserError
 
 
@@ -30,15 +31,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
 
 
-def _check_out(path: Path | None, force: bool, flag: str) -> None:
-    if path is None:
-        return
-    if path.exists() and not force:
-        raise UserError(f"{flag} {path}: file exists (pass --force to overwrite)")
-    if not path.parent.exists():
-        raise UserError(f"{flag} {path}: folder {path.parent} does not exist")
-
-
 def run(args: argparse.Namespace) -> int:
     from dataclasses import asdict, replace
 
@@ -48,8 +40,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.seeds < 1 or args.workers < 1 or not args.duration > 0:
         raise UserError("--seeds, --workers and --duration must be positive")
-    _check_out(args.json, args.force, "--json")
-    _check_out(args.plot, args.force, "--plot")
+    check_output_file(args.json, args.force, "--json")
+    check_output_file(args.plot, args.force, "--plot")
     if args.from_json is not None:
         try:
             saved = json.loads(args.from_json.read_text())

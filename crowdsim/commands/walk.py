@@ -14,6 +14,7 @@ import json
 import math
 from pathlib import Path
 
+from crowdsim.commands._outputs import check_output_file
 from crowdsim.errors import UserError
 
 
@@ -35,15 +36,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
 
 
-def _check_out(path: Path | None, force: bool, flag: str) -> None:
-    if path is None:
-        return
-    if path.exists() and not force:
-        raise UserError(f"{flag} {path}: file exists (pass --force to overwrite)")
-    if not path.parent.exists():
-        raise UserError(f"{flag} {path}: folder {path.parent} does not exist")
-
-
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
@@ -56,8 +48,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--duration {args.duration}: must be a positive number of seconds")
     if args.model is not None and not args.model.is_file():
         raise UserError(f"--model {args.model}: no such file")
-    _check_out(args.json, args.force, "--json")
-    _check_out(args.plot, args.force, "--plot")
+    check_output_file(args.json, args.force, "--json")
+    check_output_file(args.plot, args.force, "--plot")
     n = max(1, int(round(args.duration / STEP)))
     if args.random:
         commands = random_commands(np.random.default_rng(args.seed), n, DEFAULT_LIMITS)
