@@ -176,6 +176,22 @@ class _Qp:
         return status, iters, np.array(x), np.array(y)
 
 
+def _assign_bound_rows(layout: object, n: int, k: int, start: int) -> None:
+    """Rows both QP forms share, from ``start``: xdot bounds (N), input bounds (2N), slack
+    bounds (kN), CoM offset (N), CBF (kN); sets ``nrow``."""
+    r = start
+    layout.r_v = np.arange(r, r + n)
+    r += n
+    layout.r_u = np.arange(r, r + NU * n).reshape(n, NU)
+    r += NU * n
+    layout.r_e = np.arange(r, r + k * n).reshape(n, k)
+    r += k * n
+    layout.r_com = np.arange(r, r + n)
+    r += n
+    layout.r_cbf = np.arange(r, r + k * n).reshape(n, k)
+    layout.nrow = r + k * n
+
+
 class _Layout:
     """Variable and constraint indices of the QP in delta form.
 
@@ -190,20 +206,8 @@ class _Layout:
         self.iU = NX * n + np.arange(NU * n).reshape(n, NU)
         self.iE = (NX + NU) * n + np.arange(k * n).reshape(n, k)
         self.nvar = (NX + NU + k) * n
-        r = 0
-        self.r_dyn = np.arange(r, r + NX * n).reshape(n, NX)
-        r += NX * n
-        self.r_v = np.arange(r, r + n)
-        r += n
-        self.r_u = np.arange(r, r + NU * n).reshape(n, NU)
-        r += NU * n
-        self.r_e = np.arange(r, r + k * n).reshape(n, k)
-        r += k * n
-        self.r_com = np.arange(r, r + n)
-        r += n
-        self.r_cbf = np.arange(r, r + k * n).reshape(n, k)
-        r += k * n
-        self.nrow = r
+        self.r_dyn = np.arange(NX * n).reshape(n, NX)
+        _assign_bound_rows(self, n, k, start=NX * n)
 
 
 class _CondensedLayout:
@@ -219,18 +223,7 @@ class _CondensedLayout:
         self.iE = NU * n + np.arange(k * n).reshape(n, k)
         self.nvar = (NU + k) * n
         self.r_dyn = np.zeros((n, 0), dtype=int)
-        r = 0
-        self.r_v = np.arange(r, r + n)
-        r += n
-        self.r_u = np.arange(r, r + NU * n).reshape(n, NU)
-        r += NU * n
-        self.r_e = np.arange(r, r + k * n).reshape(n, k)
-        r += k * n
-        self.r_com = np.arange(r, r + n)
-        r += n
-        self.r_cbf = np.arange(r, r + k * n).reshape(n, k)
-        r += k * n
-        self.nrow = r
+        _assign_bound_rows(self, n, k, start=0)
 
 
 def _csc_positions(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
