@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -213,65 +214,42 @@ def build_problem(
     rows with non-finite entries are ignored.
     """
     n = config.horizon
-    coef = step_coefficients(limits)
+    coef = _coefficients(limits)
     s0 = state.as_array() if isinstance(state, LipState) else np.asarray(state, dtype=float)
     s0 = s0.astype(float).copy()
     path = np.asarray(path_world, dtype=float).reshape(-1, 2)
     path = path[np.all(np.isfinite(path), axis=1)]
     if path.shape[0] == 0:
         path = s0[None, :2].copy()
-    path = _fit_path(path, n)
+    path = np.ascontiguousarray(_fit_path(path, n))
     goal = np.asarray(goal_world, dtype=float).reshape(2)
     if not np.all(np.isfinite(goal)):
         goal = path[-1].copy()
-
-    # reference: waypoint q, heading of the segment walked from it, its end-of-step velocity
-    pts = np.concatenate([s0[None, :2], path])  # (N+1, 2)
-    seg = np.diff(pts, axis=0)
-    length = np.hypot(seg[:, 0], seg[:, 1])
-    raw = np.arctan2(seg[:, 1], seg[:, 0])
-    # a standing segment keeps the heading before it (the robot's own heading at first)
-    moving = length >= 1e-3
-    last = np.maximum.accumulate(np.where(moving, np.arange(n), -1))
-    raw = np.where(last >= 0, raw[np.maximum(last, 0)], s0[2])
-    seg_heading = np.unwrap(np.concatenate([[s0[2]], raw]))[1:]
-    seg_speed = np.clip(
-        mean_to_end_velocity(length / limits.step_time, limits), limits.v_sag_min, limits.v_sag_max
-    )
-    nxt = np.minimum(np.arange(1, n + 1), n - 1)  # segment walked from waypoint q
-    ref = np.column_stack([path, seg_heading[nxt], seg_speed[nxt]])
-
-    to_goal = goal - path[-1]
-    dist = float(np.hypot(*to_goal))
-    if dist > config.goal_reach:
-        to_goal = to_goal * (config.goal_reach / dist)
-    target = np.array([*(path[-1] + to_goal), ref[-1, 2], ref[-1, 3]])
-
-    heading_prev = np.concatenate([[s0[2]], ref[:-1, 2]])
-    u_ref = np.column_stack(
-        [
-            np.clip(steady_state_foot_placement(seg_speed, limits), limits.u_f_min, limits.u_f_max),
-            np.clip(ref[:, 2] - heading_prev, -limits.dth_max, limits.dth_max),
-        ]
-    )
-
-    # pedestrians: constant-velocity predictions, the k that come closest to the reference
-    k = config.n_pedestrians
     peds = np.asarray(pedestrians, dtype=float)
     peds = peds.reshape(-1, peds.shape[-1]) if peds.size else np.zeros((0, 4))
     if peds.shape[1] == 2:
         peds = np.concatenate([peds, np.zeros_like(peds)], axis=1)
-    peds = peds[np.all(np.isfinite(peds[:, :4]), axis=1), :4]
-    times = limits.step_time * np.arange(n + 1)
-    pred = peds[None, :, :2] + times[:, None, None] * peds[None, :, 2:4]  # (N+1, n, 2)
-    rel = pred - pts[:, None, :]
-    closeness = np.min(np.hypot(rel[..., 0], rel[..., 1]), axis=0) if len(peds) else []
-    order = np.argsort(closeness, kind="stable")[:k]
-    chosen = np.full((n + 1, k, 2), 0.0)
-    chosen[:] = s0[:2] + np.array([_FAR, _FAR])
-    active = np.zeros(k)
-    chosen[:, : len(order)] = pred[:, order]
-    active[: len(order)] = 1.0
+    peds = np.ascontiguousarray(peds[np.all(np.isfinite(peds[:, :4]), axis=1), :4])
+
+    k = config.n_pedestrians
+    ref, target, u_ref = np.empty((n, 4)), np.empty(4), np.empty((n, 2))
+    chosen, active = np.empty((n + 1, k, 2)), np.zeros(k)
+    order = np.empty(k, dtype=np.int64)
+    params = np.array(
+        [
+            limits.step_time,
+            limits.v_sag_min,
+            limits.v_sag_max,
+            float(mean_to_end_velocity(1.0, limits)),
+            float(steady_state_foot_placement(1.0, limits)),
+            limits.u_f_min,
+            limits.u_f_max,
+            limits.dth_max,
+            config.goal_reach,
+        ]
+    )
+    n_chosen = _reference_kernel(s0, path, goal, peds, params, ref, target, u_ref, chosen,
+                                 active, order)  # fmt: skip
 
     return MpcProblem(
         s0=s0,
@@ -289,8 +267,105 @@ def build_problem(
         rho2=float(config.slack_l2),
         coef=coef,
         limits=limits,
-        ped_index=np.asarray(order, dtype=int),
+        ped_index=order[:n_chosen].astype(int),
     )
+
+
+@lru_cache(maxsize=16)
+def _coefficients(limits: LocomotionLimits) -> StepCoefficients:
+    return step_coefficients(limits)
+
+
+@njit(cache=True)
+def _reference_kernel(
+    s0, path, goal, peds, params, ref, target, u_ref, chosen, active, order
+):  # pragma: no cover - compiled
+    """References, terminal target and the k pedestrians of one problem (fills the outputs,
+    returns how many pedestrians were chosen).
+
+    Reference q: waypoint q, the heading of the segment walked from it (a standing segment
+    keeps the heading before it, the robot's own at first; unwrapped along the path), its
+    end-of-step velocity (mean segment speed times the steady-walking factor, clipped to the
+    envelope).  Pedestrians: constant-velocity predictions; the k that come closest to the
+    reference polyline's points over the horizon (ties: the lower index)."""
+    n = path.shape[0]
+    k = active.shape[0]
+    step_time, v_min, v_max, to_end, foot, u_f_min, u_f_max, dth_max, goal_reach = params
+    length = np.empty(n)
+    heading = np.empty(n)
+    speed = np.empty(n)
+    last = s0[2]
+    prev = s0[2]  # the unwrapped heading before segment q
+    unwrapped = s0[2]
+    correction = 0.0
+    px, py = s0[0], s0[1]
+    for q in range(n):
+        dx, dy = path[q, 0] - px, path[q, 1] - py
+        length[q] = math.hypot(dx, dy)
+        if length[q] >= 1e-3:
+            last = math.atan2(dy, dx)
+        # np.unwrap of (theta_0, raw_0, raw_1, ...): jumps over pi are taken the short way
+        d = last - prev
+        dd = (d + math.pi) % (2.0 * math.pi) - math.pi
+        if dd == -math.pi and d > 0.0:
+            dd = math.pi
+        if abs(d) >= math.pi:
+            correction += dd - d
+        prev = last
+        unwrapped = last + correction
+        heading[q] = unwrapped
+        speed[q] = min(max(length[q] / step_time * to_end, v_min), v_max)
+        px, py = path[q, 0], path[q, 1]
+    for q in range(n):
+        nxt = min(q + 1, n - 1)  # the segment walked from waypoint q
+        ref[q, 0] = path[q, 0]
+        ref[q, 1] = path[q, 1]
+        ref[q, 2] = heading[nxt]
+        ref[q, 3] = speed[nxt]
+    gx, gy = goal[0] - path[n - 1, 0], goal[1] - path[n - 1, 1]
+    dist = math.hypot(gx, gy)
+    if dist > goal_reach:
+        gx, gy = gx * (goal_reach / dist), gy * (goal_reach / dist)
+    target[0] = path[n - 1, 0] + gx
+    target[1] = path[n - 1, 1] + gy
+    target[2] = ref[n - 1, 2]
+    target[3] = ref[n - 1, 3]
+    for q in range(n):
+        u_ref[q, 0] = min(max(foot * speed[q], u_f_min), u_f_max)
+        before = s0[2] if q == 0 else ref[q - 1, 2]
+        u_ref[q, 1] = min(max(ref[q, 2] - before, -dth_max), dth_max)
+
+    m = peds.shape[0]
+    close = np.empty(m)
+    for i in range(m):
+        best = np.inf
+        for t in range(n + 1):
+            ox = s0[0] if t == 0 else path[t - 1, 0]
+            oy = s0[1] if t == 0 else path[t - 1, 1]
+            tt = t * step_time
+            best = min(best, math.hypot(peds[i, 0] + tt * peds[i, 2] - ox,
+                                        peds[i, 1] + tt * peds[i, 3] - oy))  # fmt: skip
+        close[i] = best
+    taken = np.zeros(m, dtype=np.bool_)
+    n_chosen = min(k, m)
+    for j in range(n_chosen):
+        pick = -1
+        for i in range(m):
+            if not taken[i] and (pick < 0 or close[i] < close[pick]):
+                pick = i
+        taken[pick] = True
+        order[j] = pick
+    for j in range(k):
+        active[j] = 1.0 if j < n_chosen else 0.0
+        for t in range(n + 1):
+            if j < n_chosen:
+                i = order[j]
+                chosen[t, j, 0] = peds[i, 0] + t * step_time * peds[i, 2]
+                chosen[t, j, 1] = peds[i, 1] + t * step_time * peds[i, 3]
+            else:
+                chosen[t, j, 0] = s0[0] + _FAR
+                chosen[t, j, 1] = s0[1] + _FAR
+    return n_chosen
 
 
 def project_inputs(
