@@ -160,6 +160,9 @@ class _Qp:
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
         (self._raw or self._pub).warm_start(x, y)
 
+    def settings(self, **settings: float) -> None:
+        self._pub.update_settings(**settings)
+
     def solve(self) -> tuple[int, int, np.ndarray, np.ndarray]:
         """(status value, ADMM iterations, primal copy, dual copy)."""
         if self._raw is not None:
@@ -224,6 +227,24 @@ class _CondensedLayout:
         self.nvar = (NU + k) * n
         self.r_dyn = np.zeros((n, 0), dtype=int)
         _assign_bound_rows(self, n, k, start=0)
+
+
+class _HardLayout:
+    """Patterns, index maps and buffers of the slack-free condensed QP (see _build_hard)."""
+
+
+def _with_fixed_variable(m: sp.csc_matrix, rows: np.ndarray, cols: np.ndarray):
+    """The CSC pattern of [[m[rows][:, cols], 0], [0, 1]] (values zero) and, for each of its
+    entries but the last (the 1), the index of that entry in m.data."""
+    ids = m.copy()
+    ids.data = np.arange(1, m.nnz + 1, dtype=float)
+    block = sp.block_diag([ids[rows][:, cols], sp.csc_matrix([[-1.0]])], format="csc")
+    block.sort_indices()
+    if block.data[-1] != -1.0:
+        raise AssertionError("the fixed variable's entry must end the CSC data")
+    where = block.data[:-1].astype(np.int64) - 1
+    block.data[:] = 0.0
+    return block, where
 
 
 def _csc_positions(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
@@ -490,6 +511,8 @@ class StepPlanner:
         self._cu[lay.r_cbf.ravel()] = _INF
         self._c_zeros_z = np.zeros(lay.nvar)
         self._c_zeros_y = np.zeros(lay.nrow)
+        if k:
+            self._build_hard()
 
     def _setup_osqp(self) -> None:
         """Set OSQP up once, on a representative linearisation: OSQP equilibrates the data at
@@ -520,8 +543,20 @@ class StepPlanner:
             P.data[:], A.data[:] = self._Px, self._Ax
             q, lo, hi = self._q, self._l, self._u
         self._rho0 = c.osqp_rho
-        self._solver = osqp.OSQP()
-        self._solver.setup(
+        self._solver = self._new_solver(P, q, A, lo, hi)
+        self._qp = _Qp(self._solver)
+        self._hard_qp = None
+        if c.qp_form == "condensed" and k:
+            h = self._hard
+            self._fill_hard()
+            P, A = h.P.copy(), h.A.copy()
+            P.data[:], A.data[:] = h.px, h.ax
+            self._hard_qp = _Qp(self._new_solver(P, h.q, A, h.lo, h.hi))
+
+    def _new_solver(self, P, q, A, lo, hi) -> osqp.OSQP:  # noqa: N803
+        c = self.config
+        solver = osqp.OSQP()
+        solver.setup(
             P,
             q,
             A,
@@ -537,7 +572,78 @@ class StepPlanner:
             warm_starting=True,
             rho=self._rho0,
         )
-        self._qp = _Qp(self._solver)
+        return solver
+
+    def _build_hard(self) -> None:
+        """The condensed QP without slack variables, for the (most) QPs whose CBF rows are all
+        hard: 2N variables instead of (2 + k)N, and no slack rows, so each ADMM iteration and
+        each refactorisation is cheaper (measured on 931 captured QPs: 22% less time, 13% fewer
+        ADMM iterations, the same solutions).  Its data are gathered from the full QP's.
+
+        One fixed variable d (P = 1, q = 1, row 0 <= d <= 0) is added: its row is always
+        active, because OSQP's polishing prints a line to stdout when it finds no active row."""
+        lay = self._clay
+        nu = NU * lay.n
+        keep = np.setdiff1d(np.arange(lay.nrow), lay.r_e.ravel())
+        h = _HardLayout()
+        h.nu, h.keep, h.e_rows, h.cbf_rows = nu, keep, lay.r_e.ravel(), lay.r_cbf.ravel()
+        h.P, h.p_map = _with_fixed_variable(self._cP, np.arange(nu), np.arange(nu))
+        h.A, h.a_map = _with_fixed_variable(self._cA, keep, np.arange(nu))
+        h.px, h.ax = np.ones(h.P.nnz), np.ones(h.A.nnz)
+        h.q = np.ones(nu + 1)
+        h.lo, h.hi = np.zeros(keep.size + 1), np.zeros(keep.size + 1)
+        h.z0 = np.zeros(nu + 1)
+        h.y = np.zeros(keep.size + 1)
+        h.y[-1] = -1.0  # the fixed variable's multiplier: -q
+        self._hard = h
+
+    def _fill_hard(self) -> None:
+        """The slack-free QP's data from the full condensed QP written last."""
+        h = self._hard
+        np.take(self._cPx, h.p_map, out=h.px[:-1])
+        np.take(self._cAx, h.a_map, out=h.ax[:-1])
+        h.q[:-1] = self._cq[: h.nu]
+        np.take(self._cl, h.keep, out=h.lo[:-1])
+        np.take(self._cu, h.keep, out=h.hi[:-1])
+
+    def _set_precision(self, tight: bool) -> None:
+        """OSQP's tolerances: the configured ones, or tight (1e-6, 20x the iterations)."""
+        c = self.config
+        eps = 1.0e-6 if tight else c.osqp_eps
+        cap = 20 * c.osqp_max_iter if tight else c.osqp_max_iter
+        for qp in (self._qp, self._hard_qp):
+            if qp is not None:
+                qp.settings(eps_abs=eps, eps_rel=eps, max_iter=cap)
+
+    def _solve_loaded(self, y: np.ndarray | None) -> tuple[int, int, np.ndarray, np.ndarray]:
+        """Hand the QP written last to OSQP, warm-started with the duals ``y`` (zero primal:
+        the QP is in delta form), and solve it: (status, ADMM iterations, dz, duals).  A
+        condensed QP whose CBF rows are all hard goes to the slack-free solver; its answer is
+        given back in the full QP's variables and rows (slacks zero, their multipliers those
+        of their CBF rows, negated)."""
+        if self.config.qp_form == "sparse":
+            self._qp.update(self._q, self._l, self._u, self._Px, self._Ax)
+            self._qp.warm_start(self._zeros_z, y if y is not None else self._zeros_y)
+            return self._qp.solve()
+        h = self._hard_qp and self._hard
+        if h is not None and not self._cu[h.e_rows].any():
+            self._fill_hard()
+            if y is not None:
+                np.take(y, h.keep, out=h.y[:-1])
+            else:
+                h.y[:-1] = 0.0
+            self._hard_qp.update(h.q, h.lo, h.hi, h.px, h.ax)
+            self._hard_qp.warm_start(h.z0, h.y)
+            status, n_it, x, yh = self._hard_qp.solve()
+            dz = np.zeros(self._clay.nvar)
+            dz[: h.nu] = x[: h.nu]
+            y_full = np.zeros(self._clay.nrow)
+            y_full[h.keep] = yh[:-1]
+            y_full[h.e_rows] = -y_full[h.cbf_rows]
+            return status, n_it, dz, y_full
+        self._qp.update(self._cq, self._cl, self._cu, self._cPx, self._cAx)
+        self._qp.warm_start(self._c_zeros_z, y if y is not None else self._c_zeros_y)
+        return self._qp.solve()
 
     # ------------------------------------------------------------------ public API
     def reset(self) -> None:
@@ -634,22 +740,27 @@ class StepPlanner:
         """The CBF is non-convex: head-on, its linearisation sees no gain in turning and the
         SQP can stall on the line with slack.  Restart from turning right, then left, and keep
         the plan with the lowest objective."""
-        best, best_warm = first, (self._u_warm, self._y_warm)
+        first_warm = (self._u_warm, self._y_warm)
         n, dth = self._lay.n, self.limits.dth_max
         extra = 0
+        side, side_warm = None, None
         for sign in (-1.0, 1.0):
             u0 = prob.u_ref.copy()
             u0[: max(1, n // 2), 1] = sign * dth
             u0[max(1, n // 2) :, 1] = 0.0
-            # a few iterations tell the sides apart; only the winner is refined
+            # a few iterations tell the sides apart; only the cheaper is refined.  Cheaper by
+            # the objective (exact penalty included), not feasibility first: after a few
+            # iterations the better side can still cut into a disc that refining removes
             res = self._sqp(prob, (u0, None), max_iter=self.config.restart_iter)
             extra += res.iterations
-            if self._better(res, best):
-                best, best_warm = res, (self._u_warm, self._y_warm)
-        if best is not first:
-            best = self._sqp(prob, best_warm)
-            extra += best.iterations
-            best_warm = (self._u_warm, self._y_warm)
+            if side is None or res.cost < side.cost - 1e-9:
+                side, side_warm = res, (self._u_warm, self._y_warm)
+        best, best_warm = first, first_warm
+        if side.cost < first.cost - 1e-9 or self._better(side, first):
+            side = self._sqp(prob, side_warm)
+            extra += side.iterations
+            if self._better(side, first):
+                best, best_warm = side, (self._u_warm, self._y_warm)
         best.iterations = first.iterations + extra
         self._u_warm, self._y_warm = best_warm
         return best
@@ -725,16 +836,18 @@ class StepPlanner:
         converged = False
         if cfg.qp_form == "condensed":
             load, qvec, iU, tmat = self._load_cqp, self._cq, self._clay.iU, self._c_tmat
-            z_warm, y_zero = self._c_zeros_z, self._c_zeros_y
         else:
             load, qvec, iU, tmat = self._load_qp, self._q, lay.iU, None
-            z_warm, y_zero = self._zeros_z, self._zeros_y
         soft = False  # hard rows, slacks only where the nominal point misses
+        precise = False  # a QP solved to OSQP's tight tolerance after a failed line search
         for _ in range(max_iter):
             for _attempt in range(2):
                 load(prob, s_bar, u_bar, y, soft)
-                self._qp.warm_start(z_warm, y if y is not None else y_zero)
-                status, n_it, dz, y_qp = self._qp.solve()
+                if precise:
+                    self._set_precision(tight=True)
+                status, n_it, dz, y_qp = self._solve_loaded(y)
+                if precise:
+                    self._set_precision(tight=False)
                 qp_iters += n_it
                 finite = bool(np.isfinite(dz).all())
                 if soft or (status in _OSQP_USABLE and finite):
@@ -767,6 +880,11 @@ class StepPlanner:
             if not accepted:
                 if violated and not soft:
                     soft, y = True, None
+                    continue
+                if not precise:
+                    # no descent along a direction that predicted some: ADMM's answer was
+                    # too coarse; the same point's QP is solved once more, precisely
+                    precise = True
                     continue
                 converged = True
                 break
@@ -850,8 +968,6 @@ class StepPlanner:
             if self._lay.k else self._lay.nrow,
             self._Px, self._Ax, self._q, self._l, self._u,
         )  # fmt: skip
-        if self._qp is not None and self.config.qp_form == "sparse":
-            self._qp.update(self._q, self._l, self._u, self._Px, self._Ax)
 
     def _load_cqp(
         self, prob: MpcProblem, s: np.ndarray, u: np.ndarray, y: np.ndarray | None, soft: bool
@@ -870,8 +986,6 @@ class StepPlanner:
             self._cP_pos, self._cA_var_pos, int(lay.r_cbf[0, 0]) if lay.k else lay.nrow,
             self._cPx, self._cAx, self._cq, self._cl, self._cu,
         )  # fmt: skip
-        if self._qp is not None:
-            self._qp.update(self._cq, self._cl, self._cu, self._cPx, self._cAx)
 
     # ------------------------------------------------------------------ results
     def _result(

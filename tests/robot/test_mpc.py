@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from robot import mpc as mpc_module
 from robot.limits import DEFAULT_LIMITS
 from robot.lip import LipState, advance, rollout, steady_state_foot_placement, steady_step_length
 from robot.mpc import StepPlanner, apply_first_step, safe_stop_inputs
@@ -24,7 +25,8 @@ def planner() -> StepPlanner:
     return StepPlanner(CFG)
 
 
-def _straight_path(state: LipState, goal: np.ndarray, speed: float = 0.7) -> np.ndarray:
+def _straight_path(state: LipState, goal: np.ndarray, speed: float | None = None) -> np.ndarray:
+    speed = 0.7 * LIM.v_sag_max if speed is None else speed  # 0.7 m/s published
     pos = np.array([state.x, state.y])
     d = goal - pos
     dist = float(np.hypot(*d))
@@ -47,9 +49,10 @@ def _check_bounds(res, tol: float = 1e-7) -> None:
     np.testing.assert_allclose(traj[:, :2], res.states[:, :2], atol=1e-9)
 
 
-@pytest.mark.parametrize("v", [0.3, 0.6, 0.9])
-def test_straight_path_is_tracked_at_the_analytical_steady_state(planner, v) -> None:
+@pytest.mark.parametrize("frac", [0.3, 0.6, 0.9])
+def test_straight_path_is_tracked_at_the_analytical_steady_state(planner, frac) -> None:
     planner.reset()
+    v = frac * LIM.v_sag_max  # 0.3, 0.6, 0.9 m/s with the published envelope
     step = float(steady_step_length(v))
     theta = 0.4
     heading = np.array([math.cos(theta), math.sin(theta)])
@@ -67,7 +70,7 @@ def test_straight_path_is_tracked_at_the_analytical_steady_state(planner, v) -> 
 
 def test_closed_loop_from_rest_reaches_the_path_speed(planner) -> None:
     planner.reset()
-    v = 0.8
+    v = 0.8 * LIM.v_sag_max  # 0.8 m/s with the published envelope
     step = float(steady_step_length(v))
     state = LipState(0.0, 0.0, 0.0, 0.0)
     for _ in range(15):
@@ -188,9 +191,9 @@ def test_matches_ipopt_on_random_instances() -> None:
     rng = np.random.default_rng(7)
     gaps = []
     for _ in range(20):
-        state = LipState(0.0, 0.0, rng.uniform(-0.3, 0.3), rng.uniform(0.0, 0.8))
+        state = LipState(0.0, 0.0, rng.uniform(-0.3, 0.3), rng.uniform(0.0, 0.8) * LIM.v_sag_max)
         goal = np.array([rng.uniform(3, 6), rng.uniform(-2, 2)])
-        path = _straight_path(state, goal, rng.uniform(0.3, 1.0))
+        path = _straight_path(state, goal, rng.uniform(0.3, 1.0) * LIM.v_sag_max)
         n = rng.integers(0, 4)
         peds = np.column_stack(
             [rng.uniform(1.0, 4.0, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-0.5, 0.5, (n, 2))]
@@ -281,15 +284,17 @@ def test_osqp_failure_gives_a_safe_stop(planner, monkeypatch) -> None:
 
     lay = planner._lay
     failed = (-1, 0, np.full(lay.nvar, np.nan), np.zeros(lay.nrow))  # status, iters, x, y
-    monkeypatch.setattr(planner._qp, "solve", lambda: failed)
-    state = LipState(0.0, 0.0, 0.2, 0.9)
+    # every OSQP solver of the planner (the full and the slack-free condensed QP)
+    monkeypatch.setattr(mpc_module._Qp, "solve", lambda self: failed)
+    v0 = 0.9 * LIM.v_sag_max  # 0.9 m/s published
+    state = LipState(0.0, 0.0, 0.2, v0)
     res = planner.solve(state, _straight_path(state, np.array([5.0, 0.0])), [5.0, 0.0], NO_PEDS)
     assert res.status == "safe_stop"
     _check_bounds(res)
     np.testing.assert_array_equal(res.u_dth, 0.0)
     assert res.v_sag_cmd < state.xdot
     assert np.all(np.diff(np.abs(res.states[:, 3])) <= 1e-12)
-    np.testing.assert_allclose(res.u_f, safe_stop_inputs(0.9, CFG.horizon)[:, 0])
+    np.testing.assert_allclose(res.u_f, safe_stop_inputs(v0, CFG.horizon)[:, 0])
 
 
 def test_non_finite_inputs_never_raise_or_give_nan(planner) -> None:
