@@ -744,10 +744,17 @@ class StepPlanner:
         n, dth = self._lay.n, self.limits.dth_max
         extra = 0
         side, side_warm = None, None
-        for sign in (-1.0, 1.0):
+        half = max(1, n // 2)
+        # a first plan that already turns one way over the first half is on that side: only
+        # the other side is worth a start (both when it walks (almost) straight on)
+        turn = float(np.sum(first.u_dth[:half])) if first.u_dth.size else 0.0
+        signs = (-1.0, 1.0)
+        if abs(turn) > self.config.restart_side_turn * half * dth:
+            signs = (-math.copysign(1.0, turn),)
+        for sign in signs:
             u0 = prob.u_ref.copy()
-            u0[: max(1, n // 2), 1] = sign * dth
-            u0[max(1, n // 2) :, 1] = 0.0
+            u0[:half, 1] = sign * dth
+            u0[half:, 1] = 0.0
             # a few iterations tell the sides apart; only the cheaper is refined.  Cheaper by
             # the objective (exact penalty included), not feasibility first: after a few
             # iterations the better side can still cut into a disc that refining removes
