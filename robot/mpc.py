@@ -607,10 +607,10 @@ class StepPlanner:
         np.take(self._cu, h.keep, out=h.hi[:-1])
 
     def _set_precision(self, tight: bool) -> None:
-        """OSQP's tolerances: the configured ones, or tight (1e-6, 20x the iterations)."""
+        """OSQP's tolerances: the configured ones, or tight (1e-5, 5x the iterations)."""
         c = self.config
-        eps = 1.0e-6 if tight else c.osqp_eps
-        cap = 20 * c.osqp_max_iter if tight else c.osqp_max_iter
+        eps = 1.0e-5 if tight else c.osqp_eps
+        cap = 5 * c.osqp_max_iter if tight else c.osqp_max_iter
         for qp in (self._qp, self._hard_qp):
             if qp is not None:
                 qp.settings(eps_abs=eps, eps_rel=eps, max_iter=cap)
