@@ -11,6 +11,10 @@ the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the spar
 (states and inputs as variables, ``MpcConfig(qp_form="sparse")``, "sparse_*").
 
     python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
+                                   [--envelope default|published]
+
+``--envelope`` picks the bounds: ``default`` = robot/limits.py's DEFAULT_LIMITS (the measured
+envelope once it is written), ``published`` = the published Digit figures (PUBLISHED).
 
 Keys of OUT (and with the prefixes binding_, rti_, sparse_):
   median_ms, p95_ms, ipopt_median_ms  wall time per solve; speedup = IPOPT / SQP medians
@@ -39,7 +43,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from robot.limits import DEFAULT_LIMITS
+from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
 from robot.lip import LipState, advance
 from robot.mpc import StepPlanner
 from robot.mpc_problem import MpcConfig, build_problem
@@ -82,9 +86,18 @@ def straight_path(state: LipState, goal: np.ndarray, n: int) -> np.ndarray:
     return pos + (d / max(dist, 1e-9)) * s[:, None]
 
 
-def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, desc: str, **kw):
+def run(
+    scenes: int,
+    steps: int,
+    seed: int,
+    rti: bool,
+    ipopt: IpoptStepPlanner,
+    desc: str,
+    limits: LocomotionLimits = DEFAULT_LIMITS,
+    **kw,
+):
     cfg = MpcConfig(rti=rti, **kw)
-    planner = StepPlanner(cfg)
+    planner = StepPlanner(cfg, limits)
     rec = {"ms": [], "ipopt_ms": [], "cpu": [], "ipopt_cpu": [], "gap": [], "status": {}}
     rec.update(viol=0, h_min=np.inf, h_plan=np.inf, infeasible=0, iters=[])
     bar = tqdm(total=scenes * steps, desc=desc, leave=False)
@@ -93,7 +106,7 @@ def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, 
         planner.reset()
         for _ in range(steps):
             path = straight_path(state, goal, cfg.horizon)
-            prob = build_problem(state, path, goal, peds, cfg)
+            prob = build_problem(state, path, goal, peds, cfg, limits)
             init = planner.peek_initial_inputs(prob)
             c0 = time.thread_time()
             res = planner.solve(state, path, goal, peds)
@@ -115,7 +128,7 @@ def run(scenes: int, steps: int, seed: int, rti: bool, ipopt: IpoptStepPlanner, 
                     rec["viol"] += 1
             else:
                 rec["infeasible"] += 1
-            state = advance(state, res.u_f[0], res.u_dth[0])
+            state = advance(state, res.u_f[0], res.u_dth[0], limits)
             peds = peds.copy()
             peds[:, :2] += DEFAULT_LIMITS.step_time * peds[:, 2:4]
             d = np.hypot(peds[:, 0] - state.x, peds[:, 1] - state.y)
@@ -154,20 +167,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", type=int, default=12)
     ap.add_argument("--steps", type=int, default=25)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--envelope", choices=("default", "published"), default="default")
     args = ap.parse_args(argv)
     if args.json is not None and args.json.exists():
         print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
         return 2
-    ipopt = IpoptStepPlanner(MpcConfig())
-    full = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP")
-    acc = run(args.scenes, args.steps, args.seed, False, ipopt, "SQP+", restarts="binding")
-    rti = run(args.scenes, args.steps, args.seed, True, ipopt, "RTI")
-    sparse = run(args.scenes, args.steps, args.seed, False, ipopt, "sparse", qp_form="sparse")
+    lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
+    ipopt = IpoptStepPlanner(MpcConfig(), lim)
+    common = (args.scenes, args.steps, args.seed)
+    full = run(*common, False, ipopt, "SQP", lim)
+    acc = run(*common, False, ipopt, "SQP+", lim, restarts="binding")
+    rti = run(*common, True, ipopt, "RTI", lim)
+    sparse = run(*common, False, ipopt, "sparse", lim, qp_form="sparse")
     out = summarise(full)
     out.update(summarise(acc, "binding_"))
     out.update(summarise(rti, "rti_"))
     out.update(summarise(sparse, "sparse_"))
     out["n_problems"] = len(full["ms"])
+    out["envelope"] = lim.as_dict()
     out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
     keys += ("cpu_median_ms", "ipopt_cpu_median_ms")
