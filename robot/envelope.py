@@ -5,9 +5,14 @@ grid command (mean sagittal speed, heading change per step, lateral speed) for `
 seconds either ``held`` (speed ramped 0.2 m/s per step, as a step planner does) or ``stepped``
 (applied at once). Odd seeds mirror the turn and the lateral speed (the robot is symmetric);
 every seed also changes the initial heading and root-velocity perturbation. A cell is safe if
-no trial in it fell. The safe limits are the largest box [v_min, v_max] x [0, dth_max] x
+no trial in it fell. The safe box is the largest box [v_min, v_max] x [0, dth_max] x
 [0, v_lat_max] of safe cells (all cells inside it safe; largest in the balanced sense of
-:func:`safe_limits`), shrunk by ``margin`` (x0.9).
+:func:`safe_box`), shrunk by ``margin`` (x0.9). The safe limits (:func:`safe_limits`) are that
+box capped at the published bounds: the model may walk where the published figures do not
+allow (backward at 0.36 m/s), but the MPC built on them has no cost against walking backward
+and would use it to turn. The other fields (step time, foot placement and CoM offset bounds)
+stay the published ones; :func:`consistency_problems` checks that steady walking at both speed
+bounds still satisfies them.
 
 Example:
     >>> from robot.envelope import EnvelopeGrid, measure
@@ -133,7 +138,7 @@ def measure(
     return rows, trials
 
 
-def safe_limits(
+def safe_box(
     rows: list[dict], grid: EnvelopeGrid, base: LocomotionLimits = PUBLISHED
 ) -> LocomotionLimits | None:
     """Largest box of safe cells (containing standing still), shrunk by ``grid.margin``.
@@ -186,14 +191,95 @@ def safe_limits(
     )
 
 
+def safe_limits(
+    rows: list[dict],
+    grid: EnvelopeGrid,
+    base: LocomotionLimits = PUBLISHED,
+    cap: LocomotionLimits | None = PUBLISHED,
+) -> LocomotionLimits | None:
+    """The safe box of :func:`safe_box`, each speed and turn bound capped at ``cap``'s (None:
+    uncapped); ``source`` says how it was measured and what the uncapped box was."""
+    box = safe_box(rows, grid, base)
+    if box is None:
+        return None
+    seeds = len(grid.seeds)
+    how = (
+        f"measured: crowdsim envelope, robot/model/digit.xml, {len(grid.speeds)}x"
+        f"{len(grid.turns)}x{len(grid.laterals)} commands {'+'.join(grid.modes)} for "
+        f"{grid.duration:g} s, {seeds} seed{'s' if seeds != 1 else ''} each; safe box x "
+        f"{grid.margin:g}: v_sag {box.v_sag_min:g}..{box.v_sag_max:g} m/s, |dth| "
+        f"{box.dth_max:g} rad, |v_lat| {box.v_lat_max:g} m/s"
+    )
+    if cap is None:
+        return replace(box, source=how)
+    return replace(
+        box,
+        v_sag_min=max(box.v_sag_min, cap.v_sag_min),
+        v_sag_max=min(box.v_sag_max, cap.v_sag_max),
+        dth_max=min(box.dth_max, cap.dth_max),
+        v_lat_max=min(box.v_lat_max, cap.v_lat_max),
+        source=how + "; capped at the published bounds",
+    )
+
+
+def consistency_problems(limits: LocomotionLimits) -> list[str]:
+    """Why ``limits`` cannot be walked as one envelope (empty: consistent).
+
+    Steady walking at both sagittal speed bounds must keep its foot placement inside
+    [u_f_min, u_f_max] and its CoM offset inside com_offset_max, and the step time must be the
+    walking trials' (one step per 0.4 s command)."""
+    from robot.lip import com_offset_end, steady_state_foot_placement
+
+    out = []
+    if not limits.v_sag_min <= 0.0 < limits.v_sag_max:
+        out.append(f"v_sag {limits.v_sag_min}..{limits.v_sag_max} does not contain standing")
+    if limits.dth_max <= 0 or limits.v_lat_max < 0:
+        out.append("dth_max must be > 0 and v_lat_max >= 0")
+    if abs(limits.step_time - STEP) > 1e-12:
+        out.append(f"step_time {limits.step_time} s is not the trials' step {STEP} s")
+    for v in (limits.v_sag_min, limits.v_sag_max):
+        u = float(steady_state_foot_placement(v, limits))
+        if not limits.u_f_min <= u <= limits.u_f_max:
+            out.append(f"steady walking at {v} m/s needs u_f {u:.3f} m outside the u_f bounds")
+        off = abs(float(com_offset_end(v, u, limits)))
+        if off > limits.com_offset_max:
+            out.append(f"steady walking at {v} m/s puts the CoM {off:.3f} m off the stance foot")
+    return out
+
+
 _MEASURED_RE = re.compile(
     r"^MEASURED: LocomotionLimits \| None = (?:None|LocomotionLimits\((?:.|\n)*?^\))$",
     re.MULTILINE,
 )
 
 
+def _literal(value: object, width: int = 86) -> str:
+    """Python source for a field value; a long string as parenthesised chunks of at most
+    ``width`` characters (line length 100 at an indent of 8)."""
+    if not isinstance(value, str):
+        return repr(value)
+    if len(value) + 20 <= width:
+        return json.dumps(value)
+    chunks, line = [], ""
+    for word in value.split(" "):
+        piece = word if not line else " " + word
+        if line and len(json.dumps(line + piece)) > width:
+            chunks.append(line + " ")
+            line = word
+        else:
+            line += piece
+    chunks.append(line)
+    inner = "".join(f"        {json.dumps(c)}\n" for c in chunks)
+    return f"(\n{inner}    )"
+
+
 def write_limits(limits: LocomotionLimits, path: Path | None = None) -> Path:
-    """Replace the ``MEASURED = ...`` statement of robot/limits.py (nothing else changes)."""
+    """Replace the ``MEASURED = ...`` statement of robot/limits.py (nothing else changes).
+
+    Raises ValueError if ``limits`` fails :func:`consistency_problems`."""
+    problems = consistency_problems(limits)
+    if problems:
+        raise ValueError("inconsistent limits: " + "; ".join(problems))
     path = path or Path(__file__).with_name("limits.py")
     text = path.read_text()
     if len(_MEASURED_RE.findall(text)) != 1:
@@ -202,9 +288,7 @@ def write_limits(limits: LocomotionLimits, path: Path | None = None) -> Path:
         k: v for k, v in asdict(limits).items() if v != getattr(PUBLISHED, k) or k == "source"
     }
     # Double-quoted strings, one field per line: the file stays `ruff format` clean.
-    body = "".join(
-        f"    {k}={json.dumps(v) if isinstance(v, str) else repr(v)},\n" for k, v in changed.items()
-    )
+    body = "".join(f"    {k}={_literal(v)},\n" for k, v in changed.items())
     stmt = f"MEASURED: LocomotionLimits | None = LocomotionLimits(\n{body})"
     path.write_text(_MEASURED_RE.sub(lambda _m: stmt, text))
     return path

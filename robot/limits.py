@@ -1,15 +1,21 @@
 """THE one source of Digit's locomotion envelope.
 
 Used by the STL specifications of the social planner (planners/stl.py), the bounds of the
-MPC step planner (robot/mpc.py) and the locomotion metrics (crowdsim/metrics.py). The
-defaults are the published Digit v3 figures of the seed paper's line of work (see
-../shared/digit/FACTS.md, "Locomotion parameters"); `crowdsim envelope` measures the envelope
-of the project's own Digit model and the measured values replace ``MEASURED`` below.
+MPC step planner (robot/mpc.py) and the locomotion metrics (crowdsim/metrics.py).
+``PUBLISHED`` holds the figures of the seed paper's line of work (../shared/digit/FACTS.md,
+"Locomotion parameters"); ``MEASURED`` is the envelope of the project's own Digit model,
+written by ``crowdsim envelope --from-json docs/digit_envelope.json --write`` (robot/envelope.py:
+the largest safe box of the measured grid, x0.9, capped at the published bounds), and is
+``DEFAULT_LIMITS``. The measured speeds are mean speeds over a step; the MPC bounds the
+end-of-step velocity with them, which at steady walking is 1.125 x the mean (so it commands at
+most 0.6 m/s mean: conservative).
 
 Example:
-    >>> from robot.limits import DEFAULT_LIMITS
-    >>> DEFAULT_LIMITS.v_sag_max
-    1.0
+    >>> from robot.limits import DEFAULT_LIMITS, PUBLISHED
+    >>> DEFAULT_LIMITS.v_sag_max, PUBLISHED.v_sag_max
+    (0.675, 1.0)
+    >>> DEFAULT_LIMITS.source.startswith("measured")
+    True
 """
 
 from __future__ import annotations
@@ -51,7 +57,15 @@ class LocomotionLimits:
 PUBLISHED = LocomotionLimits()
 
 # Written by `crowdsim envelope --write` (robot/envelope.py) from the measured envelope of the
-# project's own Digit model; None until it has been measured.
-MEASURED: LocomotionLimits | None = None
+# project's own Digit model (docs/digit_envelope.json); None until it has been measured.
+MEASURED: LocomotionLimits | None = LocomotionLimits(
+    v_sag_max=0.675,
+    v_lat_max=0.27,
+    source=(
+        "measured: crowdsim envelope, robot/model/digit.xml, 11x4x3 commands held+stepped for "
+        "10 s, 2 seeds each; safe box x 0.9: v_sag -0.36..0.675 m/s, |dth| 0.27 rad, |v_lat| "
+        "0.27 m/s; capped at the published bounds"
+    ),
+)
 
 DEFAULT_LIMITS: LocomotionLimits = MEASURED if MEASURED is not None else PUBLISHED

@@ -4,9 +4,13 @@
     crowdsim envelope --quick            # a 4-trial smoke run (seconds)
 
 Runs the grid of robot/envelope.py (commanded sagittal speed x heading change per step x
-lateral speed, held or stepped for 10 s, over seeds), prints the falls per cell and the safe
-limits; ``--write`` puts them into robot/limits.py as ``MEASURED`` (only that statement
-changes). ``--from-json`` re-derives limits and plot from an earlier --json without running.
+lateral speed, held or stepped for 10 s, over seeds), prints the falls per cell, the safe box
+(x0.9) and the safe limits (the box capped at the published bounds; ``--uncapped``: the box);
+``--write`` puts the limits into robot/limits.py as ``MEASURED`` (only that statement changes),
+after checking that they are consistent (robot.envelope.consistency_problems). ``--from-json``
+re-derives limits and plot from an earlier --json without running:
+
+    crowdsim envelope --from-json docs/digit_envelope.json --write
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="tiny grid (smoke test)")
     parser.add_argument("--from-json", type=Path, default=None, help="reuse an earlier --json")
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
+    parser.add_argument(
+        "--uncapped", action="store_true", help="limits = the safe box, not capped at published"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,7 +43,15 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from robot.envelope import QUICK_GRID, EnvelopeGrid, measure, safe_limits, write_limits
+    from robot.envelope import (
+        QUICK_GRID,
+        EnvelopeGrid,
+        measure,
+        safe_box,
+        safe_limits,
+        write_limits,
+    )
+    from robot.limits import PUBLISHED
 
     if args.seeds < 1 or args.workers < 1 or not args.duration > 0:
         raise UserError("--seeds, --workers and --duration must be positive")
@@ -57,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
         n = len(grid.cells())
         with tqdm(total=n, desc="envelope trials", unit="trial") as bar:
             rows, trials = measure(grid, workers=args.workers, progress=lambda _r: bar.update(1))
-    limits = safe_limits(rows, grid)
+    box = safe_box(rows, grid)
+    limits = safe_limits(rows, grid, cap=None if args.uncapped else PUBLISHED)
     print(f"{'v_sag':>6} {'dth':>5} {'v_lat':>5} {'mode':>8}  falls")
     for r in rows:
         print(
@@ -67,10 +83,11 @@ def run(args: argparse.Namespace) -> int:
     if limits is None:
         print("no safe cell: no limits derived")
     else:
-        print(
-            f"safe limits: v_sag {limits.v_sag_min:+.2f}..{limits.v_sag_max:+.2f} m/s, "
-            f"|dth| <= {limits.dth_max:.3f} rad/step, |v_lat| <= {limits.v_lat_max:.2f} m/s"
-        )
+        for name, lim in (("safe box", box), ("safe limits", limits)):
+            print(
+                f"{name}: v_sag {lim.v_sag_min:+.3f}..{lim.v_sag_max:+.3f} m/s, "
+                f"|dth| <= {lim.dth_max:.4f} rad/step, |v_lat| <= {lim.v_lat_max:.3f} m/s"
+            )
     if args.json is not None:
         out = {
             "grid": asdict(grid),
@@ -86,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
     if args.write:
         if limits is None:
             raise UserError("--write: no safe cell was found, robot/limits.py left unchanged")
-        path = write_limits(limits)
+        try:
+            path = write_limits(limits)
+        except ValueError as exc:
+            raise UserError(f"--write: {exc}; robot/limits.py left unchanged") from exc
         print(f"wrote MEASURED into {path}")
     return 0

@@ -6,7 +6,8 @@ description: >-
   Digit crosses a 12 m walled square diagonally while two perpendicular social-force streams
   of 16 pedestrians cross its path.
 seed: 0
-duration: 20.0
+# 12.7 m to the goal at a mean speed of at most 0.6 m/s (Digit's measured envelope)
+duration: 30.0
 crowd:
   reactive:
     model: social_force

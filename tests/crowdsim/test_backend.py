@@ -36,11 +36,12 @@ def test_registry() -> None:
 def test_straight_walk_converges_to_the_commanded_speed() -> None:
     b = LipBackend()
     s = b.reset(np.zeros(2), 0.0, np.random.default_rng(0))
+    v = LIM.v_sag_max  # the envelope's top speed (1.0 m/s published)
     for _ in range(6):
-        path = s.position + np.stack([0.4 * np.arange(1, 9), np.zeros(8)], axis=1)
+        path = s.position + np.stack([v * LIM.step_time * np.arange(1, 9), np.zeros(8)], axis=1)
         poses, info = walk_step(b, path)
         s = poses[-1]
-    assert info["v_sag_end"] == pytest.approx(1.0) and s.vx == pytest.approx(1.0)
+    assert info["v_sag_end"] == pytest.approx(v) and s.vx == pytest.approx(v)
     assert abs(s.y) < 1e-12 and not info["fell"]
 
 

@@ -11,6 +11,7 @@ from crowdsim.data.reader import read_tracks
 from crowdsim.data.windows import Tracks, build_windows, gather_neighbours
 from crowdsim.env import path_stl_violation
 from crowdsim.errors import UserError
+from robot.limits import DEFAULT_LIMITS
 
 FAST = {"backend": "lip_direct"}
 
@@ -179,10 +180,13 @@ def test_bad_actions_are_clipped_and_flagged_never_nan() -> None:
 
 
 def test_stl_violation_of_the_commanded_path() -> None:
-    ok = np.stack([0.3 * np.arange(1, 9), np.zeros(8)], axis=1)
+    v = 0.75 * DEFAULT_LIMITS.v_sag_max  # inside the envelope (0.75 m/s published)
+    ok = np.stack([v * 0.4 * np.arange(1, 9), np.zeros(8)], axis=1)
     assert path_stl_violation(ok, 0.0, 0.4) == (0.0, 0.0)
-    too_fast = ok * 2.0  # 1.5 m/s > v_sag_max
-    assert path_stl_violation(too_fast, 0.0, 0.4)[0] == pytest.approx(0.5)
+    too_fast = ok * 2.0  # 1.5 x v_sag_max
+    assert path_stl_violation(too_fast, 0.0, 0.4)[0] == pytest.approx(
+        2 * v - DEFAULT_LIMITS.v_sag_max
+    )
     turn = np.stack([np.zeros(8), 0.3 * np.arange(1, 9)], axis=1)  # 90 deg at once
     assert path_stl_violation(turn, 0.0, 0.4)[1] > 1.0
 

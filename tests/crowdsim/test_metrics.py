@@ -15,6 +15,11 @@ from crowdsim.metrics import (
     flatten_metrics,
 )
 from crowdsim.recording import EpisodeRecord
+from robot.limits import DEFAULT_LIMITS as LIM
+
+# 0.5 m/s straight: phi_vel's margin is the smallest of the sagittal margins (to v_sag_max and
+# v_sag_min) and the lateral one (0.35 m/s published: min(0.5, 0.6, 0.35))
+STRAIGHT_RHO_VEL = min(LIM.v_sag_max - 0.5, 0.5 - LIM.v_sag_min, LIM.v_lat_max)
 
 
 def straight_record(speed: float = 0.5, steps: int = 10, ped_y: float = 2.0) -> EpisodeRecord:
@@ -40,9 +45,8 @@ def test_straight_walk_navigation_metrics() -> None:
     assert r["min_clearance"] == pytest.approx(2.0 - 0.25 - 0.3)
     assert r["personal_space_intrusions"]["personal"]["time"] == 0.0
     assert r["jerk"] == pytest.approx(0.0, abs=1e-9)
-    # 0.5 m/s straight: sagittal margin 0.5 (to 1.0), lateral margin 0.35 -> phi_vel = 0.35
-    assert r["stl_robustness_velocity"] == pytest.approx(0.35, abs=1e-5)
-    assert r["stl_robustness_heading"] == pytest.approx(0.2617, abs=1e-5)
+    assert r["stl_robustness_velocity"] == pytest.approx(STRAIGHT_RHO_VEL, abs=1e-5)
+    assert r["stl_robustness_heading"] == pytest.approx(LIM.dth_max, abs=1e-5)
     assert r["ade"] is None and r["fde"] is None
 
 
@@ -64,12 +68,12 @@ def test_heading_violation_of_a_zigzag() -> None:
     rec = straight_record()
     rec.robots["digit_0"].heading[1::2] = 0.4  # turning 0.4 rad each way every step
     r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
-    assert r["stl_robustness_heading"] == pytest.approx(0.2617 - 0.4, abs=1e-5)
+    assert r["stl_robustness_heading"] == pytest.approx(LIM.dth_max - 0.4, abs=1e-5)
     # lateral sway alternating step by step is walking, not a violation (averaged out)
     rec = straight_record()
     rec.robots["digit_0"].com[1::2, 1] = 0.1
     r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
-    assert r["stl_robustness_velocity"] == pytest.approx(0.35, abs=1e-5)
+    assert r["stl_robustness_velocity"] == pytest.approx(STRAIGHT_RHO_VEL, abs=1e-5)
     assert r["jerk"] > 0
 
 

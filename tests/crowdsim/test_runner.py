@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -119,7 +120,7 @@ def write_bad(tmp_path: Path, case: str) -> Path:
     if case == "unknown key":
         text = text.replace("    backend: mujoco", "    backend: mujoco\n    speed: 2")
     elif case == "wrong type":
-        text = text.replace("duration: 20.0", "duration: soon")
+        text = re.sub(r"^duration: .*$", "duration: soon", text, flags=re.MULTILINE)
     elif case == "goal inside an obstacle":
         text += "obstacles:\n  - {kind: box, center: [10.5, 10.5], size: [2.0, 2.0]}\n"
         text = text.replace("    backend: mujoco", "    backend: mujoco\n    start: [1.5, 1.5]\n"
@@ -251,4 +252,6 @@ def test_mpc_and_limits_by_name_from_the_scenario() -> None:
     cfg = _mpc_config(sc.robots[0])
     assert cfg.rti and cfg.horizon == 6 and cfg.gamma == 0.5
     assert _limits_for(sc.robots[0]).v_sag_max == 1.5
-    assert _limits_for(demo().robots[0]).v_sag_max == 1.0  # robot/limits.py otherwise
+    from robot.limits import DEFAULT_LIMITS
+
+    assert _limits_for(demo().robots[0]) == DEFAULT_LIMITS  # robot/limits.py otherwise

@@ -11,6 +11,7 @@ from planners.baselines import ConstantVelocity, StraightToGoal
 from planners.cvae import example_inputs
 from planners.projection import project_paths
 from planners.stl import LocomotionSpecs
+from robot.limits import DEFAULT_LIMITS as LIM
 
 
 def test_cvm_repeats_the_last_displacement():
@@ -35,9 +36,10 @@ def test_cvm_s_rotates_with_25_degree_spread_and_is_seeded():
 def test_straight_to_goal_stops_at_the_goal_and_respects_the_envelope():
     obs = example_inputs(2)
     obs["goal"][1] = [0.0, 1.0]  # goal to the left: must turn at <= dth_max per step
-    out = StraightToGoal(speed=0.8).plan(obs, samples=2)
+    speed = 0.8 * LIM.v_sag_max  # inside the envelope (0.8 m/s published)
+    out = StraightToGoal(speed=speed).plan(obs, samples=2)
     assert out.shape == (2, 2, 8, 2)
-    np.testing.assert_allclose(out[0, 0, -1], [8 * 0.32, 0.0], atol=1e-5)
+    np.testing.assert_allclose(out[0, 0, -1], [8 * speed * LIM.step_time, 0.0], atol=1e-5)
     rho = LocomotionSpecs().robustness(torch.from_numpy(out[:, 0]), torch.zeros(2))
     assert (rho["velocity"] >= -1e-6).all() and (rho["heading"] >= -1e-6).all()
     near = example_inputs(1)
@@ -46,7 +48,8 @@ def test_straight_to_goal_stops_at_the_goal_and_respects_the_envelope():
 
 
 def test_compliant_paths_are_left_alone():
-    path = np.array([[[0.3 * k, 0.0] for k in range(1, 9)]])
+    step = 0.75 * LIM.v_sag_max * LIM.step_time  # 0.3 m published
+    path = np.array([[[step * k, 0.0] for k in range(1, 9)]])
     np.testing.assert_allclose(project_paths(path, np.zeros(1)), path, atol=1e-9)
 
 

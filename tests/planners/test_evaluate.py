@@ -8,6 +8,7 @@ from planners.baselines import ConstantVelocity
 from planners.cvae import CVAE, CVAEConfig
 from planners.evaluate import evaluate
 from planners.planner import CVAEPlanner
+from robot.limits import DEFAULT_LIMITS as LIM
 
 REQUIRED = {
     "ade", "fde", "mean_ade", "ade_compliant", "fde_compliant", "compliance_cost_ade",
@@ -28,24 +29,24 @@ def straight_walkers(speed: float) -> Tracks:
 
 
 def test_constant_velocity_is_exact_on_straight_walkers():
-    w = build_windows([straight_walkers(0.8)])
+    w = build_windows([straight_walkers(0.8 * LIM.v_sag_max)])  # 0.8 m/s published
     r = evaluate(ConstantVelocity(), w, samples=3, seed=0).report
     assert REQUIRED <= set(r)
     assert r["ade"] == pytest.approx(0.0, abs=1e-6) and r["fde"] == pytest.approx(0.0, abs=1e-6)
     assert r["baselines"]["cvm"]["ade"] == pytest.approx(0.0, abs=1e-6)
     assert r["baselines"]["cvm_s"]["ade"] > 0.0  # rotated samples miss a straight line
-    # 0.8 m/s straight lines are inside the envelope: compliant GT = GT, no violations
+    # straight lines at 0.8 v_sag_max are inside the envelope: compliant GT = GT, no violations
     assert r["compliance_cost_ade"] == pytest.approx(0.0, abs=1e-6)
     assert r["gt_velocity_violation_rate"] == 0.0 and r["gt_heading_violation_rate"] == 0.0
     assert r["n_windows"] == len(w) == 3 * 5
 
 
 def test_fast_walkers_violate_and_their_projection_costs_accuracy():
-    w = build_windows([straight_walkers(1.5)])
+    w = build_windows([straight_walkers(1.5 * LIM.v_sag_max)])  # 1.5 m/s published
     r = evaluate(ConstantVelocity(), w, samples=1, nostl_planner=ConstantVelocity()).report
     assert r["gt_velocity_violation_rate"] == 1.0 and r["velocity_violation_rate"] == 1.0
-    # projected: capped at 1 m/s, so 0.5 m/s slower -> known error per step
-    expected = np.mean([0.5 * 0.4 * k for k in range(1, 9)])
+    # projected: capped at v_sag_max, so 0.5 v_sag_max slower -> known error per step
+    expected = np.mean([0.5 * LIM.v_sag_max * LIM.step_time * k for k in range(1, 9)])
     assert r["compliance_cost_ade"] == pytest.approx(expected, rel=1e-4)
     proj = r["baselines"]["nostl_projected"]
     assert proj["velocity_violation_rate"] == 0.0 and proj["ade_compliant"] == pytest.approx(

@@ -10,7 +10,14 @@ from pathlib import Path
 import pytest
 
 from crowdsim.cli import main
-from robot.envelope import EnvelopeGrid, measure, safe_limits, write_limits
+from robot.envelope import (
+    EnvelopeGrid,
+    consistency_problems,
+    measure,
+    safe_box,
+    safe_limits,
+    write_limits,
+)
 from robot.limits import PUBLISHED
 
 
@@ -45,20 +52,44 @@ def test_safe_limits_take_the_largest_safe_box() -> None:
         for d in grid.turns
         for vl in grid.laterals
     }
+    box = safe_box(_rows(safe), grid)
+    assert box is not None
+    assert (box.v_sag_max, box.dth_max) == (0.45, 0.18)  # 0.5 and 0.2 with the 0.9 margin
+    assert (box.v_sag_min, box.v_lat_max) in {(-0.36, 0.0), (0.0, 0.27)}
+    assert box.step_time == PUBLISHED.step_time and box.u_f_max == PUBLISHED.u_f_max
+    # the limits: the box capped at the published bounds (or not), saying how it was measured
     lim = safe_limits(_rows(safe), grid)
-    assert lim is not None
-    assert (lim.v_sag_max, lim.dth_max) == (0.45, 0.18)  # 0.5 and 0.2 with the 0.9 margin
-    assert (lim.v_sag_min, lim.v_lat_max) in {(-0.36, 0.0), (0.0, 0.27)}
-    assert lim.step_time == PUBLISHED.step_time and lim.u_f_max == PUBLISHED.u_f_max
+    assert lim.v_sag_min == max(box.v_sag_min, PUBLISHED.v_sag_min)
+    assert (lim.v_sag_max, lim.dth_max, lim.v_lat_max) == (0.45, 0.18, box.v_lat_max)
+    assert lim.source.startswith("measured") and "capped" in lim.source
+    wide = safe_limits(_rows({k: True for k in safe}), grid)  # every cell safe
+    assert (wide.v_sag_min, wide.v_sag_max) == (PUBLISHED.v_sag_min, 0.9)  # -0.36 capped
+    assert wide.dth_max == PUBLISHED.dth_max and wide.v_lat_max == 0.27
+    raw = safe_limits(_rows({k: True for k in safe}), grid, cap=None)
+    assert (raw.v_sag_min, raw.v_sag_max, raw.dth_max) == (-0.36, 0.9, 0.36)
+    assert "capped" not in raw.source
+    assert safe_limits(_rows({k: False for k in safe}), grid) is None
+
+
+def test_consistency_of_the_other_fields() -> None:
+    assert consistency_problems(PUBLISHED) == []
+    # steady walking at 3 m/s needs a foot placement beyond u_f_max and the CoM far off the foot
+    fast = consistency_problems(PUBLISHED.with_updates(v_sag_max=3.0))
+    assert len(fast) == 2 and all("3.0 m/s" in p for p in fast)
+    assert consistency_problems(PUBLISHED.with_updates(step_time=0.5))
+    assert consistency_problems(PUBLISHED.with_updates(v_sag_min=0.1))  # no standing still
+    with pytest.raises(ValueError, match="inconsistent"):
+        write_limits(PUBLISHED.with_updates(v_sag_max=3.0), Path("never_written.py"))
 
 
 def test_write_limits_replaces_only_the_measured_statement(tmp_path: Path) -> None:
     original = Path(__file__).parents[2] / "robot" / "limits.py"
     copy = tmp_path / "limits.py"
     copy.write_text(original.read_text())
-    lim = PUBLISHED.with_updates(v_sag_max=0.8, dth_max=0.2)
+    lim = PUBLISHED.with_updates(v_sag_max=0.8, dth_max=0.2, source="measured: " + "x " * 120)
     write_limits(lim, copy)
     write_limits(lim.with_updates(v_sag_max=0.7), copy)  # a second write replaces the first
+    assert max(len(line) for line in copy.read_text().splitlines()) <= 100  # ruff's length
     spec = importlib.util.spec_from_file_location("limits_copy", copy)
     module = importlib.util.module_from_spec(spec)
     sys.modules["limits_copy"] = module  # dataclasses resolve annotations through it
@@ -67,6 +98,7 @@ def test_write_limits_replaces_only_the_measured_statement(tmp_path: Path) -> No
     finally:
         del sys.modules["limits_copy"]
     assert module.MEASURED.v_sag_max == 0.7 and module.MEASURED.dth_max == 0.2
+    assert module.MEASURED.source == lim.source  # a long source survives its line breaks
     assert module.DEFAULT_LIMITS is module.MEASURED
     # Everything around the MEASURED statement is unchanged.
     before, after = original.read_text(), copy.read_text()

@@ -79,18 +79,22 @@ def measured_envelope():  # noqa: ANN201 - LocomotionLimits
 
     if MEASURED is not None:
         return MEASURED
-    return PUBLISHED.with_updates(v_sag_min=-0.36, v_sag_max=0.675, v_lat_max=0.27, dth_max=0.27)
+    # the safe box (v_sag -0.36..0.675, dth 0.27, v_lat 0.27) capped at the published bounds
+    return PUBLISHED.with_updates(v_sag_max=0.675, v_lat_max=0.27)
 
 
 def test_measured_envelope_matches_the_stored_trials() -> None:
     import json
     from pathlib import Path
 
-    from robot.envelope import EnvelopeGrid, safe_limits
+    from robot.envelope import EnvelopeGrid, consistency_problems, safe_box, safe_limits
+    from robot.limits import MEASURED
 
     saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
     grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
                            for k, v in saved["grid"].items()})  # fmt: skip
+    box = safe_box(saved["rows"], grid)
+    assert (box.v_sag_min, box.v_sag_max, box.v_lat_max, box.dth_max) == (-0.36, 0.675, 0.27, 0.27)
     lim = safe_limits(saved["rows"], grid)
     ref = measured_envelope()
     assert (lim.v_sag_min, lim.v_sag_max, lim.v_lat_max, lim.dth_max) == (
@@ -99,6 +103,9 @@ def test_measured_envelope_matches_the_stored_trials() -> None:
         ref.v_lat_max,
         ref.dth_max,
     )
+    assert consistency_problems(lim) == []
+    if MEASURED is not None:  # written by `crowdsim envelope --from-json <that file> --write`
+        assert MEASURED == lim
 
 
 def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
