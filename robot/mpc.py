@@ -279,6 +279,7 @@ class StepPlanner:
                 f"MpcConfig: horizon must be >= 2 and n_pedestrians >= 0 (got {n}, {k})"
             )
         self._lay = _Layout(n, k)
+        self._u_try, self._s_try = np.empty((n, NU)), np.empty((n + 1, NX))
         self._build_patterns()
         self.reset()
 
@@ -710,6 +711,23 @@ class StepPlanner:
         rows = np.min(g, axis=0) < 10.0 * self.config.cbf_margin + 1e-2
         return frozenset(int(i) for i in prob.ped_index[rows[: len(prob.ped_index)]])
 
+    def _nearly_head_on(self, prob: MpcProblem, res: MpcResult, peds: frozenset[int]) -> bool:
+        """Whether one of ``peds`` (input indices) lies within the restart bearing of the
+        plan's heading where it comes closest: |sin(bearing)| < ``restart_bearing``."""
+        g = res._g
+        states = res.states
+        for j, i in enumerate(prob.ped_index):
+            if int(i) not in peds or g is None:
+                continue
+            q = int(np.argmin(g[:, j]))
+            d = prob.peds[q + 1, j] - states[q + 1, :2]
+            dist = float(np.hypot(d[0], d[1]))
+            th = states[q + 1, 2]
+            lateral = abs(-math.sin(th) * d[0] + math.cos(th) * d[1])
+            if lateral < self.config.restart_bearing * max(dist, 1e-9):
+                return True
+        return g is None
+
     def _maybe_restart(self, prob: MpcProblem, res: MpcResult, fresh: bool) -> MpcResult:
         """Restart from turning right / left when a pedestrian starts to bind (a new
         encounter: which side to pass is decided then, later steps keep it by warm start) or
@@ -725,8 +743,13 @@ class StepPlanner:
         new = binding if (fresh or recheck) else binding - self._bound_before
         # a plan much dearer than the last one: the side chosen earlier may have gone bad
         jump = bool(binding) and res.cost > self.config.restart_jump * self._cost_before
+        encounter = bool(new) or jump
+        if encounter and self.config.restart_bearing > 0.0:
+            # a pedestrian passed well to one side is passed on that side: the restarts are
+            # for the encounters the linearised CBF cannot decide (head-on, or nearly)
+            encounter = self._nearly_head_on(prob, res, new if new else binding)
         wants = (res.status == "slack" and (fresh or not self._slack_before)) or (
-            mode == "active" and (bool(new) or jump)
+            mode == "active" and encounter
         )
         if wants:
             res = self._restart_to_escape(prob, res)
@@ -876,14 +899,16 @@ class StepPlanner:
                     continue
                 converged = True  # (almost) no descent left: a KKT point of the program
                 break
-            alpha, accepted = 1.0, False
-            for _ls in range(cfg.line_search_steps):
-                u_try, s_try = self._feasible_rollout(prob.s0, u_bar + alpha * du)
-                m_try, g_try = self._evaluate(prob, s_try, u_try)
-                if m_try <= merit + cfg.armijo * alpha * slope:
-                    accepted = True
-                    break
-                alpha *= 0.5
+            u_try, s_try = self._u_try, self._s_try
+            g_try = np.empty_like(g_bar)
+            alpha, m_try = _line_search(
+                prob.s0, u_bar, np.ascontiguousarray(du), merit, slope, cfg.armijo,
+                cfg.line_search_steps, self._lims, self._coef4, *self._kargs(prob),
+                u_try, s_try, g_try,
+            )  # fmt: skip
+            accepted = alpha > 0.0
+            if accepted:
+                u_try, s_try = u_try.copy(), s_try.copy()
             if not accepted:
                 if violated and not soft:
                     soft, y = True, None
@@ -1006,8 +1031,7 @@ class StepPlanner:
         cost: float,
         max_slack: float,
     ) -> MpcResult:
-        h = prob.h_values(s)[1:]
-        min_h = float(np.min(h)) if h.size else math.inf
+        min_h = float(_min_h(s, prob.peds, prob.active, prob.radius))
         states = s.copy()
         states[:, 2] = wrap_angle(states[:, 2])
         return MpcResult(
@@ -1059,6 +1083,40 @@ class StepPlanner:
                 max_slack=0.0,
             )
         return res
+
+
+@njit(cache=True)
+def _line_search(
+    s0, u_bar, du, merit, slope, armijo, steps, lims, coef4,
+    ref, target, u_ref, w, peds, active, cbf, u_out, s_out, g_out,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Backtracking (Armijo) on the true objective along u_bar + alpha du, alpha = 1, 1/2, ...:
+    the first alpha that decreases the objective enough and its objective (u_out, s_out,
+    g_out hold that point); alpha = 0 when none of ``steps`` does."""
+    alpha = 1.0
+    u_in = np.empty_like(u_bar)
+    for _ in range(steps):
+        for q in range(u_bar.shape[0]):
+            u_in[q, 0] = u_bar[q, 0] + alpha * du[q, 0]
+            u_in[q, 1] = u_bar[q, 1] + alpha * du[q, 1]
+        _project_rollout(s0, u_in, lims, coef4, u_out, s_out)
+        m = _objective(s_out, u_out, ref, target, u_ref, w, peds, active, cbf, g_out)
+        if m <= merit + armijo * alpha * slope:
+            return alpha, m
+        alpha *= 0.5
+    return 0.0, merit
+
+
+@njit(cache=True)
+def _min_h(s, peds, active, rad):  # pragma: no cover - compiled
+    """min over q = 1..N and the real pedestrians of h_j(S_q); +inf without any."""
+    best = np.inf
+    for q in range(1, s.shape[0]):
+        for j in range(active.shape[0]):
+            if active[j] > 0.0:
+                h = math.hypot(s[q, 0] - peds[q, j, 0], s[q, 1] - peds[q, j, 1]) / rad - 1.0
+                best = min(best, h)
+    return best
 
 
 @njit(cache=True)

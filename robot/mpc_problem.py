@@ -79,6 +79,9 @@ class MpcConfig:
     # a first plan turning by more than this fraction of dth_max per step (first half of the
     # horizon) is restarted from the other side only
     restart_side_turn: float = 0.25
+    # new encounters and cost jumps restart only for a pedestrian within this |sin(bearing)|
+    # of the plan's heading where it comes closest (0: every one)
+    restart_bearing: float = 0.6
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
     tol_gain: float = 1.0e-3  # ... or when a full step gained less than this (relative); 0: off
