@@ -601,11 +601,8 @@ class StepPlanner:
     def _fill_hard(self) -> None:
         """The slack-free QP's data from the full condensed QP written last."""
         h = self._hard
-        np.take(self._cPx, h.p_map, out=h.px[:-1])
-        np.take(self._cAx, h.a_map, out=h.ax[:-1])
-        h.q[:-1] = self._cq[: h.nu]
-        np.take(self._cl, h.keep, out=h.lo[:-1])
-        np.take(self._cu, h.keep, out=h.hi[:-1])
+        _gather_hard(self._cPx, self._cAx, self._cq, self._cl, self._cu,
+                     h.p_map, h.a_map, h.keep, h.px, h.ax, h.q, h.lo, h.hi)  # fmt: skip
 
     def _set_precision(self, tight: bool) -> None:
         """OSQP's tolerances: the configured ones, or tight (1e-5, 5x the iterations)."""
@@ -833,12 +830,8 @@ class StepPlanner:
                 u0[-1] = tail
                 cands.append(u0)
             y = None if self._y_warm is None else self._shift_duals(self._y_warm)
-        best, best_m = cands[0], np.inf
-        for u0 in cands:
-            u0, s0 = self._feasible_rollout(prob.s0, u0)
-            m, _ = self._evaluate(prob, s0, u0)
-            if m < best_m - 1e-12:
-                best, best_m = u0, m
+        best = np.empty((n, NU))
+        _best_start(prob.s0, np.stack(cands), self._lims, self._coef4, *self._kargs(prob), best)
         return best, y
 
     def _shift_duals(self, y: np.ndarray) -> np.ndarray:
@@ -1105,6 +1098,40 @@ def _line_search(
             return alpha, m
         alpha *= 0.5
     return 0.0, merit
+
+
+@njit(cache=True)
+def _gather_hard(px, ax, q, lo, hi, p_map, a_map, keep, hpx, hax, hq, hlo, hhi):  # pragma: no cover
+    """The slack-free QP's values from the full condensed QP's (the last entry of each, the
+    fixed variable's, is left as it is)."""
+    for i in range(p_map.shape[0]):
+        hpx[i] = px[p_map[i]]
+    for i in range(a_map.shape[0]):
+        hax[i] = ax[a_map[i]]
+    for i in range(hq.shape[0] - 1):
+        hq[i] = q[i]
+    for i in range(keep.shape[0]):
+        hlo[i] = lo[keep[i]]
+        hhi[i] = hi[keep[i]]
+
+
+@njit(cache=True)
+def _best_start(
+    s0, cands, lims, coef4, ref, target, u_ref, w, peds, active, cbf, u_best
+):  # pragma: no cover - compiled
+    """The candidate input sequence (projected onto the linear bounds) with the lowest
+    objective, into u_best (the first of equals)."""
+    n = cands.shape[1]
+    u_out = np.empty((n, 2))
+    s_out = np.empty((n + 1, 4))
+    g = np.empty((n, active.shape[0]))
+    best_m = np.inf
+    for c in range(cands.shape[0]):
+        _project_rollout(s0, cands[c], lims, coef4, u_out, s_out)
+        m = _objective(s_out, u_out, ref, target, u_ref, w, peds, active, cbf, g)
+        if m < best_m - 1e-12:
+            best_m = m
+            u_best[:, :] = u_out
 
 
 @njit(cache=True)
