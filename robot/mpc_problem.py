@@ -92,7 +92,7 @@ class MpcConfig:
     osqp_eps: float = 1.0e-2  # with polishing (exact once ADMM has found the active set)
     osqp_polish: bool = True
     osqp_max_iter: int = 300
-    osqp_check_termination: int = 25  # ADMM iterations between convergence checks
+    osqp_check_termination: int = 10  # ADMM iterations between convergence checks
     osqp_rho: float = 0.1  # OSQP's initial ADMM step size
     # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
     # factorisation and so made results depend on the machine's load
