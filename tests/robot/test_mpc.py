@@ -140,6 +140,7 @@ def test_closed_loop_head_on_encounter_keeps_h_nonnegative(ped0) -> None:
     state = LipState(0.0, 0.0, 0.0, 0.5)
     goal = np.array([10.0, 0.0])
     ped = np.array(ped0)
+    ped[2:] *= LIM.v_sag_max  # walking speeds relative to the envelope (as given: published)
     hs = []
     for _ in range(20):
         res = planner.solve(state, _straight_path(state, goal), goal, ped[None])
