@@ -740,11 +740,12 @@ class StepPlanner:
         new = binding if (fresh or recheck) else binding - self._bound_before
         # a plan much dearer than the last one: the side chosen earlier may have gone bad
         jump = bool(binding) and res.cost > self.config.restart_jump * self._cost_before
-        encounter = bool(new) or jump
+        encounter = bool(new)
         if encounter and self.config.restart_bearing > 0.0:
-            # a pedestrian passed well to one side is passed on that side: the restarts are
-            # for the encounters the linearised CBF cannot decide (head-on, or nearly)
-            encounter = self._nearly_head_on(prob, res, new if new else binding)
+            # a new pedestrian passed well to one side is passed on that side: the restarts
+            # are for the encounters the linearised CBF cannot decide (head-on, or nearly)
+            encounter = self._nearly_head_on(prob, res, new)
+        encounter = encounter or jump
         wants = (res.status == "slack" and (fresh or not self._slack_before)) or (
             mode == "active" and encounter
         )

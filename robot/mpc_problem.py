@@ -73,14 +73,14 @@ class MpcConfig:
     # slack ("slack"), when a pedestrian starts to bind ("active"), whenever one binds
     # ("binding")
     restarts: str = "active"
-    restart_jump: float = 1.15  # ... or when the plan costs this many times the last one
+    restart_jump: float = 1.1  # ... or when the plan costs this many times the last one
     restart_every: int = 0  # with "active": also re-check the sides every this many steps
     restart_iter: int = 3  # SQP iterations per restart before the best start is refined
     # a first plan turning by more than this fraction of dth_max per step (first half of the
     # horizon) is restarted from the other side only
     restart_side_turn: float = 0.25
-    # new encounters and cost jumps restart only for a pedestrian within this |sin(bearing)|
-    # of the plan's heading where it comes closest (0: every one)
+    # a new encounter restarts only for a pedestrian within this |sin(bearing)| of the plan's
+    # heading where it comes closest (0: every one)
     restart_bearing: float = 0.6
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
