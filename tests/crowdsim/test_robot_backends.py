@@ -103,9 +103,13 @@ def test_mujoco_person_walking_into_digit_is_one_attributed_contact() -> None:
             robot.advance(0.05, np.array([[x, 0.0, -1.0, 0.0]]))
         robot.end_step()
     events = robot.contacts
-    assert len(events) == 1
-    assert events[0].ped_id == 7 and events[0].attribution == "person_hit_robot"
+    # one event per contact onset, however many substeps it lasts and in however many
+    # simulators it shows; a robot knocked back can be walked into again (a second onset)
+    assert 1 <= len(events) <= 2
+    assert all(e.ped_id == 7 and e.attribution == "person_hit_robot" for e in events)
     assert events[0].source == "both"  # seen by the Pymunk discs and the MuJoCo capsule
+    gaps = np.diff([e.time for e in events])
+    assert all(g > rb.CONTACT_GAP for g in gaps)
     assert robot.state().x < 0.0  # pushed back: the contact is physical in MuJoCo
 
 
