@@ -16,9 +16,11 @@ duals weighting the positions' second derivatives), made convex by eigenvalue cl
 step is accepted by a backtracking line search on the true objective (rollout of the nonlinear
 step map, exact penalty on CBF violation), so iterates are dynamically feasible and the linear
 bounds hold exactly.  CBF rows are hard except those the current iterate misses, which get
-slacks with the exact penalty (every row does once the hard rows are infeasible).  The CBF is
-non-convex: when a pedestrian starts to bind, the SQP also starts from turning right and left
-and keeps the best (a plan that meets the CBF beats a cheaper one with slack).
+slacks with the exact penalty (every row does once the hard rows are infeasible); a QP whose
+rows are all hard goes to a second, slack-free OSQP solver (fewer variables and rows).  The
+CBF is non-convex: when a pedestrian starts to bind nearly head-on, when the plan's cost
+jumps or when it needs slack, the SQP also starts from turning right and/or left and keeps
+the best (a plan that meets the CBF beats a cheaper one with slack).
 ``MpcConfig(qp_form="sparse")`` keeps states and inputs as variables (per-stage Hessian
 blocks).  If OSQP fails the result is a safe-stop plan (decelerate within bounds, no heading
 change) with ``status = "safe_stop"``.  No call raises for numerical reasons and no result
