@@ -231,8 +231,25 @@ class _CondensedLayout:
         _assign_bound_rows(self, n, k, start=0)
 
 
+@dataclass
 class _HardLayout:
     """Patterns, index maps and buffers of the slack-free condensed QP (see _build_hard)."""
+
+    nu: int  # input variables (the fixed variable is number nu)
+    keep: np.ndarray  # rows of the full QP it keeps (all but the slack bounds)
+    e_rows: np.ndarray  # the full QP's slack-bound rows
+    cbf_rows: np.ndarray  # the full QP's CBF rows
+    P: sp.csc_matrix  # noqa: N815
+    p_map: np.ndarray  # P.data[i] = full P.data[p_map[i]] (all but the last)
+    A: sp.csc_matrix  # noqa: N815
+    a_map: np.ndarray
+    px: np.ndarray
+    ax: np.ndarray
+    q: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    z0: np.ndarray  # zero primal warm start
+    y: np.ndarray  # dual warm start buffer (the fixed variable's multiplier last)
 
 
 def _with_fixed_variable(m: sp.csc_matrix, rows: np.ndarray, cols: np.ndarray):
@@ -281,7 +298,6 @@ class StepPlanner:
                 f"MpcConfig: horizon must be >= 2 and n_pedestrians >= 0 (got {n}, {k})"
             )
         self._lay = _Layout(n, k)
-        self._u_try, self._s_try = np.empty((n, NU)), np.empty((n + 1, NX))
         self._build_patterns()
         self.reset()
 
@@ -588,17 +604,16 @@ class StepPlanner:
         lay = self._clay
         nu = NU * lay.n
         keep = np.setdiff1d(np.arange(lay.nrow), lay.r_e.ravel())
-        h = _HardLayout()
-        h.nu, h.keep, h.e_rows, h.cbf_rows = nu, keep, lay.r_e.ravel(), lay.r_cbf.ravel()
-        h.P, h.p_map = _with_fixed_variable(self._cP, np.arange(nu), np.arange(nu))
-        h.A, h.a_map = _with_fixed_variable(self._cA, keep, np.arange(nu))
-        h.px, h.ax = np.ones(h.P.nnz), np.ones(h.A.nnz)
-        h.q = np.ones(nu + 1)
-        h.lo, h.hi = np.zeros(keep.size + 1), np.zeros(keep.size + 1)
-        h.z0 = np.zeros(nu + 1)
-        h.y = np.zeros(keep.size + 1)
-        h.y[-1] = -1.0  # the fixed variable's multiplier: -q
-        self._hard = h
+        p_pat, p_map = _with_fixed_variable(self._cP, np.arange(nu), np.arange(nu))
+        a_pat, a_map = _with_fixed_variable(self._cA, keep, np.arange(nu))
+        y = np.zeros(keep.size + 1)
+        y[-1] = -1.0  # the fixed variable's multiplier: -q
+        self._hard = _HardLayout(
+            nu=nu, keep=keep, e_rows=lay.r_e.ravel(), cbf_rows=lay.r_cbf.ravel(),
+            P=p_pat, p_map=p_map, A=a_pat, a_map=a_map,
+            px=np.ones(p_pat.nnz), ax=np.ones(a_pat.nnz), q=np.ones(nu + 1),
+            lo=np.zeros(keep.size + 1), hi=np.zeros(keep.size + 1), z0=np.zeros(nu + 1), y=y,
+        )  # fmt: skip
 
     def _fill_hard(self) -> None:
         """The slack-free QP's data from the full condensed QP written last."""
@@ -714,9 +729,11 @@ class StepPlanner:
         """Whether one of ``peds`` (input indices) lies within the restart bearing of the
         plan's heading where it comes closest: |sin(bearing)| < ``restart_bearing``."""
         g = res._g
+        if g is None:
+            return True
         states = res.states
         for j, i in enumerate(prob.ped_index):
-            if int(i) not in peds or g is None:
+            if int(i) not in peds:
                 continue
             q = int(np.argmin(g[:, j]))
             d = prob.peds[q + 1, j] - states[q + 1, :2]
@@ -725,7 +742,7 @@ class StepPlanner:
             lateral = abs(-math.sin(th) * d[0] + math.cos(th) * d[1])
             if lateral < self.config.restart_bearing * max(dist, 1e-9):
                 return True
-        return g is None
+        return False
 
     def _maybe_restart(self, prob: MpcProblem, res: MpcResult, fresh: bool) -> MpcResult:
         """Restart from turning right / left when a pedestrian starts to bind (a new
@@ -895,16 +912,13 @@ class StepPlanner:
                     continue
                 converged = True  # (almost) no descent left: a KKT point of the program
                 break
-            u_try, s_try = self._u_try, self._s_try
-            g_try = np.empty_like(g_bar)
+            u_try, s_try, g_try = np.empty_like(u_bar), np.empty_like(s_bar), np.empty_like(g_bar)
             alpha, m_try = _line_search(
                 prob.s0, u_bar, np.ascontiguousarray(du), merit, slope, cfg.armijo,
                 cfg.line_search_steps, self._lims, self._coef4, *self._kargs(prob),
                 u_try, s_try, g_try,
             )  # fmt: skip
             accepted = alpha > 0.0
-            if accepted:
-                u_try, s_try = u_try.copy(), s_try.copy()
             if not accepted:
                 if violated and not soft:
                     soft, y = True, None
@@ -963,14 +977,6 @@ class StepPlanner:
         ref, target, u_ref, w, peds, active, cbf = self._kargs(prob)
         cost = _objective(s, u, ref, target, u_ref, w, peds, active, cbf, g)
         return float(cost), g
-
-    def _try(
-        self, prob: MpcProblem, u: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-        """(projected inputs, rollout, objective, CBF values) of an input sequence."""
-        u_out, s_out = self._feasible_rollout(prob.s0, u)
-        m, g = self._evaluate(prob, s_out, u_out)
-        return u_out, s_out, m, g
 
     def _load_qp(
         self,
