@@ -169,12 +169,18 @@ def safe_box(
         if not all(safe.get(k, False) for k in box):
             continue
         # Balanced: the smallest extent relative to the published envelope's, then volume.
-        rel = (
-            (hi - lo) / (base.v_sag_max - base.v_sag_min),
-            dmax / base.dth_max,
-            lmax / base.v_lat_max,
-        )
-        score = min(rel) + 1e-3 * rel[0] * rel[1] * rel[2]
+        # An axis the grid does not vary (one value, e.g. no lateral speed) is left out: its
+        # extent is fixed, and its zero would make every box score the same.
+        rel = [
+            r
+            for r, n in (
+                ((hi - lo) / (base.v_sag_max - base.v_sag_min), len(speeds)),
+                (dmax / base.dth_max, len(turns)),
+                (lmax / base.v_lat_max, len(lats)),
+            )
+            if n > 1
+        ] or [(hi - lo) / (base.v_sag_max - base.v_sag_min)]
+        score = min(rel) + 1e-3 * float(np.prod(rel))
         if score > best_score:
             best, best_score = (lo, hi, dmax, lmax), score
     if best is None:

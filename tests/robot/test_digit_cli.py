@@ -122,3 +122,18 @@ def test_envelope_separates_safe_from_fatal_commands(tmp_path: Path) -> None:
     assert main(["envelope", "--from-json", str(out), "--plot", str(plot)]) == 0
     assert plot.stat().st_size > 0
     assert main(["envelope", "--from-json", str(tmp_path / "nope.json")]) == 2
+
+
+def test_envelope_cli_prints_the_box_and_the_capped_limits(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    grid = EnvelopeGrid(speeds=(-0.4, 0.0, 0.5), turns=(0.0, 0.4), laterals=(0.0,), modes=("held",))
+    rows = _rows({(v, d, 0.0): True for v in grid.speeds for d in grid.turns})
+    out = tmp_path / "env.json"
+    out.write_text(json.dumps({"grid": grid.__dict__, "rows": rows, "trials": []}))
+    assert main(["envelope", "--from-json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "safe box: v_sag -0.360..+0.450 m/s, |dth| <= 0.3600" in text
+    assert "safe limits: v_sag -0.100..+0.450 m/s, |dth| <= 0.2617" in text  # capped
+    assert main(["envelope", "--from-json", str(out), "--uncapped"]) == 0
+    assert "safe limits: v_sag -0.360..+0.450 m/s, |dth| <= 0.3600" in capsys.readouterr().out
