@@ -1232,13 +1232,7 @@ def _load_kernel(  # pragma: no cover - compiled
     k = active.shape[0]
     a, b = coef4[0], coef4[1]
     rad, gam, rho1, rho2 = cbf
-    cth = np.empty(n)
-    sth = np.empty(n)
-    xs = np.empty(n)
-    for q in range(n):
-        cth[q] = math.cos(s[q, 2])
-        sth[q] = math.sin(s[q, 2])
-        xs[q] = a * s[q, 3] + b * u[q, 0]
+    cth, sth, xs = _step_terms(s, u, a, b)
     dist, nx, ny, g, soft_rows, s_bar = _cbf_geometry(s, peds, active, rad, gam, margin, soft)
 
     # ---- A: variable entries in the order of _build_patterns
@@ -1379,6 +1373,20 @@ def _above_floor(m, floor):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _step_terms(s, u, a, b):  # pragma: no cover - compiled
+    """cos and sin of each step's heading and its CoM advance dx_q = a xdot_q + b u_f,q."""
+    n = u.shape[0]
+    cth = np.empty(n)
+    sth = np.empty(n)
+    dx = np.empty(n)
+    for q in range(n):
+        cth[q] = math.cos(s[q, 2])
+        sth[q] = math.sin(s[q, 2])
+        dx[q] = a * s[q, 3] + b * u[q, 0]
+    return cth, sth, dx
+
+
+@njit(cache=True)
 def _cbf_geometry(s, peds, active, rad, gam, soft_below, soft):  # pragma: no cover - compiled
     """Distances and unit normals to the pedestrians (N+1, k), CBF values g (N, k), which rows
     carry a slack and the least slack s_bar."""
@@ -1430,13 +1438,7 @@ def _condensed_kernel(  # pragma: no cover - compiled
     nu = 2 * n
     a, b = coef4[0], coef4[1]
     rad, gam, rho1, rho2 = cbf
-    cth = np.empty(n)
-    sth = np.empty(n)
-    dxs = np.empty(n)
-    for m in range(n):
-        cth[m] = math.cos(s[m, 2])
-        sth[m] = math.sin(s[m, 2])
-        dxs[m] = a * s[m, 3] + b * u[m, 0]
+    cth, sth, dxs = _step_terms(s, u, a, b)
     # Jacobians of the positions (N+1, 2, 2N); theta_q: ones on u_dth,j (j < q);
     # xdot_q: dxd[q] on u_f
     jp = np.zeros((n + 1, 2, nu))
