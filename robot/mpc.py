@@ -65,6 +65,7 @@ from robot.mpc_problem import (
     _objective,
     _project_rollout,
     build_problem,
+    kernel_limits,
     problem_kernel_args,
     project_inputs,
 )
@@ -458,12 +459,7 @@ class StepPlanner:
         self._cpow = coef.c ** np.arange(1, n + 1)
         lag = np.subtract.outer(np.arange(n), np.arange(n))
         self._Lv = np.where(lag >= 0, coef.d * coef.c ** np.clip(lag, 0, None), 0.0)
-        lim = self.limits
-        self._lims = np.array(
-            [lim.u_f_min, lim.u_f_max, lim.dth_max, lim.v_sag_min, lim.v_sag_max,
-             lim.com_offset_max]
-        )  # fmt: skip
-        self._coef4 = np.array([coef.a, coef.b, coef.c, coef.d])
+        self._lims, self._coef4 = kernel_limits(self.limits, coef)
         self._kargs_for: MpcProblem | None = None
         self._kargs_val: tuple = ()
         self._build_condensed()

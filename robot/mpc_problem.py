@@ -381,23 +381,24 @@ def project_inputs(
     u bounds, end-of-step velocity bounds and the CoM offset bound (each is an interval in u_f
     given xdot_q).  Where the intervals do not meet (an initial state outside the envelope),
     the input bounds win, then the velocity bounds."""
-    u = np.array(inputs, dtype=float)
-    u[:, 1] = np.clip(u[:, 1], -limits.dth_max, limits.dth_max)
-    a, c, d = coef.a, coef.c, coef.d
-    m = limits.com_offset_max
-    xdot = float(xdot0)
-    for q in range(u.shape[0]):
-        lo, hi = limits.u_f_min, limits.u_f_max
-        vlo, vhi = (limits.v_sag_max - c * xdot) / d, (limits.v_sag_min - c * xdot) / d
-        if max(lo, vlo) <= min(hi, vhi):
-            lo, hi = max(lo, vlo), min(hi, vhi)
-        clo, chi = (a * xdot - m) / c, (a * xdot + m) / c
-        if max(lo, clo) <= min(hi, chi):
-            lo, hi = max(lo, clo), min(hi, chi)
-        uf = min(max(u[q, 0], lo), hi)
-        u[q, 0] = uf
-        xdot = c * xdot + d * uf
-    return u
+    u = np.ascontiguousarray(inputs, dtype=float).reshape(-1, NU)
+    u_out, s_out = np.empty_like(u), np.empty((u.shape[0] + 1, NX))
+    s0 = np.array([0.0, 0.0, 0.0, float(xdot0)])
+    lims, coef4 = kernel_limits(limits, coef)
+    _project_rollout(s0, u, lims, coef4, u_out, s_out)
+    return u_out
+
+
+def kernel_limits(
+    limits: LocomotionLimits, coef: StepCoefficients
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds (u_f_min, u_f_max, dth_max, v_sag_min, v_sag_max, com_offset_max) and the
+    step-map coefficients (a, b, c, d) as the compiled kernels take them."""
+    lims = np.array(
+        [limits.u_f_min, limits.u_f_max, limits.dth_max, limits.v_sag_min, limits.v_sag_max,
+         limits.com_offset_max]
+    )  # fmt: skip
+    return lims, np.array([coef.a, coef.b, coef.c, coef.d])
 
 
 # ---------------------------------------------------------------------- compiled evaluation
