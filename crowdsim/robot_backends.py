@@ -50,7 +50,7 @@ import numpy as np
 from crowdsim.backend import RobotState, register_backend
 from crowdsim.metrics import ContactEvent, attribute_contact
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
-from robot.lip import LipState, continuous_lip, step_coefficients
+from robot.lip import LipState, continuous_lip, mean_to_end_velocity, step_coefficients
 from robot.mpc_problem import MpcConfig
 
 STEP_TIME = DEFAULT_LIMITS.step_time
@@ -177,13 +177,24 @@ class MujocoLowLevel:
         self.qpos_times: list[float] = [0.0]
         self.qpos: list[np.ndarray] = [sim.qpos]
         self._last_slot_contacts: set[int] = set()
+        self._step_start = (sim.time, sim.com_position()[:2].copy())
+        self._step_mean_speed: float | None = None
 
     def lip_state(self) -> LipState:
+        """The MPC's LIP state at this step boundary.  Its velocity is the LIP end-of-step
+        velocity of the step just walked, from that step's mean sagittal speed (the same
+        conversion as :meth:`command`, the other way): the full body's CoM velocity at the
+        boundary is about 8% below the LIP's (its profile over a step is flatter), and an
+        MPC fed the instantaneous velocity plans every step from a robot slower than the
+        one it commanded.  Before the first walking step: the instantaneous velocity."""
         sim = self.sim
         com = sim.com_position()
-        vel = sim.com_velocity()
         th = sim.heading()
-        xdot = float(vel[0] * math.cos(th) + vel[1] * math.sin(th))
+        if self._step_mean_speed is None:
+            vel = sim.com_velocity()
+            xdot = float(vel[0] * math.cos(th) + vel[1] * math.sin(th))
+        else:
+            xdot = float(mean_to_end_velocity(self._step_mean_speed, self.limits))
         return LipState(float(com[0]), float(com[1]), th, xdot)
 
     def command(self, u_f: float, u_dth: float, v_sag: float, dth: float) -> None:
@@ -233,7 +244,15 @@ class MujocoLowLevel:
         return out
 
     def end_step(self) -> None:
-        pass
+        sim = self.sim
+        t0, c0 = self._step_start
+        com, th = sim.com_position()[:2].copy(), sim.heading()
+        if sim.time - t0 > 1e-9:
+            d = com - c0
+            self._step_mean_speed = float(d[0] * math.cos(th) + d[1] * math.sin(th)) / (
+                sim.time - t0
+            )
+        self._step_start = (sim.time, com)
 
     def com(self) -> np.ndarray:
         return self.sim.com_position()[:2]
@@ -311,7 +330,14 @@ class RobotStack:
         if peds.shape[0]:
             near = np.linalg.norm(peds[:, :2] - [state.x, state.y], axis=1) < SENSING_RADIUS
             peds = peds[near]
-        path = np.asarray(path_world, float).reshape(-1, 2)
+        # The planner's waypoints are anchored at the robot's position (Digit's pelvis, which
+        # drives the Pymunk proxy); the MPC tracks them with the CoM, which walks about 3 cm
+        # ahead of the pelvis: the path moves with it, or every plan would start by holding
+        # the CoM back.  Measured on a straight path at 0.48 m/s (steady, last 10 s): the
+        # MuJoCo robot walked 0.451 m/s against the LIP backend's 0.516 with neither
+        # correction, 0.524 with this one, 0.516 with this and the LIP-equivalent velocity.
+        anchor = self.low.position_velocity()[0]
+        path = np.asarray(path_world, float).reshape(-1, 2) + ([state.x, state.y] - anchor)
         t0 = time.perf_counter()
         try:
             res = self.mpc.solve(state, path, self.goal, peds)

@@ -24,6 +24,32 @@ def walk(robot: RobotBackend, steps: int, peds=None, goal=(6.0, 0.0)):
     return state, infos
 
 
+def test_mujoco_stack_walks_the_lip_stacks_speed_on_the_same_path() -> None:
+    """Digit in MuJoCo, commanded by the same MPC on the same straight path, settles at the
+    speed of the LIP model the MPC plans with (the plan is anchored at the CoM, and the state
+    it plans from is the LIP-equivalent velocity of the step walked)."""
+    from robot.limits import DEFAULT_LIMITS
+
+    v = 0.7 * DEFAULT_LIMITS.v_sag_max
+    speeds = {}
+    for name in ("lip", "mujoco"):
+        robot = make_backend(name)
+        robot.reset(np.zeros(2), 0.0)
+        xs = []
+        for _ in range(30):
+            s = robot.state()
+            path = np.array([s.x, s.y]) + np.column_stack([v * 0.4 * np.arange(1, 9), np.zeros(8)])
+            robot.begin_step(path, np.array([s.x + 20.0, 0.0]), np.zeros((0, 4)))
+            for _ in range(8):
+                robot.advance(0.05, np.zeros((0, 4)))
+            robot.end_step()
+            xs.append(robot.state().x)
+        assert not robot.fell
+        speeds[name] = (xs[-1] - xs[19]) / (10 * 0.4)  # the last 4 s, steady walking
+    assert speeds["lip"] > 0.9 * v
+    assert abs(speeds["mujoco"] - speeds["lip"]) < 0.03 * speeds["lip"], speeds
+
+
 def test_registry_names_the_issue_backends() -> None:
     assert isinstance(make_backend("lip"), rb.RobotStack)
     assert isinstance(make_backend("lip").low, rb.LipLowLevel)
