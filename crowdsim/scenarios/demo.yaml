@@ -7,7 +7,7 @@ description: >-
   of 16 pedestrians cross its path.
 seed: 0
 # 12.7 m to the goal at a mean speed of at most 0.6 m/s (Digit's measured envelope); the
-# planner slows down over the last metre: Digit arrives after about 34 s
+# planner slows down over the last metre: Digit arrives after about 25 s
 duration: 40.0
 crowd:
   reactive:
