@@ -129,6 +129,10 @@ class MpcConfig:
             bad("max_iter", "iteration limits >= 1")
         if self.restart_jump <= 1.0:
             bad("restart_jump", "a factor > 1")
+        if not 0.0 <= self.restart_bearing <= 1.0:
+            bad("restart_bearing", "a |sin(bearing)| in [0, 1]")
+        if self.restart_side_turn < 0.0:
+            bad("restart_side_turn", "a fraction >= 0")
         if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
             bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
 

@@ -154,7 +154,15 @@ def test_closed_loop_head_on_encounter_keeps_h_nonnegative(ped0) -> None:
 
 
 @pytest.mark.parametrize(
-    "bad", [{"horizon": 1}, {"gamma": 0.0}, {"restarts": "sometimes"}, {"running_weights": (1,)}]
+    "bad",
+    [
+        {"horizon": 1},
+        {"gamma": 0.0},
+        {"restarts": "sometimes"},
+        {"running_weights": (1,)},
+        {"restart_bearing": 1.5},
+        {"restart_side_turn": -0.1},
+    ],
 )
 def test_bad_config_is_rejected_with_its_key(bad) -> None:
     key = next(iter(bad))
@@ -210,18 +218,24 @@ def test_matches_ipopt_on_random_instances() -> None:
     assert max(gaps) <= 0.02, gaps
 
 
-def test_qp_derivatives_match_finite_differences(planner) -> None:
-    """The in-place A values are the constraint Jacobian; P (unclipped) the Lagrangian
-    Hessian; q the objective gradient."""
-    lay = planner._lay
+def _derivative_problem(cfg: MpcConfig, nrow: int):
+    """(problem, inputs, duals) of the finite-difference tests: three pedestrians near a
+    slanted path, seeded random inputs and QP duals for ``nrow`` rows."""
     rng = np.random.default_rng(1)
     state = LipState(0.0, 0.0, 0.3, 0.5)
     path = np.column_stack([0.2 * np.arange(1, 9), 0.05 * np.arange(1, 9)])
     peds = np.array([[1.0, 0.5, -0.3, 0.1], [2, -0.2, 0, 0], [0.5, 1.0, 0.2, -0.2]])
-    prob = build_problem(state, path, np.array([3.0, 1.0]), peds, CFG)
+    prob = build_problem(state, path, np.array([3.0, 1.0]), peds, cfg)
     u = rng.uniform(-0.05, 0.2, (8, 2))
+    return prob, u, rng.normal(size=nrow)
+
+
+def test_qp_derivatives_match_finite_differences(planner) -> None:
+    """The in-place A values are the constraint Jacobian; P (unclipped) the Lagrangian
+    Hessian; q the objective gradient."""
+    lay = planner._lay
+    prob, u, y = _derivative_problem(CFG, lay.nrow)
     s = rollout(prob.s0, u)
-    y = rng.normal(size=lay.nrow)
     no_clip = StepPlanner(MpcConfig(hessian_floor=-1e12))
     no_clip._load_qp(prob, s, u, y)
     coef = no_clip._coef
@@ -348,13 +362,7 @@ def test_condensed_qp_derivatives_match_finite_differences() -> None:
     cfg = MpcConfig(qp_form="condensed", condensed_floor=-1e12)
     pl = StepPlanner(cfg)
     lay = pl._clay
-    rng = np.random.default_rng(1)
-    state = LipState(0.0, 0.0, 0.3, 0.5)
-    path = np.column_stack([0.2 * np.arange(1, 9), 0.05 * np.arange(1, 9)])
-    peds = np.array([[1.0, 0.5, -0.3, 0.1], [2, -0.2, 0, 0], [0.5, 1.0, 0.2, -0.2]])
-    prob = build_problem(state, path, np.array([3.0, 1.0]), peds, cfg)
-    u = rng.uniform(-0.05, 0.2, (8, 2))
-    y = rng.normal(size=lay.nrow)
+    prob, u, y = _derivative_problem(cfg, lay.nrow)
     pl._qp = None  # fill the buffers only (the unclipped P is not a valid OSQP matrix)
     pl._load_cqp(prob, rollout(prob.s0, u), u, y, True)
     tm = pl._c_tmat
