@@ -592,8 +592,8 @@ class StepPlanner:
     def _build_hard(self) -> None:
         """The condensed QP without slack variables, for the (most) QPs whose CBF rows are all
         hard: 2N variables instead of (2 + k)N, and no slack rows, so each ADMM iteration and
-        each refactorisation is cheaper (measured on 931 captured QPs: 22% less time, 13% fewer
-        ADMM iterations, the same solutions).  Its data are gathered from the full QP's.
+        each refactorisation is cheaper (docs/mpc.md).  Its data are gathered from the full
+        QP's.
 
         One fixed variable d (P = 1, q = 1, row 0 <= d <= 0) is added: its row is always
         active, because OSQP's polishing prints a line to stdout when it finds no active row."""
