@@ -300,6 +300,12 @@ class StepPlanner:
             )
         self._lay = _Layout(n, k)
         self._build_patterns()
+        lay = self._clay if self.config.qp_form == "condensed" else self._lay
+        shift = np.arange(lay.nrow)
+        for rows in (lay.r_dyn, lay.r_v, lay.r_u, lay.r_e, lay.r_com, lay.r_cbf):
+            r = rows.reshape(lay.n, -1)
+            shift[r[:-1].ravel()] = r[1:].ravel()
+        self._dual_shift = shift
         self.reset()
 
     # ------------------------------------------------------------------ set-up (once)
@@ -583,6 +589,7 @@ class StepPlanner:
             eps_rel=c.osqp_eps,
             max_iter=c.osqp_max_iter,
             check_termination=c.osqp_check_termination,
+            scaling=c.osqp_scaling,
             adaptive_rho_interval=c.osqp_adaptive_rho_interval,
             warm_starting=True,
             rho=self._rho0,
@@ -851,12 +858,8 @@ class StepPlanner:
         return best, y
 
     def _shift_duals(self, y: np.ndarray) -> np.ndarray:
-        lay = self._clay if self.config.qp_form == "condensed" else self._lay
-        out = y.copy()
-        for rows in (lay.r_dyn, lay.r_v, lay.r_u, lay.r_e, lay.r_com, lay.r_cbf):
-            r = rows.reshape(lay.n, -1)
-            out[r[:-1].ravel()] = y[r[1:].ravel()]
-        return out
+        """Duals shifted by one stage (each block's last stage keeps its own)."""
+        return y[self._dual_shift]
 
     def _sqp(
         self,

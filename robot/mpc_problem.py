@@ -93,6 +93,10 @@ class MpcConfig:
     osqp_polish: bool = True
     osqp_max_iter: int = 300
     osqp_check_termination: int = 10  # ADMM iterations between convergence checks
+    # Ruiz equilibration passes (OSQP's default 10); none: OSQP redoes them at every matrix
+    # update, which made a QP 40% dearer here, and these QPs (built in well-scaled variables)
+    # take as many ADMM iterations without (docs/mpc.md)
+    osqp_scaling: int = 0
     osqp_rho: float = 0.1  # OSQP's initial ADMM step size
     # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
     # factorisation and so made results depend on the machine's load
@@ -125,6 +129,8 @@ class MpcConfig:
             bad("qp_form", "condensed, sparse")
         if self.restarts not in ("never", "slack", "active", "binding"):
             bad("restarts", "never, slack, active, binding")
+        if int(self.osqp_scaling) != self.osqp_scaling or self.osqp_scaling < 0:
+            bad("osqp_scaling", "an integer >= 0 (Ruiz passes)")
         if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
             bad("max_iter", "iteration limits >= 1")
         if self.restart_jump <= 1.0:
@@ -245,19 +251,7 @@ def build_problem(
     ref, target, u_ref = np.empty((n, 4)), np.empty(4), np.empty((n, 2))
     chosen, active = np.empty((n + 1, k, 2)), np.zeros(k)
     order = np.empty(k, dtype=np.int64)
-    params = np.array(
-        [
-            limits.step_time,
-            limits.v_sag_min,
-            limits.v_sag_max,
-            float(mean_to_end_velocity(1.0, limits)),
-            float(steady_state_foot_placement(1.0, limits)),
-            limits.u_f_min,
-            limits.u_f_max,
-            limits.dth_max,
-            config.goal_reach,
-        ]
-    )
+    params = _reference_params(limits, float(config.goal_reach))
     n_chosen = _reference_kernel(s0, path, goal, peds, params, ref, target, u_ref, chosen,
                                  active, order)  # fmt: skip
 
@@ -284,6 +278,26 @@ def build_problem(
 @lru_cache(maxsize=16)
 def _coefficients(limits: LocomotionLimits) -> StepCoefficients:
     return step_coefficients(limits)
+
+
+@lru_cache(maxsize=16)
+def _reference_params(limits: LocomotionLimits, goal_reach: float) -> np.ndarray:
+    """The envelope figures _reference_kernel reads (read-only: shared between calls)."""
+    params = np.array(
+        [
+            limits.step_time,
+            limits.v_sag_min,
+            limits.v_sag_max,
+            float(mean_to_end_velocity(1.0, limits)),
+            float(steady_state_foot_placement(1.0, limits)),
+            limits.u_f_min,
+            limits.u_f_max,
+            limits.dth_max,
+            goal_reach,
+        ]
+    )
+    params.flags.writeable = False
+    return params
 
 
 @njit(cache=True)
