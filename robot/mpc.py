@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import osqp
@@ -774,6 +774,9 @@ class StepPlanner:
         if wants:
             res = self._restart_to_escape(prob, res)
             binding = self._binding(prob, res)
+        if res.status == "slack" and self.config.slack_retry_penalty > 1.0:
+            res = self._raise_penalty(prob, res)
+            binding = self._binding(prob, res)
         self._bound_before = binding
         self._slack_before = res.status == "slack"
         self._cost_before = res.cost
@@ -814,6 +817,34 @@ class StepPlanner:
         best.iterations = first.iterations + extra
         self._u_warm, self._y_warm = best_warm
         return best
+
+    def _raise_penalty(self, prob: MpcProblem, first: MpcResult) -> MpcResult:
+        """A plan with slack can sit at a local minimum of the exact-penalty objective that a
+        larger rho_1 leaves (the classic penalty update of S-l1-QP methods): re-solve from it
+        with rho_1 x ``slack_retry_penalty`` and keep the answer, judged on the original
+        objective, when it is better (see _better).  Measured: a squeezed robot whose SQP
+        ended 0.045 inside a disc at cost 316.4 (IPOPT: feasible, 309.5) reached a feasible
+        plan at 309.65 in 5 iterations (docs/mpc.md)."""
+        first_warm = (self._u_warm, self._y_warm)
+        strict = replace(prob, rho1=prob.rho1 * self.config.slack_retry_penalty)
+        u0 = np.column_stack([first.u_f, first.u_dth])
+        cand = self._sqp(strict, (u0, None))
+        if cand.status == "safe_stop":
+            self._u_warm, self._y_warm = first_warm
+            return first
+        u = np.column_stack([cand.u_f, cand.u_dth])
+        s = self._rollout(prob.s0, u)
+        cost, g = self._evaluate(prob, s, u)
+        max_slack = float(np.max(np.maximum(0.0, -g))) if self._lay.k else 0.0
+        status = "slack" if max_slack > self.config.slack_tol else cand.status
+        res = self._result(prob, s, u, status, first.iterations + cand.iterations,
+                           first.qp_iterations + cand.qp_iterations, cost, max_slack)  # fmt: skip
+        res._g = g
+        if self._better(res, first):
+            return res
+        self._u_warm, self._y_warm = first_warm
+        first.iterations = res.iterations
+        return first
 
     def _better(self, res: MpcResult, than: MpcResult) -> bool:
         """A plan that meets the CBF beats one with slack, whatever their costs (the penalty

@@ -82,6 +82,8 @@ class MpcConfig:
     # a new encounter restarts only for a pedestrian within this |sin(bearing)| of the plan's
     # heading where it comes closest (0: every one)
     restart_bearing: float = 0.6
+    # a plan that still needs slack is re-solved from itself with rho_1 times this (1: off)
+    slack_retry_penalty: float = 10.0
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
     tol_gain: float = 1.0e-3  # ... or when a full step gained less than this (relative); 0: off
@@ -97,7 +99,7 @@ class MpcConfig:
     # update, which made a QP 40% dearer here, and these QPs (built in well-scaled variables)
     # take as many ADMM iterations without (docs/mpc.md)
     osqp_scaling: int = 0
-    osqp_rho: float = 0.1  # OSQP's initial ADMM step size
+    osqp_rho: float = 0.3  # OSQP's initial ADMM step size
     # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
     # factorisation and so made results depend on the machine's load
     osqp_adaptive_rho_interval: int = 25
@@ -133,6 +135,8 @@ class MpcConfig:
             bad("osqp_scaling", "an integer >= 0 (Ruiz passes)")
         if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
             bad("max_iter", "iteration limits >= 1")
+        if self.slack_retry_penalty < 1.0:
+            bad("slack_retry_penalty", "a factor >= 1 (1: no retry)")
         if self.restart_jump <= 1.0:
             bad("restart_jump", "a factor > 1")
         if not 0.0 <= self.restart_bearing <= 1.0:

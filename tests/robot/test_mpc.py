@@ -162,6 +162,8 @@ def test_closed_loop_head_on_encounter_keeps_h_nonnegative(ped0) -> None:
         {"running_weights": (1,)},
         {"restart_bearing": 1.5},
         {"restart_side_turn": -0.1},
+        {"slack_retry_penalty": 0.5},
+        {"osqp_scaling": -1},
     ],
 )
 def test_bad_config_is_rejected_with_its_key(bad) -> None:
@@ -420,3 +422,25 @@ def test_both_qp_forms_pass_a_pedestrian(form) -> None:
         state = advance(state, res.u_f[0], res.u_dth[0])
         ped[:2] += LIM.step_time * ped[2:]
     assert state.x > ped[0]
+
+
+def test_a_plan_left_with_slack_is_re_solved_with_a_larger_penalty() -> None:
+    """A plan that cuts into a disc although the problem is feasible: the penalty raise
+    from it finds a plan that meets every CBF row, cheaper on the original objective."""
+    planner = StepPlanner(CFG)
+    state = LipState(0.0, 0.0, 0.0, 0.6 * LIM.v_sag_max)
+    goal = np.array([6.0, 0.0])
+    ped = np.array([[1.5, 0.0, 0.0, 0.0]])  # standing on the line, h(S_0) > 0
+    prob = build_problem(state, _straight_path(state, goal), goal, ped, CFG, LIM)
+    assert prob.h_values(prob.s0[None])[0].min() > 0.0
+    u_f = float(steady_state_foot_placement(state.xdot, LIM))
+    straight = np.column_stack([np.full(CFG.horizon, u_f), np.zeros(CFG.horizon)])  # into it
+    s = rollout(prob.s0, straight)
+    cost, g = planner._evaluate(prob, s, straight)
+    slack = float(np.max(-g))
+    assert slack > 10 * CFG.slack_tol
+    first = planner._result(prob, s, straight, "slack", 1, 0, cost, slack)
+    res = planner._raise_penalty(prob, first)
+    assert res.status != "slack" and res.max_slack <= CFG.slack_tol
+    assert res.cost < first.cost and res.min_h >= -1e-6
+    _check_bounds(res)
