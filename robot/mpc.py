@@ -774,7 +774,11 @@ class StepPlanner:
         if wants:
             res = self._restart_to_escape(prob, res)
             binding = self._binding(prob, res)
-        if res.status == "slack" and self.config.slack_retry_penalty > 1.0:
+        # (not again right after a step whose plan kept its slack: a pedestrian walking into
+        # the robot makes whole runs of steps infeasible, and there every retry fails)
+        if res.status == "slack" and self.config.slack_retry_penalty > 1.0 and (
+            fresh or not self._slack_before
+        ):
             res = self._raise_penalty(prob, res)
             binding = self._binding(prob, res)
         self._bound_before = binding
