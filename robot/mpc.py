@@ -251,6 +251,8 @@ class _HardLayout:
     hi: np.ndarray
     z0: np.ndarray  # zero primal warm start
     y: np.ndarray  # dual warm start buffer (the fixed variable's multiplier last)
+    e_block: slice  # e_rows and cbf_rows as slices (each is one block of rows)
+    cbf_block: slice
 
 
 def _with_fixed_variable(m: sp.csc_matrix, rows: np.ndarray, cols: np.ndarray):
@@ -265,6 +267,14 @@ def _with_fixed_variable(m: sp.csc_matrix, rows: np.ndarray, cols: np.ndarray):
     where = block.data[:-1].astype(np.int64) - 1
     block.data[:] = 0.0
     return block, where
+
+
+def _as_block(rows: np.ndarray) -> slice:
+    """Consecutive row indices as a slice (views instead of fancy-index copies)."""
+    flat = rows.ravel()
+    if flat.size and not np.array_equal(flat, np.arange(flat[0], flat[0] + flat.size)):
+        raise AssertionError("the rows must be consecutive")
+    return slice(int(flat[0]), int(flat[0]) + flat.size) if flat.size else slice(0)
 
 
 def _csc_positions(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
@@ -616,6 +626,7 @@ class StepPlanner:
             P=p_pat, p_map=p_map, A=a_pat, a_map=a_map,
             px=np.ones(p_pat.nnz), ax=np.ones(a_pat.nnz), q=np.ones(nu + 1),
             lo=np.zeros(keep.size + 1), hi=np.zeros(keep.size + 1), z0=np.zeros(nu + 1), y=y,
+            e_block=_as_block(lay.r_e), cbf_block=_as_block(lay.r_cbf),
         )  # fmt: skip
 
     def _fill_hard(self) -> None:
@@ -644,7 +655,7 @@ class StepPlanner:
             self._qp.warm_start(self._zeros_z, y if y is not None else self._zeros_y)
             return self._qp.solve()
         h = self._hard_qp and self._hard
-        if h is not None and not self._cu[h.e_rows].any():
+        if h is not None and not self._cu[h.e_block].any():
             self._fill_hard()
             if y is not None:
                 np.take(y, h.keep, out=h.y[:-1])
@@ -657,7 +668,7 @@ class StepPlanner:
             dz[: h.nu] = x[: h.nu]
             y_full = np.zeros(self._clay.nrow)
             y_full[h.keep] = yh[:-1]
-            y_full[h.e_rows] = -y_full[h.cbf_rows]
+            y_full[h.e_block] = -y_full[h.cbf_block]
             return status, n_it, dz, y_full
         self._qp.update(self._cq, self._cl, self._cu, self._cPx, self._cAx)
         self._qp.warm_start(self._c_zeros_z, y if y is not None else self._c_zeros_y)
@@ -726,7 +737,7 @@ class StepPlanner:
             u = np.column_stack([res.u_f, res.u_dth])
             _, g = self._evaluate(prob, self._rollout(prob.s0, u), u)
         rows = np.min(g, axis=0) < 10.0 * self.config.cbf_margin + 1e-2
-        return frozenset(int(i) for i in prob.ped_index[rows[: len(prob.ped_index)]])
+        return frozenset(prob.ped_index[rows[: len(prob.ped_index)]].tolist())
 
     def _nearly_head_on(self, prob: MpcProblem, res: MpcResult, peds: frozenset[int]) -> bool:
         """Whether one of ``peds`` (input indices) lies within the restart bearing of the
@@ -926,7 +937,7 @@ class StepPlanner:
                 if precise:
                     self._set_precision(tight=False)
                 qp_iters += n_it
-                finite = bool(np.isfinite(dz).all())
+                finite = math.isfinite(float(np.add.reduce(dz)))  # NaN / inf propagate
                 if soft or (status in _OSQP_USABLE and finite):
                     break
                 # the hard rows are infeasible: every CBF row gets a slack

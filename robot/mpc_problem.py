@@ -238,7 +238,8 @@ def build_problem(
     s0 = state.as_array() if isinstance(state, LipState) else np.asarray(state, dtype=float)
     s0 = s0.astype(float).copy()
     path = np.asarray(path_world, dtype=float).reshape(-1, 2)
-    path = path[np.all(np.isfinite(path), axis=1)]
+    if not np.isfinite(path).all():
+        path = path[np.all(np.isfinite(path), axis=1)]
     if path.shape[0] == 0:
         path = s0[None, :2].copy()
     path = np.ascontiguousarray(_fit_path(path, n))
@@ -249,7 +250,10 @@ def build_problem(
     peds = peds.reshape(-1, peds.shape[-1]) if peds.size else np.zeros((0, 4))
     if peds.shape[1] == 2:
         peds = np.concatenate([peds, np.zeros_like(peds)], axis=1)
-    peds = np.ascontiguousarray(peds[np.all(np.isfinite(peds[:, :4]), axis=1), :4])
+    peds = peds[:, :4]
+    if not np.isfinite(peds).all():
+        peds = peds[np.all(np.isfinite(peds), axis=1)]
+    peds = np.ascontiguousarray(peds)
 
     k = config.n_pedestrians
     ref, target, u_ref = np.empty((n, 4)), np.empty(4), np.empty((n, 2))
