@@ -22,7 +22,7 @@ from :mod:`robot.limits`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 
 import numpy as np
@@ -40,6 +40,13 @@ from robot.lip import (
 NX = 4  # state (x_g, y_g, theta, xdot)
 NU = 2  # input (u_f, u_dth)
 _FAR = 1.0e3  # m, where padded (inactive) pedestrians are put
+
+
+_INT_FIELDS = (
+    "horizon", "n_pedestrians", "max_iter", "restart_every", "restart_iter",
+    "line_search_steps", "osqp_max_iter", "osqp_check_termination",
+    "osqp_adaptive_rho_interval", "osqp_scaling",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -114,6 +121,25 @@ class MpcConfig:
     def __post_init__(self) -> None:
         def bad(key: str, allowed: str) -> None:
             raise ValueError(f"MpcConfig.{key} = {getattr(self, key)!r}; allowed: {allowed}")
+
+        # settings read from YAML or JSON can arrive as 10.0 for 10: whole numbers become ints
+        # (OSQP and range() take C ints), anything else is refused with its key
+        for key in _INT_FIELDS:
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                bad(key, "an integer")
+            if not float(value).is_integer():
+                bad(key, "an integer")
+            object.__setattr__(self, key, int(value))
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == "bool" and not isinstance(value, (bool, np.bool_)):
+                bad(f.name, "true or false")
+            if f.type in ("float", "float | None") and not (
+                (value is None and f.type == "float | None")
+                or (isinstance(value, (int, float, np.number)) and not isinstance(value, bool))
+            ):
+                bad(f.name, "a number")
 
         if int(self.horizon) != self.horizon or self.horizon < 2:
             bad("horizon", "an integer >= 2")

@@ -104,6 +104,7 @@ def test_two_robots_each_get_a_stack() -> None:
 BAD = {
     "unknown key": ("robots.0.speed=2", "robots[0].speed: unknown key"),
     "wrong type": ("duration=soon", "duration: got 'soon'"),
+    "bad mpc setting": ("", "mpc.params: MpcConfig.max_iter = 2.5; allowed: an integer"),
     "goal inside an obstacle": (
         "obstacles=[{kind: box, center: [10.5, 10.5], size: [2, 2]}]",
         "robots[0].goal",
@@ -121,6 +122,10 @@ def write_bad(tmp_path: Path, case: str) -> Path:
         text = text.replace("    backend: mujoco", "    backend: mujoco\n    speed: 2")
     elif case == "wrong type":
         text = re.sub(r"^duration: .*$", "duration: soon", text, flags=re.MULTILINE)
+    elif case == "bad mpc setting":
+        text = text.replace(
+            "    backend: mujoco", "    backend: mujoco\n    mpc: {params: {max_iter: 2.5}}"
+        )
     elif case == "goal inside an obstacle":
         text += "obstacles:\n  - {kind: box, center: [10.5, 10.5], size: [2.0, 2.0]}\n"
         text = text.replace("    backend: mujoco", "    backend: mujoco\n    start: [1.5, 1.5]\n"
@@ -255,3 +260,21 @@ def test_mpc_and_limits_by_name_from_the_scenario() -> None:
     from robot.limits import DEFAULT_LIMITS
 
     assert _limits_for(demo().robots[0]) == DEFAULT_LIMITS  # robot/limits.py otherwise
+
+
+def test_mpc_params_of_every_kind_reach_the_planner() -> None:
+    """Whole numbers, flags, names and weight lists from the YAML arrive with their types
+    (OSQP and the SQP loop take C ints: a 300 read as 300.0 used to end in a TypeError)."""
+    from crowdsim.runner import _mpc_config
+
+    sc = demo(
+        "robots.0.mpc={params: {max_iter: 5, osqp_max_iter: 200.0, osqp_polish: false, "
+        "restarts: never, running_weights: [10, 10, 2, 1]}}"
+    )
+    cfg = _mpc_config(sc.robots[0])
+    assert cfg.max_iter == 5 and isinstance(cfg.osqp_max_iter, int) and cfg.osqp_max_iter == 200
+    assert cfg.osqp_polish is False and cfg.restarts == "never"
+    assert cfg.running_weights == (10.0, 10.0, 2.0, 1.0)
+    from robot.mpc import StepPlanner
+
+    StepPlanner(cfg)  # sets OSQP up with them

@@ -164,6 +164,9 @@ def test_closed_loop_head_on_encounter_keeps_h_nonnegative(ped0) -> None:
         {"restart_side_turn": -0.1},
         {"slack_retry_penalty": 0.5},
         {"osqp_scaling": -1},
+        {"max_iter": 2.5},
+        {"osqp_polish": "yes"},
+        {"gamma": "x"},
     ],
 )
 def test_bad_config_is_rejected_with_its_key(bad) -> None:
