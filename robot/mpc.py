@@ -597,11 +597,10 @@ class StepPlanner:
             polishing=c.osqp_polish,
             eps_abs=c.osqp_eps,
             eps_rel=c.osqp_eps,
-            # OSQP takes these as C ints: a scenario's YAML may give 10.0
-            max_iter=int(c.osqp_max_iter),
-            check_termination=int(c.osqp_check_termination),
-            scaling=int(c.osqp_scaling),
-            adaptive_rho_interval=int(c.osqp_adaptive_rho_interval),
+            max_iter=c.osqp_max_iter,
+            check_termination=c.osqp_check_termination,
+            scaling=c.osqp_scaling,
+            adaptive_rho_interval=c.osqp_adaptive_rho_interval,
             warm_starting=True,
             rho=self._rho0,
         )
@@ -640,7 +639,7 @@ class StepPlanner:
         """OSQP's tolerances: the configured ones, or tight (1e-5, 5x the iterations)."""
         c = self.config
         eps = 1.0e-5 if tight else c.osqp_eps
-        cap = int(5 * c.osqp_max_iter if tight else c.osqp_max_iter)
+        cap = 5 * c.osqp_max_iter if tight else c.osqp_max_iter
         for qp in (self._qp, self._hard_qp):
             if qp is not None:
                 qp.settings(eps_abs=eps, eps_rel=eps, max_iter=cap)

@@ -126,9 +126,8 @@ class MpcConfig:
         # (OSQP and range() take C ints), anything else is refused with its key
         for key in _INT_FIELDS:
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                bad(key, "an integer")
-            if not float(value).is_integer():
+            whole = isinstance(value, (int, float, np.number)) and float(value).is_integer()
+            if isinstance(value, bool) or not whole:
                 bad(key, "an integer")
             object.__setattr__(self, key, int(value))
         for f in fields(self):
@@ -141,9 +140,9 @@ class MpcConfig:
             ):
                 bad(f.name, "a number")
 
-        if int(self.horizon) != self.horizon or self.horizon < 2:
+        if self.horizon < 2:
             bad("horizon", "an integer >= 2")
-        if int(self.n_pedestrians) != self.n_pedestrians or self.n_pedestrians < 0:
+        if self.n_pedestrians < 0:
             bad("n_pedestrians", "an integer >= 0")
         if not 0.0 < self.gamma <= 1.0:
             bad("gamma", "0 < gamma <= 1")
@@ -157,7 +156,7 @@ class MpcConfig:
             bad("qp_form", "condensed, sparse")
         if self.restarts not in ("never", "slack", "active", "binding"):
             bad("restarts", "never, slack, active, binding")
-        if int(self.osqp_scaling) != self.osqp_scaling or self.osqp_scaling < 0:
+        if self.osqp_scaling < 0:
             bad("osqp_scaling", "an integer >= 0 (Ruiz passes)")
         if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
             bad("max_iter", "iteration limits >= 1")
