@@ -11,7 +11,10 @@ the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the spar
 (states and inputs as variables, ``MpcConfig(qp_form="sparse")``, "sparse_*").
 
     python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
-                                   [--envelope default|published]
+                                   [--envelope default|published] [--loops sqp,binding,rti,sparse]
+
+``--loops`` runs only the named loops (their keys only; default: all four): ``--loops sqp``
+is the quick check of the default SQP on another scene set.
 
 ``--envelope`` picks the bounds: ``default`` = robot/limits.py's DEFAULT_LIMITS (the measured
 envelope once it is written), ``published`` = the published Digit figures (PUBLISHED).
@@ -84,6 +87,15 @@ def straight_path(state: LipState, goal: np.ndarray, n: int) -> np.ndarray:
     step = MEAN_SPEED * DEFAULT_LIMITS.step_time
     s = np.minimum(step * np.arange(1, n + 1), dist)
     return pos + (d / max(dist, 1e-9)) * s[:, None]
+
+
+# name -> (RTI mode, MpcConfig overrides, key prefix in OUT)
+LOOPS = {
+    "sqp": (False, {}, ""),
+    "binding": (False, {"restarts": "binding"}, "binding_"),
+    "rti": (True, {}, "rti_"),
+    "sparse": (False, {"qp_form": "sparse"}, "sparse_"),
+}
 
 
 def run(
@@ -168,31 +180,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=25)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--envelope", choices=("default", "published"), default="default")
+    ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
     args = ap.parse_args(argv)
+    loops = [x for x in args.loops.split(",") if x]
+    if not loops or any(x not in LOOPS for x in loops):
+        print(f"error: --loops {args.loops!r}; allowed: {', '.join(LOOPS)}", file=sys.stderr)
+        return 2
     if args.json is not None and args.json.exists():
         print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
         return 2
     lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
     ipopt = IpoptStepPlanner(MpcConfig(), lim)
     common = (args.scenes, args.steps, args.seed)
-    full = run(*common, False, ipopt, "SQP", lim)
-    acc = run(*common, False, ipopt, "SQP+", lim, restarts="binding")
-    rti = run(*common, True, ipopt, "RTI", lim)
-    sparse = run(*common, False, ipopt, "sparse", lim, qp_form="sparse")
-    out = summarise(full)
-    out.update(summarise(acc, "binding_"))
-    out.update(summarise(rti, "rti_"))
-    out.update(summarise(sparse, "sparse_"))
-    out["n_problems"] = len(full["ms"])
+    out: dict = {}
+    for name in loops:
+        rti, kw, prefix = LOOPS[name]
+        rec = run(*common, rti, ipopt, name, lim, **kw)
+        out.update(summarise(rec, prefix))
+        out["n_problems"] = len(rec["ms"])
     out["envelope"] = lim.as_dict()
     out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
     keys += ("cpu_median_ms", "ipopt_cpu_median_ms")
     for key in keys + ("h_min_plan_feasible", "feasible_violations"):
-        print(
-            f"{key:>20}: SQP {out[key]:.4g}   SQP+ {out['binding_' + key]:.4g}"
-            f"   RTI {out['rti_' + key]:.4g}   sparse {out['sparse_' + key]:.4g}"
-        )
+        cells = [f"{name} {out[LOOPS[name][2] + key]:.4g}" for name in loops]
+        print(f"{key:>20}: " + "   ".join(cells))
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0
