@@ -14,7 +14,8 @@ the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the spar
                                    [--envelope default|published] [--loops sqp,binding,rti,sparse]
 
 ``--loops`` runs only the named loops (their keys only; default: all four): ``--loops sqp``
-is the quick check of the default SQP on another scene set.
+is the quick check of the default SQP on another scene set.  ``--mpc KEY=VALUE`` (repeat)
+changes an ``MpcConfig`` setting of every loop, e.g. ``--mpc osqp_rho=0.1``.
 
 ``--envelope`` picks the bounds: ``default`` = robot/limits.py's DEFAULT_LIMITS (the measured
 envelope once it is written), ``published`` = the published Digit figures (PUBLISHED).
@@ -41,9 +42,11 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
+import yaml
 from tqdm import tqdm
 
 from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
@@ -173,6 +176,21 @@ def summarise(rec: dict, prefix: str = "") -> dict:
     }
 
 
+def _mpc_settings(pairs: list[str]) -> dict:
+    """``KEY=VALUE`` strings as MpcConfig keyword arguments (values parsed as YAML)."""
+    allowed = {f.name for f in fields(MpcConfig)}
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or key not in allowed:
+            keys = ", ".join(sorted(allowed))
+            raise ValueError(f"{pair!r}: want KEY=VALUE with KEY one of {keys}")
+        val = yaml.safe_load(value)
+        out[key] = tuple(val) if isinstance(val, list) else val
+    MpcConfig(**out)  # checks the values (ValueError with the key)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
@@ -181,7 +199,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--envelope", choices=("default", "published"), default="default")
     ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
+    ap.add_argument("--mpc", action="append", default=[], metavar="KEY=VALUE",
+                    help="an MpcConfig setting for every loop (repeat)")  # fmt: skip
     args = ap.parse_args(argv)
+    try:
+        settings = _mpc_settings(args.mpc)
+    except ValueError as exc:
+        print(f"error: --mpc: {exc}", file=sys.stderr)
+        return 2
     loops = [x for x in args.loops.split(",") if x]
     if not loops or any(x not in LOOPS for x in loops):
         print(f"error: --loops {args.loops!r}; allowed: {', '.join(LOOPS)}", file=sys.stderr)
@@ -190,12 +215,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
         return 2
     lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
-    ipopt = IpoptStepPlanner(MpcConfig(), lim)
+    ipopt = IpoptStepPlanner(MpcConfig(**settings), lim)
     common = (args.scenes, args.steps, args.seed)
     out: dict = {}
     for name in loops:
         rti, kw, prefix = LOOPS[name]
-        rec = run(*common, rti, ipopt, name, lim, **kw)
+        rec = run(*common, rti, ipopt, name, lim, **{**settings, **kw})
         out.update(summarise(rec, prefix))
         out["n_problems"] = len(rec["ms"])
     out["envelope"] = lim.as_dict()
