@@ -12,6 +12,7 @@ the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the spar
 
     python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
                                    [--envelope default|published] [--loops sqp,binding,rti,sparse]
+                                   [--mpc KEY=VALUE ...]
 
 ``--loops`` runs only the named loops (their keys only; default: all four): ``--loops sqp``
 is the quick check of the default SQP on another scene set.  ``--mpc KEY=VALUE`` (repeat)
@@ -42,7 +43,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -111,7 +111,7 @@ def run(
     limits: LocomotionLimits = DEFAULT_LIMITS,
     **kw,
 ):
-    cfg = MpcConfig(rti=rti, **kw)
+    cfg = MpcConfig.from_settings({"rti": rti, **kw})
     planner = StepPlanner(cfg, limits)
     rec = {"ms": [], "ipopt_ms": [], "cpu": [], "ipopt_cpu": [], "gap": [], "status": {}}
     rec.update(viol=0, h_min=np.inf, h_plan=np.inf, infeasible=0, iters=[])
@@ -177,17 +177,14 @@ def summarise(rec: dict, prefix: str = "") -> dict:
 
 
 def _mpc_settings(pairs: list[str]) -> dict:
-    """``KEY=VALUE`` strings as MpcConfig keyword arguments (values parsed as YAML)."""
-    allowed = {f.name for f in fields(MpcConfig)}
+    """``KEY=VALUE`` strings as MpcConfig settings (values parsed as YAML), checked."""
     out = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
-        if not sep or key not in allowed:
-            keys = ", ".join(sorted(allowed))
-            raise ValueError(f"{pair!r}: want KEY=VALUE with KEY one of {keys}")
-        val = yaml.safe_load(value)
-        out[key] = tuple(val) if isinstance(val, list) else val
-    MpcConfig(**out)  # checks the values (ValueError with the key)
+        if not sep:
+            raise ValueError(f"{pair!r}: want KEY=VALUE")
+        out[key] = yaml.safe_load(value)
+    MpcConfig.from_settings(out)  # unknown keys and bad values: ValueError with the key
     return out
 
 
@@ -215,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
         return 2
     lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
-    ipopt = IpoptStepPlanner(MpcConfig(**settings), lim)
+    ipopt = IpoptStepPlanner(MpcConfig.from_settings(settings), lim)
     common = (args.scenes, args.steps, args.seed)
     out: dict = {}
     for name in loops:

@@ -99,27 +99,17 @@ def _limits_for(robot: RobotSpec):  # noqa: ANN202 - LocomotionLimits
 
 
 def _mpc_config(robot: RobotSpec):  # noqa: ANN202 - MpcConfig
-    from dataclasses import fields
-
     from robot.mpc_problem import MpcConfig
 
-    allowed = {f.name for f in fields(MpcConfig)}
-    extra = dict(robot.mpc.params)
-    bad = sorted(set(extra) - allowed)
-    if bad:
-        raise UserError(
-            f"mpc.params: unknown key {bad[0]!r}; allowed: {', '.join(sorted(allowed))}"
-        )
-    kw: dict[str, Any] = {
+    settings: dict[str, Any] = {
         "rti": robot.mpc.name == "rti",
         "horizon": robot.mpc.horizon,
         "gamma": robot.mpc.gamma,
         "n_pedestrians": robot.mpc.neighbours,
+        **robot.mpc.params,
     }
-    for k, v in extra.items():
-        kw[k] = tuple(v) if isinstance(v, list) else v
     try:
-        return MpcConfig(**kw)
+        return MpcConfig.from_settings(settings)
     except (TypeError, ValueError) as exc:
         raise UserError(f"mpc.params: {exc}") from None
 

@@ -118,6 +118,20 @@ class MpcConfig:
     # (rows that bind within round-off stay hard: slack multipliers of rho_1 slow ADMM down)
     cbf_soft_below: float = -1.0e-4
 
+    @classmethod
+    def from_settings(cls, settings: dict) -> MpcConfig:
+        """A config from plain settings (parsed YAML, command lines): unknown keys and bad
+        values raise ValueError naming the key; lists become tuples.
+
+        >>> MpcConfig.from_settings({"max_iter": 5.0, "running_weights": [10, 10, 1, 1]}).max_iter
+        5
+        """
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(settings) - allowed)
+        if unknown:
+            raise ValueError(f"unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()})
+
     def __post_init__(self) -> None:
         def bad(key: str, allowed: str) -> None:
             raise ValueError(f"MpcConfig.{key} = {getattr(self, key)!r}; allowed: {allowed}")
