@@ -552,7 +552,7 @@ class WalkingController:
         passive: np.ndarray,
     ) -> np.ndarray:
         """The same tick as the numpy path, with task rows and KKT in numba kernels."""
-        from robot.wbc_kernel import kkt_torques, single_support_tasks
+        from robot.wbc_kernel import single_support_tasks
 
         m, p, w = self.map, self.params, self.wbc
         jac = self._pelvis_jac
@@ -566,22 +566,14 @@ class WalkingController:
             data.qvel, jac, _yaw_quat(pelvis_ref[0]), data.xquat[m.pelvis],
             float(data.xpos[m.pelvis][2]), self._pel_gains, self._pel_ref,
             Jsw, bsw, data.site_xpos[m.soles[swing]], data.site_xmat[m.soles[swing]],
-            _yaw_quat(yaw_d), ref, self._sw_gains, w._jt, w._at, w._wt,
+            _yaw_quat(yaw_d), ref, self._sw_gains, w.task_jac, w.task_accel, w.task_weight,
         )  # fmt: skip
         M = w.mass_matrix(data)
         h = data.qfrc_bias - data.qfrc_passive
 
         def solve(weight: float, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
-            w._wt[2] = weight  # row 2 is the pelvis yaw task
-            fix_i, fix_v = (w._no_dofs, w._no_vals) if wrench is None else wrench
-            tau = kkt_torques(
-                M, h, data.qvel, Jst, bst, w._jt[:nt], w._at[:nt], w._wt[:nt], w._base64,
-                fixed, tau_fixed, fix_i, fix_v, w.wrench_cost, w.eps_qdd, w.kd_contact,
-                w._act64, w.torque_limit, w._sol, w._raw,
-            )  # fmt: skip
-            w.last_qdd = w._sol[: self.nv]
-            w.last_force = w._sol[self.nv : self.nv + 6]
-            return tau
+            w.task_weight[2] = weight  # row 2 is the pelvis yaw task
+            return w.solve_single_support(M, h, data.qvel, Jst, bst, nt, fixed, tau_fixed, wrench)
 
         return self._with_yaw_relief(solve, Jst, passive)
 
@@ -604,7 +596,7 @@ class WalkingController:
             tau = solve(p.yaw_relief_weight, passive, self._zero2, wrench)
         hy = self._hip_yaw_dof[stance]
         if w.backend == "numba":
-            raw = float(w._raw[self._hip_yaw_act[stance]])
+            raw = float(w.raw_torque[self._hip_yaw_act[stance]])
         else:
             raw = self._raw_torque(hy, [Jst])
         lim = self._hip_yaw_limit[stance]

@@ -80,13 +80,15 @@ class TaskSpaceController:
         # Preallocated buffers of the compiled path.
         self._jc = np.zeros((12, self.nv))
         self._cb = np.zeros(12)
-        self._jt = np.zeros((64, self.nv))
-        self._at = np.zeros(64)
-        self._wt = np.zeros(64)
+        # Task rows of the compiled path: a caller fills rows 0..n-1 (e.g. with
+        # robot.wbc_kernel.single_support_tasks) and passes n to solve_single_support.
+        self.task_jac = np.zeros((64, self.nv))
+        self.task_accel = np.zeros(64)
+        self.task_weight = np.zeros(64)
         self._sol = np.zeros(self.nv + 12)
         self._no_dofs = np.zeros(0, dtype=np.int64)
         self._no_vals = np.zeros(0)
-        self._raw = np.zeros(len(self.actuated))  # unsaturated torques of the last solve
+        self.raw_torque = np.zeros(len(self.actuated))  # unsaturated torques of the last solve
         self._base64 = self.base.astype(np.int64)
         self._act64 = self.actuated.astype(np.int64)
         self.last_qdd = np.zeros(self.nv)
@@ -199,20 +201,52 @@ class TaskSpaceController:
         nt = 0
         for task in tasks:
             k = task.accel.shape[0]
-            self._jt[nt : nt + k] = task.jac
-            self._at[nt : nt + k] = task.accel
-            self._wt[nt : nt + k] = task.weight
+            self.task_jac[nt : nt + k] = task.jac
+            self.task_accel[nt : nt + k] = task.accel
+            self.task_weight[nt : nt + k] = task.weight
             nt += k
         passive = self._no_dofs if passive_dofs is None else np.asarray(passive_dofs, np.int64)
         tau_p = np.zeros(len(passive)) if passive_torque is None else passive_torque
         fix_i, fix_v = (self._no_dofs, self._no_vals) if fixed_wrench is None else fixed_wrench
         sol = self._sol
         tau = kkt_torques(
-            M, h, data.qvel, Jc, cb, self._jt[:nt], self._at[:nt], self._wt[:nt],
+            M, h, data.qvel, Jc, cb, self.task_jac[:nt], self.task_accel[:nt],
+            self.task_weight[:nt],
             self._base64, passive, tau_p, np.asarray(fix_i, np.int64), np.asarray(fix_v, float),
             self.wrench_cost, self.eps_qdd, self.kd_contact, self._act64, self.torque_limit, sol,
-            self._raw,
+            self.raw_torque,
         )  # fmt: skip
         self.last_qdd = sol[: self.nv].copy()
         self.last_force = sol[self.nv : self.nv + nc].copy()
+        return tau
+
+    def solve_single_support(
+        self,
+        M: np.ndarray,
+        h: np.ndarray,
+        qvel: np.ndarray,
+        contact_jac: np.ndarray,
+        contact_bias: np.ndarray,
+        n_rows: int,
+        passive_dofs: np.ndarray,
+        passive_torque: np.ndarray,
+        fixed_wrench: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
+        """Compiled solve of one stance foot with the first ``n_rows`` rows of ``task_jac``,
+        ``task_accel`` and ``task_weight`` (filled by the caller) and a precomputed mass matrix
+        ``M`` and ``h`` = qfrc_bias - qfrc_passive, so that a tick re-solved with other weights
+        or pinned quantities reuses them. Returns saturated torques; sets ``last_qdd``,
+        ``last_force`` (the stance wrench, views of one buffer) and ``raw_torque``.
+        """
+        from robot.wbc_kernel import kkt_torques
+
+        fix_i, fix_v = (self._no_dofs, self._no_vals) if fixed_wrench is None else fixed_wrench
+        tau = kkt_torques(
+            M, h, qvel, contact_jac, contact_bias, self.task_jac[:n_rows],
+            self.task_accel[:n_rows], self.task_weight[:n_rows], self._base64, passive_dofs,
+            passive_torque, fix_i, fix_v, self.wrench_cost, self.eps_qdd, self.kd_contact,
+            self._act64, self.torque_limit, self._sol, self.raw_torque,
+        )  # fmt: skip
+        self.last_qdd = self._sol[: self.nv]
+        self.last_force = self._sol[self.nv : self.nv + 6]
         return tau
