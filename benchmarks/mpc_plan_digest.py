@@ -1,0 +1,89 @@
+"""A fingerprint of the step planner's plans: sha256 over every closed-loop plan.
+
+Runs the closed-loop scene set of benchmarks/mpc_solve.py (same seeded scenes, same straight
+path, same LIP step map between solves; no IPOPT) for each of its loops and hashes, for every
+plan, its inputs, states, status, iteration counts, cost, slack and min h (float64 bytes).  A
+refactoring of robot/mpc that should change nothing must leave the digest as it was: record
+it before, check it after every commit.
+
+    python -m benchmarks.mpc_plan_digest [--scenes 12] [--steps 25] [--seed 0]
+                                         [--envelope default|published] [--loops sqp,...]
+
+Run it with ``-m`` from the repository root: ``python benchmarks/mpc_plan_digest.py`` would put
+benchmarks/ first on the path and import the installed ``robot`` package, not this tree's.
+
+Prints one line per loop (its digest and status counts) and the digest of all of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+
+import numpy as np
+
+from benchmarks.mpc_solve import LOOPS, scene, straight_path
+from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
+from robot.lip import advance
+from robot.mpc import MpcConfig, MpcResult, StepPlanner
+
+
+def plan_bytes(res: MpcResult) -> bytes:
+    """The bytes of one plan that the digest covers (everything but the wall time)."""
+    nums = np.array(
+        [res.v_sag_cmd, res.dth_cmd, res.iterations, res.qp_iterations, res.min_h, res.cost,
+         res.max_slack], dtype=np.float64,
+    )  # fmt: skip
+    parts = [np.ascontiguousarray(a, dtype=np.float64).tobytes()
+             for a in (res.u_f, res.u_dth, res.states, nums)]  # fmt: skip
+    parts.append(np.ascontiguousarray(res.pedestrians, dtype=np.int64).tobytes())
+    return b"".join(parts) + res.status.encode()
+
+
+def loop_digest(
+    name: str, scenes: int, steps: int, seed: int, limits: LocomotionLimits
+) -> tuple[str, dict[str, int]]:
+    """(sha256 hex of the loop's plans in order, status counts)."""
+    rti, overrides, _ = LOOPS[name]
+    cfg = MpcConfig.from_settings({"rti": rti, **overrides})
+    planner = StepPlanner(cfg, limits)
+    digest = hashlib.sha256()
+    statuses: dict[str, int] = {}
+    for k in range(scenes):
+        state, goal, peds = scene(seed + k)
+        planner.reset()
+        for _ in range(steps):
+            path = straight_path(state, goal, cfg.horizon)
+            res = planner.solve(state, path, goal, peds)
+            digest.update(plan_bytes(res))
+            statuses[res.status] = statuses.get(res.status, 0) + 1
+            state = advance(state, res.u_f[0], res.u_dth[0], limits)
+            peds = peds.copy()
+            peds[:, :2] += DEFAULT_LIMITS.step_time * peds[:, 2:4]
+    return digest.hexdigest(), statuses
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=12)
+    ap.add_argument("--steps", type=int, default=25)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--envelope", choices=("default", "published"), default="default")
+    ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
+    args = ap.parse_args(argv)
+    loops = [x for x in args.loops.split(",") if x]
+    if not loops or any(x not in LOOPS for x in loops):
+        ap.error(f"--loops {args.loops!r}; allowed: {', '.join(LOOPS)}")
+    lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
+    total = hashlib.sha256()
+    for name in loops:
+        hexd, statuses = loop_digest(name, args.scenes, args.steps, args.seed, lim)
+        total.update(hexd.encode())
+        counts = " ".join(f"{k}={v}" for k, v in sorted(statuses.items()))
+        print(f"{name:>8}: {hexd[:16]}  {counts}")
+    print(f"mpc plan digest: {total.hexdigest()[:16]}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
