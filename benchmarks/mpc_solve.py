@@ -1,4 +1,4 @@
-"""Step-planner solve time: OSQP sequential QP (robot/mpc.py) against CasADi + IPOPT.
+"""Step-planner solve time: OSQP sequential QP (robot/mpc/) against CasADi + IPOPT.
 
 The standard set: seeded crowded scenes (Digit walking 8 m to a goal through a crowd of 10
 pedestrians on constant-velocity tracks: oncoming close to its line, crossing, standing or
@@ -52,8 +52,8 @@ from tqdm import tqdm
 from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
 from robot.lip import LipState, advance
 from robot.mpc import StepPlanner
-from robot.mpc_problem import MpcConfig, build_problem
-from robot.mpc_reference import IpoptStepPlanner
+from robot.mpc.problem import MpcConfig, build_problem
+from robot.mpc.reference import IpoptStepPlanner
 
 GOAL_DISTANCE = 8.0  # m
 N_PEDESTRIANS = 10

@@ -205,7 +205,7 @@ class MpcSpec(_Strict):
     gamma: float = Field(default=0.3, gt=0, le=1)
     neighbours: int = Field(default=3, ge=0, le=20)  # k closest pedestrians in the CBF
     limits: LimitOverrides = Field(default_factory=LimitOverrides)
-    # MpcConfig's fields (robot/mpc_problem.py): numbers, flags, names and weight lists
+    # MpcConfig's fields (robot/mpc/problem.py): numbers, flags, names and weight lists
     params: dict[str, bool | int | float | str | list[float]] = Field(default_factory=dict)
 
 

@@ -1,7 +1,7 @@
 """THE one source of Digit's locomotion envelope.
 
 Used by the STL specifications of the social planner (planners/stl.py), the bounds of the
-MPC step planner (robot/mpc.py) and the locomotion metrics (crowdsim/metrics.py).
+MPC step planner (robot/mpc/) and the locomotion metrics (crowdsim/metrics.py).
 ``PUBLISHED`` holds the figures of the seed paper's line of work (../shared/digit/FACTS.md,
 "Locomotion parameters"); ``MEASURED`` is the envelope of the project's own Digit model,
 written by ``crowdsim envelope --from-json docs/digit_envelope.json --write`` (robot/envelope.py:

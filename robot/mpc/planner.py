@@ -3,7 +3,7 @@
 The middle layer of Shamsah & Zhao (Sec. III-A).  Every walking step (0.4 s) the planner takes
 the robot's LIP state, the social planner's waypoints, the goal and the pedestrians, and plans
 ``N`` steps of foot placement ``u_f`` and heading change ``u_dth`` (the program is written out
-in :mod:`robot.mpc_problem` and docs/mpc.md).  The low level walks the first step with the
+in :mod:`robot.mpc.problem` and docs/mpc.md).  The low level walks the first step with the
 commanded end-of-step sagittal velocity ``v_sag_cmd`` and heading change ``dth_cmd``.
 
 Solver: a sequential QP in OSQP.  By default the QP is condensed: the states are functions of
@@ -57,7 +57,7 @@ from numba import njit
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState, rollout, wrap_angle
-from robot.mpc_problem import (
+from robot.mpc.problem import (
     NU,
     NX,
     MpcConfig,

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from robot import mpc as mpc_module
 from robot.limits import DEFAULT_LIMITS
 from robot.lip import LipState, advance, rollout, steady_state_foot_placement, steady_step_length
 from robot.mpc import StepPlanner, apply_first_step, safe_stop_inputs
-from robot.mpc_problem import MpcConfig, build_problem
+from robot.mpc import planner as mpc_module
+from robot.mpc.problem import MpcConfig, build_problem
 
 LIM = DEFAULT_LIMITS
 CFG = MpcConfig()
@@ -198,7 +198,7 @@ def test_k_closest_pedestrians_are_used() -> None:
 
 def test_matches_ipopt_on_random_instances() -> None:
     pytest.importorskip("casadi")
-    from robot.mpc_reference import IpoptStepPlanner
+    from robot.mpc.reference import IpoptStepPlanner
 
     ipopt = IpoptStepPlanner(CFG)
     planner = StepPlanner(CFG)

@@ -1,7 +1,7 @@
 """The step planner's nonlinear program: configuration, references, cost and CBF.
 
 One module defines the problem that both solvers see: the OSQP sequential QP of
-:mod:`robot.mpc` and the CasADi + IPOPT reference of :mod:`robot.mpc_reference`.  Symbols
+:mod:`robot.mpc` and the CasADi + IPOPT reference of :mod:`robot.mpc.reference`.  Symbols
 follow Shamsah & Zhao (Sec. III-A): ``S_q = (x^g_q, y^g_q, theta_q, xdot_q)``,
 ``u_q = (u^f_q, u^dth_q)``.  The program, for ``q = 0..N-1`` and pedestrians ``j = 1..k``::
 
@@ -54,7 +54,7 @@ class MpcConfig:
     """Weights and solver settings of the step planner (limits live in robot/limits.py).
 
     Example:
-        >>> from robot.mpc_problem import MpcConfig
+        >>> from robot.mpc.problem import MpcConfig
         >>> MpcConfig().radius
         0.55
     """

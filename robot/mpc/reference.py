@@ -2,15 +2,15 @@
 
 The peer of the OSQP sequential QP in tests and benchmarks/mpc_solve.py (the authors' own
 code uses do-mpc with IPOPT).  The NLP is built once with the problem data as parameters, so
-each solve is one IPOPT call on the program of :mod:`robot.mpc_problem` (same cost, same step
+each solve is one IPOPT call on the program of :mod:`robot.mpc.problem` (same cost, same step
 map, same bounds from robot/limits.py, same slacked CBF rows).  CasADi is an optional
 dependency (extras ``test`` and ``bench``).
 
 Example:
     >>> import numpy as np
     >>> from robot.lip import LipState
-    >>> from robot.mpc_problem import MpcConfig, build_problem
-    >>> from robot.mpc_reference import IpoptStepPlanner
+    >>> from robot.mpc.problem import MpcConfig, build_problem
+    >>> from robot.mpc.reference import IpoptStepPlanner
     >>> cfg = MpcConfig()
     >>> prob = build_problem(LipState(0, 0, 0, 0.5), np.column_stack([0.18 * np.arange(1, 9),
     ...     np.zeros(8)]), np.array([5.0, 0.0]), np.zeros((0, 4)), cfg)
@@ -28,7 +28,7 @@ import numpy as np
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import step_coefficients
-from robot.mpc_problem import NU, NX, MpcConfig, MpcProblem
+from robot.mpc.problem import NU, NX, MpcConfig, MpcProblem
 
 
 @dataclass
