@@ -34,15 +34,19 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from crowdsim import _world_step
+from crowdsim._chipmunk_native import NativeSpace
 from crowdsim.errors import UserError
-from crowdsim.pedestrians._grid import uncross_walls
-from crowdsim.pedestrians.base import Clock, CrowdState, PedestrianModel, Surroundings, arrived
+from crowdsim.pedestrians.base import (
+    GOAL_TOLERANCE,
+    Clock,
+    CrowdState,
+    PedestrianModel,
+    Surroundings,
+)
 
 ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
 _PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everything
-
-_FIELDS = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
-_SET_FIELDS = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.FORCE
 
 
 @dataclass(frozen=True)
@@ -181,9 +185,10 @@ class World:
         self._segments4 = np.ascontiguousarray(self._segments.reshape(-1, 4))
         self.crowd = crowd.copy()
         self.robot_state = np.zeros((self.n_robots, 4))  # x, y, vx, vy
-        self.clock = Clock(0, self.config.substep, self.config.substeps)
+        self._tick = 0  # substeps elapsed (``clock``)
         self.controlled = np.zeros(crowd.n, bool)  # pedestrians driven by external actions
         self._commanded = np.zeros((crowd.n, 2))
+        self._any_controlled = False
         self.contacts = StepContacts()
         self.nan_events = 0
         self._build_space()
@@ -225,6 +230,7 @@ class World:
             self._robot_bodies.append(body)
         self.space = space
         self._kinematic = np.zeros(self.crowd.n, bool)
+        self._update_path()
         self._id_to_ped = {b.id: i for i, b in enumerate(self._ped_bodies)}
         self._id_to_robot = {b.id: r for r, b in enumerate(self._robot_bodies)}
         self._static_id = static.id
@@ -234,9 +240,17 @@ class World:
         self._lookup_ids = np.array([k for k, _ in lookup], dtype=np.uintp)
         self._lookup_code = np.array([c for _, c in lookup], dtype=np.int64)
         self._get = pb.Buffer()
-        self._set = pb.Buffer()
-        self._arb = pb.Buffer()
         self._order_dirty = True
+        self._native: NativeSpace | None = None  # addresses: rebuilt, never pickled
+        n = self.crowd.n
+        self._velocity = np.zeros((n, 2))  # the model's command of a substep (fast path)
+        self._no_kinematic = np.zeros(n, bool)
+        self._before = np.zeros((n, 2))
+        self._pairs = np.zeros((4 * n + 16, 2), np.int64)  # contact lists of one substep
+        self._walls = np.zeros(2 * n + 16, np.int64)
+        self._hits = np.zeros((max(self.n_robots * n, 1), 2), np.int64)
+        self._agents = np.zeros((self.n_robots, 5))
+        self._agents[:, 4] = cfg.robot_radius
 
     def _refresh_order(self) -> None:
         """Rows of the batch buffers in Pymunk's body iteration order."""
@@ -256,6 +270,9 @@ class World:
         self._rows_robot_index = index[self._rows_robot]
         self._n_rows = ids.size
         self._park = np.stack([_PARK + np.arange(self.crowd.n), np.full(self.crowd.n, _PARK)], 1)
+        if self._native is None or self._native.set_values.size != 6 * ids.size:
+            self._native = NativeSpace.create(self.space, ids.size)
+        self._got = np.zeros((ids.size, 4))
         self._order_dirty = False
 
     def _sync_body_properties(self) -> None:
@@ -277,8 +294,23 @@ class World:
                 body.moment = float("inf")
             self._order_dirty = True
         self._kinematic = kinematic.copy()
+        self._update_path()
+
+    def _update_path(self) -> None:
+        """A model that plans from arrays alone and never holds pedestrians kinematic (social
+        force, ORCA) takes the fast path: the same results without a CrowdState copy."""
+        self._reactive = (
+            hasattr(self.model, "velocities_ahead")
+            and type(self.model).sync is PedestrianModel.sync
+            and not self._kinematic.any()
+        )
 
     # --- public API ---------------------------------------------------------------------
+    @property
+    def clock(self) -> Clock:
+        """Integer time of the world (substeps elapsed, their length, substeps per step)."""
+        return Clock(self._tick, self.config.substep, self.config.substeps)
+
     @property
     def surroundings(self) -> Surroundings:
         """What the models see besides pedestrians: walls and (visible) robots."""
@@ -306,12 +338,13 @@ class World:
                 f"world: reset with {self.crowd.n} pedestrians, built for {len(self._ped_bodies)}"
             )
         self._sync_body_properties()
-        self.clock = Clock(0, self.config.substep, self.config.substeps)
+        self._tick = 0
         self.robot_state = np.zeros((self.n_robots, 4))
         if robot_positions is not None:
             self.robot_state[:, :2] = np.asarray(robot_positions, float).reshape(-1, 2)
         self.controlled = np.zeros(self.crowd.n, bool)
         self._commanded = np.zeros((self.crowd.n, 2))
+        self._any_controlled = False
         self.nan_events = 0
         self.model.reset(self.crowd, rng)
         self.model.sync(self.crowd, self.clock)
@@ -324,6 +357,7 @@ class World:
         self.controlled[:] = False
         self.controlled[index] = True
         self._commanded[index] = velocity
+        self._any_controlled = bool(index.size)
 
     def begin_step(self) -> None:
         """Clear the per-step contact record (the env calls this before each step)."""
@@ -335,131 +369,108 @@ class World:
         The proxy moves from its current position to the new one during the substep (its
         Pymunk velocity is the displacement over dt), so pedestrians feel it in lock-step.
         """
-        dt = self.clock.dt
-        crowd = self.crowd
         robot_next = np.asarray(robot_next, float).reshape(self.n_robots, 4)
         # A reactive pedestrian's command takes effect one substep from now (see below), when
         # every body will be where its current velocity takes it: the model plans from there.
+        if self._reactive:
+            general = False
+            velocity, kinematic, target = self._velocity, self._no_kinematic, self.crowd.position
+            agents = self._agents_at(robot_next)
+            self.model.velocities_ahead(self.crowd, agents, self._segments4, self.config.substep,
+                                        velocity)  # fmt: skip
+            if self._any_controlled:
+                velocity[self.controlled] = self._commanded[self.controlled]
+            active = self.crowd.active.copy()
+        else:
+            general = True
+            velocity, kinematic, target, active = self._general_drive(robot_next)
+        if self._order_dirty:
+            self._refresh_order()
+        self._advance_bodies(velocity, kinematic, active, target, robot_next)
+        self.robot_state = robot_next.copy()
+        self._tick += 1
+        crowd = self.crowd
+        if general:
+            keep_pos = crowd.position[self.controlled].copy()
+            keep_active = crowd.active[self.controlled].copy()
+            self.model.sync(crowd, self.clock)
+            crowd.position[self.controlled] = keep_pos
+            crowd.active[self.controlled] = keep_active
+        if self.config.leave_at_goal:
+            _world_step.leave_at_goal(crowd.position, crowd.goal, crowd.active, kinematic,
+                                      GOAL_TOLERANCE)  # fmt: skip
+        self._check_robot_contacts()
+
+    def _agents_at(self, robots: np.ndarray) -> np.ndarray:
+        """(m, 5) [x, y, vx, vy, radius] of the robots the models see (none if invisible)."""
+        if not (self.config.robots_visible and self.n_robots):
+            return self._agents[:0]
+        self._agents[:, :4] = robots
+        return self._agents
+
+    def _general_drive(self, robot_next: np.ndarray):
+        """Any model through ``drive`` on a planning view of the crowd; external commands and
+        body-type switches applied. Returns (velocity, kinematic, target, active)."""
+        dt = self.config.substep
+        crowd = self.crowd
         view = crowd.copy()
         view.position[crowd.active] += dt * crowd.velocity[crowd.active]
         drive = self.model.drive(view, self._surroundings_at(robot_next), self.clock)
-        velocity = drive.velocity
+        velocity = drive.velocity.copy()
         kinematic = drive.kinematic.copy()
         active = drive.active.copy()
-        if self.controlled.any():
-            velocity = velocity.copy()
+        if self._any_controlled:
             velocity[self.controlled] = self._commanded[self.controlled]
             kinematic[self.controlled] = False
             active[self.controlled] = crowd.active[self.controlled]
-        bad = ~np.isfinite(velocity).all(axis=1)
-        if bad.any():  # never let a NaN into the physics: stop those pedestrians, count it
-            velocity = np.where(bad[:, None], 0.0, velocity)
-            self.nan_events += int(bad.sum())
         self._set_kinematic(kinematic)
-        if self._order_dirty:
-            self._refresh_order()
+        return velocity, kinematic, drive.target, active
 
-        # Pymunk integrates positions with the velocities at the start of a step and then
-        # solves contacts on the velocities. Reactive pedestrians therefore get their command as
-        # a force that reaches it in one substep, and keep the contact-corrected velocity they
-        # left the last substep with: overwriting it would erase the contact response and let
-        # dense crowds press through each other and through walls. Kinematic bodies (replayed
-        # pedestrians, robot proxies) get their velocity directly.
-        idx = self._rows_ped_index
-        dyn_all = active & ~kinematic
-        ped_pos = np.where(active[:, None], crowd.position, self._park)
-        ped_vel = np.where(
-            active[:, None], np.where(dyn_all[:, None], crowd.velocity, velocity), 0.0
-        )
-        force = np.where(
-            dyn_all[:, None], crowd.mass[:, None] * (velocity - crowd.velocity) / dt, 0.0
-        )
-        values = np.zeros((self._n_rows, 6))
-        values[self._rows_ped, :2] = ped_pos[idx]
-        values[self._rows_ped, 2:4] = ped_vel[idx]
-        values[self._rows_ped, 4:] = force[idx]
-        rob_vel = (robot_next[:, :2] - self.robot_state[:, :2]) / dt
-        values[self._rows_robot, :2] = self.robot_state[self._rows_robot_index, :2]
-        values[self._rows_robot, 2:4] = rob_vel[self._rows_robot_index]
-        self._set.set_float_buf(values.ravel())
-        pb.set_space_bodies(self.space, _SET_FIELDS, self._set)
-        self.space.step(dt)
-
-        self._get.clear()
-        pb.get_space_bodies(self.space, _FIELDS, self._get)
-        out = np.frombuffer(self._get.float_buf(), dtype=np.float64).reshape(-1, 4)
-        new_pos = out[self._rows_ped, :2]
-        new_vel = out[self._rows_ped, 2:]
-        dyn = dyn_all[idx]
-        before = crowd.position.copy()
-        crowd.position[idx[dyn]] = new_pos[dyn]
-        crowd.velocity[idx[dyn]] = new_vel[dyn]
-        if self._segments4.shape[0]:
-            self.contacts.wall_corrections += uncross_walls(
-                before, crowd.position, crowd.velocity, crowd.radius, dyn_all,
-                self._segments4, self.config.wall_radius,
-            )  # fmt: skip
-        kin = active & kinematic
-        crowd.position[kin] = drive.target[kin]
-        crowd.velocity[kin] = velocity[kin]
-        crowd.velocity[~active] = 0.0
-        crowd.active[:] = active
-        self._record_contacts(active)
-        self.robot_state = robot_next.copy()
-        self.clock = Clock(self.clock.tick + 1, dt, self.clock.substeps)
-
-        keep_pos = crowd.position[self.controlled].copy()
-        keep_active = crowd.active[self.controlled].copy()
-        self.model.sync(crowd, self.clock)
-        crowd.position[self.controlled] = keep_pos
-        crowd.active[self.controlled] = keep_active
-        if self.config.leave_at_goal:
-            crowd.active &= ~(~kinematic & arrived(crowd))
-        self._check_robot_contacts()
-
-    def _record_contacts(self, active: np.ndarray) -> None:
-        self._arb.clear()
-        pb.get_space_arbiters(
-            self.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID, self._arb
-        )
-        pairs = np.frombuffer(self._arb.int_buf(), dtype=np.uintp).reshape(-1, 2)
-        if pairs.shape[0] == 0:
-            return
-        # body id -> pedestrian index (or -1 robot, -2 static), vectorised by a sorted lookup
-        pos = np.searchsorted(self._lookup_ids, pairs)
-        code = self._lookup_code[np.minimum(pos, self._lookup_code.size - 1)]
-        code = np.where(
-            self._lookup_ids[np.minimum(pos, self._lookup_ids.size - 1)] == pairs, code, -3
-        )
-        a, b = code[:, 0], code[:, 1]
-        ids = self.crowd.ids
-        both = (a >= 0) & (b >= 0)
-        if both.any():
-            pa, pb_ = a[both], b[both]
-            ok = active[pa] & active[pb_]
-            ia, ib = ids[pa[ok]], ids[pb_[ok]]
-            self.contacts._pair_chunks.append(np.stack([np.minimum(ia, ib), np.maximum(ia, ib)], 1))
-        wall = ((a >= 0) & (b == -2)) | ((b >= 0) & (a == -2))
-        if wall.any():
-            ped = np.where(a[wall] >= 0, a[wall], b[wall])
-            self.contacts._wall_chunks.append(ids[ped[active[ped]]])
+    def _advance_bodies(self, velocity, kinematic, active, target, robot_next) -> None:
+        """Pymunk integrates positions with the velocities at the start of a step and then
+        solves contacts on the velocities. Reactive pedestrians therefore get their command as
+        a force that reaches it in one substep, and keep the contact-corrected velocity they
+        left the last substep with: overwriting it would erase the contact response and let
+        dense crowds press through each other and through walls. Kinematic bodies (replayed
+        pedestrians, robot proxies) get their velocity directly (``_world_step``)."""
+        crowd = self.crowd
+        nan, fixes, n_pairs, n_walls = _world_step.advance_bodies(
+            self._native.addresses, self._native.set_values, self._got, self._before,
+            self._rows_ped, self._rows_ped_index, self._rows_robot, self._rows_robot_index,
+            self._park, crowd.position, crowd.velocity, crowd.mass, crowd.radius, crowd.ids,
+            crowd.active, velocity, kinematic, active, target, self.robot_state, robot_next,
+            self._segments4, self.config.wall_radius, self.config.substep, self._lookup_ids,
+            self._lookup_code, self._pairs, self._walls,
+        )  # fmt: skip
+        self.nan_events += nan
+        self.contacts.wall_corrections += fixes
+        if n_pairs > self._pairs.shape[0] or n_walls > self._walls.size:
+            self._pairs = np.zeros((2 * n_pairs, 2), np.int64)
+            self._walls = np.zeros(2 * n_walls, np.int64)
+            _world_step.list_contacts(self._native.addresses, crowd.ids, crowd.active,
+                                      self._lookup_ids, self._lookup_code, self._pairs,
+                                      self._walls)  # fmt: skip
+        if n_pairs:
+            self.contacts._pair_chunks.append(self._pairs[:n_pairs].copy())
+        if n_walls:
+            self.contacts._wall_chunks.append(self._walls[:n_walls].copy())
 
     def _check_robot_contacts(self) -> None:
         """Geometric robot contacts (kinematic bodies do not collide in Pymunk)."""
         if self.n_robots == 0:
             return
         crowd = self.crowd
-        act = np.flatnonzero(crowd.active)
         rr = self.config.robot_radius
-        if act.size:
-            d = (
-                np.linalg.norm(self.robot_state[:, None, :2] - crowd.position[None, act], axis=-1)
-                - (rr + crowd.radius[act])[None]
-            )
-            self.contacts.min_clearance = np.minimum(self.contacts.min_clearance, d.min(axis=1))
-            for r, j in zip(*np.nonzero(d < 0.0), strict=False):
-                self.contacts.robot_ped.add((int(r), int(crowd.ids[act[j]])))
-        wall = self.obstacles.clearance(self.robot_state[:, :2]) - rr - self.config.wall_radius
+        n_hits = _world_step.robot_contacts(self.robot_state, rr, crowd.position, crowd.radius,
+                                            crowd.active, self.contacts.min_clearance,
+                                            self._hits)  # fmt: skip
+        for r, j in self._hits[:n_hits].tolist():
+            self.contacts.robot_ped.add((r, int(crowd.ids[j])))
+        if self.obstacles.polygons:
+            clearance = self.obstacles.clearance(self.robot_state[:, :2])
+        else:
+            clearance = _world_step.segment_clearance(self.robot_state, self._segments4)
+        wall = clearance - rr - self.config.wall_radius
         for r in np.flatnonzero(wall < 0.0):
             self.contacts.robot_wall.add(int(r))
 
@@ -479,7 +490,7 @@ class World:
         lock-step coupling with a robot backend, call :meth:`substep` yourself instead.
         """
         self.begin_step()
-        for k in range(self.clock.substeps):
+        for k in range(self.config.substeps):
             nxt = (
                 self.robot_state * [1, 1, 0, 0] if robot_trajectory is None else robot_trajectory[k]
             )

@@ -37,12 +37,12 @@ import numpy as np
 from crowdsim.errors import UserError
 from crowdsim.pedestrians._grid import build_grid, cell_of, closest_on_segment
 from crowdsim.pedestrians.base import (
+    GOAL_TOLERANCE,
     Clock,
     CrowdState,
     Drive,
     PedestrianModel,
     Surroundings,
-    preferred_velocity,
 )
 
 
@@ -303,6 +303,53 @@ def _orca(
     return out, stats
 
 
+@numba.njit(cache=True)
+def _velocities(
+    position, velocity, radius, goal, speed, active, responsive, agents, seg, ahead, dt,
+    cos_a, sin_a, size, vmax_factor, tau, tau_o, ndist, kmax, margin, tolerance,
+):  # fmt: skip
+    """ORCA velocities (n, 2) and the fall-back statistics; with ``ahead`` planned from where
+    every present pedestrian is after dt at its current velocity (the world's lock-step).
+    ``size`` * (``cos_a``, ``sin_a``) is the jitter of the preferred velocity. The same
+    arithmetic, in the same order, as ``preferred_velocity`` and the numpy glue did before."""
+    n = position.shape[0]
+    m = agents.shape[0]
+    pos = np.empty((n, 2))
+    pref = np.empty((n, 2))
+    vmax = np.empty(n)
+    sources = np.empty((n + m, 5))
+    for i in range(n):
+        px, py = position[i, 0], position[i, 1]
+        if ahead and active[i]:
+            px = px + dt * velocity[i, 0]
+            py = py + dt * velocity[i, 1]
+        pos[i, 0], pos[i, 1] = px, py
+        dx = goal[i, 0] - px
+        dy = goal[i, 1] - py
+        dist = math.sqrt(dx * dx + dy * dy)
+        scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
+        qx, qy = dx * scale, dy * scale
+        moving = 1.0 if math.sqrt(qx * qx + qy * qy) > 0 else 0.0
+        pref[i, 0] = qx + (size[i] * moving) * cos_a[i]
+        pref[i, 1] = qy + (size[i] * moving) * sin_a[i]
+        vmax[i] = vmax_factor * speed[i]
+        sources[i, 0], sources[i, 1] = px, py
+        sources[i, 2], sources[i, 3] = velocity[i, 0], velocity[i, 1]
+        sources[i, 4] = radius[i]
+    for j in range(m):
+        for c in range(5):
+            sources[n + j, c] = agents[j, c]
+    out, stats = _orca(
+        pos, velocity, radius, pref, vmax, active, responsive, sources, seg, tau, tau_o, ndist,
+        kmax, dt, margin,
+    )  # fmt: skip
+    for i in range(n):
+        if not active[i]:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+    return out, stats
+
+
 class Orca(PedestrianModel):
     """ORCA pedestrians (see the module docstring)."""
 
@@ -325,23 +372,32 @@ class Orca(PedestrianModel):
         responsive: np.ndarray | None = None,
     ) -> np.ndarray:
         """(n, 2) ORCA velocities; ``responsive`` marks pedestrians that share the avoidance."""
+        segments4 = np.ascontiguousarray(surroundings.segments.reshape(-1, 4))
+        return self._velocities(crowd, surroundings.agents, segments4, dt, False, responsive)
+
+    def velocities_ahead(
+        self, crowd: CrowdState, agents: np.ndarray, segments4: np.ndarray, dt: float,
+        out: np.ndarray,
+    ) -> None:  # fmt: skip
+        """:meth:`velocities` planned from where every present pedestrian is after dt (the
+        world's lock-step), into ``out``: the world's fast path, no CrowdState copy."""
+        out[:] = self._velocities(crowd, agents, segments4, dt, True, None)
+
+    def _velocities(self, crowd, agents, segments4, dt, ahead, responsive) -> np.ndarray:
         p = self.params
         responsive = crowd.active if responsive is None else responsive
-        peds = np.concatenate([crowd.position, crowd.velocity, crowd.radius[:, None]], axis=1)
-        sources = np.ascontiguousarray(np.concatenate([peds, surroundings.agents], axis=0))
-        pref = preferred_velocity(crowd)
         if p.perturbation > 0:
             angle = self._rng.uniform(-np.pi, np.pi, crowd.n)
             size = p.perturbation * self._rng.uniform(0.0, 1.0, crowd.n)
-            moving = np.linalg.norm(pref, axis=1) > 0
-            pref += (size * moving)[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
-        v, stats = _orca(
-            crowd.position, crowd.velocity, crowd.radius, pref,
-            p.vmax_factor * crowd.speed, crowd.active, responsive, sources,
-            np.ascontiguousarray(surroundings.segments.reshape(-1, 4)), p.time_horizon,
-            p.obstacle_horizon, p.neighbour_dist, int(p.max_neighbours), dt, p.safety_margin,
+            cos_a, sin_a = np.cos(angle), np.sin(angle)
+        else:
+            size = cos_a = sin_a = np.zeros(crowd.n)
+        v, stats = _velocities(
+            crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
+            responsive, np.ascontiguousarray(agents, dtype=np.float64), segments4, ahead, dt,
+            cos_a, sin_a, size, p.vmax_factor, p.time_horizon, p.obstacle_horizon,
+            p.neighbour_dist, int(p.max_neighbours), p.safety_margin, GOAL_TOLERANCE,
         )  # fmt: skip
-        v[~crowd.active] = 0.0
         self.last_fallbacks = int(stats[0])
         self.last_violation = float(stats[1])
         return v

@@ -42,12 +42,12 @@ import numpy as np
 from crowdsim.errors import UserError
 from crowdsim.pedestrians._grid import build_grid, cell_of, closest_on_segment
 from crowdsim.pedestrians.base import (
+    GOAL_TOLERANCE,
     Clock,
     CrowdState,
     Drive,
     PedestrianModel,
     Surroundings,
-    preferred_velocity,
 )
 
 
@@ -171,6 +171,59 @@ def sources_of(crowd: CrowdState, surroundings: Surroundings) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([peds, surroundings.agents[:, :4]], axis=0))
 
 
+@numba.njit(cache=True)
+def _velocities(
+    position, velocity, goal, speed, active, agents, seg, ahead, dt, noise, fluctuation,
+    vmax_factor, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind, cutoff, wall_cutoff,
+    tolerance, out,
+):  # fmt: skip
+    """Velocities after one explicit step of dt into ``out`` (n, 2), zero when absent.
+
+    With ``ahead`` the model plans from where every present pedestrian is after dt at its
+    current velocity (the world's lock-step, see World.substep). ``noise`` (n, 2) standard
+    normal draws. The same arithmetic, in the same order, as ``preferred_velocity``, the speed
+    cap and the numpy glue did before.
+    """
+    n = position.shape[0]
+    m = agents.shape[0]
+    pos = np.empty((n, 2))
+    pref = np.empty((n, 2))
+    sources = np.empty((n + m, 4))
+    for i in range(n):
+        px, py = position[i, 0], position[i, 1]
+        if ahead and active[i]:
+            px = px + dt * velocity[i, 0]
+            py = py + dt * velocity[i, 1]
+        pos[i, 0], pos[i, 1] = px, py
+        dx = goal[i, 0] - px
+        dy = goal[i, 1] - py
+        dist = math.sqrt(dx * dx + dy * dy)
+        scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
+        pref[i, 0], pref[i, 1] = dx * scale, dy * scale
+        sources[i, 0], sources[i, 1] = px, py
+        sources[i, 2], sources[i, 3] = velocity[i, 0], velocity[i, 1]
+    for j in range(m):
+        for c in range(4):
+            sources[n + j, c] = agents[j, c]
+    acc = _accelerations(
+        pos, velocity, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall,
+        cos_phi, c_behind, cutoff, wall_cutoff,
+    )  # fmt: skip
+    for i in range(n):
+        if not active[i]:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            continue
+        ax = acc[i, 0] + fluctuation * noise[i, 0] if fluctuation > 0 else acc[i, 0]
+        ay = acc[i, 1] + fluctuation * noise[i, 1] if fluctuation > 0 else acc[i, 1]
+        vx = velocity[i, 0] + dt * ax
+        vy = velocity[i, 1] + dt * ay
+        s = math.sqrt(vx * vx + vy * vy)
+        f = min(1.0, vmax_factor * speed[i] / max(s, 1e-12))
+        out[i, 0] = vx * f
+        out[i, 1] = vy * f
+
+
 class SocialForce(PedestrianModel):
     """Helbing & Molnar social force with obstacle repulsion (see the module docstring)."""
 
@@ -181,28 +234,39 @@ class SocialForce(PedestrianModel):
             params if isinstance(params, SocialForceParams) else SocialForceParams.from_dict(params)
         )
         self._rng = np.random.default_rng(0)
+        self._noise = np.zeros((0, 2))  # reused buffer of the fluctuation draws
+        self._cos_phi = math.cos(math.radians(self.params.phi_deg))
 
     def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
         self._rng = rng
 
     def velocities(self, crowd: CrowdState, surroundings: Surroundings, dt: float) -> np.ndarray:
         """(n, 2) velocity after one explicit step of dt (zero for inactive pedestrians)."""
+        out = np.empty((crowd.n, 2))
+        segments4 = np.ascontiguousarray(surroundings.segments.reshape(-1, 4))
+        self._velocities(crowd, surroundings.agents, segments4, dt, False, out)
+        return out
+
+    def velocities_ahead(
+        self, crowd: CrowdState, agents: np.ndarray, segments4: np.ndarray, dt: float,
+        out: np.ndarray,
+    ) -> None:  # fmt: skip
+        """:meth:`velocities` planned from where every present pedestrian is after dt (the
+        world's lock-step), into ``out``: the world's fast path, no CrowdState copy."""
+        self._velocities(crowd, agents, segments4, dt, True, out)
+
+    def _velocities(self, crowd, agents, segments4, dt, ahead, out) -> None:
         p = self.params
-        pref = preferred_velocity(crowd)
-        acc = _accelerations(
-            crowd.position, crowd.velocity, pref, crowd.active, sources_of(crowd, surroundings),
-            np.ascontiguousarray(surroundings.segments.reshape(-1, 4)), p.tau, p.v0, p.sigma,
-            p.step_time, p.u0, p.r_wall, math.cos(math.radians(p.phi_deg)), p.c_behind, p.cutoff,
-            p.wall_cutoff,
-        )  # fmt: skip
+        if self._noise.shape[0] != crowd.n:
+            self._noise = np.zeros((crowd.n, 2))
         if p.fluctuation > 0:
-            acc += p.fluctuation * self._rng.standard_normal(acc.shape)
-        v = crowd.velocity + dt * acc
-        speed = np.linalg.norm(v, axis=1)
-        vmax = p.vmax_factor * crowd.speed
-        v *= np.minimum(1.0, vmax / np.maximum(speed, 1e-12))[:, None]
-        v[~crowd.active] = 0.0
-        return v
+            self._rng.standard_normal(out=self._noise)
+        _velocities(
+            crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.active,
+            np.ascontiguousarray(agents[:, :4]), segments4, ahead, dt, self._noise,
+            p.fluctuation, p.vmax_factor, p.tau, p.v0, p.sigma, p.step_time, p.u0, p.r_wall,
+            self._cos_phi, p.c_behind, p.cutoff, p.wall_cutoff, GOAL_TOLERANCE, out,
+        )  # fmt: skip
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
         return Drive.reactive(crowd, self.velocities(crowd, surroundings, clock.dt))

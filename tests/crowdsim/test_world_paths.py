@@ -1,0 +1,116 @@
+"""The world's compiled fast path gives bitwise the trajectories of the general path, and the
+native Chipmunk calls give bitwise Pymunk's batch API results."""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+import pytest
+
+from crowdsim._chipmunk_native import NativeSpace, step_space
+from crowdsim.pedestrians import CrowdState, Orca, SocialForce
+from crowdsim.pedestrians.base import Clock, Drive, PedestrianModel, Surroundings
+from crowdsim.world import Obstacles, World, WorldConfig
+
+
+class ThroughDrive(PedestrianModel):
+    """The same model seen only through ``drive`` (no fast hook): the general path."""
+
+    def __init__(self, inner: PedestrianModel) -> None:
+        self.inner = inner
+
+    def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
+        self.inner.reset(crowd, rng)
+
+    def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
+        return self.inner.drive(crowd, surroundings, clock)
+
+
+def _crowd(n: int, seed: int) -> CrowdState:
+    rng = np.random.default_rng(seed)
+    side = int(np.ceil(np.sqrt(n)))
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:n]
+    start = 1.0 + 0.52 * grid + rng.uniform(-0.05, 0.05, (n, 2))
+    goal = rng.uniform(1.0, 1.0 + 0.52 * side, (n, 2))
+    return CrowdState.create(start, goal, speed=rng.uniform(1.0, 1.6, n))
+
+
+def _trajectory(model: PedestrianModel, n: int, seed: int, controlled: bool) -> list[np.ndarray]:
+    side = 2.0 + 0.52 * int(np.ceil(np.sqrt(n)))
+    world = World(
+        _crowd(n, seed), model, Obstacles.box(0, 0, side, side), n_robots=1,
+        config=WorldConfig(leave_at_goal=True),
+    )  # fmt: skip
+    world.reset(np.random.default_rng(seed), robot_positions=np.array([[side / 2, -0.0]]))
+    out = []
+    for step in range(12):
+        world.begin_step()
+        if controlled:
+            world.command(np.array([0, 3]), np.array([[0.5, 0.2], [-0.3, 0.4]]))
+        for k in range(world.clock.substeps):
+            t = (step * world.clock.substeps + k + 1) * world.clock.dt
+            robot = np.array([[side / 2 + 0.3 * np.sin(t), 0.8 * t, 0.3 * np.cos(t), 0.8]])
+            world.substep(robot)
+            crowd = world.crowd
+            out += [crowd.position.copy(), crowd.velocity.copy(), crowd.active.copy()]
+        c = world.contacts
+        out += [np.array(sorted(c.ped_ped)), np.array(sorted(c.ped_wall))]
+        out += [np.array(sorted(c.robot_ped)), c.min_clearance.copy()]
+        out += [np.array([c.wall_corrections, world.nan_events, world.clock.tick])]
+    return out
+
+
+@pytest.mark.parametrize("make", [SocialForce, Orca])
+@pytest.mark.parametrize("controlled", [False, True])
+def test_fast_path_equals_the_general_path_bitwise(make, controlled) -> None:
+    fast = _trajectory(make(), 30, 4, controlled)
+    general = _trajectory(ThroughDrive(make()), 30, 4, controlled)
+    assert len(fast) == len(general)
+    for a, b in zip(fast, general, strict=True):
+        assert a.tobytes() == b.tobytes()
+    block = 3 * WorldConfig().substeps + 5  # per env step: states, then the contact record
+    assert sum(fast[i].size for i in range(3 * WorldConfig().substeps, len(fast), block)) > 0
+
+
+def test_fast_path_is_taken_for_reactive_models_only() -> None:
+    crowd = _crowd(4, 0)
+    for model, fast in ((SocialForce(), True), (Orca(), True), (ThroughDrive(Orca()), False)):
+        world = World(crowd, model, Obstacles.box(0, 0, 5, 5), n_robots=0)
+        world.reset(np.random.default_rng(0))
+        assert world._reactive is fast
+
+
+def _space(n: int) -> pymunk.Space:
+    space = pymunk.Space()
+    space.iterations = 10
+    for i in range(n):  # a tight row: every neighbour pair in contact
+        body = pymunk.Body(70.0, float("inf"))
+        body.position = (0.45 * i, 0.01 * (i % 3))
+        space.add(body, pymunk.Circle(body, 0.25))
+    space.add(pymunk.Segment(space.static_body, (-1, -0.3), (10, -0.3), 0.05))
+    return space
+
+
+def test_native_step_is_pymunk_batch_step_bitwise() -> None:
+    batch, native_space = _space(12), _space(12)
+    fields = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+    rows = pb.Buffer()
+    pb.get_space_bodies(batch, fields, rows)
+    n = len(np.frombuffer(rows.float_buf())) // 4  # bodies Pymunk iterates
+    native = NativeSpace.create(native_space, n)
+    got = np.zeros((n, 4))
+    for k in range(40):
+        buf = pb.Buffer()
+        pb.get_space_bodies(batch, fields, buf)
+        now = np.frombuffer(buf.float_buf()).reshape(-1, 4)
+        values = np.concatenate([now, 50.0 * np.sin(np.arange(2 * n) + k).reshape(n, 2)], 1)
+        set_buf = pb.Buffer()
+        set_buf.set_float_buf(values.ravel().copy())
+        pb.set_space_bodies(batch, fields | pb.BodyFields.FORCE, set_buf)
+        batch.step(0.05)
+        native.set_values[:] = values.ravel()
+        step_space(native.addresses, 0.05, got)
+        out = pb.Buffer()
+        pb.get_space_bodies(batch, fields, out)
+        assert np.frombuffer(out.float_buf()).tobytes() == got.tobytes()
