@@ -10,6 +10,11 @@ The environment drives every robot through a :class:`RobotBackend`:
    at the end of the substep, which drives the robot's kinematic proxy in Pymunk;
 4. ``end_step()`` returns the step's info (commands, footsteps, solver statistics, fell).
 
+A backend may also have ``set_obstacles(obstacles)``: the env calls it once after building
+the scene with its :class:`crowdsim.world.Obstacles`, so that the robot's body meets the walls
+(the MPC stacks of :mod:`crowdsim.robot_backends` stop at them on the LIP and add them to the
+MuJoCo scene as static geoms).
+
 Backends register by name (:func:`register_backend`); :func:`make_backend` builds one by
 name or by ``"package.module:Factory"``. This module provides ``lip_direct``: the robot walks
 the path with the discrete linear inverted pendulum (LIP) step map under

@@ -131,6 +131,9 @@ class CrowdEnv(ParallelEnv):
         self._backends: list[RobotBackend] = [
             make_backend(cfg.backend, **cfg.backend_params) for _ in robots
         ]
+        for backend in self._backends:  # optional: backends whose bodies meet the walls
+            if hasattr(backend, "set_obstacles"):
+                backend.set_obstacles(self._scene.world.obstacles)
         self._obs_space = gymnasium.spaces.Dict(
             {
                 "ego_past": gymnasium.spaces.Box(-np.inf, np.inf, (PAST_LEN, 2), np.float32),

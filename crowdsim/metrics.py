@@ -10,9 +10,13 @@ Definitions (docs/scenarios.md repeats them):
 - ``success``: the goal was reached (within the robot's tolerance) with no fall and no contact.
 - ``time_to_goal``: first time within tolerance (s), ``None`` if never.
 - ``path_length``: length of the executed CoM path at the 0.4 s frames (m).
-- ``collisions``: contact onsets with pedestrians, ``robot_hit_person`` when the robot's speed
-  towards the person exceeded the person's speed towards the robot at onset, else
-  ``person_hit_robot``; with the list of events.
+- ``collisions``: contact onsets with pedestrians and obstacles. A person contact is
+  ``robot_hit_person`` when the robot moved into the person: its velocity along the contact
+  normal (towards the person) exceeds ``FAULT_SPEED`` and is at least the person's speed
+  along it towards the robot (the larger share of the closing relative normal velocity);
+  else ``person_hit_robot``. Touching a wall or obstacle is ``robot_hit_obstacle``.
+  ``at_fault`` = robot_hit_person + robot_hit_obstacle, reported apart from the rest; with
+  the list of events.
 - ``min_distance``: smallest centre-to-centre robot-pedestrian distance (m), on a grid of
   ``DENSE`` samples per step (positions linearly interpolated between frames);
   ``min_clearance`` the same minus both radii (surface to surface).
@@ -60,6 +64,9 @@ INTIMATE = 0.45  # m, Hall 1966: intimate zone
 PERSONAL = 1.2  # m, Hall 1966: personal zone
 DENSE = 10  # samples per 0.4 s step for distance-based metrics
 DEFAULT_ROBOT_RADIUS = 0.3  # m
+# m/s: slower motion of the robot along the normal is not "moving into" anyone (Digit's CoM
+# sways by about this much standing and stepping in place)
+FAULT_SPEED = 0.05
 
 
 @dataclass
@@ -68,11 +75,11 @@ class ContactEvent:
 
     time: float
     robot: str
-    ped_id: int
-    attribution: str  # "robot_hit_person" | "person_hit_robot"
-    robot_speed: float  # m/s towards the person at onset
+    ped_id: int  # -1 for an obstacle
+    attribution: str  # "robot_hit_person" | "person_hit_robot" | "robot_hit_obstacle"
+    robot_speed: float  # m/s towards the person (obstacle) at onset
     person_speed: float  # m/s towards the robot at onset
-    source: str = "pymunk"  # "pymunk" (the 2D world) or "mujoco" (the 3D contact)
+    source: str = "pymunk"  # "pymunk" (2D world), "mujoco" (3D contact), "both", "lip"
 
     def as_dict(self) -> dict[str, Any]:
         return dict(vars(self))
@@ -95,13 +102,20 @@ class EpisodeLog:
 def attribute_contact(
     robot_pos: np.ndarray, robot_vel: np.ndarray, ped_pos: np.ndarray, ped_vel: np.ndarray
 ) -> tuple[str, float, float]:
-    """Who hit whom: compare each side's speed along the line between them at onset."""
+    """Who hit whom, from each side's velocity along the contact normal at onset.
+
+    The robot hit the person when it moved into them: its speed towards the person exceeds
+    ``FAULT_SPEED`` and is at least the person's speed towards it (of the closing relative
+    normal velocity, the robot's share is the larger). Returns (attribution, robot speed,
+    person speed), speeds in m/s along the normal, positive towards the other.
+    """
     n = np.asarray(ped_pos, float) - np.asarray(robot_pos, float)
     norm = float(np.linalg.norm(n))
     n = n / norm if norm > 1e-9 else np.zeros(2)
     robot_speed = float(np.dot(robot_vel, n))
     person_speed = float(np.dot(ped_vel, -n))
-    who = "robot_hit_person" if robot_speed >= person_speed else "person_hit_robot"
+    moved_in = robot_speed > FAULT_SPEED and robot_speed >= person_speed
+    who = "robot_hit_person" if moved_in else "person_hit_robot"
     return who, robot_speed, person_speed
 
 
@@ -206,10 +220,14 @@ def robot_metrics(
     }
 
     events = [e for e in log.contacts if e.robot == rid]
+    hit_person = sum(e.attribution == "robot_hit_person" for e in events)
+    hit_obstacle = sum(e.attribution == "robot_hit_obstacle" for e in events)
     collisions = {
         "total": len(events),
-        "robot_hit_person": sum(e.attribution == "robot_hit_person" for e in events),
+        "at_fault": hit_person + hit_obstacle,
+        "robot_hit_person": hit_person,
         "person_hit_robot": sum(e.attribution == "person_hit_robot" for e in events),
+        "robot_hit_obstacle": hit_obstacle,
         "events": [e.as_dict() for e in events],
     }
 

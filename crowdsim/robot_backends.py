@@ -59,6 +59,7 @@ SENSING_RADIUS = 4.0  # m, pedestrians the MPC considers (the paper's r)
 CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robot
 CONTACT_SLACK = 0.02  # m: discs this close count as touching in the 2D world
 CONTACT_GAP = 0.25  # s without touching (in either simulator) before a new contact counts
+WALL_RADIUS = 0.05  # m, half thickness of wall segments (crowdsim.world.WorldConfig)
 
 
 def wrap(angle: float) -> float:
@@ -121,6 +122,14 @@ class LipLowLevel:
         self.state = LipState(self._next.x, self._next.y, wrap(self._next.theta), self._next.xdot)
         self._tau = 0.0
 
+    def block(self, position: np.ndarray) -> None:
+        """An obstacle stopped the CoM at ``position``: the rest of the step is a stop there
+        (a perfectly inelastic impact; the LIP has no velocity across its heading to keep)."""
+        _, _, th = self.position_velocity()
+        self.state = LipState(float(position[0]), float(position[1]), wrap(th), 0.0)
+        self._next = self.state
+        self._u_f, self._u_dth, self._tau = 0.0, 0.0, 0.0
+
     def com(self) -> np.ndarray:
         return self.position_velocity()[0]
 
@@ -156,6 +165,7 @@ class MujocoLowLevel:
         from robot.sim import DigitSim
 
         self.limits = limits
+        self.seed = seed
         self.sim = DigitSim(seed=seed, n_pedestrian_slots=n_slots)
         self.n_slots = n_slots
         self.qpos_every = max(1, int(round(1.0 / (qpos_rate * self.sim.model.opt.timestep))))
@@ -164,6 +174,18 @@ class MujocoLowLevel:
         self.fall_reason: str | None = None
         self.time = 0.0
         self.slot_ids = np.full(n_slots, -1, dtype=np.int64)
+
+    def set_obstacles(self, segments: np.ndarray, polygons: tuple[np.ndarray, ...]) -> None:
+        """Rebuild the MuJoCo scene with the walls and polygons as static geoms."""
+        from robot.sim import DigitSim
+
+        segs = np.asarray(segments, float).reshape(-1, 2, 2)
+        if segs.shape[0] == 0 and not polygons:
+            return
+        self.sim = DigitSim(
+            seed=self.seed, n_pedestrian_slots=self.n_slots,
+            obstacle_segments=segs, obstacle_polygons=tuple(polygons),
+        )  # fmt: skip
 
     def reset(self, position: np.ndarray, heading: float) -> None:
         sim = self.sim
@@ -204,7 +226,9 @@ class MujocoLowLevel:
         self.sim.set_command(v_sag=v_mean, dth=float(dth), v_lat=0.0)
 
     def set_pedestrians(self, peds: np.ndarray, ids: np.ndarray, radius: float) -> None:
-        """Place up to ``n_slots`` pedestrians (closest first) as mocap capsules."""
+        """Drive up to ``n_slots`` pedestrians within ``CAPSULE_RADIUS`` (closest first) as
+        MuJoCo bodies.  A pedestrian keeps its slot while it stays near (its body is driven
+        on, never teleported); one new to the scene is placed in a free slot."""
         here = self.sim.com_position()[:2]
         if peds.shape[0]:
             d = np.linalg.norm(peds[:, :2] - here, axis=1)
@@ -212,9 +236,23 @@ class MujocoLowLevel:
             near = near[np.argsort(d[near], kind="stable")][: self.n_slots]
         else:
             near = np.zeros(0, dtype=int)
-        self.slot_ids[:] = -1
-        self.slot_ids[: near.size] = ids[near]
-        self.sim.set_pedestrians(peds[near, :2], peds[near, 2:4], radius=radius)
+        near_ids = ids[near]
+        keep = np.isin(self.slot_ids, near_ids)
+        self.slot_ids[~keep] = -1
+        slot_of = {int(pid): k for k, pid in enumerate(self.slot_ids) if pid >= 0}
+        free = iter(np.flatnonzero(self.slot_ids < 0).tolist())
+        slots = np.zeros(near.size, dtype=int)
+        placed = np.zeros(near.size, dtype=bool)
+        for j, pid in enumerate(near_ids.tolist()):
+            if pid in slot_of:
+                slots[j] = slot_of[pid]
+            else:
+                slots[j] = next(free)
+                self.slot_ids[slots[j]] = pid
+                placed[j] = True
+        self.sim.set_pedestrians(
+            peds[near, :2], peds[near, 2:4], radius=radius, placed=placed, slots=slots
+        )
 
     def advance(self, dt: float) -> None:
         sim = self.sim
@@ -242,6 +280,9 @@ class MujocoLowLevel:
             if pid >= 0:
                 out.add(pid)
         return out
+
+    def obstacle_contact(self) -> bool:
+        return self.sim.obstacle_contact() is not None
 
     def end_step(self) -> None:
         sim = self.sim
@@ -306,6 +347,10 @@ class RobotStack:
         self.last: StepReport | None = None
         self.errors: list[str] = []  # MPC exceptions (each made a safe stop)
         self.goal = np.zeros(2)
+        self.obstacles: Any = None
+        self._segments = np.zeros((0, 2, 2))
+        self._wall_radius = WALL_RADIUS
+        self._wall_touch = -math.inf
 
     # --- RobotBackend -----------------------------------------------------------------
     def reset(
@@ -318,7 +363,18 @@ class RobotStack:
         self._open: dict[int, ContactEvent] = {}
         self.last = None
         self.errors = []
+        self._wall_touch = -math.inf
         return self.state()
+
+    def set_obstacles(self, obstacles: Any) -> None:
+        """The scene's static geometry (a :class:`crowdsim.world.Obstacles`): the body cannot
+        pass it (MuJoCo: static geoms; LIP: the CoM disc is stopped at its surface), touching
+        it is a collision."""
+        self.obstacles = obstacles
+        self._segments = np.asarray(obstacles.all_segments(), float).reshape(-1, 2, 2)
+        self._wall_radius = float(getattr(obstacles, "wall_radius", WALL_RADIUS))
+        if isinstance(self.low, MujocoLowLevel):
+            self.low.set_obstacles(obstacles.segments, tuple(obstacles.polygons))
 
     def begin_step(
         self, path_world: np.ndarray, goal_world: np.ndarray, pedestrians: np.ndarray
@@ -387,8 +443,33 @@ class RobotStack:
             self.low.set_pedestrians(peds, ids, self.ped_radius)
         self.low.advance(dt)
         pos, vel, _ = self.low.position_velocity()
+        if self._segments.shape[0]:
+            pos, vel = self._obstacle_step(pos, vel)
         self._detect_contacts(pos, vel, peds, ids)
         return self.state()
+
+    def _obstacle_step(self, pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Walls and polygons: the LIP CoM disc is stopped at their surface; in MuJoCo the
+        geoms stop the body. A touch (after ``CONTACT_GAP`` s without) is one event."""
+        reach = self.radius + self._wall_radius
+        gap, normal = _obstacle_gap(self._segments, pos, self.obstacles)
+        touching = gap < reach + CONTACT_SLACK
+        if isinstance(self.low, MujocoLowLevel):
+            touching = touching or self.low.obstacle_contact()
+        elif gap < reach:
+            pos = pos + (reach - gap) * normal
+            self.low.block(pos)
+            vel = np.zeros(2)
+        if touching:
+            now = float(self.low.time)
+            if now - self._wall_touch > CONTACT_GAP + 1e-9:
+                speed = float(-np.dot(vel, normal))
+                self.contacts.append(
+                    ContactEvent(now, self.id, -1, "robot_hit_obstacle", speed, 0.0,
+                                 "mujoco" if isinstance(self.low, MujocoLowLevel) else "lip")
+                )  # fmt: skip
+            self._wall_touch = now
+        return pos, vel
 
     def end_step(self) -> dict[str, Any]:
         self.low.end_step()
@@ -456,6 +537,28 @@ class RobotStack:
             event = ContactEvent(now, self.id, pid, who, rs, ps, source)
             self.contacts.append(event)
             self._open[pid] = event
+
+
+def _obstacle_gap(
+    segments: np.ndarray, point: np.ndarray, obstacles: Any
+) -> tuple[float, np.ndarray]:
+    """Distance from ``point`` to the nearest segment (negative inside a polygon) and the
+    unit normal pointing from the obstacle to the free side."""
+    a, b = segments[:, 0], segments[:, 1]
+    ab = b - a
+    t = np.clip(((point - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
+    closest = a + t[:, None] * ab
+    d = np.linalg.norm(point - closest, axis=1)
+    k = int(np.argmin(d))
+    gap, away = float(d[k]), point - closest[k]
+    if gap > 1e-9:
+        normal = away / gap
+    else:  # on the segment: its left normal
+        e = ab[k] / max(float(np.linalg.norm(ab[k])), 1e-12)
+        normal = np.array([-e[1], e[0]])
+    if obstacles is not None and float(obstacles.clearance(point[None])[0]) < 0.0:
+        gap, normal = -gap, -normal  # inside a polygon: out through the nearest edge
+    return gap, normal
 
 
 def _as_peds(pedestrians: np.ndarray) -> np.ndarray:

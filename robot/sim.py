@@ -2,9 +2,12 @@
 
 Nothing holds the robot up: no weld, no equality constraint, no mocap body and no applied
 force act on it (tests/robot/test_digit_model.py checks the compiled model). It stands on its
-box feet or falls. Pedestrians are a fixed number of mocap capsules (``n_pedestrian_slots``),
+box feet or falls. Pedestrians are a fixed number of capsule bodies (``n_pedestrian_slots``)
+on planar slide joints, driven every tick towards their given motion by force-limited servos,
 parked far away when unused, that collide with the robot's geoms (and not with the floor or
-each other).
+each other); walls and obstacles are static geoms (robot/crowd_bodies.py). The controller
+runs on a robot-only copy of the model (the pedestrians' degrees of freedom stay out of its
+inverse dynamics).
 
 Public API (stable; used by the coupled runner):
 
@@ -19,6 +22,7 @@ Public API (stable; used by the coupled runner):
 
 Accessors: ``pelvis_position()``, ``com_position()``, ``com_velocity()``, ``heading()``,
 ``fell``, ``fall_reason``, ``time``, ``footsteps`` (touchdowns), ``pedestrian_contacts()``,
+``obstacle_contact()``,
 ``qpos``, ``model``, ``data``, ``walking``, ``step_index``. Walking steps last exactly
 ``step_time`` = 0.4 s; the first starts ``start_delay`` (0.7 s) after reset, so a caller
 aligned with 0.4 s env steps can call ``advance(start_delay)`` once after ``reset``.
@@ -34,11 +38,16 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from robot.crowd_bodies import (
+    PED_HEIGHT,
+    PedestrianBodies,
+    add_obstacles,
+    add_pedestrian_slots,
+    obstacle_geoms,
+)
 from robot.robot_map import SIDES, JointNames, RobotMap
 from robot.walker import Footstep, WalkerParams, WalkingController
 
-PARK_DISTANCE = 1000.0  # m: unused pedestrian slots stand here
-PED_HEIGHT = 1.7  # m
 PELVIS_MIN = 0.55  # m: fall when the pelvis is lower
 TILT_MAX = math.radians(45.0)  # fall when the torso tilts more
 
@@ -62,22 +71,50 @@ class PedestrianContact:
         return float(np.linalg.norm(self.force))
 
 
-def _build_model(path: Path, n_slots: int) -> mujoco.MjModel:
+def _build_model(
+    path: Path, n_slots: int, segments: np.ndarray | None, polygons: tuple[np.ndarray, ...]
+) -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(str(path))
-    for i in range(n_slots):
-        body = spec.worldbody.add_body(
-            name=f"pedestrian_{i}", mocap=True, pos=[PARK_DISTANCE + 2.0 * i, PARK_DISTANCE, 0.0]
-        )
-        body.add_geom(
-            name=f"pedestrian_{i}_geom",
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            size=[0.3, 0.5 * PED_HEIGHT - 0.3, 0.0],
-            pos=[0.0, 0.0, 0.5 * PED_HEIGHT],
-            contype=4,
-            conaffinity=2,
-            rgba=[0.9, 0.5, 0.2, 0.8],
-        )
+    add_pedestrian_slots(spec, n_slots)
+    if segments is not None or polygons:
+        add_obstacles(spec, np.zeros((0, 2, 2)) if segments is None else segments, polygons)
     return spec.compile()
+
+
+def _robot_nv(path: Path) -> int:
+    return int(mujoco.MjModel.from_xml_path(str(path)).nv)
+
+
+class _RobotMirror:
+    """A robot-only model whose state copies the robot's part of the scene's state.
+
+    The robot's bodies come first in the scene (pedestrians and obstacles are appended), so its
+    qpos / qvel are the scene's leading entries; :meth:`sync` copies them and recomputes the
+    position- and velocity-dependent quantities the controller reads (kinematics, CoM, mass
+    matrix, passive and bias forces), the same numbers ``mj_step1`` gives the scene.
+    """
+
+    def __init__(self, path: Path, scene: mujoco.MjModel) -> None:
+        self.model = mujoco.MjModel.from_xml_path(str(path))
+        self.data = mujoco.MjData(self.model)
+        self.nq, self.nv = self.model.nq, self.model.nv
+        for b in range(1, self.model.nbody):  # the robot's bodies lead the scene's
+            name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b)
+            if mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_BODY, name) != b:
+                raise ValueError(f"body {name!r} is not at the same index in the scene")
+
+    def sync(self, scene_data: mujoco.MjData) -> mujoco.MjData:
+        m, d = self.model, self.data
+        d.time = scene_data.time
+        d.qpos[:] = scene_data.qpos[: self.nq]
+        d.qvel[:] = scene_data.qvel[: self.nv]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_crb(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_passive(m, d)
+        mujoco.mj_rne(m, d, 0, d.qfrc_bias)
+        return d
 
 
 class DigitSim:
@@ -87,7 +124,7 @@ class DigitSim:
         model_path: an MJCF of the robot with a floor (default: robot/model/digit.xml).
         seed: seeds the generator used for small initial perturbations (none by default:
             same seed and commands give bitwise the same run).
-        n_pedestrian_slots: number of mocap pedestrian capsules.
+        n_pedestrian_slots: number of pedestrian bodies (robot/crowd_bodies.py).
         names: joint-name mapping for an external MJCF (robot/robot_map.py).
         params: gait and gain settings.
         backend: "numba" (compiled per-tick kernels) or "numpy" (plain numpy, same results to
@@ -102,19 +139,29 @@ class DigitSim:
         names: JointNames | None = None,
         params: WalkerParams | None = None,
         backend: str = "numba",
+        obstacle_segments: np.ndarray | None = None,
+        obstacle_polygons: tuple[np.ndarray, ...] = (),
     ) -> None:
         path = Path(model_path) if model_path is not None else default_model_path()
-        self.model = _build_model(path, n_pedestrian_slots)
+        self.model = _build_model(path, n_pedestrian_slots, obstacle_segments, obstacle_polygons)
         self.data = mujoco.MjData(self.model)
         self.map = RobotMap(self.model, names)
-        self.controller = WalkingController(self.model, self.map, params, backend=backend)
+        # The controller knows the robot alone (as a real one would): it runs on a robot-only
+        # copy of the model whose state mirrors the robot's part of the scene every tick, so
+        # the pedestrian bodies' degrees of freedom never enter its inverse dynamics.
+        self._mirror = _RobotMirror(path, self.model) if self.model.nv != _robot_nv(path) else None
+        ctrl_model = self._mirror.model if self._mirror is not None else self.model
+        ctrl_map = RobotMap(ctrl_model, names) if self._mirror is not None else self.map
+        self.controller = WalkingController(ctrl_model, ctrl_map, params, backend=backend)
         self.rng = np.random.default_rng(seed)
         self.n_slots = n_pedestrian_slots
         self.ped_bodies = [
             mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"pedestrian_{i}")
             for i in range(n_pedestrian_slots)
         ]
-        self.ped_mocap = np.array([self.model.body_mocapid[b] for b in self.ped_bodies], int)
+        self.peds = PedestrianBodies(self.model, n_pedestrian_slots)
+        self.obstacle_geoms = obstacle_geoms(self.model)
+        self._obstacle_geom_set = {int(g) for g in self.obstacle_geoms}
         self.ped_geoms = np.array(
             [
                 mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"pedestrian_{i}_geom")
@@ -152,7 +199,7 @@ class DigitSim:
             off = d.subtree_com[self.map.pelvis][:2] - (x, y)
             self._stand_pose(x, y, heading, root_xy=d.qpos[:2] - off)
             mujoco.mj_forward(m, d)
-        self.controller.reset(d, heading)
+        self.controller.reset(self._controller_data(), heading)
         self.fell, self.fall_reason, self.fall_time = False, None, None
         self._push_until = -1.0
         self._heading_unwrapped = heading
@@ -224,10 +271,12 @@ class DigitSim:
         n = int(round(dt / m.opt.timestep))
         if abs(n * m.opt.timestep - dt) > 1e-9:
             raise ValueError(f"dt={dt} is not a multiple of the timestep {m.opt.timestep}")
-        pelvis = self.map.pelvis
+        pelvis, peds = self.map.pelvis, self.peds
         for _ in range(n):
             mujoco.mj_step1(m, d)
-            d.ctrl[:] = self.controller.control(d)
+            if peds.n:
+                peds.apply(d)
+            d.ctrl[:] = self.compute_control()
             if d.time < self._push_until - 1e-12:
                 d.xfrc_applied[pelvis, :3] = self._push_force
             else:
@@ -237,6 +286,15 @@ class DigitSim:
             if not self.fell:
                 self._check_fall()
         self._track_heading()
+
+    def compute_control(self) -> np.ndarray:
+        """The controller's actuator inputs for the current state (after ``mj_step1``)."""
+        return self.controller.control(self._controller_data())
+
+    def _controller_data(self) -> mujoco.MjData:
+        if self._mirror is None:
+            return self.data
+        return self._mirror.sync(self.data)
 
     def _check_fall(self) -> None:
         d, rm = self.data, self.map
@@ -264,28 +322,59 @@ class DigitSim:
 
     # ---------------------------------------------------------------- pedestrians
     def park_pedestrians(self) -> None:
-        for i, mid in enumerate(self.ped_mocap):
-            self.data.mocap_pos[mid] = (PARK_DISTANCE + 2.0 * i, PARK_DISTANCE, 0.0)
+        peds = self.peds
+        slots = np.arange(peds.n)
+        peds.place(self.data, slots, peds.park, np.zeros((peds.n, 2)))
+        peds.set_targets(self.data.time, peds.park, np.zeros((peds.n, 2)))
         self.ped_velocities[:] = 0.0
 
     def set_pedestrians(
-        self, positions: np.ndarray, velocities: np.ndarray | None = None, radius: float = 0.3
+        self,
+        positions: np.ndarray,
+        velocities: np.ndarray | None = None,
+        radius: float = 0.3,
+        placed: np.ndarray | None = None,
+        slots: np.ndarray | None = None,
     ) -> None:
-        """Place the first n slots at ``positions`` (n, 2); the others are parked."""
+        """Drive slots ``slots`` (default the first n) along ``positions`` (n, 2) +
+        ``velocities`` (n, 2) x time from now; the other slots are parked. ``placed`` (n,)
+        bool: which are put there at once (a pedestrian new to its slot; default all); the
+        others are driven there by their servos (the same pedestrian, one substep later)."""
         pos = np.asarray(positions, dtype=float).reshape(-1, 2)
-        if len(pos) > self.n_slots:
-            raise ValueError(f"{len(pos)} pedestrians but only {self.n_slots} slots")
+        n = len(pos)
+        if n > self.n_slots:
+            raise ValueError(f"{n} pedestrians but only {self.n_slots} slots")
         vel = np.zeros_like(pos) if velocities is None else np.asarray(velocities).reshape(-1, 2)
-        self.park_pedestrians()
+        idx = np.arange(n) if slots is None else np.asarray(slots, int).reshape(n)
+        peds = self.peds
         half = max(0.5 * PED_HEIGHT - radius, 0.0)
-        for i in range(self.n_slots):
-            g = self.ped_geoms[i]
-            self.model.geom_size[g, 0] = radius
-            self.model.geom_size[g, 1] = half
-            self.model.geom_rbound[g] = radius + half
-        for i, (p, v) in enumerate(zip(pos, vel, strict=True)):
-            self.data.mocap_pos[self.ped_mocap[i]] = (p[0], p[1], 0.0)
-            self.ped_velocities[i] = v
+        g = self.ped_geoms
+        self.model.geom_size[g, 0] = radius
+        self.model.geom_size[g, 1] = half
+        self.model.geom_rbound[g] = radius + half
+        ref_pos, ref_vel = peds.park.copy(), np.zeros((peds.n, 2))
+        ref_pos[idx], ref_vel[idx] = pos, vel
+        fresh = np.ones(n, bool) if placed is None else np.asarray(placed, bool).reshape(n)
+        parked = np.ones(peds.n, bool)
+        parked[idx] = False
+        teleport = np.concatenate([idx[fresh], np.flatnonzero(parked)])
+        peds.place(self.data, teleport, ref_pos[teleport], ref_vel[teleport])
+        peds.set_targets(self.data.time, ref_pos, ref_vel)
+        self.ped_velocities[:] = ref_vel
+
+    def obstacle_contact(self) -> str | None:
+        """Name of an obstacle geom a robot geom touches now, or None."""
+        d = self.data
+        if not self._obstacle_geom_set or not d.ncon:
+            return None
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in self._obstacle_geom_set and g2 in self._robot_geom_set:
+                return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g1)
+            if g2 in self._obstacle_geom_set and g1 in self._robot_geom_set:
+                return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g2)
+        return None
 
     def pedestrian_contacts(self) -> list[PedestrianContact]:
         """Contacts between pedestrian capsules and robot geoms at the current state."""
@@ -322,7 +411,9 @@ class DigitSim:
 
     @property
     def qpos(self) -> np.ndarray:
-        return self.data.qpos.copy()
+        """The robot's configuration (its own model's layout: pedestrians left out)."""
+        nq = self._mirror.nq if self._mirror is not None else self.model.nq
+        return self.data.qpos[:nq].copy()
 
     @property
     def footsteps(self) -> list[Footstep]:

@@ -83,6 +83,11 @@ def _fell_alone(r: dict[str, Any]) -> bool:
     return not any(t is None or e["time"] <= t + 1e-9 for e in events)
 
 
+def _at_fault(c: dict[str, Any]) -> int:
+    """Robot-at-fault contacts (older metrics files have no ``at_fault`` key)."""
+    return int(c.get("at_fault", c["robot_hit_person"] + c.get("robot_hit_obstacle", 0)))
+
+
 def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Aggregate robot-level metrics over episodes (every robot of every episode counts)."""
     rows = [r for ep in episodes for r in ep["robots"].values()]
@@ -96,8 +101,10 @@ def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         # falls with no contact before them: the locomotion failed, nobody knocked Digit over
         "falls_without_contact": sum(_fell_alone(r) for r in rows),
         "collisions": sum(r["collisions"]["total"] for r in rows),
+        "at_fault": sum(_at_fault(r["collisions"]) for r in rows),
         "robot_hit_person": sum(r["collisions"]["robot_hit_person"] for r in rows),
         "person_hit_robot": sum(r["collisions"]["person_hit_robot"] for r in rows),
+        "robot_hit_obstacle": sum(r["collisions"].get("robot_hit_obstacle", 0) for r in rows),
         "min_distance": min(
             (r["min_distance"] for r in rows if r["min_distance"] is not None), default=None
         ),
@@ -132,9 +139,13 @@ TABLE_COLUMNS = (
     ("success", lambda s: _f(s["success_rate"], True)),
     ("falls", lambda s: f"{s['falls']}/{s['robots']}"),
     ("falls without contact", lambda s: f"{s['falls_without_contact']}/{s['robots']}"),
+    ("robot at fault", lambda s: str(s["at_fault"])),
     (
-        "collisions (robot/person hit)",
-        lambda s: f"{s['collisions']} ({s['robot_hit_person']}/{s['person_hit_robot']})",
+        "collisions (robot/person hit, obstacle)",
+        lambda s: (
+            f"{s['collisions']} ({s['robot_hit_person']}/{s['person_hit_robot']}, "
+            f"{s['robot_hit_obstacle']})"
+        ),
     ),
     ("min distance (m)", lambda s: _f(s["min_distance"])),
     ("velocity violations", lambda s: _f(s["velocity_violation_rate"], True)),

@@ -95,11 +95,12 @@ def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
         ("time to goal (s)", lambda r: r["time_to_goal"]),
         ("path length (m)", lambda r: r["path_length"]),
         ("falls", lambda r: r["falls"]),
+        ("robot at fault", lambda r: r["collisions"]["at_fault"]),
         (
-            "collisions (robot/person hit)",
+            "collisions (robot/person hit, obstacle)",
             lambda r: (
                 f"{r['collisions']['total']} ({r['collisions']['robot_hit_person']}/"
-                f"{r['collisions']['person_hit_robot']})"
+                f"{r['collisions']['person_hit_robot']}, {r['collisions']['robot_hit_obstacle']})"
             ),
         ),
         ("min distance (m)", lambda r: r["min_distance"]),

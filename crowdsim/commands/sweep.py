@@ -157,14 +157,18 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
 
     table = Table(title=f"sweep: {result.total} episodes ({result.skipped} resumed)")
-    for col in ("group", "episodes", "failed", "success (95% CI)"):
+    for col in ("group", "episodes", "failed", "success (95% CI)", "robot at fault"):
         table.add_column(col, justify="left" if col == "group" else "right")
     for g in summarize(result.rows):
         cells = []
         for s in g.stat("success"):
             ci = "" if s.low != s.low else f" [{s.low:.2f}, {s.high:.2f}]"
             cells.append(f"{s.mean:.2f}{ci}")
-        table.add_row(g.label, str(g.episodes), str(g.failed), "; ".join(cells) or "-")
+        # robot-at-fault contacts over the group's episodes (mean x n: a count)
+        fault = "; ".join(f"{round(s.mean * s.n)}" for s in g.stat("collisions.at_fault"))
+        table.add_row(
+            g.label, str(g.episodes), str(g.failed), "; ".join(cells) or "-", fault or "-"
+        )
     console.print(table)
     if result.failed:
         print(

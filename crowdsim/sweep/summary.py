@@ -26,7 +26,9 @@ from crowdsim.sweep.store import OVERRIDE_PREFIX, columns_of, metric_columns
 
 CONFIDENCE = 0.95
 # metrics shown in the overview table when present (suffix match on the metric column)
-HEADLINE = ("success", "collisions.total", "min_distance", "time_to_goal", "falls")
+HEADLINE = (
+    "success", "collisions.total", "collisions.at_fault", "min_distance", "time_to_goal", "falls",
+)  # fmt: skip
 
 
 def mean_ci(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float, float]:

@@ -98,13 +98,22 @@ def test_fall_ends_success_and_executed_path() -> None:
 def test_collisions_counted_with_attribution() -> None:
     rec = straight_record()
     log = EpisodeLog(wall_time=1.0)
-    for who in ("robot_hit_person", "person_hit_robot", "robot_hit_person"):
+    for who in ("robot_hit_person", "person_hit_robot", "robot_hit_person", "robot_hit_obstacle"):
         log.contacts.append(ContactEvent(1.0, "digit_0", 7, who, 0.5, 0.1))
     r = episode_metrics(rec, log)["robots"]["digit_0"]
-    assert r["collisions"]["total"] == 3
+    assert r["collisions"]["total"] == 4
     assert r["collisions"]["robot_hit_person"] == 2
     assert r["collisions"]["person_hit_robot"] == 1
+    assert r["collisions"]["robot_hit_obstacle"] == 1
+    assert r["collisions"]["at_fault"] == 3  # the robot's person and obstacle contacts
     assert not r["success"]
+
+
+def test_an_obstacle_touch_alone_fails_the_episode() -> None:
+    log = EpisodeLog(wall_time=1.0)
+    log.contacts.append(ContactEvent(1.0, "digit_0", -1, "robot_hit_obstacle", 0.3, 0.0, "lip"))
+    r = episode_metrics(straight_record(), log)["robots"]["digit_0"]
+    assert r["reached_goal"] and not r["success"]
 
 
 def test_attribution_compares_approach_speeds() -> None:
@@ -112,6 +121,21 @@ def test_attribution_compares_approach_speeds() -> None:
     assert who == "robot_hit_person" and rs == pytest.approx(1.0) and ps == 0.0
     who, _, ps = attribute_contact([0, 0], [0.0, 0.2], [0.5, 0], [-1.2, 0.0])
     assert who == "person_hit_robot" and ps == pytest.approx(1.2)
+
+
+def test_attribution_needs_the_robot_to_move_into_the_person() -> None:
+    # both nearly still (the robot sways 3 cm/s towards them, they step away): not the robot
+    who, rs, ps = attribute_contact([0, 0], [0.03, 0.0], [0.5, 0], [0.02, 0.0])
+    assert who == "person_hit_robot" and rs == pytest.approx(0.03) and ps == pytest.approx(-0.02)
+    # the robot stepping backwards at 0.2 m/s into someone standing behind it: the robot
+    who, rs, _ = attribute_contact([0, 0], [-0.2, 0.0], [-0.5, 0], [0.0, 0.0])
+    assert who == "robot_hit_person" and rs == pytest.approx(0.2)
+    # walking towards each other, the person faster: the person's share of the closing speed
+    who, _, _ = attribute_contact([0, 0], [0.3, 0.0], [0.5, 0], [-1.0, 0.0])
+    assert who == "person_hit_robot"
+    # tangential motion only (passing side by side): nobody moved into anyone -> not the robot
+    who, _, _ = attribute_contact([0, 0], [0.0, 0.5], [0.5, 0], [0.0, -0.5])
+    assert who == "person_hit_robot"
 
 
 def test_flatten_metrics_rows() -> None:

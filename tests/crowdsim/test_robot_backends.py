@@ -153,3 +153,44 @@ def test_an_mpc_exception_makes_a_safe_stop_not_a_crash() -> None:
     assert infos[0]["mpc_status"] == "error" and infos[0]["dth_cmd"] == 0.0
     assert robot.errors == ["TypeError: solver bug"]
     assert abs(robot.low.state.xdot) < abs(v_before)  # decelerating
+
+
+def test_lip_stack_is_stopped_by_a_wall_and_the_touch_is_a_collision() -> None:
+    """The planner's path runs through a wall 1 m ahead: the LIP CoM disc stops at its
+    surface (never passes), and the touch is one robot-at-fault obstacle event."""
+    from crowdsim.world import Obstacles
+
+    robot = make_backend("lip")
+    wall = Obstacles(segments=np.array([[[1.0, -3.0], [1.0, 3.0]]]))
+    robot.set_obstacles(wall)
+    robot.reset(np.zeros(2), 0.0)
+    xs = []
+    for _ in range(12):
+        here = np.array([robot.state().x, robot.state().y])
+        path = here + np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)])
+        robot.begin_step(path, np.array([5.0, 0.0]), np.zeros((0, 4)))
+        for _ in range(8):
+            xs.append(robot.advance(0.05, np.zeros((0, 4))).x)
+        robot.end_step()
+    assert max(xs) <= 1.0 - robot.radius - 0.05 + 1e-9
+    assert max(xs) > 0.5  # it did walk up to the wall
+    hits = [e for e in robot.contacts if e.attribution == "robot_hit_obstacle"]
+    assert len(hits) >= 1 and hits[0].ped_id == -1
+
+
+def test_mujoco_pedestrian_keeps_its_slot_while_near() -> None:
+    """A pedestrian driven across Digit's neighbourhood keeps one MuJoCo slot (its body is
+    driven on, not re-placed); another arriving takes a free slot."""
+    low = rb.MujocoLowLevel(n_slots=4)
+    low.reset(np.zeros(2), 0.0)
+    slots = []
+    for k in range(10):
+        peds = np.array([[2.0 - 0.05 * k, 1.0, -1.0, 0.0], [2.5, -1.0 + 0.05 * k, 0.0, 1.0]])
+        ids = np.array([11, 12]) if k >= 3 else np.array([11, 99])
+        low.set_pedestrians(peds if k >= 3 else peds[:1], ids if k >= 3 else ids[:1], 0.25)
+        low.advance(0.05)
+        slots.append(low.slot_ids.copy())
+    assert all(s[0] == 11 for s in slots)
+    assert all(s[1] == 12 for s in slots[3:])
+    p = low.sim.peds.positions(low.sim.data)[0]
+    np.testing.assert_allclose(p, [2.0 - 0.05 * 9 - 0.05, 1.0], atol=5e-3)

@@ -41,11 +41,14 @@ def test_nothing_holds_the_robot(sim: DigitSim) -> None:
     assert m.neq == 0  # no weld / connect / joint equality anywhere
     robot_bodies = [b for b in range(m.nbody) if m.body_rootid[b] == sim.map.pelvis]
     assert all(m.body_mocapid[b] == -1 for b in robot_bodies)
-    assert m.nmocap == sim.n_slots  # only the pedestrian capsules are mocap
+    assert m.nmocap == 0
     sim.reset()
     sim.advance(0.2)
     assert not np.any(sim.data.xfrc_applied)
-    assert not np.any(sim.data.qfrc_applied)
+    # Applied joint forces only drive the pedestrian bodies' slide joints, never the robot.
+    robot_dofs = [j for j in range(m.nv) if m.body_rootid[m.dof_bodyid[j]] == sim.map.pelvis]
+    assert not np.any(sim.data.qfrc_applied[robot_dofs])
+    assert set(np.flatnonzero(sim.data.qfrc_applied)) <= set(sim.peds.dofs.ravel().tolist())
     # The root is a free joint: the robot is not attached to the world.
     assert m.jnt_type[m.body_jntadr[sim.map.pelvis]] == mujoco.mjtJoint.mjJNT_FREE
 

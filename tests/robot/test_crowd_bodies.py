@@ -1,0 +1,142 @@
+"""Pedestrian bodies in MuJoCo: a person walking into Digit pushes it through real dynamics."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from robot.crowd_bodies import PED_CONAFFINITY, PED_CONTYPE, PED_HEIGHT, PERSON_TIMECONST
+from robot.sim import DigitSim, default_model_path
+
+RADIUS = 0.3
+SPEED = 1.0  # m/s, head-on
+START = 1.0  # m ahead of the CoM
+WINDOW = 1.0  # s of the approach simulated
+
+
+def _contact_load(
+    model: mujoco.MjModel, data: mujoco.MjData, geoms: set[int]
+) -> tuple[float, float]:
+    """Summed normal force (N) and deepest penetration (m) of the contacts of ``geoms``."""
+    f6 = np.zeros(6)
+    force, depth = 0.0, 0.0
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if int(c.geom1) in geoms or int(c.geom2) in geoms:
+            mujoco.mj_contactForce(model, data, i, f6)
+            force += f6[0]
+            depth = max(depth, -float(c.dist))
+    return force, depth
+
+
+def head_on(kind: str, timeconst: float = PERSON_TIMECONST) -> np.ndarray:
+    """(ticks, 3) time since onset, normal force and penetration of a 1 m/s head-on person
+    against standing Digit: ``dynamic`` the pedestrian body of robot/crowd_bodies.py driven by
+    its servo, ``per_tick`` the reference, a mocap capsule with the same geom moved along the
+    same path every 1 ms tick (the solver sees no velocity of it). ``timeconst``: the
+    capsule's contact time constant (MuJoCo's default is 0.02 s)."""
+    sim = DigitSim(seed=0, n_pedestrian_slots=1 if kind == "dynamic" else 0)
+    sim.advance(0.2)
+    start = sim.com_position()[:2] + [START, 0.0]
+    if kind == "dynamic":
+        model, data = sim.model, sim.data
+        geoms = {int(g) for g in sim.ped_geoms}
+        model.geom_solref[sim.ped_geoms] = [timeconst, 1.0]
+        sim.set_pedestrians([start], [[-SPEED, 0.0]], radius=RADIUS)
+    else:
+        spec = mujoco.MjSpec.from_file(str(default_model_path()))
+        body = spec.worldbody.add_body(name="person", mocap=True, pos=[start[0], start[1], 0])
+        body.add_geom(
+            name="person_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            size=[RADIUS, 0.5 * PED_HEIGHT - RADIUS, 0.0], pos=[0.0, 0.0, 0.5 * PED_HEIGHT],
+            contype=PED_CONTYPE, conaffinity=PED_CONAFFINITY, solref=[timeconst, 1.0],
+        )  # fmt: skip
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        data.qpos[:], data.qvel[:], data.time = sim.data.qpos, sim.data.qvel, sim.data.time
+        data.qacc_warmstart[:] = sim.data.qacc_warmstart
+        geoms = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "person_geom")}
+    t0 = data.time
+    rows = []
+    for _ in range(int(round(WINDOW / model.opt.timestep))):
+        if kind == "dynamic":
+            sim.advance(model.opt.timestep)
+        else:
+            data.mocap_pos[0, :2] = start + [-SPEED * (data.time - t0), 0.0]
+            mujoco.mj_step1(model, data)
+            data.ctrl[:] = sim.controller.control(data)  # the same standing controller
+            mujoco.mj_step2(model, data)
+        force, depth = _contact_load(model, data, geoms)
+        rows.append((data.time - t0, force, depth))
+    out = np.array(rows)
+    onset = np.flatnonzero(out[:, 1] > 0)[0]
+    out[:, 0] -= out[onset, 0]
+    return out[onset:]
+
+
+IMPACT = 0.15  # s after onset: the impact, before the two motions part ways
+
+
+def _peak(run: np.ndarray) -> tuple[float, float]:
+    """Peak normal force (N) in the impact and the penetration (m) at that instant."""
+    impact = run[run[:, 0] <= IMPACT]
+    k = int(np.argmax(impact[:, 1]))
+    return float(impact[k, 1]), float(impact[k, 2])
+
+
+def test_head_on_peak_matches_the_per_tick_reference() -> None:
+    """The issue's check, with MuJoCo's default contact (where a capsule moved every tick is
+    the reference): the driven body's impact peak is within 20% of the per-tick capsule's."""
+    dynamic, _ = _peak(head_on("dynamic", 0.02))
+    reference, _ = _peak(head_on("per_tick", 0.02))
+    assert dynamic == pytest.approx(reference, rel=0.2)
+
+
+def test_person_compliance_is_iso_ts_15066_like() -> None:
+    """With the person's compliance the impact peaks at about 1 kN over a few cm, a secant
+    stiffness in ISO/TS 15066's body range (10-75 N/mm; chest and pelvis 25 N/mm); the
+    velocity-blind per-tick capsule with the same compliance sinks several times deeper."""
+    force, depth = _peak(head_on("dynamic"))
+    assert 400.0 < force < 1500.0
+    assert 0.01 < depth < 0.06
+    assert 10e3 < force / depth < 75e3
+    blind = head_on("per_tick")
+    assert blind[blind[:, 0] <= IMPACT, 2].max() > 2.0 * depth
+
+
+def test_servo_follows_the_reference_and_stays_bounded() -> None:
+    """Unobstructed, a driven body tracks its straight path to the millimetre; its servo
+    force never exceeds the friction bound mu m g."""
+    sim = DigitSim(seed=0, n_pedestrian_slots=2)
+    sim.set_pedestrians([[5.0, 5.0], [-5.0, 5.0]], [[1.2, 0.0], [0.0, -0.8]], radius=RADIUS)
+    t0 = sim.time
+    for _ in range(5):
+        sim.advance(0.05)
+        p = sim.peds.positions(sim.data)
+        np.testing.assert_allclose(p[0], [5.0 + 1.2 * (sim.time - t0), 5.0], atol=2e-3)
+        np.testing.assert_allclose(p[1], [-5.0, 5.0 - 0.8 * (sim.time - t0)], atol=2e-3)
+        f = sim.data.qfrc_applied[sim.peds.dofs].reshape(2, 2)
+        assert (np.hypot(f[:, 0], f[:, 1]) <= sim.peds.force_limit + 1e-9).all()
+
+
+def test_digit_commanded_into_a_wall_never_passes_it() -> None:
+    """A wall 0.8 m ahead across Digit's path: walking at 0.5 m/s into it for 6 s, Digit is
+    stopped by it or falls; no part of the robot ever gets past the wall's far face."""
+    wall_x, half = 0.8, 0.05
+    sim = DigitSim(
+        seed=0, n_pedestrian_slots=0, obstacle_segments=[[[wall_x, -3.0], [wall_x, 3.0]]]
+    )
+    sim.set_command(v_sag=0.5, dth=0.0)
+    touched = False
+    far = -np.inf
+    for _ in range(120):
+        sim.advance(0.05)
+        touched |= sim.obstacle_contact() is not None
+        robot = sim.data.geom_xpos[sim.map.robot_geoms]
+        far = max(far, float(robot[:, 0].max()))
+        if sim.fell:
+            break
+    assert touched
+    assert far < wall_x + half
+    assert sim.com_position()[0] < wall_x
