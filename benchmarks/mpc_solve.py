@@ -51,8 +51,7 @@ from tqdm import tqdm
 
 from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
 from robot.lip import LipState, advance
-from robot.mpc import StepPlanner
-from robot.mpc.problem import MpcConfig, build_problem
+from robot.mpc import MpcConfig, StepPlanner, build_problem
 from robot.mpc.reference import IpoptStepPlanner
 
 GOAL_DISTANCE = 8.0  # m

@@ -51,7 +51,7 @@ from crowdsim.backend import RobotState, register_backend
 from crowdsim.metrics import ContactEvent, attribute_contact
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState, continuous_lip, mean_to_end_velocity, step_coefficients
-from robot.mpc.problem import MpcConfig
+from robot.mpc import MpcConfig
 
 STEP_TIME = DEFAULT_LIMITS.step_time
 ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (FACTS: CBF pedestrian radius 0.3 m)

@@ -99,7 +99,7 @@ def _limits_for(robot: RobotSpec):  # noqa: ANN202 - LocomotionLimits
 
 
 def _mpc_config(robot: RobotSpec):  # noqa: ANN202 - MpcConfig
-    from robot.mpc.problem import MpcConfig
+    from robot.mpc import MpcConfig
 
     settings: dict[str, Any] = {
         "rti": robot.mpc.name == "rti",

@@ -1,7 +1,7 @@
-"""The step planner's nonlinear program: configuration, references, cost and CBF.
+"""The step planner's nonlinear program: references, cost and CBF of one walking step.
 
-One module defines the problem that both solvers see: the OSQP sequential QP of
-:mod:`robot.mpc` and the CasADi + IPOPT reference of :mod:`robot.mpc.reference`.  Symbols
+One module defines the problem that both solvers see: the sequential QP of
+:mod:`robot.mpc.sqp` and the CasADi + IPOPT reference of :mod:`robot.mpc.reference`.  Symbols
 follow Shamsah & Zhao (Sec. III-A): ``S_q = (x^g_q, y^g_q, theta_q, xdot_q)``,
 ``u_q = (u^f_q, u^dth_q)``.  The program, for ``q = 0..N-1`` and pedestrians ``j = 1..k``::
 
@@ -22,8 +22,9 @@ from :mod:`robot.limits`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
-from functools import lru_cache
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -36,160 +37,23 @@ from robot.lip import (
     steady_state_foot_placement,
     step_coefficients,
 )
+from robot.mpc.config import MpcConfig
+from robot.mpc.kernels import project_rollout
+from robot.mpc.layout import NU, NX
 
-NX = 4  # state (x_g, y_g, theta, xdot)
-NU = 2  # input (u_f, u_dth)
 _FAR = 1.0e3  # m, where padded (inactive) pedestrians are put
 
 
-_INT_FIELDS = (
-    "horizon", "n_pedestrians", "max_iter", "restart_every", "restart_iter",
-    "line_search_steps", "osqp_max_iter", "osqp_check_termination",
-    "osqp_adaptive_rho_interval", "osqp_scaling",
-)  # fmt: skip
+class KernelArrays(NamedTuple):
+    """One problem's data in the argument order of the compiled kernels (robot.mpc.kernels)."""
 
-
-@dataclass(frozen=True)
-class MpcConfig:
-    """Weights and solver settings of the step planner (limits live in robot/limits.py).
-
-    Example:
-        >>> from robot.mpc.problem import MpcConfig
-        >>> MpcConfig().radius
-        0.55
-    """
-
-    horizon: int = 8  # N, walking steps
-    running_weights: tuple[float, float, float, float] = (10.0, 10.0, 1.0, 1.0)  # W1
-    terminal_weights: tuple[float, float, float, float] = (20.0, 20.0, 1.0, 1.0)  # W2
-    input_weights: tuple[float, float] = (1.0, 1.0)  # R on (u_f, u_dth) - reference
-    gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
-    pedestrian_radius: float = 0.3  # m (FACTS.md)
-    robot_radius: float = 0.25  # m
-    cbf_radius: float | None = None  # m; None: pedestrian_radius + robot_radius
-    n_pedestrians: int = 3  # k closest pedestrians in the CBF
-    goal_reach: float = 1.0  # m: the terminal target is the goal, at most this beyond the path
-    slack_l1: float = 1.0e3  # rho_1, exact penalty on CBF slack
-    slack_l2: float = 1.0e2  # rho_2
-    cbf_margin: float = 3.0e-4  # the QP asks g >= margin: absorbs linearisation error
-    slack_tol: float = 1.0e-3  # a plan whose CBF rows miss by more than this is "slack"
-    # SQP
-    max_iter: int = 10
-    rti: bool = False  # real-time iteration: one QP per call
-    # restarts from turning right / left (the CBF is non-convex): "never", when the plan needs
-    # slack ("slack"), when a pedestrian starts to bind ("active"), whenever one binds
-    # ("binding")
-    restarts: str = "active"
-    restart_jump: float = 1.1  # ... or when the plan costs this many times the last one
-    restart_every: int = 0  # with "active": also re-check the sides every this many steps
-    restart_iter: int = 3  # SQP iterations per restart before the best start is refined
-    # a first plan turning by more than this fraction of dth_max per step (first half of the
-    # horizon) is restarted from the other side only
-    restart_side_turn: float = 0.25
-    # a new encounter restarts only for a pedestrian within this |sin(bearing)| of the plan's
-    # heading where it comes closest (0: every one)
-    restart_bearing: float = 0.6
-    # a plan that still needs slack is re-solved from itself with rho_1 times this (1: off)
-    slack_retry_penalty: float = 10.0
-    tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
-    tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
-    tol_gain: float = 1.0e-3  # ... or when a full step gained less than this (relative); 0: off
-    line_search_steps: int = 8
-    armijo: float = 1.0e-4
-    hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
-    # OSQP
-    osqp_eps: float = 1.0e-2  # with polishing (exact once ADMM has found the active set)
-    osqp_polish: bool = True
-    osqp_max_iter: int = 300
-    osqp_check_termination: int = 10  # ADMM iterations between convergence checks
-    # Ruiz equilibration passes (OSQP's default 10); none: OSQP redoes them at every matrix
-    # update, which made a QP 40% dearer here, and these QPs (built in well-scaled variables)
-    # take as many ADMM iterations without (docs/mpc.md)
-    osqp_scaling: int = 0
-    osqp_rho: float = 0.3  # OSQP's initial ADMM step size
-    # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
-    # factorisation and so made results depend on the machine's load
-    osqp_adaptive_rho_interval: int = 25
-    # "condensed": the states eliminated, a dense QP in the 2N inputs (+ slacks), Hessian
-    # clipped as a whole at condensed_floor; "sparse": states and inputs, per-stage clipping
-    qp_form: str = "condensed"
-    condensed_floor: float = 1.0e-2
-    # condensed form: a CBF row gets a slack when the iterate misses it by more than this
-    # (rows that bind within round-off stay hard: slack multipliers of rho_1 slow ADMM down)
-    cbf_soft_below: float = -1.0e-4
-
-    @classmethod
-    def from_settings(cls, settings: dict) -> MpcConfig:
-        """A config from plain settings (parsed YAML, command lines): unknown keys and bad
-        values raise ValueError naming the key; lists become tuples.
-
-        >>> MpcConfig.from_settings({"max_iter": 5.0, "running_weights": [10, 10, 1, 1]}).max_iter
-        5
-        """
-        allowed = {f.name for f in fields(cls)}
-        unknown = sorted(set(settings) - allowed)
-        if unknown:
-            raise ValueError(f"unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()})
-
-    def __post_init__(self) -> None:
-        def bad(key: str, allowed: str) -> None:
-            raise ValueError(f"MpcConfig.{key} = {getattr(self, key)!r}; allowed: {allowed}")
-
-        # settings read from YAML or JSON can arrive as 10.0 for 10: whole numbers become ints
-        # (OSQP and range() take C ints), anything else is refused with its key
-        for key in _INT_FIELDS:
-            value = getattr(self, key)
-            whole = isinstance(value, (int, float, np.number)) and float(value).is_integer()
-            if isinstance(value, bool) or not whole:
-                bad(key, "an integer")
-            object.__setattr__(self, key, int(value))
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type == "bool" and not isinstance(value, (bool, np.bool_)):
-                bad(f.name, "true or false")
-            if f.type in ("float", "float | None") and not (
-                (value is None and f.type == "float | None")
-                or (isinstance(value, (int, float, np.number)) and not isinstance(value, bool))
-            ):
-                bad(f.name, "a number")
-
-        if self.horizon < 2:
-            bad("horizon", "an integer >= 2")
-        if self.n_pedestrians < 0:
-            bad("n_pedestrians", "an integer >= 0")
-        if not 0.0 < self.gamma <= 1.0:
-            bad("gamma", "0 < gamma <= 1")
-        for key, size in (("running_weights", 4), ("terminal_weights", 4), ("input_weights", 2)):
-            w = tuple(getattr(self, key))
-            if len(w) != size or min(w) < 0.0:
-                bad(key, f"{size} non-negative numbers")
-        if self.radius <= 0.0:
-            bad("cbf_radius", "a positive radius (or None: pedestrian + robot radius)")
-        if self.qp_form not in ("condensed", "sparse"):
-            bad("qp_form", "condensed, sparse")
-        if self.restarts not in ("never", "slack", "active", "binding"):
-            bad("restarts", "never, slack, active, binding")
-        if self.osqp_scaling < 0:
-            bad("osqp_scaling", "an integer >= 0 (Ruiz passes)")
-        if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
-            bad("max_iter", "iteration limits >= 1")
-        if self.slack_retry_penalty < 1.0:
-            bad("slack_retry_penalty", "a factor >= 1 (1: no retry)")
-        if self.restart_jump <= 1.0:
-            bad("restart_jump", "a factor > 1")
-        if not 0.0 <= self.restart_bearing <= 1.0:
-            bad("restart_bearing", "a |sin(bearing)| in [0, 1]")
-        if self.restart_side_turn < 0.0:
-            bad("restart_side_turn", "a fraction >= 0")
-        if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
-            bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
-
-    @property
-    def radius(self) -> float:
-        if self.cbf_radius is not None:
-            return float(self.cbf_radius)
-        return float(self.pedestrian_radius + self.robot_radius)
+    ref: np.ndarray  # (N, 4)
+    target: np.ndarray  # (4,)
+    u_ref: np.ndarray  # (N, 2)
+    weights: np.ndarray  # (w1[4], w2[4], r[2])
+    peds: np.ndarray  # (N+1, k, 2)
+    active: np.ndarray  # (k,)
+    cbf: np.ndarray  # (radius, gamma, rho_1, rho_2)
 
 
 @dataclass
@@ -220,6 +84,14 @@ class MpcProblem:
     @property
     def k(self) -> int:
         return self.active.shape[0]
+
+    @cached_property
+    def kernel_arrays(self) -> KernelArrays:
+        """The problem's data as the compiled kernels take it (built once per problem;
+        ``dataclasses.replace`` gives a new problem and so new arrays)."""
+        w = np.concatenate([self.w1, self.w2, self.r]).astype(float)
+        cbf = np.array([self.radius, self.gamma, self.rho1, self.rho2])
+        return KernelArrays(self.ref, self.target, self.u_ref, w, self.peds, self.active, cbf)
 
     # ------------------------------------------------------------------ evaluation
     def h_values(self, states: np.ndarray) -> np.ndarray:
@@ -450,7 +322,7 @@ def project_inputs(
     u_out, s_out = np.empty_like(u), np.empty((u.shape[0] + 1, NX))
     s0 = np.array([0.0, 0.0, 0.0, float(xdot0)])
     lims, coef4 = kernel_limits(limits, coef)
-    _project_rollout(s0, u, lims, coef4, u_out, s_out)
+    project_rollout(s0, u, lims, coef4, u_out, s_out)
     return u_out
 
 
@@ -464,86 +336,3 @@ def kernel_limits(
          limits.com_offset_max]
     )  # fmt: skip
     return lims, np.array([coef.a, coef.b, coef.c, coef.d])
-
-
-# ---------------------------------------------------------------------- compiled evaluation
-# The SQP evaluates the program dozens of times per walking step (line search, start
-# variants); as numpy expressions each evaluation was ~30 small array calls (~0.2 ms on the
-# development machine), compiled it is a few microseconds.
-
-
-@njit(cache=True)
-def _project_rollout(s0, u_in, lims, coef4, u_out, s_out):  # pragma: no cover - compiled
-    """``project_inputs`` followed by the LIP rollout, in one pass (writes u_out, s_out)."""
-    u_f_min, u_f_max, dth_max, v_min, v_max, com_max = lims
-    a, b, c, d = coef4
-    n = u_in.shape[0]
-    xdot = s0[3]
-    th = s0[2]
-    x = s0[0]
-    y = s0[1]
-    for i in range(4):
-        s_out[0, i] = s0[i]
-    for q in range(n):
-        dth = min(max(u_in[q, 1], -dth_max), dth_max)
-        lo, hi = u_f_min, u_f_max
-        vlo, vhi = (v_max - c * xdot) / d, (v_min - c * xdot) / d
-        if max(lo, vlo) <= min(hi, vhi):
-            lo, hi = max(lo, vlo), min(hi, vhi)
-        clo, chi = (a * xdot - com_max) / c, (a * xdot + com_max) / c
-        if max(lo, clo) <= min(hi, chi):
-            lo, hi = max(lo, clo), min(hi, chi)
-        uf = min(max(u_in[q, 0], lo), hi)
-        u_out[q, 0] = uf
-        u_out[q, 1] = dth
-        dx = a * xdot + b * uf
-        x += math.cos(th) * dx
-        y += math.sin(th) * dx
-        th += dth
-        xdot = c * xdot + d * uf
-        s_out[q + 1, 0] = x
-        s_out[q + 1, 1] = y
-        s_out[q + 1, 2] = th
-        s_out[q + 1, 3] = xdot
-
-
-@njit(cache=True)
-def _objective(s, u, ref, target, u_ref, w, peds, active, cbf, g_out):  # pragma: no cover
-    """Objective with the least slack and the CBF values g (N, k), +inf for padding.
-
-    ``w`` = (w1[4], w2[4], r[2]); ``cbf`` = (radius, gamma, rho_1, rho_2)."""
-    n = u.shape[0]
-    k = active.shape[0]
-    cost = 0.0
-    for q in range(n):
-        for i in range(4):
-            e = s[q + 1, i] - ref[q, i]
-            cost += w[i] * e * e
-        for i in range(2):
-            e = u[q, i] - u_ref[q, i]
-            cost += w[8 + i] * e * e
-    for i in range(4):
-        e = s[n, i] - target[i]
-        cost += w[4 + i] * e * e
-    rad, gam, rho1, rho2 = cbf
-    for j in range(k):
-        if active[j] <= 0.0:
-            for q in range(n):
-                g_out[q, j] = np.inf
-            continue
-        hp = math.hypot(s[0, 0] - peds[0, j, 0], s[0, 1] - peds[0, j, 1]) / rad
-        for q in range(n):
-            hn = math.hypot(s[q + 1, 0] - peds[q + 1, j, 0], s[q + 1, 1] - peds[q + 1, j, 1]) / rad
-            g = hn - (1.0 - gam) * hp - gam  # the "-1" of h folded in
-            g_out[q, j] = g
-            if g < 0.0:
-                cost += rho1 * (-g) + 0.5 * rho2 * g * g
-            hp = hn
-    return cost
-
-
-def problem_kernel_args(prob: MpcProblem) -> tuple:
-    """The problem's data as the compiled kernels take it (built once per problem)."""
-    w = np.concatenate([prob.w1, prob.w2, prob.r]).astype(float)
-    cbf = np.array([prob.radius, prob.gamma, prob.rho1, prob.rho2])
-    return (prob.ref, prob.target, prob.u_ref, w, prob.peds, prob.active, cbf)

@@ -9,7 +9,7 @@ dependency (extras ``test`` and ``bench``).
 Example:
     >>> import numpy as np
     >>> from robot.lip import LipState
-    >>> from robot.mpc.problem import MpcConfig, build_problem
+    >>> from robot.mpc import MpcConfig, build_problem
     >>> from robot.mpc.reference import IpoptStepPlanner
     >>> cfg = MpcConfig()
     >>> prob = build_problem(LipState(0, 0, 0, 0.5), np.column_stack([0.18 * np.arange(1, 9),
@@ -28,7 +28,9 @@ import numpy as np
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import step_coefficients
-from robot.mpc.problem import NU, NX, MpcConfig, MpcProblem
+from robot.mpc.config import MpcConfig
+from robot.mpc.layout import NU, NX
+from robot.mpc.problem import MpcProblem
 
 
 @dataclass

@@ -7,7 +7,7 @@ import pytest
 
 from robot.limits import DEFAULT_LIMITS
 from robot.lip import LipState, mean_to_end_velocity, steady_state_foot_placement
-from robot.mpc.problem import MpcConfig, build_problem
+from robot.mpc import MpcConfig, build_problem
 
 CFG = MpcConfig()
 

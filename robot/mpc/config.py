@@ -1,0 +1,165 @@
+"""The step planner's settings: weights, CBF, SQP, restart rules, QP solver.
+
+Bounds are not settings: they come from Digit's envelope (:mod:`robot.limits`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from robot.mpc.qp import QP_BACKENDS
+
+_INT_FIELDS = (
+    "horizon", "n_pedestrians", "max_iter", "restart_every", "restart_iter",
+    "line_search_steps", "osqp_max_iter", "osqp_check_termination",
+    "osqp_adaptive_rho_interval", "osqp_scaling",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class MpcConfig:
+    """Weights and solver settings of the step planner (limits live in robot/limits.py).
+
+    Example:
+        >>> from robot.mpc import MpcConfig
+        >>> MpcConfig().radius
+        0.55
+    """
+
+    horizon: int = 8  # N, walking steps
+    running_weights: tuple[float, float, float, float] = (10.0, 10.0, 1.0, 1.0)  # W1
+    terminal_weights: tuple[float, float, float, float] = (20.0, 20.0, 1.0, 1.0)  # W2
+    input_weights: tuple[float, float] = (1.0, 1.0)  # R on (u_f, u_dth) - reference
+    gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
+    pedestrian_radius: float = 0.3  # m (FACTS.md)
+    robot_radius: float = 0.25  # m
+    cbf_radius: float | None = None  # m; None: pedestrian_radius + robot_radius
+    n_pedestrians: int = 3  # k closest pedestrians in the CBF
+    goal_reach: float = 1.0  # m: the terminal target is the goal, at most this beyond the path
+    slack_l1: float = 1.0e3  # rho_1, exact penalty on CBF slack
+    slack_l2: float = 1.0e2  # rho_2
+    cbf_margin: float = 3.0e-4  # the QP asks g >= margin: absorbs linearisation error
+    slack_tol: float = 1.0e-3  # a plan whose CBF rows miss by more than this is "slack"
+    # SQP
+    max_iter: int = 10
+    rti: bool = False  # real-time iteration: one QP per call
+    # restarts from turning right / left (the CBF is non-convex): "never", when the plan needs
+    # slack ("slack"), when a pedestrian starts to bind ("active"), whenever one binds
+    # ("binding")
+    restarts: str = "active"
+    restart_jump: float = 1.1  # ... or when the plan costs this many times the last one
+    restart_every: int = 0  # with "active": also re-check the sides every this many steps
+    restart_iter: int = 3  # SQP iterations per restart before the best start is refined
+    # a first plan turning by more than this fraction of dth_max per step (first half of the
+    # horizon) is restarted from the other side only
+    restart_side_turn: float = 0.25
+    # a new encounter restarts only for a pedestrian within this |sin(bearing)| of the plan's
+    # heading where it comes closest (0: every one)
+    restart_bearing: float = 0.6
+    # a plan that still needs slack is re-solved from itself with rho_1 times this (1: off)
+    slack_retry_penalty: float = 10.0
+    tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
+    tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
+    tol_gain: float = 1.0e-3  # ... or when a full step gained less than this (relative); 0: off
+    line_search_steps: int = 8
+    armijo: float = 1.0e-4
+    hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
+    # OSQP
+    osqp_eps: float = 1.0e-2  # with polishing (exact once ADMM has found the active set)
+    osqp_polish: bool = True
+    osqp_max_iter: int = 300
+    osqp_check_termination: int = 10  # ADMM iterations between convergence checks
+    # Ruiz equilibration passes (OSQP's default 10); none: OSQP redoes them at every matrix
+    # update, which made a QP 40% dearer here, and these QPs (built in well-scaled variables)
+    # take as many ADMM iterations without (docs/mpc.md)
+    osqp_scaling: int = 0
+    osqp_rho: float = 0.3  # OSQP's initial ADMM step size
+    # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
+    # factorisation and so made results depend on the machine's load
+    osqp_adaptive_rho_interval: int = 25
+    # the QP solver behind the SQP: a name of robot.mpc.qp.QP_BACKENDS
+    qp_solver: str = "osqp"
+    # "condensed": the states eliminated, a dense QP in the 2N inputs (+ slacks), Hessian
+    # clipped as a whole at condensed_floor; "sparse": states and inputs, per-stage clipping
+    qp_form: str = "condensed"
+    condensed_floor: float = 1.0e-2
+    # condensed form: a CBF row gets a slack when the iterate misses it by more than this
+    # (rows that bind within round-off stay hard: slack multipliers of rho_1 slow ADMM down)
+    cbf_soft_below: float = -1.0e-4
+
+    @classmethod
+    def from_settings(cls, settings: dict) -> MpcConfig:
+        """A config from plain settings (parsed YAML, command lines): unknown keys and bad
+        values raise ValueError naming the key; lists become tuples.
+
+        >>> MpcConfig.from_settings({"max_iter": 5.0, "running_weights": [10, 10, 1, 1]}).max_iter
+        5
+        """
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(settings) - allowed)
+        if unknown:
+            raise ValueError(f"unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()})
+
+    def __post_init__(self) -> None:
+        def bad(key: str, allowed: str) -> None:
+            raise ValueError(f"MpcConfig.{key} = {getattr(self, key)!r}; allowed: {allowed}")
+
+        # settings read from YAML or JSON can arrive as 10.0 for 10: whole numbers become ints
+        # (OSQP and range() take C ints), anything else is refused with its key
+        for key in _INT_FIELDS:
+            value = getattr(self, key)
+            whole = isinstance(value, (int, float, np.number)) and float(value).is_integer()
+            if isinstance(value, bool) or not whole:
+                bad(key, "an integer")
+            object.__setattr__(self, key, int(value))
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == "bool" and not isinstance(value, (bool, np.bool_)):
+                bad(f.name, "true or false")
+            if f.type in ("float", "float | None") and not (
+                (value is None and f.type == "float | None")
+                or (isinstance(value, (int, float, np.number)) and not isinstance(value, bool))
+            ):
+                bad(f.name, "a number")
+
+        if self.horizon < 2:
+            bad("horizon", "an integer >= 2")
+        if self.n_pedestrians < 0:
+            bad("n_pedestrians", "an integer >= 0")
+        if not 0.0 < self.gamma <= 1.0:
+            bad("gamma", "0 < gamma <= 1")
+        for key, size in (("running_weights", 4), ("terminal_weights", 4), ("input_weights", 2)):
+            w = tuple(getattr(self, key))
+            if len(w) != size or min(w) < 0.0:
+                bad(key, f"{size} non-negative numbers")
+        if self.radius <= 0.0:
+            bad("cbf_radius", "a positive radius (or None: pedestrian + robot radius)")
+        if self.qp_form not in ("condensed", "sparse"):
+            bad("qp_form", "condensed, sparse")
+        if self.qp_solver not in QP_BACKENDS:
+            bad("qp_solver", ", ".join(QP_BACKENDS))
+        if self.restarts not in ("never", "slack", "active", "binding"):
+            bad("restarts", "never, slack, active, binding")
+        if self.osqp_scaling < 0:
+            bad("osqp_scaling", "an integer >= 0 (Ruiz passes)")
+        if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
+            bad("max_iter", "iteration limits >= 1")
+        if self.slack_retry_penalty < 1.0:
+            bad("slack_retry_penalty", "a factor >= 1 (1: no retry)")
+        if self.restart_jump <= 1.0:
+            bad("restart_jump", "a factor > 1")
+        if not 0.0 <= self.restart_bearing <= 1.0:
+            bad("restart_bearing", "a |sin(bearing)| in [0, 1]")
+        if self.restart_side_turn < 0.0:
+            bad("restart_side_turn", "a fraction >= 0")
+        if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
+            bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
+
+    @property
+    def radius(self) -> float:
+        if self.cbf_radius is not None:
+            return float(self.cbf_radius)
+        return float(self.pedestrian_radius + self.robot_radius)

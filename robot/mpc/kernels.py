@@ -1,0 +1,141 @@
+"""Compiled evaluation of the step planner's program: rollout, objective, line search.
+
+The SQP evaluates the program dozens of times per walking step (line search, start
+variants); as numpy expressions each evaluation was ~30 small array calls (~0.2 ms on the
+development machine), compiled it is a few microseconds.  The kernels take the problem as
+plain arrays (:attr:`robot.mpc.problem.MpcProblem.kernel_arrays`): ``lims`` = (u_f_min,
+u_f_max, dth_max, v_sag_min, v_sag_max, com_offset_max), ``coef4`` = the step map's (a, b, c,
+d) (:func:`robot.mpc.problem.kernel_limits`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def project_rollout(s0, u_in, lims, coef4, u_out, s_out):  # pragma: no cover - compiled
+    """``project_inputs`` followed by the LIP rollout, in one pass (writes u_out, s_out)."""
+    u_f_min, u_f_max, dth_max, v_min, v_max, com_max = lims
+    a, b, c, d = coef4
+    n = u_in.shape[0]
+    xdot = s0[3]
+    th = s0[2]
+    x = s0[0]
+    y = s0[1]
+    for i in range(4):
+        s_out[0, i] = s0[i]
+    for q in range(n):
+        dth = min(max(u_in[q, 1], -dth_max), dth_max)
+        lo, hi = u_f_min, u_f_max
+        vlo, vhi = (v_max - c * xdot) / d, (v_min - c * xdot) / d
+        if max(lo, vlo) <= min(hi, vhi):
+            lo, hi = max(lo, vlo), min(hi, vhi)
+        clo, chi = (a * xdot - com_max) / c, (a * xdot + com_max) / c
+        if max(lo, clo) <= min(hi, chi):
+            lo, hi = max(lo, clo), min(hi, chi)
+        uf = min(max(u_in[q, 0], lo), hi)
+        u_out[q, 0] = uf
+        u_out[q, 1] = dth
+        dx = a * xdot + b * uf
+        x += math.cos(th) * dx
+        y += math.sin(th) * dx
+        th += dth
+        xdot = c * xdot + d * uf
+        s_out[q + 1, 0] = x
+        s_out[q + 1, 1] = y
+        s_out[q + 1, 2] = th
+        s_out[q + 1, 3] = xdot
+
+
+@njit(cache=True)
+def objective(s, u, ref, target, u_ref, w, peds, active, cbf, g_out):  # pragma: no cover
+    """Objective with the least slack and the CBF values g (N, k), +inf for padding.
+
+    ``w`` = (w1[4], w2[4], r[2]); ``cbf`` = (radius, gamma, rho_1, rho_2)."""
+    n = u.shape[0]
+    k = active.shape[0]
+    cost = 0.0
+    for q in range(n):
+        for i in range(4):
+            e = s[q + 1, i] - ref[q, i]
+            cost += w[i] * e * e
+        for i in range(2):
+            e = u[q, i] - u_ref[q, i]
+            cost += w[8 + i] * e * e
+    for i in range(4):
+        e = s[n, i] - target[i]
+        cost += w[4 + i] * e * e
+    rad, gam, rho1, rho2 = cbf
+    for j in range(k):
+        if active[j] <= 0.0:
+            for q in range(n):
+                g_out[q, j] = np.inf
+            continue
+        hp = math.hypot(s[0, 0] - peds[0, j, 0], s[0, 1] - peds[0, j, 1]) / rad
+        for q in range(n):
+            hn = math.hypot(s[q + 1, 0] - peds[q + 1, j, 0], s[q + 1, 1] - peds[q + 1, j, 1]) / rad
+            g = hn - (1.0 - gam) * hp - gam  # the "-1" of h folded in
+            g_out[q, j] = g
+            if g < 0.0:
+                cost += rho1 * (-g) + 0.5 * rho2 * g * g
+            hp = hn
+    return cost
+
+
+
+@njit(cache=True)
+def line_search(
+    s0, u_bar, du, merit, slope, armijo, steps, lims, coef4,
+    ref, target, u_ref, w, peds, active, cbf, u_out, s_out, g_out,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Backtracking (Armijo) on the true objective along u_bar + alpha du, alpha = 1, 1/2, ...:
+    the first alpha that decreases the objective enough and its objective (u_out, s_out,
+    g_out hold that point); alpha = 0 when none of ``steps`` does."""
+    alpha = 1.0
+    u_in = np.empty_like(u_bar)
+    for _ in range(steps):
+        for q in range(u_bar.shape[0]):
+            u_in[q, 0] = u_bar[q, 0] + alpha * du[q, 0]
+            u_in[q, 1] = u_bar[q, 1] + alpha * du[q, 1]
+        project_rollout(s0, u_in, lims, coef4, u_out, s_out)
+        m = objective(s_out, u_out, ref, target, u_ref, w, peds, active, cbf, g_out)
+        if m <= merit + armijo * alpha * slope:
+            return alpha, m
+        alpha *= 0.5
+    return 0.0, merit
+
+
+
+@njit(cache=True)
+def best_start(
+    s0, cands, lims, coef4, ref, target, u_ref, w, peds, active, cbf, u_best
+):  # pragma: no cover - compiled
+    """The candidate input sequence (projected onto the linear bounds) with the lowest
+    objective, into u_best (the first of equals)."""
+    n = cands.shape[1]
+    u_out = np.empty((n, 2))
+    s_out = np.empty((n + 1, 4))
+    g = np.empty((n, active.shape[0]))
+    best_m = np.inf
+    for c in range(cands.shape[0]):
+        project_rollout(s0, cands[c], lims, coef4, u_out, s_out)
+        m = objective(s_out, u_out, ref, target, u_ref, w, peds, active, cbf, g)
+        if m < best_m - 1e-12:
+            best_m = m
+            u_best[:, :] = u_out
+
+
+@njit(cache=True)
+def min_h(s, peds, active, rad):  # pragma: no cover - compiled
+    """min over q = 1..N and the real pedestrians of h_j(S_q); +inf without any."""
+    best = np.inf
+    for q in range(1, s.shape[0]):
+        for j in range(active.shape[0]):
+            if active[j] > 0.0:
+                h = math.hypot(s[q, 0] - peds[q, j, 0], s[q, 1] - peds[q, j, 1]) / rad - 1.0
+                best = min(best, h)
+    return best

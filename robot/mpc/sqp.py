@@ -1,0 +1,283 @@
+"""The sequential QP: linearise, solve the QP, line search on the true objective, repeat.
+
+Each iteration linearises the program at the current rollout, solves the delta QP (the form
+of ``MpcConfig.qp_form``: :mod:`robot.mpc.condensed` or :mod:`robot.mpc.sparse`), warm-started
+with the last QP's duals, and accepts the step by a backtracking line search on the true
+objective (rollout of the nonlinear step map, exact penalty on CBF violation), so iterates are
+dynamically feasible and the linear bounds hold exactly.  CBF rows are hard except those the
+current iterate misses, which get slacks with the exact penalty (every row does once the hard
+rows are infeasible).  A failed first QP gives a safe-stop plan (decelerate within bounds, no
+heading change); no call holds NaN.
+
+Example:
+    >>> import numpy as np
+    >>> from robot.lip import LipState
+    >>> from robot.mpc import MpcConfig, build_problem
+    >>> cfg = MpcConfig()
+    >>> path = np.column_stack([0.2 * np.arange(1, 9), np.zeros(8)])
+    >>> prob = build_problem(LipState(0, 0, 0, 0.5), path, path[-1], np.zeros((0, 4)), cfg)
+    >>> sqp = SequentialQp(cfg)
+    >>> sqp.reset()
+    >>> sqp.solve(prob).status
+    'solved'
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.lip import LipState, rollout, steady_step_length, step_coefficients, wrap_angle
+from robot.mpc.condensed import CondensedQp
+from robot.mpc.config import MpcConfig
+from robot.mpc.kernels import best_start, line_search, min_h, objective, project_rollout
+from robot.mpc.layout import NU, NX
+from robot.mpc.problem import MpcProblem, build_problem, kernel_limits
+from robot.mpc.result import MpcResult, safe_stop_inputs
+from robot.mpc.sparse import SparseQp
+
+# (inputs (N, 2), the QP duals that go with them or None): where an SQP starts from
+Start = tuple[np.ndarray, np.ndarray | None]
+
+
+class SequentialQp:
+    """The SQP of one planner: its QP form and solver, and the warm start between calls.
+
+    Args:
+        config: weights and solver settings.
+        limits: Digit's envelope.
+        on_failure: called when a QP fails and the plan is a safe stop (the planner drops
+            everything it learnt: warm start, restart memory, the solver's state); default:
+            :meth:`reset`.
+    """
+
+    def __init__(
+        self,
+        config: MpcConfig,
+        limits: LocomotionLimits = DEFAULT_LIMITS,
+        on_failure: Callable[[], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.limits = limits
+        self.horizon, self.n_pedestrians = config.horizon, config.n_pedestrians
+        self.coef = step_coefficients(limits)
+        self.bounds, self.coef4 = kernel_limits(limits, self.coef)
+        form = CondensedQp if config.qp_form == "condensed" else SparseQp
+        self.qp: CondensedQp | SparseQp = form(config, limits)
+        self.on_failure = on_failure if on_failure is not None else self.reset
+        self.warm: Start = (None, None)  # the last plan's inputs and duals
+
+    def reset(self) -> None:
+        """Drop the warm start and set the QP solver up afresh, on a representative
+        linearisation: OSQP equilibrates the data at set-up and keeps that scaling for every
+        later in-place update, so dummy values here would leave every solve badly scaled."""
+        self.warm = (None, None)
+        c, lim = self.config, self.limits
+        n, k = self.horizon, self.n_pedestrians
+        v = 0.5 * lim.v_sag_max
+        step = float(steady_step_length(v, lim))
+        path = np.column_stack([step * np.arange(1, n + 1), np.zeros(n)])
+        ang = np.linspace(-0.6, 0.6, max(k, 1))[:k]
+        peds = np.column_stack(
+            [2.0 + np.cos(ang), 1.2 * np.sin(ang), -0.5 * np.ones(k), np.zeros(k)]
+        )
+        prob = build_problem(LipState(0.0, 0.0, 0.0, v), path, path[-1], peds, c, lim)
+        u = prob.u_ref.copy()
+        self.qp.set_up(prob.kernel_arrays, rollout(prob.s0, u, lim), u)
+
+    @property
+    def cold(self) -> bool:
+        """Whether there is no previous plan to start from."""
+        return self.warm[0] is None
+
+    # ------------------------------------------------------------------ starts
+    def initial_inputs(self, prob: MpcProblem) -> Start:
+        """The previous plan shifted by one step and its shifted duals; the reference inputs
+        on a cold start.  A few cheap variants (the new last input: repeated, the reference,
+        the reference without turning; on a cold start: turning right or left first) are
+        rolled out and the one with the lowest objective is kept: a start that already
+        respects the CBF saves QPs, and in RTI mode it is most of the accuracy."""
+        n = self.horizon
+        u_warm, y_warm = self.warm
+        if u_warm is None:
+            cands = [prob.u_ref.copy()]
+            half = max(1, n // 2)
+            for sign in (-1.0, 1.0):
+                u0 = prob.u_ref.copy()
+                u0[:half, 1] = sign * self.limits.dth_max
+                u0[half:, 1] = 0.0
+                cands.append(u0)
+            y = None
+        else:
+            base = np.concatenate([u_warm[1:], u_warm[-1:]])
+            cands = [base]
+            for tail in (prob.u_ref[-1], (prob.u_ref[-1, 0], 0.0)):
+                u0 = base.copy()
+                u0[-1] = tail
+                cands.append(u0)
+            # duals shifted by one stage (each block's last stage keeps its own)
+            y = None if y_warm is None else y_warm[self.qp.shifted_rows]
+        best = np.empty((n, NU))
+        best_start(prob.s0, np.stack(cands), self.bounds, self.coef4, *prob.kernel_arrays, best)
+        return best, y
+
+    # ------------------------------------------------------------------ evaluation
+    def feasible_rollout(self, s0: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(inputs holding every linear bound, their rollout), in one compiled pass."""
+        u_out = np.empty((self.horizon, NU))
+        s_out = np.empty((self.horizon + 1, NX))
+        project_rollout(s0, np.ascontiguousarray(u, dtype=float), self.bounds, self.coef4,
+                        u_out, s_out)  # fmt: skip
+        return u_out, s_out
+
+    def rollout(self, s0: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """robot.lip.rollout of inputs that hold the bounds."""
+        return self.feasible_rollout(s0, u)[1]
+
+    def evaluate(self, prob: MpcProblem, s: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+        """(objective with the least slack, CBF values g (N, k); +inf for padding)."""
+        g = np.empty((self.horizon, self.n_pedestrians))
+        cost = objective(s, u, *prob.kernel_arrays, g)
+        return float(cost), g
+
+    # ------------------------------------------------------------------ the loop
+    def solve(
+        self, prob: MpcProblem, start: Start | None = None, max_iter: int | None = None
+    ) -> MpcResult:
+        """SQP iterations from ``start`` (default: :meth:`initial_inputs`); leaves the plan
+        (and its duals) as the next warm start."""
+        cfg, qp = self.config, self.qp
+        u_bar, y = self.initial_inputs(prob) if start is None else start
+        u_bar, s_bar = self.feasible_rollout(prob.s0, u_bar)
+        merit, g_bar = self.evaluate(prob, s_bar, u_bar)
+        if max_iter is None:
+            max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
+        iters = qp_iters = 0
+        converged = False
+        arrays = prob.kernel_arrays
+        soft = False  # hard rows, slacks only where the nominal point misses
+        precise = False  # a QP solved to the tight tolerance after a failed line search
+        for _ in range(max_iter):
+            for _attempt in range(2):
+                qp.load(arrays, s_bar, u_bar, y, soft)
+                if precise:
+                    qp.set_precise(True)
+                sol = qp.solve(y)
+                if precise:
+                    qp.set_precise(False)
+                qp_iters += sol.iterations
+                dz = sol.x
+                finite = math.isfinite(float(np.add.reduce(dz)))  # NaN / inf propagate
+                if soft or (sol.usable and finite):
+                    break
+                # the hard rows are infeasible: every CBF row gets a slack
+                soft, y = True, None
+            iters += 1
+            if not sol.usable or not finite:
+                if iters == 1:
+                    return self.safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters)
+                break
+            y = sol.y
+            du = qp.input_step(dz)
+            slope = float(qp.q @ dz)
+            violated = bool(g_bar.min(initial=np.inf) < -cfg.slack_tol)
+            if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
+                if violated and not soft:
+                    soft, y = True, None  # stuck with violated rows: slacks on every row
+                    continue
+                converged = True  # (almost) no descent left: a KKT point of the program
+                break
+            u_try, s_try, g_try = np.empty_like(u_bar), np.empty_like(s_bar), np.empty_like(g_bar)
+            alpha, m_try = line_search(
+                prob.s0, u_bar, np.ascontiguousarray(du), merit, slope, cfg.armijo,
+                cfg.line_search_steps, self.bounds, self.coef4, *arrays,
+                u_try, s_try, g_try,
+            )  # fmt: skip
+            accepted = alpha > 0.0
+            if not accepted:
+                if violated and not soft:
+                    soft, y = True, None
+                    continue
+                if not precise:
+                    # no descent along a direction that predicted some: the QP's answer was
+                    # too coarse; the same point's QP is solved once more, precisely
+                    precise = True
+                    continue
+                converged = True
+                break
+            step = float(np.max(np.abs(u_try - u_bar)))
+            gain = merit - m_try
+            u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
+            if step < cfg.tol:
+                converged = True
+                break
+            # a full step that gained (almost) nothing: after it the next QP's predicted
+            # decrease would be smaller still, so that QP is skipped
+            if alpha == 1.0 and gain < cfg.tol_gain * (1.0 + abs(merit)):
+                if g_bar.min(initial=np.inf) >= -cfg.slack_tol or soft:
+                    converged = True
+                    break
+        self.warm = (u_bar, y)
+        max_slack = float(np.max(np.maximum(0.0, -g_bar))) if self.n_pedestrians else 0.0
+        if max_slack > cfg.slack_tol:
+            status = "slack"
+        else:
+            status = "solved" if converged or cfg.rti else "max_iter"
+        res = self.result(prob, s_bar, u_bar, status, iters, qp_iters, merit, max_slack)
+        res.cbf_values = g_bar
+        return res
+
+    # ------------------------------------------------------------------ results
+    def result(
+        self,
+        prob: MpcProblem | None,
+        s: np.ndarray,
+        u: np.ndarray,
+        status: str,
+        iters: int,
+        qp_iters: int,
+        cost: float,
+        max_slack: float,
+    ) -> MpcResult:
+        """The plan (s, u) as an MpcResult (heading wrapped; min h over ``prob``'s
+        pedestrians, inf without a problem)."""
+        states = s.copy()
+        states[:, 2] = wrap_angle(states[:, 2])
+        if prob is None:
+            h, peds = math.inf, np.zeros(0, dtype=int)
+        else:
+            h, peds = float(min_h(s, prob.peds, prob.active, prob.radius)), prob.ped_index.copy()
+        return MpcResult(
+            u_f=u[:, 0].copy(),
+            u_dth=u[:, 1].copy(),
+            states=states,
+            v_sag_cmd=float(s[1, 3]),
+            dth_cmd=float(u[0, 1]),
+            status=status,
+            iterations=iters,
+            qp_iterations=qp_iters,
+            solve_time=0.0,
+            min_h=h,
+            cost=float(cost),
+            max_slack=max_slack,
+            pedestrians=peds,
+        )
+
+    def safe_stop(
+        self, state: LipState, prob: MpcProblem | None, iters: int = 0, qp_iters: int = 0
+    ) -> MpcResult:
+        """Decelerate within bounds, no heading change; never NaN.  Calls ``on_failure``."""
+        s0 = state.as_array() if isinstance(state, LipState) else np.asarray(state, dtype=float)
+        s0 = np.where(np.isfinite(s0), s0, 0.0)
+        u = safe_stop_inputs(s0[3], self.horizon, self.limits)
+        s = rollout(s0, u, self.limits)
+        self.on_failure()
+        cost, max_slack = math.inf, 0.0
+        if prob is not None:
+            cost = prob.objective(s, u)
+            g = prob.cbf_values(s)
+            max_slack = float(np.max(np.maximum(0.0, -g))) if g.size else 0.0
+        return self.result(prob, s, u, "safe_stop", iters, qp_iters, cost, max_slack)

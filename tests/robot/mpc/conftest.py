@@ -1,0 +1,65 @@
+"""Helpers of the step-planner tests: the straight path, the bound checks, a test problem."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from robot.limits import DEFAULT_LIMITS as LIM
+from robot.lip import LipState, com_offset_end, rollout
+from robot.mpc import MpcConfig, MpcProblem, MpcResult, build_problem
+
+HORIZON = MpcConfig().horizon
+
+
+def _straight_path(state: LipState, goal: np.ndarray, speed: float | None = None) -> np.ndarray:
+    speed = 0.7 * LIM.v_sag_max if speed is None else speed  # 0.7 m/s published
+    pos = np.array([state.x, state.y])
+    d = goal - pos
+    dist = float(np.hypot(*d))
+    s = np.minimum(speed * LIM.step_time * np.arange(1, HORIZON + 1), dist)
+    return pos + d / max(dist, 1e-9) * s[:, None]
+
+
+def _check_bounds(res: MpcResult, tol: float = 1e-7) -> None:
+    assert np.all(np.isfinite(res.states)) and np.all(np.isfinite(res.u_f))
+    assert np.all(res.u_f >= LIM.u_f_min - tol) and np.all(res.u_f <= LIM.u_f_max + tol)
+    assert np.all(np.abs(res.u_dth) <= LIM.dth_max + tol)
+    v = res.states[1:, 3]
+    assert np.all(v >= LIM.v_sag_min - tol) and np.all(v <= LIM.v_sag_max + tol)
+    offset = com_offset_end(res.states[:-1, 3], res.u_f)
+    assert np.all(np.abs(offset) <= LIM.com_offset_max + tol)
+    # the predicted states are the LIP rollout of the planned inputs
+    traj = rollout(res.states[0], np.column_stack([res.u_f, res.u_dth]))
+    np.testing.assert_allclose(traj[:, :2], res.states[:, :2], atol=1e-9)
+
+
+def _derivative_problem(cfg: MpcConfig, n_rows: int) -> tuple[MpcProblem, np.ndarray, np.ndarray]:
+    """(problem, inputs, duals) of the finite-difference tests: three pedestrians near a
+    slanted path, seeded random inputs and QP duals for ``n_rows`` rows."""
+    rng = np.random.default_rng(1)
+    state = LipState(0.0, 0.0, 0.3, 0.5)
+    path = np.column_stack([0.2 * np.arange(1, 9), 0.05 * np.arange(1, 9)])
+    peds = np.array([[1.0, 0.5, -0.3, 0.1], [2, -0.2, 0, 0], [0.5, 1.0, 0.2, -0.2]])
+    prob = build_problem(state, path, np.array([3.0, 1.0]), peds, cfg)
+    u = rng.uniform(-0.05, 0.2, (8, 2))
+    return prob, u, rng.normal(size=n_rows)
+
+
+@pytest.fixture(scope="session")
+def straight_path() -> Callable[..., np.ndarray]:
+    """Waypoints (N, 2) straight to the goal at 0.7 v_sag_max (or ``speed``), stopping there."""
+    return _straight_path
+
+
+@pytest.fixture(scope="session")
+def check_bounds() -> Callable[..., None]:
+    """Asserts every linear bound of the program and that the states are the inputs' rollout."""
+    return _check_bounds
+
+
+@pytest.fixture(scope="session")
+def derivative_problem() -> Callable[..., tuple[MpcProblem, np.ndarray, np.ndarray]]:
+    return _derivative_problem

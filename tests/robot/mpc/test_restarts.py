@@ -1,0 +1,55 @@
+"""Restart rules (robot/mpc/restarts.py): the penalty raise and the side restarts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot.limits import DEFAULT_LIMITS as LIM
+from robot.lip import LipState, rollout, steady_state_foot_placement
+from robot.mpc import MpcConfig, StepPlanner, build_problem
+from robot.mpc.restarts import better
+
+CFG = MpcConfig()
+
+
+def test_a_plan_left_with_slack_is_re_solved_with_a_larger_penalty(
+    straight_path, check_bounds
+) -> None:
+    """A plan that cuts into a disc although the problem is feasible: the penalty raise
+    from it finds a plan that meets every CBF row, cheaper on the original objective."""
+    planner = StepPlanner(CFG)
+    state = LipState(0.0, 0.0, 0.0, 0.6 * LIM.v_sag_max)
+    goal = np.array([6.0, 0.0])
+    ped = np.array([[1.5, 0.0, 0.0, 0.0]])  # standing on the line, h(S_0) > 0
+    prob = build_problem(state, straight_path(state, goal), goal, ped, CFG, LIM)
+    assert prob.h_values(prob.s0[None])[0].min() > 0.0
+    u_f = float(steady_state_foot_placement(state.xdot, LIM))
+    straight = np.column_stack([np.full(CFG.horizon, u_f), np.zeros(CFG.horizon)])  # into it
+    s = rollout(prob.s0, straight)
+    cost, g = planner.sqp.evaluate(prob, s, straight)
+    slack = float(np.max(-g))
+    assert slack > 10 * CFG.slack_tol
+    first = planner.sqp.result(prob, s, straight, "slack", 1, 0, cost, slack)
+    res = planner.restarts.raise_penalty(prob, first)
+    assert res.status != "slack" and res.max_slack <= CFG.slack_tol
+    assert res.cost < first.cost and res.min_h >= -1e-6
+    check_bounds(res)
+    assert better(res, first, CFG.slack_tol) and not better(first, res, CFG.slack_tol)
+
+
+def test_a_restart_from_the_sides_beats_the_first_plan_head_on(
+    straight_path,
+) -> None:
+    """Nearly head on, the restarts try the sides (more SQP iterations) and keep a plan
+    that meets the CBF at half the cost of the first solve's (restarts="never")."""
+    state = LipState(0.0, 0.0, 0.0, 0.5)
+    goal = np.array([6.0, 0.0])
+    ped = np.array([[2.5, 0.0, -0.4, 0.02]])
+    path = straight_path(state, goal)
+    plain = StepPlanner(MpcConfig(restarts="never"))
+    first = plain.solve(state, path, goal, ped)
+    with_restarts = StepPlanner(CFG).solve(state, path, goal, ped)
+    assert with_restarts.iterations > first.iterations
+    assert first.min_h >= 0.0 and with_restarts.min_h >= 0.0
+    assert with_restarts.cost < 0.6 * first.cost
+    assert better(with_restarts, first, CFG.slack_tol)
