@@ -32,7 +32,8 @@ Definitions (docs/scenarios.md repeats them):
 - ``ade`` / ``fde``: robot CoM against the substituted pedestrian's ground truth at the frames
   where both exist (m); ``None`` without substitution.
 - ``jerk``: mean |d^3 p / dt^3| of the CoM at the frames (m/s^3).
-- ``planner_ms`` / ``mpc_ms``: mean wall time per step of the planner and the MPC (ms).
+- ``planner_ms`` / ``mpc_ms``: median wall time per step of the planner and the MPC (ms),
+  leaving out the first call (it pays for compilation and warm-up; with one call, that one).
 - ``real_time_factor`` (episode level): simulated seconds per wall-clock second.
 
 Example:
@@ -248,8 +249,10 @@ def robot_metrics(
     else:
         jerk = 0.0
 
-    def _mean(values: list[float] | None) -> float | None:
-        return float(np.mean(values)) if values else None
+    def _median_after_first(values: list[float] | None) -> float | None:
+        if not values:
+            return None
+        return float(np.median(values[1:] if len(values) > 1 else values))
 
     return {
         "success": bool(reached and not fell and not events),
@@ -267,8 +270,8 @@ def robot_metrics(
         "ade": ade,
         "fde": fde,
         "jerk": jerk,
-        "planner_ms": _mean(log.planner_ms.get(rid)),
-        "mpc_ms": _mean(log.mpc_ms.get(rid)),
+        "planner_ms": _median_after_first(log.planner_ms.get(rid)),
+        "mpc_ms": _median_after_first(log.mpc_ms.get(rid)),
         "mpc_status": dict(log.mpc_status.get(rid, {})),
     }
 

@@ -41,6 +41,10 @@ class RobotTrack:
     commands: np.ndarray  # (T, 2) commanded (v_sag, dth) for the next step
     footsteps: np.ndarray  # (F, 3) executed touchdowns [time, x, y]
     fell: bool = False
+    fall_time: float = float("nan")  # s, NaN if it did not fall
+    goal_tolerance: float = 0.5  # m: the goal counts as reached within this distance
+    contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    # (C, 3) contact onsets with pedestrians [time, ped_id, robot_hit_person (1) or not (0)]
     ground_truth: np.ndarray | None = None  # (T, 2) substituted pedestrian's GT (NaN absent)
     # Dense MuJoCo states for smooth playback (MuJoCo backend only)
     qpos_times: np.ndarray | None = None  # (Q,)
@@ -126,6 +130,9 @@ class EpisodeRecord:
                 prefix = f"robot/{rid}/"
                 values = {k[len(prefix) :]: data[k] for k in data.files if k.startswith(prefix)}
                 values["fell"] = bool(values.get("fell", False))
+                for name in ("fall_time", "goal_tolerance"):  # 0-d arrays; older files lack them
+                    if name in values:
+                        values[name] = float(values[name])
                 robots[rid] = RobotTrack(**values)
             return EpisodeRecord(
                 dt=float(data["dt"]),

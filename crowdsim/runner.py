@@ -620,6 +620,18 @@ def run_episode(
                 f"first: {stacks[i].errors[0]}"
             )
     log.contacts.sort(key=lambda e: (e.time, e.robot, e.ped_id))
+    for i, rid in enumerate(rids):  # the playback and the figures mark these
+        track = rec.robots[rid]
+        track.goal_tolerance = float(scenario.robots[i].goal_tolerance)
+        track.fall_time = float(log.fall_time.get(rid, math.nan))
+        track.contacts = np.array(
+            [
+                [e.time, e.ped_id, float(e.attribution == "robot_hit_person")]
+                for e in log.contacts
+                if e.robot == rid
+            ],
+            dtype=float,
+        ).reshape(-1, 3)
 
     metrics = episode_metrics(rec, log)
     metrics.update(

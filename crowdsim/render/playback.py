@@ -28,16 +28,8 @@ import numpy as np
 import umsgpack
 
 from crowdsim.recording import EpisodeRecord
-from crowdsim.render.scene import (
-    GHOST_COLOUR,
-    KIND_COLOURS,
-    MPC_COLOUR,
-    PATH_COLOUR,
-    ROOT,
-    Scene,
-    Track,
-    build_scene,
-)
+from crowdsim.render.scene import ROOT, Scene, Track, build_scene
+from crowdsim.render.story import episode_story, title_fields
 
 FLOAT32_EXT = 0x17  # msgpack-lite's extension code for Float32Array (Meshcat's decoder)
 DEFAULT_MAX_BYTES = 20_000_000
@@ -106,81 +98,106 @@ def encode_commands(scene: Scene, *, play: bool = True) -> list[str]:
     return [base64.b64encode(umsgpack.packb(c)).decode("ascii") for c in cmds]
 
 
-_LEGEND = [
-    ("replayed pedestrian", KIND_COLOURS["replay"]),
-    ("reactive pedestrian", KIND_COLOURS["reactive"]),
-    ("agent pedestrian", KIND_COLOURS["agent"]),
-    ("substituted pedestrian (ground truth)", GHOST_COLOUR),
-    ("planner path", PATH_COLOUR),
-    ("MPC footsteps", MPC_COLOUR),
-]
+_BOOT_JS = (Path(__file__).parent / "assets" / "playback_overlay.js").read_text(encoding="utf-8")
+_STYLE = (Path(__file__).parent / "assets" / "playback_overlay.css").read_text(encoding="utf-8")
 
-_BOOT = """
-(function () {
-  function decode(s) {
-    var bin = atob(s), n = bin.length, out = new Uint8Array(n);
-    for (var i = 0; i < n; i++) out[i] = bin.charCodeAt(i);
-    return out;
-  }
-  var pane = document.getElementById("meshcat-pane");
-  var viewer = new MeshCat.Viewer(pane);
-  window.viewer = viewer;
-  var cmds = JSON.parse(document.getElementById("crowdsim-commands").textContent);
-  for (var i = 0; i < cmds.length; i++) viewer.handle_command_bytearray(decode(cmds[i]));
-  viewer.gui.open();
-  if (viewer.gui.__folders.Scene) viewer.gui.__folders.Scene.close();
-  var label = document.getElementById("crowdsim-time");
-  function tick() {
-    label.textContent = "t = " + viewer.animator.time.toFixed(1) + " s / "
-      + viewer.animator.duration.toFixed(1) + " s";
-    requestAnimationFrame(tick);
-  }
-  tick();
-  window.crowdsimReady = true;
-})();
-"""
+
+def _swatch(entry: dict) -> str:
+    return f'<span class="sw sw-{entry["shape"]}" style="background:#{entry["colour"]:06x}"></span>'
+
+
+def hud_html(story: dict, notes: str = "") -> str:
+    """The top-left box: named title fields, the outcome per robot, the live readout, legend."""
+    esc = html.escape
+    title = " ".join(
+        f'<span class="field" data-field="{esc(k)}"><i>{esc(k)}</i> {esc(v)}</span>'
+        for k, v in story["title"]
+    )
+    outcomes = "".join(
+        f'<div class="outcome">{esc(r["outcome"])}</div>' for r in story["robots"].values()
+    )
+    legend = "".join(
+        f'<div class="entry" data-key="{esc(e["key"])}">{_swatch(e)}{esc(e["label"])}</div>'
+        for e in story["legend"]
+    )
+    extra = f'<div class="outcome">{esc(notes)}</div>' if notes else ""
+    return (
+        f'<div id="crowdsim-title">{title}</div>{outcomes}{extra}'
+        '<div id="crowdsim-time"></div><div id="crowdsim-readout"></div>'
+        '<div id="crowdsim-camera">camera: '
+        '<button data-mode="follow">follow Digit</button>'
+        '<button data-mode="top">top view</button>'
+        '<button data-mode="free">free</button></div>'
+        f'<div id="crowdsim-legend">{legend}</div>'
+    )
+
+
+def timeline_html(story: dict) -> str:
+    """The bottom panel: a speed chart over the episode and the timeline with its marks."""
+    duration = max(story["duration"], 1e-6)
+    marks = []
+    for e in story["events"]:
+        left = 100.0 * e["time"] / duration
+        text = html.escape(f"{e['label']} at {e['time']:.1f} s")
+        short = {"contact": "contact", "fall": "fall", "goal": "goal"}[e["kind"]]
+        late = " late" if left > 85 else ""  # label left of the mark near the right end
+        marks.append(
+            f'<div class="mark mark-{e["kind"]}{late}" data-time="{e["time"]:.3f}" '
+            f'data-kind="{e["kind"]}" title="{text}" style="left:{left:.3f}%">'
+            f'<span>{short} {e["time"]:.1f} s</span></div>'
+        )
+    return (
+        '<div id="crowdsim-panel">'
+        '<canvas id="crowdsim-chart" width="800" height="90"></canvas>'
+        f'<div id="crowdsim-timeline">{"".join(marks)}<div id="crowdsim-cursor"></div></div>'
+        "</div>"
+    )
 
 
 def render_html(
-    scene: Scene, *, title: str = "crowdsim playback", play: bool = True, notes: str = ""
+    scene: Scene,
+    *,
+    title: str = "crowdsim playback",
+    play: bool = True,
+    notes: str = "",
+    story: dict | None = None,
 ) -> str:
-    """The complete HTML text of a scene's playback (``notes``: one more HUD line)."""
+    """The complete HTML text of a scene's playback (``notes``: one more HUD line).
+
+    ``story`` (:func:`crowdsim.render.story.episode_story`) fills the overlay: title fields,
+    outcome, legend, timeline marks, speed readout and the follow camera's track.
+    """
+    story = story or {"title": [], "robots": {}, "events": [], "legend": [], "duration":
+                      scene.duration, "times": [], "envelope": {}, "top": None}  # fmt: skip
     cmds = json.dumps(encode_commands(scene, play=play))
-    legend = "".join(
-        f'<div><span style="background:#{c:06x}"></span>{html.escape(n)}</div>' for n, c in _LEGEND
-    )
+    data = json.dumps(story, separators=(",", ":")).replace("</", "<\\/")
     return f"""<!DOCTYPE html>
 <html>
 <head>
 <meta charset="utf-8">
 <title>{html.escape(title)}</title>
 <style>
-  body {{ margin: 0; }}
-  #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-  #crowdsim-hud {{ position: absolute; left: 8px; top: 8px; padding: 6px 8px;
-    font: 12px sans-serif; color: #fff; background: rgba(0, 0, 0, 0.45); border-radius: 4px; }}
-  #crowdsim-hud span {{ display: inline-block; width: 10px; height: 10px; margin-right: 6px; }}
-  #crowdsim-time {{ font-weight: bold; margin-bottom: 4px; }}
+{_STYLE}
 </style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
-<div id="crowdsim-hud"><div>{html.escape(title)}</div><div>{html.escape(notes)}</div>
-<div id="crowdsim-time"></div>{legend}</div>
+<div id="crowdsim-hud">{hud_html(story, notes)}</div>
+{timeline_html(story)}
 <script type="application/json" id="crowdsim-commands">{cmds}</script>
+<script type="application/json" id="crowdsim-story">{data}</script>
 <script>
 {viewer_js()}
 </script>
-<script>{_BOOT}</script>
+<script>{_BOOT_JS}</script>
 </body>
 </html>
 """
 
 
 def _title(record: EpisodeRecord) -> str:
-    parts = [record.meta.get(k, "") for k in ("scenario", "planners", "planner", "seed")]
-    parts = [p for p in parts if p]
-    return "crowdsim: " + " / ".join(parts) if parts else "crowdsim playback"
+    fields = title_fields(record)
+    return "crowdsim: " + ", ".join(f"{k} {v}" for k, v in fields) if fields else "crowdsim"
 
 
 def write_playback(
@@ -193,11 +210,11 @@ def write_playback(
     """
     path = Path(path)
     title = _title(record)
-    fell = [rid for rid, track in record.robots.items() if track.fell]
-    notes = f"fell: {', '.join(fell)}" if fell else ""
     text = ""
     for fps in FPS_LADDER:
-        text = render_html(build_scene(record, robot_fps=fps), title=title, notes=notes)
+        scene = build_scene(record, robot_fps=fps)
+        story = episode_story(record, scene)
+        text = render_html(scene, title=title, story=story)
         if len(text.encode("utf-8")) <= max_bytes:
             break
         if not any(t.qpos is not None for t in record.robots.values()):

@@ -10,7 +10,9 @@ upright cylinder per pedestrian with one child per kind it takes (``replay``, ``
 visible MuJoCo geom of the robot; ``robots/<rid>/ghost`` the substituted pedestrian's ground
 truth (magenta); ``robots/<rid>/goal``; ``robots/<rid>/path`` the planner's current path and
 ``robots/<rid>/mpc`` the MPC's planned footsteps (segments ``s<j>`` and markers ``m<j>``);
-``robots/<rid>/steps/f<j>`` executed touchdowns, each appearing at its time.
+``robots/<rid>/steps/f<j>`` executed touchdowns, each appearing at its time;
+``robots/<rid>/contacts/c<j>`` contacts with pedestrians and ``robots/<rid>/fall`` the fall,
+each appearing where and when it happened.
 
 Example:
     >>> from crowdsim.recording import EpisodeRecord
@@ -36,7 +38,9 @@ ROOT = "/crowdsim"
 PED_HEIGHT = 1.7  # m, drawn height of a pedestrian cylinder
 KIND_COLOURS = {"replay": 0x4C72B0, "reactive": 0xDD8452, "agent": 0x55A868}
 GHOST_COLOUR = 0xFF00FF  # the paper's figure draws the substituted pedestrian's GT in magenta
-GOAL_COLOUR = 0xD62728
+GOAL_COLOUR = 0x2CA02C  # green: where Digit should end up
+CONTACT_COLOUR = 0xE41A1C  # red: where Digit touched someone
+FALL_COLOUR = 0x111111
 PATH_COLOUR = 0x17BECF
 MPC_COLOUR = 0xFFC000
 STEP_COLOUR = 0x404040
@@ -331,6 +335,7 @@ def add_polyline(
     colour: int,
     z: float,
     marker: mg.Geometry,
+    thickness: float = 0.03,
 ) -> None:
     """Per-frame polylines (T, N, 2) as N markers and N-1 segment boxes with step tracks."""
     points = np.asarray(points, dtype=float)
@@ -352,7 +357,7 @@ def add_polyline(
         if not valid.any():
             continue
         spath = f"{path}/s{j}"
-        scene.set_object(spath, mg.Mesh(mg.Box([1.0, 0.03, 0.03]), material(colour)))
+        scene.set_object(spath, mg.Mesh(mg.Box([1.0, thickness, thickness]), material(colour)))
         d = np.where(valid[:, None], b - a, 1e-4)
         length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-4)
         mid, _ = fill_nan(np.where(valid[:, None], 0.5 * (a + b), np.nan))
@@ -453,18 +458,15 @@ def add_robot(
             f"{path}/goal/pole", mg.Mesh(mg.Cylinder(1.5, 0.03), material(GOAL_COLOUR))
         )
         scene.set_transform(f"{path}/goal/pole", translation(gx, gy, 0.75) @ Y_TO_Z)
+    # sized to be read from the follow camera 5-8 m away (the feet hide smaller marks)
     add_polyline(
-        scene, f"{path}/path", times, track.planner_path, PATH_COLOUR, 0.05, mg.Sphere(0.06)
-    )
+        scene, f"{path}/path", times, track.planner_path, PATH_COLOUR, 0.12, mg.Sphere(0.1),
+        thickness=0.06,
+    )  # fmt: skip
     add_polyline(
-        scene,
-        f"{path}/mpc",
-        times,
-        track.mpc_footsteps,
-        MPC_COLOUR,
-        0.03,
-        mg.Box([0.24, 0.12, 0.02]),
-    )
+        scene, f"{path}/mpc", times, track.mpc_footsteps, MPC_COLOUR, 0.04,
+        mg.Box([0.3, 0.16, 0.05]), thickness=0.045,
+    )  # fmt: skip
     if track.ground_truth is not None:
         filled, valid = fill_nan(np.asarray(track.ground_truth, dtype=float))
         if valid.any():
@@ -476,6 +478,45 @@ def add_robot(
             if vis is not None:
                 scene.animate(gpath, vis)
     add_footsteps(scene, f"{path}/steps", track, times)
+    add_events(scene, path, track, record)
+
+
+def _appear_at(scene: Scene, path: str, t: float, t0: float) -> None:
+    if t > t0:
+        scene.animate(path, Track("visible", np.array([t0, t]), np.array([False, True])))
+
+
+def add_events(scene: Scene, path: str, track: RobotTrack, record: EpisodeRecord) -> None:
+    """Contacts (red disc and a red ball above heads) and the fall (black cross), each
+    appearing at its time where it happened and staying until the end."""
+    times = np.asarray(record.times, float)
+    com, _ = fill_nan(np.asarray(track.com, float))
+    ids = np.asarray(record.ped_ids).tolist()
+    for j, (t, pid, _fault) in enumerate(np.asarray(track.contacts, float).reshape(-1, 3)):
+        here = np.array([np.interp(t, times, com[:, 0]), np.interp(t, times, com[:, 1])])
+        if int(pid) in ids:  # between the two bodies
+            ped, ok = fill_nan(record.ped_positions[:, ids.index(int(pid))])
+            if ok.any():
+                there = np.array([np.interp(t, times, ped[:, 0]), np.interp(t, times, ped[:, 1])])
+                here = 0.5 * (here + there)
+        cpath = f"{path}/contacts/c{j}"
+        disc = mg.Mesh(mg.Cylinder(0.03, 0.6), material(CONTACT_COLOUR, 0.55))
+        scene.set_object(f"{cpath}/disc", disc)
+        scene.set_transform(f"{cpath}/disc", translation(0.0, 0.0, 0.02) @ Y_TO_Z)
+        scene.set_object(f"{cpath}/ball", mg.Mesh(mg.Sphere(0.16), material(CONTACT_COLOUR)))
+        scene.set_transform(f"{cpath}/ball", translation(0.0, 0.0, 2.1))
+        scene.set_transform(cpath, translation(float(here[0]), float(here[1]), 0.0))
+        _appear_at(scene, cpath, float(t), float(times[0]))
+    if track.fell:
+        t = track.fall_time if np.isfinite(track.fall_time) else float(times[-1])
+        x, y = float(np.interp(t, times, com[:, 0])), float(np.interp(t, times, com[:, 1]))
+        fpath = f"{path}/fall"
+        for k, yaw in enumerate((np.pi / 4, -np.pi / 4)):
+            bar = mg.Mesh(mg.Box([1.0, 0.12, 0.06]), material(FALL_COLOUR))
+            scene.set_object(f"{fpath}/bar{k}", bar)
+            scene.set_transform(f"{fpath}/bar{k}", yaw_matrix(0.0, 0.0, 0.04, yaw))
+        scene.set_transform(fpath, translation(x, y, 0.0))
+        _appear_at(scene, fpath, float(t), float(times[0]))
 
 
 def add_footsteps(scene: Scene, path: str, track: RobotTrack, times: np.ndarray) -> None:

@@ -95,9 +95,22 @@ def seek(driver, t: float) -> None:  # noqa: ANN001
     """Pause the animation and move it to time t (seconds)."""
     driver.execute_script(
         "viewer.animator.pause(); viewer.animator.seek(arguments[0]);"
-        "viewer.animator.display_progress(arguments[0]);",
+        "viewer.animator.display_progress(arguments[0]);"
+        # the page's overlay (readout, cursor, follow camera) catches up at once
+        "if (window.crowdsimUpdate) { window.crowdsimUpdate(); }",
         float(t),
     )
+
+
+def set_camera(driver, mode: str) -> None:  # noqa: ANN001
+    """Press the page's camera button: ``follow`` (Digit, the default), ``top`` or ``free``."""
+    found = driver.execute_script(
+        "var b = document.querySelector('#crowdsim-camera button[data-mode=\"' + arguments[0]"
+        " + '\"]'); if (!b) return false; b.click(); return true;",
+        mode,
+    )
+    if not found:
+        raise ValueError(f"camera {mode!r}: this page has follow, top and free")
 
 
 _FOLLOW_JS = """
@@ -137,8 +150,11 @@ def screenshot(
     t: float | None = None,
     follow_robot: str | None = None,
     distance: float = 5.0,
+    camera: str | None = None,
 ) -> Path:
     """Save the whole page (canvas, Meshcat's controls and the legend) as PNG."""
+    if camera is not None:
+        set_camera(driver, camera)
     if t is not None:
         seek(driver, t)
     if follow_robot is not None:
@@ -155,18 +171,30 @@ def screenshot(
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("playback", type=Path, help="a playback.html")
-    parser.add_argument("--times", type=float, nargs="+", default=[0.0], help="seconds")
+    parser.add_argument(
+        "--times", type=float, nargs="+", default=[0.0], help="animation times to capture (s)"
+    )
     parser.add_argument("--out", type=Path, required=True, help="output prefix (PNG per time)")
-    parser.add_argument("--size", type=int, nargs=2, default=(1200, 760), metavar=("W", "H"))
-    parser.add_argument("--follow", default=None, metavar="ROBOT", help="camera on this robot")
+    parser.add_argument(
+        "--size", type=int, nargs=2, default=(1200, 760), metavar=("W", "H"),
+        help="window size in pixels (default 1200 760)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--camera", choices=["follow", "top", "free"], default=None,
+        help="press the page's camera button first (default: the page's, follow)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--follow", default=None, metavar="ROBOT", help="point a fixed camera at this robot"
+    )
     parser.add_argument("--distance", type=float, default=5.0, help="camera distance (--follow)")
     args = parser.parse_args(argv)
     with chromium(*args.size) as driver:
         open_playback(driver, args.playback)
         for t in args.times:
             out = screenshot(
-                driver, Path(f"{args.out}_t{t:.1f}.png"), t, args.follow, args.distance
-            )
+                driver, Path(f"{args.out}_t{t:.1f}.png"), t, args.follow, args.distance,
+                args.camera,
+            )  # fmt: skip
             print(out)
     return 0
 

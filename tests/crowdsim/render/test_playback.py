@@ -101,5 +101,6 @@ def test_fall_and_run_named_in_the_page(tmp_path, episode):
     rec = episode()
     rec.robots["digit_0"].fell = True
     html = write_playback(rec, tmp_path / "playback.html").read_text()
-    assert "fell: digit_0" in html
-    assert "crowdsim: synthetic / none / 0" in html
+    assert "digit_0: did not reach its goal, no contact, fell" in html
+    assert 'data-kind="fall"' in html  # a timeline mark
+    assert "<title>crowdsim: scenario synthetic, planner none, seed 0</title>" in html
