@@ -9,7 +9,9 @@ from crowdsim.errors import CrowdsimError, DataFormatError, UserError
 
 __version__ = "0.1.0"
 
-__all__ = ["CrowdsimError", "DataFormatError", "UserError", "__version__", "parallel_env"]
+__all__ = [
+    "CrowdsimError", "DataFormatError", "UserError", "__version__", "gym_env", "parallel_env",
+]  # fmt: skip
 
 
 def parallel_env(**config):  # noqa: ANN003, ANN201 - thin lazy re-export
@@ -17,3 +19,11 @@ def parallel_env(**config):  # noqa: ANN003, ANN201 - thin lazy re-export
     from crowdsim.env import parallel_env as _parallel_env
 
     return _parallel_env(**config)
+
+
+def gym_env(**config):  # noqa: ANN003, ANN201 - thin lazy re-export
+    """Create the single-agent Gymnasium view (see :mod:`crowdsim.gymnasium_env`)."""
+    from crowdsim.gymnasium_env import gym_env as _gym_env
+
+    return _gym_env(**config)
+

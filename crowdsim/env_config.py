@@ -25,6 +25,7 @@ from crowdsim.flows import FLOW_NAMES
 from crowdsim.pedestrians import MODEL_NAMES
 
 SCENE_NAMES: tuple[str, ...] = (*FLOW_NAMES, "custom", *SCENES)
+RENDER_MODES: tuple[str | None, ...] = (None, "rgb_array", "human")
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,13 @@ class EnvConfig:
     custom: dict[str, Any] | None = None  # scene="custom": pedestrians, walls, bounds, robots
     reward: RewardConfig = field(default_factory=RewardConfig)
     seed: int | None = None  # used by reset() when no seed is given the first time
+    # --- PettingZoo conventions and learning options (docs/rl.md) ---
+    render_mode: str | None = None  # None, "rgb_array" (top view image) or "human" (Meshcat)
+    max_cycles: int | None = None  # PettingZoo's name for max_steps (give one of the two)
+    flatten_observation: bool = False  # one float32 Box (crowdsim.obs_spec) instead of a Dict
+    normalize_actions: bool = False  # actions in [-1, 1] scaled to the locomotion envelope
+    reward_scale: str = "planner"  # "planner" (raw weights) or "bounded" (every step in [-1, 1])
+    keep_agents: bool = False  # finished agents stay (masked, infos["active"] = 0) to the end
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> EnvConfig:
@@ -131,3 +139,25 @@ class EnvConfig:
             raise UserError("dataset scenes replay 0.4 s frames: step_time must be 0.4")
         if not isinstance(self.model_params, dict) or not isinstance(self.backend_params, dict):
             raise UserError("model_params and backend_params must be mappings")
+        if self.render_mode not in RENDER_MODES:
+            allowed = ", ".join(repr(m) for m in RENDER_MODES)
+            raise UserError(f"render_mode must be one of {allowed}, got {self.render_mode!r}")
+        if self.max_cycles is not None:
+            if isinstance(self.max_cycles, bool) or not isinstance(self.max_cycles, int) or (
+                self.max_cycles < 1
+            ):
+                raise UserError(f"max_cycles must be a positive integer, got {self.max_cycles!r}")
+            if self.max_steps is not None and self.max_steps != self.max_cycles:
+                raise UserError("max_cycles and max_steps name the same limit: give one of them")
+        if self.reward_scale not in ("planner", "bounded"):
+            raise UserError(
+                f"reward_scale must be 'planner' or 'bounded', got {self.reward_scale!r}"
+            )
+        for key in ("flatten_observation", "normalize_actions", "keep_agents"):
+            if not isinstance(getattr(self, key), bool):
+                raise UserError(f"{key} must be true or false, got {getattr(self, key)!r}")
+
+    @property
+    def step_limit(self) -> int | None:
+        """max_steps or max_cycles, whichever is given (None: the scene's default)."""
+        return self.max_steps if self.max_steps is not None else self.max_cycles

@@ -35,6 +35,10 @@ def as_batch(observation: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     if obs["ego_past"].ndim == 2:  # a single robot
         obs = {k: v[None] for k, v in obs.items()}
     b = obs["ego_past"].shape[0]
+    # the env's layout (crowdsim.obs_spec): heading (1,) and a float 0/1 mask per agent
+    if obs["heading"].shape == (b, 1):
+        obs["heading"] = obs["heading"][:, 0]
+    obs["neighbour_mask"] = obs["neighbour_mask"].astype(bool, copy=False)
     expected = {
         "ego_past": (b, PAST_LEN, 2),
         "goal": (b, 2),

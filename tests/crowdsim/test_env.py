@@ -9,8 +9,8 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 import crowdsim
 from crowdsim.data.reader import read_tracks
 from crowdsim.data.windows import Tracks, build_windows, gather_neighbours
-from crowdsim.env import path_stl_violation
 from crowdsim.errors import UserError
+from planners.stl import LocomotionSpecs
 from robot.limits import DEFAULT_LIMITS
 
 FAST = {"backend": "lip_direct"}
@@ -99,8 +99,9 @@ def test_observation_is_the_planner_input(data_dir) -> None:
     obs, _ = env.reset(seed=0)
     o = obs["digit_0"]
     assert set(o) == set(window) | {"velocity"}
-    for key, value in window.items():
-        assert o[key].shape == value.shape[1:] and o[key].dtype == value.dtype, key
+    for key, value in window.items():  # float32 everywhere; the heading has one element
+        shape = value.shape[1:] or (1,)
+        assert o[key].shape == shape and o[key].dtype == np.float32, key
     # the neighbour block at the start equals gather_neighbours on the recorded history
     sub = env.substitution
     rest: Tracks = sub.remaining
@@ -117,13 +118,13 @@ def test_observation_is_the_planner_input(data_dir) -> None:
 
     want, want_mask = expected(sub.start_row, sub.start)
     assert want_mask[:2].all()  # the comparison covers full 8-frame histories
-    np.testing.assert_array_equal(o["neighbour_mask"], want_mask)
+    np.testing.assert_array_equal(o["neighbour_mask"], want_mask.astype(np.float32))
     np.testing.assert_allclose(o["neighbours"], want.astype(np.float32), atol=1e-5)
     # and after three steps of the replay (the robot standing still), from the rolling history
     for _ in range(3):
         obs, *_ = env.step({"digit_0": np.zeros((8, 2), np.float32)})
     want, want_mask = expected(sub.start_row + 3, env.robot_states[0, :2])
-    np.testing.assert_array_equal(obs["digit_0"]["neighbour_mask"], want_mask)
+    np.testing.assert_array_equal(obs["digit_0"]["neighbour_mask"], want_mask.astype(np.float32))
     np.testing.assert_allclose(obs["digit_0"]["neighbours"], want.astype(np.float32), atol=1e-5)
 
 
@@ -152,7 +153,8 @@ def test_walking_into_a_pedestrian_is_a_collision() -> None:
         if term["digit_0"]:
             break
     info = infos["digit_0"]
-    assert info["collision"] and info["robot_ped_contacts"] == [0] and rew["digit_0"] < -5
+    assert info["collision"] and info["robot_ped_contacts"] == 1 and rew["digit_0"] < -5
+    assert env.details("digit_0")["robot_ped_contacts"] == [0]
 
 
 def test_pedestrian_agents_follow_their_velocity_actions() -> None:
@@ -179,16 +181,30 @@ def test_bad_actions_are_clipped_and_flagged_never_nan() -> None:
         env.step({"digit_0": np.zeros(3)})
 
 
-def test_stl_violation_of_the_commanded_path() -> None:
-    v = 0.75 * DEFAULT_LIMITS.v_sag_max  # inside the envelope (0.75 m/s published)
+def _stl_info(path: np.ndarray) -> tuple[float, float]:
+    env = crowdsim.parallel_env(scene="custom", custom={
+        "bounds": [-20, -20, 20, 20], "robots": [{"start": [0, 0], "goal": [10, 0]}]}, **FAST)
+    env.reset(seed=0)
+    *_, infos = env.step({"digit_0": path.astype(np.float32)})
+    return infos["digit_0"]["stl_velocity_violation"], infos["digit_0"]["stl_heading_violation"]
+
+
+def test_stl_violation_of_the_commanded_path_is_the_planner_specs() -> None:
+    import torch
+
+    specs = LocomotionSpecs(DEFAULT_LIMITS)  # stlcgpp's exact robustness
+    v = 0.75 * DEFAULT_LIMITS.v_sag_max
     ok = np.stack([v * 0.4 * np.arange(1, 9), np.zeros(8)], axis=1)
-    assert path_stl_violation(ok, 0.0, 0.4) == (0.0, 0.0)
+    assert _stl_info(ok) == (0.0, 0.0)
     too_fast = ok * 2.0  # 1.5 x v_sag_max
-    assert path_stl_violation(too_fast, 0.0, 0.4)[0] == pytest.approx(
-        2 * v - DEFAULT_LIMITS.v_sag_max
-    )
+    assert _stl_info(too_fast)[0] == pytest.approx(2 * v - DEFAULT_LIMITS.v_sag_max, abs=1e-6)
     turn = np.stack([np.zeros(8), 0.3 * np.arange(1, 9)], axis=1)  # 90 deg at once
-    assert path_stl_violation(turn, 0.0, 0.4)[1] > 1.0
+    assert _stl_info(turn)[1] > 1.0
+    rng = np.random.default_rng(3)
+    for path in [*rng.uniform(-3, 3, (4, 8, 2)), too_fast, turn]:
+        rho = specs.robustness(torch.from_numpy(path[None]), torch.zeros(1, dtype=torch.float64))
+        want = (max(0.0, -float(rho["velocity"][0])), max(0.0, -float(rho["heading"][0])))
+        assert _stl_info(path) == pytest.approx(want, abs=1e-5)
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,245 @@
+"""The environment's scene: the crowd world, robot starts and goals, and the episode length.
+
+:func:`build_scene` turns an :class:`~crowdsim.env_config.EnvConfig` into an
+:class:`EnvScene`: a synthetic flow, a ``custom`` scene, or a dataset recording with one
+pedestrian substituted by the robot. Bad scenes fail here with one line naming the item.
+:meth:`EnvScene.new_world` gives each episode a freshly built Pymunk space, so an episode
+depends on its reset seed only, never on the episodes before it (and a restored env can
+rebuild it exactly).
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.env_config import EnvConfig
+    >>> scene = build_scene(EnvConfig(n_pedestrians=4), np.random.default_rng(0))
+    >>> scene.world.crowd.n, scene.robot_start.shape, scene.max_steps
+    (4, (1, 2), 100)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crowdsim.data.location import resolve_data_dir
+from crowdsim.data.reader import read_tracks
+from crowdsim.data.scenes import scene_by_name
+from crowdsim.env_config import EnvConfig
+from crowdsim.errors import UserError
+from crowdsim.flows import make_flow
+from crowdsim.pedestrians import CrowdState, PedestrianModel, make_model
+from crowdsim.pedestrians.replay import ReplayModel
+from crowdsim.substitution import Substitution, substitute
+from crowdsim.world import Obstacles, World, WorldConfig
+
+
+@dataclass
+class EnvScene:
+    """Everything an episode starts from (see the module docstring)."""
+
+    world: World
+    bounds: tuple[float, float, float, float]
+    robot_start: np.ndarray  # (m, 2)
+    robot_goal: np.ndarray  # (m, 2)
+    robot_heading: np.ndarray  # (m,)
+    ped_agents: np.ndarray  # crowd indices of pedestrian agents
+    crowd: CrowdState  # the crowd the world was built with
+    model: PedestrianModel
+    obstacles: Obstacles
+    world_config: WorldConfig
+    substitution: Substitution | None = None
+    replay: ReplayModel | None = None
+    max_steps: int = 100
+
+    def new_world(self) -> World:
+        """A world as built at construction (fresh Pymunk space, same model object)."""
+        self.world = World(
+            self.crowd, self.model, self.obstacles, self.world.n_robots, self.world_config
+        )
+        return self.world
+
+
+def world_config(cfg: EnvConfig) -> WorldConfig:
+    leave = cfg.leave_at_goal
+    if leave is None:  # streams exit; a circle stays
+        leave = cfg.scene in ("crossing", "corridor")
+    return WorldConfig(
+        step_time=cfg.step_time, substep=cfg.substep, robot_radius=cfg.robot_radius,
+        robots_visible=cfg.robots_visible, leave_at_goal=bool(leave),
+    )  # fmt: skip
+
+
+def build_scene(cfg: EnvConfig, rng: np.random.Generator) -> EnvScene:
+    """The scene of ``cfg``; synthetic flows draw their layout from ``rng``."""
+    model_name = cfg.resolved_model()
+    if cfg.is_dataset:
+        return _dataset_scene(cfg, model_name)
+    if cfg.scene == "custom":
+        crowd, obstacles, bounds, starts, goals = custom_scene(cfg.custom, cfg.n_robots)
+    else:
+        flow = make_flow(cfg.scene, cfg.n_pedestrians, rng, cfg.n_robots)
+        crowd, obstacles, bounds = flow.crowd, flow.obstacles, flow.bounds
+        starts, goals = flow.robot_start, flow.robot_goal
+    starts, goals = _override_robots(cfg, starts, goals)
+    check_scene(crowd, obstacles, bounds, starts, goals, cfg.robot_radius)
+    model = make_model(model_name, **cfg.model_params)
+    wcfg = world_config(cfg)
+    world = World(crowd, model, obstacles, cfg.n_robots, wcfg)
+    d = goals - starts
+    k = min(cfg.pedestrian_agents, crowd.n)
+    if cfg.pedestrian_agents > crowd.n:
+        raise UserError(
+            f"pedestrian_agents={cfg.pedestrian_agents} but the scene has {crowd.n} pedestrians"
+        )
+    return EnvScene(
+        world, bounds, starts, goals, np.arctan2(d[:, 1], d[:, 0]), np.arange(k),
+        crowd.copy(), model, obstacles, wcfg, max_steps=cfg.step_limit or 100,
+    )  # fmt: skip
+
+
+def _override_robots(cfg: EnvConfig, starts: np.ndarray, goals: np.ndarray) -> tuple:
+    out = []
+    for key, default in (("robot_starts", starts), ("robot_goals", goals)):
+        value = getattr(cfg, key)
+        if value is None:
+            out.append(np.asarray(default, float))
+            continue
+        arr = np.asarray(value, float)
+        if arr.shape != (cfg.n_robots, 2) or not np.isfinite(arr).all():
+            raise UserError(f"{key} must be {cfg.n_robots} finite [x, y] pairs, got {value!r}")
+        out.append(arr)
+    return out[0], out[1]
+
+
+def _dataset_scene(cfg: EnvConfig, model_name: str) -> EnvScene:
+    scene = scene_by_name(cfg.scene)
+    if cfg.recording >= len(scene.recordings):
+        raise UserError(
+            f"scene {scene.name} has {len(scene.recordings)} recording(s); "
+            f"recording must be < {len(scene.recordings)}"
+        )
+    root = resolve_data_dir(cfg.data_dir)
+    tracks = read_tracks(root / "all_data" / f"{scene.recordings[cfg.recording].value}.txt")
+    sub = substitute(tracks, cfg.substitute)
+    replay = ReplayModel(sub.remaining, start_row=sub.start_row)
+    if model_name in ("replay", "mixed"):
+        model = make_model(model_name, replay=replay, **cfg.model_params)
+    else:  # a reactive model on a dataset scene: everybody reactive from the first frame
+        params = {"reactive": model_name, "switch_radius": float("inf"),
+                  "reactive_params": cfg.model_params}  # fmt: skip
+        model = make_model("mixed", replay=replay, **params)
+    crowd = replay.initial_crowd()
+    pts = tracks.positions[tracks.present]
+    lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0
+    bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    starts, goals = _override_robots(cfg, sub.start[None], sub.goal[None])
+    check_scene(None, Obstacles(), bounds, starts, goals, cfg.robot_radius)
+    wcfg = world_config(cfg)
+    world = World(crowd, model, Obstacles(), 1, wcfg)
+    gt = sub.ground_truth
+    d = gt[min(1, len(gt) - 1)] - gt[0]
+    heading = np.array([math.atan2(d[1], d[0])])
+    remaining = replay.n_rows - 1 - sub.start_row
+    max_steps = cfg.step_limit or max(1, min(2 * len(gt), remaining))
+    k = cfg.pedestrian_agents
+    present = replay.first <= sub.start_row
+    alive = present & (replay.last > sub.start_row)
+    order = np.lexsort((replay.ids, -(replay.last - sub.start_row)))
+    chosen = np.array([j for j in order if alive[j]][:k], dtype=np.int64)
+    if chosen.size < k:
+        raise UserError(f"pedestrian_agents={k} but only {chosen.size} pedestrians are present")
+    return EnvScene(
+        world, bounds, starts, goals, heading, np.sort(chosen), crowd.copy(), model,
+        Obstacles(), wcfg, sub, replay, max_steps,
+    )  # fmt: skip
+
+
+def custom_scene(custom: dict[str, Any], n_robots: int) -> tuple:
+    """Parse ``custom={pedestrians, walls, polygons, bounds, robots}`` with one-line errors."""
+    allowed = {"pedestrians", "walls", "polygons", "bounds", "robots"}
+    unknown = sorted(set(custom) - allowed)
+    if unknown:
+        raise UserError(
+            f"custom scene: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}"
+        )
+    try:
+        peds = list(custom.get("pedestrians", []))
+        start = np.array([p["start"] for p in peds], float).reshape(-1, 2)
+        goal = np.array([p["goal"] for p in peds], float).reshape(-1, 2)
+        radius = np.array([p.get("radius", 0.25) for p in peds], float)
+        mass = np.array([p.get("mass", 70.0) for p in peds], float)
+        speed = np.array([p.get("speed", 1.34) for p in peds], float)
+        walls = np.array(custom.get("walls", []), float).reshape(-1, 2, 2)
+        polygons = tuple(np.array(p, float).reshape(-1, 2) for p in custom.get("polygons", []))
+        bounds = tuple(float(b) for b in custom["bounds"])
+        robots = list(custom.get("robots", []))
+        r_start = np.array([r["start"] for r in robots], float).reshape(-1, 2)
+        r_goal = np.array([r["goal"] for r in robots], float).reshape(-1, 2)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise UserError(f"custom scene: malformed entry ({exc!s})") from None
+    if len(bounds) != 4 or bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
+        raise UserError("custom scene: bounds must be [xmin, ymin, xmax, ymax] with min < max")
+    if r_start.shape[0] != n_robots:
+        raise UserError(f"custom scene: {r_start.shape[0]} robots given, n_robots={n_robots}")
+    for name, arr in (("radius", radius), ("mass", mass), ("speed", speed)):
+        if (arr <= 0).any() or not np.isfinite(arr).all():
+            raise UserError(f"custom scene: every pedestrian {name} must be a positive number")
+    crowd = CrowdState.create(start, goal, radius=radius, mass=mass, speed=speed)
+    return crowd, Obstacles(walls, polygons), bounds, r_start, r_goal
+
+
+def check_scene(
+    crowd: CrowdState | None,
+    obstacles: Obstacles,
+    bounds: tuple[float, float, float, float],
+    starts: np.ndarray,
+    goals: np.ndarray,
+    robot_radius: float,
+) -> None:
+    """Bad scenes fail at construction with one line naming the offending item."""
+
+    def outside(p: np.ndarray) -> np.ndarray:
+        return (
+            (p[:, 0] < bounds[0])
+            | (p[:, 0] > bounds[2])
+            | (p[:, 1] < bounds[1])
+            | (p[:, 1] > bounds[3])
+        )
+
+    for what, pts in (("robot start", starts), ("robot goal", goals)):
+        if not np.isfinite(pts).all():
+            raise UserError(f"{what} must be finite")
+        bad = np.flatnonzero(outside(pts))
+        if bad.size:
+            raise UserError(
+                f"{what} {bad[0]} at {pts[bad[0]].tolist()} is outside the world {list(bounds)}"
+            )
+        clear = obstacles.clearance(pts) - robot_radius
+        bad = np.flatnonzero(clear < 0)
+        if bad.size:
+            raise UserError(f"{what} {bad[0]} at {pts[bad[0]].tolist()} is inside an obstacle")
+    if crowd is None:
+        return
+    if not (np.isfinite(crowd.position).all() and np.isfinite(crowd.goal).all()):
+        raise UserError("pedestrian starts and goals must be finite")
+    for what, pts in (("start", crowd.position), ("goal", crowd.goal)):
+        bad = np.flatnonzero(outside(pts))
+        if bad.size:
+            raise UserError(
+                f"pedestrian {bad[0]} {what} {pts[bad[0]].tolist()} is outside the world "
+                f"{list(bounds)}"
+            )
+    inside = np.flatnonzero(obstacles.clearance(crowd.position) < crowd.radius)
+    if inside.size:
+        raise UserError(
+            f"pedestrian {inside[0]} spawned inside an obstacle at "
+            f"{crowd.position[inside[0]].tolist()}"
+        )
+    gap = np.linalg.norm(crowd.position[:, None] - crowd.position[None], axis=-1)
+    gap += np.eye(crowd.n) * 1e9
+    overlap = gap < (crowd.radius[:, None] + crowd.radius[None])
+    if overlap.any():
+        i, j = np.argwhere(overlap)[0]
+        raise UserError(f"pedestrians {i} and {j} overlap at their starts")

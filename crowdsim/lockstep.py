@@ -1,0 +1,67 @@
+"""One env step of the world and the robots in lock-step (the seed paper's coupling).
+
+At the step start every live robot's backend gets its path (world frame), goal and the
+pedestrians now (:meth:`RobotBackend.begin_step`, where the MPC plans); then for each Pymunk
+substep every live robot advances dt first and the world substeps with the robots' new
+states, so each side sees the other as it is at that substep. Fallen-out robots (episode over
+for them) stand still as obstacles.
+
+Example:
+    >>> import numpy as np
+    >>> from crowdsim.backend import make_backend
+    >>> from crowdsim.pedestrians import CrowdState, SocialForce
+    >>> from crowdsim.world import World
+    >>> world = World(CrowdState.create([[3.0, 2.0]], [[3.0, -2.0]]), SocialForce())
+    >>> world.reset(np.random.default_rng(0), robot_positions=np.zeros((1, 2)))
+    >>> backend = make_backend("lip_direct")
+    >>> states = np.array([backend.reset(np.zeros(2), 0.0, None).as_array()])
+    >>> path = np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)])[None]
+    >>> infos = advance(world, [backend], states, np.ones(1, bool), path, np.array([[4.0, 0.0]]))
+    >>> bool(states[0, 0] > 0.0), world.clock.tick
+    (True, 8)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from crowdsim.backend import RobotBackend
+from crowdsim.errors import CrowdsimError
+from crowdsim.world import World
+
+STATE_TO_PROXY = [0, 1, 3, 4]  # [x, y, heading, vx, vy, fell] -> the proxy's [x, y, vx, vy]
+
+
+def advance(
+    world: World,
+    backends: Sequence[RobotBackend],
+    robot_state: np.ndarray,
+    alive: np.ndarray,
+    paths: np.ndarray,
+    goals: np.ndarray,
+) -> list[dict[str, Any]]:
+    """Advance one env step; ``robot_state`` (m, 6) is updated in place; returns each robot's
+    backend info (empty for robots that are not alive).
+
+    ``paths`` (m, 8, 2) are relative to each robot, ``goals`` (m, 2) in the world frame."""
+    world.begin_step()
+    peds = world.pedestrians()
+    live = [r for r in range(len(backends)) if alive[r]]
+    for r in live:
+        backends[r].begin_step(robot_state[r, :2] + paths[r], goals[r], peds)
+    dt = world.clock.dt
+    for _ in range(world.clock.substeps):
+        nxt = world.robot_state.copy()
+        nxt[~alive, 2:] = 0.0
+        for r in live:
+            s = backends[r].advance(dt, peds).as_array()
+            if not np.isfinite(s).all():
+                raise CrowdsimError(f"robot backend of robot {r} returned a non-finite state")
+            robot_state[r] = s
+            nxt[r] = s[STATE_TO_PROXY]
+        world.substep(nxt)
+        peds = world.pedestrians()
+    return [backends[r].end_step() if alive[r] else {} for r in range(len(backends))]
