@@ -74,6 +74,10 @@ class RobotMap:
         self.actuated_dofs = np.zeros(model.nu, dtype=int)
         self.torque_limit = np.zeros(model.nu)
         self.gear = np.ones(model.nu)
+        # Back-EMF of an affine-bias actuator (force = ctrl - kv * actuator velocity), in joint
+        # units (Nm s/rad), and the joint speed at which it leaves no torque along the motion.
+        self.back_emf = np.zeros(model.nu)
+        self.speed_limit = np.full(model.nu, np.inf)
         roles = [f"{s}_{j}" for s in SIDES for j in LEG_JOINTS]
         if len(act_of_joint) < len(roles):
             raise ValueError("the model needs one joint actuator per leg joint")
@@ -87,6 +91,19 @@ class RobotMap:
             self.gear[a] = gear
             lim = np.abs(model.actuator_ctrlrange[a]).max() * abs(gear)
             self.torque_limit[a] = lim if model.actuator_ctrllimited[a] else 1e6
+            if model.actuator_forcelimited[a]:
+                force = np.abs(model.actuator_forcerange[a]).max() * abs(gear)
+                self.torque_limit[a] = min(self.torque_limit[a], force)
+            if model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE:
+                kv = -float(model.actuator_biasprm[a, 2]) * gear * gear
+                self.back_emf[a] = kv
+                if kv > 0 and model.actuator_ctrllimited[a]:
+                    self.speed_limit[a] = lim / kv
+            if not np.isfinite(self.speed_limit[a]):  # no motor model: the published figure
+                self.speed_limit[a] = PEAK_JOINT_SPEED[role.split("_", 1)[1]]
+        self.actuated_roles = [""] * model.nu
+        for role in roles:
+            self.actuated_roles[act_of_joint[self.joint_ids[role]]] = role
         self.leg_dofs = {
             side: np.array([self.dof_adr[f"{side}_{j}"] for j in LEG_JOINTS]) for side in SIDES
         }
@@ -108,6 +125,18 @@ class RobotMap:
             [g for g in self.robot_geoms if int(model.geom_bodyid[g]) in foot_set]
         )
         self.mass = float(model.body_subtreemass[self.pelvis])
+
+    def ctrl_for_torque(self, tau: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """Actuator controls that give joint torques ``tau`` at joint speeds ``qvel`` (the
+        back-EMF fed forward; MuJoCo clamps ctrl and force to the motor's ranges)."""
+        return (tau + self.back_emf * qvel[self.actuated_dofs]) / self.gear
+
+
+# Published Digit v3 peak joint speeds, rad/s (shared/digit/FACTS.md; toe for both ankle joints).
+PEAK_JOINT_SPEED = {
+    "hip_roll": 4.58, "hip_yaw": 7.33, "hip_pitch": 8.51, "knee": 8.51, "ankle_pitch": 11.52,
+    "ankle_roll": 11.52,
+}  # fmt: skip
 
 
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:

@@ -117,6 +117,79 @@ class _RobotMirror:
         return d
 
 
+def _stand_pose(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    rm: RobotMap,
+    x: float,
+    y: float,
+    heading: float,
+    h: float,
+    root_xy: np.ndarray | None = None,
+) -> None:
+    """Set the root and leg joints for standing with feet flat, 0.21 m apart at (x, y)."""
+    rx, ry = (x, y) if root_xy is None else (float(root_xy[0]), float(root_xy[1]))
+    d.qpos[rm.root_qpos : rm.root_qpos + 3] = (rx, ry, h)
+    d.qpos[rm.root_qpos + 3 : rm.root_qpos + 7] = (
+        math.cos(0.5 * heading),
+        0.0,
+        0.0,
+        math.sin(0.5 * heading),
+    )
+    c, s = math.cos(heading), math.sin(heading)
+    jacp = np.zeros((3, m.nv))
+    jacr = np.zeros((3, m.nv))
+    for k, side in enumerate(SIDES):
+        lat = 0.105 if side == "left" else -0.105
+        goal = np.array([x - s * lat, y + c * lat, 0.0])
+        qa, da = rm.leg_qpos[side], rm.leg_dofs[side]
+        # Seed with a bent knee so the solver stays on the right branch.
+        d.qpos[qa] = 0.0
+        d.qpos[rm.qpos_adr[f"{side}_knee"]] = 0.6
+        d.qpos[rm.qpos_adr[f"{side}_hip_pitch"]] = 0.3
+        d.qpos[rm.qpos_adr[f"{side}_ankle_pitch"]] = 0.3
+        for _ in range(60):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            site = rm.soles[k]
+            err_p = goal - d.site_xpos[site]
+            q_site = np.zeros(4)
+            mujoco.mju_mat2Quat(q_site, d.site_xmat[site])
+            err_r = np.zeros(3)
+            mujoco.mju_subQuat(
+                err_r, d.xquat[rm.pelvis], q_site
+            )  # foot orientation -> pelvis's (upright, heading)
+            err_r = d.site_xmat[site].reshape(3, 3) @ err_r
+            err = np.concatenate([err_p, err_r])
+            if np.linalg.norm(err) < 1e-10:
+                break
+            mujoco.mj_jacSite(m, d, jacp, jacr, site)
+            J = np.vstack([jacp, jacr])[:, da]
+            dq = np.linalg.lstsq(J, err, rcond=None)[0]
+            d.qpos[qa] += dq
+    d.qvel[:] = 0.0
+
+
+def stand(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    rm: RobotMap,
+    x: float = 0.0,
+    y: float = 0.0,
+    heading: float = 0.0,
+    pelvis_height: float = 1.0,
+) -> None:
+    """Put the robot standing in ``d``: pelvis at ``pelvis_height``, feet flat 0.21 m apart
+    at (x, y), legs by inverse kinematics, the CoM over the feet's midpoint, at rest."""
+    _stand_pose(m, d, rm, x, y, heading, pelvis_height)
+    mujoco.mj_forward(m, d)
+    # Shift the pelvis (and re-solve the legs) so that the CoM is over the feet's midpoint.
+    for _ in range(3):
+        off = d.subtree_com[rm.pelvis][:2] - (x, y)
+        _stand_pose(m, d, rm, x, y, heading, pelvis_height, root_xy=d.qpos[:2] - off)
+        mujoco.mj_forward(m, d)
+
+
 class DigitSim:
     """The Digit-like robot in MuJoCo with its walking controller at 1 kHz.
 
@@ -182,6 +255,7 @@ class DigitSim:
         self.fall_time: float | None = None
         self._push_force = np.zeros(3)
         self._push_until = -1.0
+        self._joint_speed_peak = np.zeros(len(self.map.actuated_dofs))
         self._force = np.zeros(3)
         self._torque = np.zeros(3)
         self.reset()
@@ -191,66 +265,14 @@ class DigitSim:
         """Stand the robot at (x, y) facing ``heading``; walking starts after a weight shift."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        self._stand_pose(x, y, heading)
         self.park_pedestrians()
-        mujoco.mj_forward(m, d)
-        # Shift the pelvis (and re-solve the legs) so that the CoM is over the feet's midpoint.
-        for _ in range(3):
-            off = d.subtree_com[self.map.pelvis][:2] - (x, y)
-            self._stand_pose(x, y, heading, root_xy=d.qpos[:2] - off)
-            mujoco.mj_forward(m, d)
+        stand(m, d, self.map, x, y, heading, self.controller.params.pelvis_height)
         self.controller.reset(self._controller_data(), heading)
         self.fell, self.fall_reason, self.fall_time = False, None, None
         self._push_until = -1.0
+        self._joint_speed_peak[:] = 0.0
         self._heading_unwrapped = heading
         self._last_yaw = heading
-
-    def _stand_pose(
-        self, x: float, y: float, heading: float, root_xy: np.ndarray | None = None
-    ) -> None:
-        """Set the root and leg joints for standing with feet flat, 0.21 m apart at (x, y)."""
-        m, d, rm = self.model, self.data, self.map
-        h = self.controller.params.pelvis_height
-        rx, ry = (x, y) if root_xy is None else (float(root_xy[0]), float(root_xy[1]))
-        d.qpos[rm.root_qpos : rm.root_qpos + 3] = (rx, ry, h)
-        d.qpos[rm.root_qpos + 3 : rm.root_qpos + 7] = (
-            math.cos(0.5 * heading),
-            0.0,
-            0.0,
-            math.sin(0.5 * heading),
-        )
-        c, s = math.cos(heading), math.sin(heading)
-        jacp = np.zeros((3, m.nv))
-        jacr = np.zeros((3, m.nv))
-        for k, side in enumerate(SIDES):
-            lat = 0.105 if side == "left" else -0.105
-            goal = np.array([x - s * lat, y + c * lat, 0.0])
-            qa, da = rm.leg_qpos[side], rm.leg_dofs[side]
-            # Seed with a bent knee so the solver stays on the right branch.
-            d.qpos[qa] = 0.0
-            d.qpos[rm.qpos_adr[f"{side}_knee"]] = 0.6
-            d.qpos[rm.qpos_adr[f"{side}_hip_pitch"]] = 0.3
-            d.qpos[rm.qpos_adr[f"{side}_ankle_pitch"]] = 0.3
-            for _ in range(60):
-                mujoco.mj_kinematics(m, d)
-                mujoco.mj_comPos(m, d)
-                site = rm.soles[k]
-                err_p = goal - d.site_xpos[site]
-                q_site = np.zeros(4)
-                mujoco.mju_mat2Quat(q_site, d.site_xmat[site])
-                err_r = np.zeros(3)
-                mujoco.mju_subQuat(
-                    err_r, d.xquat[rm.pelvis], q_site
-                )  # foot orientation -> pelvis's (upright, heading)
-                err_r = d.site_xmat[site].reshape(3, 3) @ err_r
-                err = np.concatenate([err_p, err_r])
-                if np.linalg.norm(err) < 1e-10:
-                    break
-                mujoco.mj_jacSite(m, d, jacp, jacr, site)
-                J = np.vstack([jacp, jacr])[:, da]
-                dq = np.linalg.lstsq(J, err, rcond=None)[0]
-                d.qpos[qa] += dq
-        d.qvel[:] = 0.0
 
     # ---------------------------------------------------------------- control
     def set_command(self, v_sag: float, dth: float, v_lat: float = 0.0) -> None:
@@ -272,6 +294,7 @@ class DigitSim:
         if abs(n * m.opt.timestep - dt) > 1e-9:
             raise ValueError(f"dt={dt} is not a multiple of the timestep {m.opt.timestep}")
         pelvis, peds = self.map.pelvis, self.peds
+        dofs, peak = self.map.actuated_dofs, self._joint_speed_peak
         for _ in range(n):
             mujoco.mj_step1(m, d)
             if peds.n:
@@ -282,6 +305,7 @@ class DigitSim:
             else:
                 d.xfrc_applied[pelvis, :3] = 0.0
             mujoco.mj_step2(m, d)
+            np.maximum(peak, np.abs(d.qvel[dofs]), out=peak)
             self._tick += 1
             if not self.fell:
                 self._check_fall()
@@ -431,6 +455,11 @@ class DigitSim:
     def start_delay(self) -> float:
         p = self.controller.params
         return p.stand_time + p.shift_time
+
+    def joint_speed_ratios(self) -> dict[str, float]:
+        """Largest |joint speed| / its limit since reset, per actuated joint (role name)."""
+        ratio = self._joint_speed_peak / self.map.speed_limit
+        return {r: float(v) for r, v in zip(self.map.actuated_roles, ratio, strict=True)}
 
     def pelvis_position(self) -> np.ndarray:
         return self.data.xpos[self.map.pelvis].copy()

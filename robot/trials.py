@@ -10,7 +10,11 @@ A trial resets :class:`robot.sim.DigitSim`, perturbs the initial root velocity w
   end-of-step momentum is set by the foot placement of the step before (the ALIP's, and the
   LIP step map's, one-step delay), so step j answers the command of step j - 1;
 - ``heading_error``: mean over steps of |pelvis yaw - commanded heading| at step ends;
-- ``real_time_factor``: simulated seconds per wall-clock second.
+- ``real_time_factor``: simulated seconds per wall-clock second;
+- ``pelvis_yaw_pp``: largest peak-to-peak, over walking steps after the first two, of the
+  pelvis yaw minus the controller's yaw reference (the heading ramped through the step), rad;
+- ``max_joint_speed_ratio``: largest |joint speed| / the joint's speed limit over the trial
+  (``joint_speed_ratio`` per joint), sampled at every 1 ms tick.
 
 Example:
     >>> import numpy as np
@@ -52,12 +56,23 @@ class TrialResult:
     com_xy: list[list[float]] = field(default_factory=list)
     yaw: list[float] = field(default_factory=list)
     total_turn: float = 0.0
+    pelvis_yaw_pp: float = 0.0
+    max_joint_speed_ratio: float = 0.0
+    joint_speed_ratio: dict[str, float] = field(default_factory=dict)
     footsteps: list[list[float]] = field(default_factory=list)
     bodies: list[list[list[float]]] = field(default_factory=list)
 
     def summary(self) -> dict:
         d = asdict(self)
-        for k in ("step_speed", "commands", "com_xy", "yaw", "footsteps", "bodies"):
+        for k in (
+            "step_speed",
+            "commands",
+            "com_xy",
+            "yaw",
+            "footsteps",
+            "bodies",
+            "joint_speed_ratio",
+        ):
             d.pop(k)
         return d
 
@@ -161,6 +176,7 @@ def run_trial(
         if progress is not None:
             progress(k)
     wall = time.perf_counter() - wall
+    ratios = sim.joint_speed_ratios()
     n = len(speeds)
     errs = [abs(speeds[j] - commands[j - 1, 0]) for j in range(2, n)]
     return TrialResult(
@@ -177,6 +193,9 @@ def run_trial(
         com_xy=com_xy,
         yaw=yaws,
         total_turn=float(sim.heading_unwrapped() - heading0),
+        pelvis_yaw_pp=float(max(sim.controller.yaw_error_pp[2:], default=0.0)),
+        max_joint_speed_ratio=max(ratios.values()),
+        joint_speed_ratio=ratios,
         footsteps=[[f.time - sim.start_delay, f.x, f.y, f.yaw] for f in sim.footsteps],
         bodies=bodies,
     )

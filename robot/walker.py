@@ -70,7 +70,10 @@ class WalkerParams:
     ki_speed: float = 0.3  # per step, on the measured mean step speed
     ki_width: float = 0.3  # per step, on the measured step width
     yaw_relief_weight: float = 1e-3  # pelvis yaw task weight while the foot/hip yaw saturates
-    foot_yaw_friction: float = 0.04  # m: |foot yaw moment| <= this x normal force
+    # m: |foot yaw moment| <= this x normal force. A box foot on four corner contacts holds up
+    # to mu x 0.124 m (corner radius) x normal force; 0.08 keeps a third of it in reserve
+    # (0.04: pelvis yaw 70 deg peak-to-peak at 1.0 m/s; 0.12: the foot spins at 1.3 m/s).
+    foot_yaw_friction: float = 0.08
     kp_posture: float = 100.0
     kd_posture: float = 20.0
     posture_weight: float = 1e-2
@@ -114,6 +117,8 @@ class _State:
     relatched: bool = False
     step_start_com: np.ndarray = field(default_factory=lambda: np.zeros(2))
     prev_command: Command = field(default_factory=Command)
+    yaw_error_lo: float = 0.0  # rad: pelvis yaw - its reference, extremes in this step
+    yaw_error_hi: float = 0.0
     speed_bias: float = 0.0  # m/s added to the sagittal target (integral action)
     width_bias: float = 0.0  # m added to the step width target (integral action)
 
@@ -161,6 +166,7 @@ class WalkingController:
         self._pending = Command()
         self.state = _State()
         self.footsteps: list[Footstep] = []
+        self.yaw_error_pp: list[float] = []  # per finished walking step, rad
         self.q_nominal = np.zeros(model.nq)
         # Preallocated Jacobian buffers.
         self._jp = np.zeros((3, self.nv))
@@ -212,6 +218,7 @@ class WalkingController:
         self.state.heading_next = heading
         self.state.stand_com = mid.copy()
         self.footsteps = []
+        self.yaw_error_pp = []
         self._pending = Command()
 
     def set_command(self, v_sag: float, dth: float, v_lat: float = 0.0) -> None:
@@ -269,7 +276,7 @@ class WalkingController:
         else:
             tau = self._double_support(data, t - st.phase_start)
         self.last_tau = tau
-        return tau / self.map.gear
+        return self.map.ctrl_for_torque(tau, data.qvel)
 
     # ---------------------------------------------------------------- phases
     def _start_walking(self, data: mujoco.MjData, t: float) -> None:
@@ -320,6 +327,8 @@ class WalkingController:
     def _switch(self, data: mujoco.MjData, t: float) -> None:
         st = self.state
         self._adapt(data)
+        self.yaw_error_pp.append(st.yaw_error_hi - st.yaw_error_lo)
+        st.yaw_error_lo = st.yaw_error_hi = 0.0
         st.stance = 1 - st.stance
         st.phase_start = t
         st.step_end = self._boundary(st.step_index + 2)
@@ -440,6 +449,8 @@ class WalkingController:
         s, sd, sdd = _min_jerk(phi)
         dth = st.heading_next - st.heading
         tasks_ref = (st.heading + s * dth, sd / T * dth)  # pelvis yaw and yaw rate
+        err = math.remainder(_yaw_of(data.xmat[m.pelvis]) - tasks_ref[0], 2.0 * math.pi)
+        st.yaw_error_lo, st.yaw_error_hi = min(st.yaw_error_lo, err), max(st.yaw_error_hi, err)
 
         if self.wbc.backend == "numba":
             return self._single_support_fast(data, tau_phase, T, phi, s, sd, sdd, tasks_ref)

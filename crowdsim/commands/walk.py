@@ -3,8 +3,9 @@
     crowdsim walk --speed 0.6 --turn 0.1 --duration 20
     crowdsim walk --random --duration 60 --seed 3 --json walk.json --plot walk.png
 
-Reports fell, fall_time, mean_speed, speed_error, heading_error and real_time_factor (see
-robot/trials.py for their definitions). The speed is ramped from rest by 0.2 m/s per step.
+Reports fell, fall_time, mean_speed, speed_error, heading_error, pelvis_yaw_pp (rad),
+max_joint_speed_ratio and real_time_factor (see robot/trials.py for their definitions). The
+speed is ramped from rest by 0.2 m/s per step.
 """
 
 from __future__ import annotations
@@ -69,7 +70,10 @@ def run(args: argparse.Namespace) -> int:
             heading=args.heading,
         )
     summary = result.summary()
-    keys = ("fell", "fall_time", "mean_speed", "speed_error", "heading_error", "real_time_factor")
+    keys = (
+        "fell", "fall_time", "mean_speed", "speed_error", "heading_error", "pelvis_yaw_pp",
+        "max_joint_speed_ratio", "real_time_factor",
+    )  # fmt: skip
     width = max(len(k) for k in keys)
     for k in keys:
         v = summary[k]

@@ -101,17 +101,32 @@
     </body>
   </worldbody>
   <actuator>
-    <motor name="left_hip_roll_motor" joint="left_hip_roll" gear="1" ctrllimited="true" ctrlrange="-126.7 126.7"/>
-    <motor name="left_hip_yaw_motor" joint="left_hip_yaw" gear="1" ctrllimited="true" ctrlrange="-79.2 79.2"/>
-    <motor name="left_hip_pitch_motor" joint="left_hip_pitch" gear="1" ctrllimited="true" ctrlrange="-216.9 216.9"/>
-    <motor name="left_knee_motor" joint="left_knee" gear="1" ctrllimited="true" ctrlrange="-231.3 231.3"/>
-    <motor name="left_ankle_pitch_motor" joint="left_ankle_pitch" gear="1" ctrllimited="true" ctrlrange="-42.0 42.0"/>
-    <motor name="left_ankle_roll_motor" joint="left_ankle_roll" gear="1" ctrllimited="true" ctrlrange="-42.0 42.0"/>
-    <motor name="right_hip_roll_motor" joint="right_hip_roll" gear="1" ctrllimited="true" ctrlrange="-126.7 126.7"/>
-    <motor name="right_hip_yaw_motor" joint="right_hip_yaw" gear="1" ctrllimited="true" ctrlrange="-79.2 79.2"/>
-    <motor name="right_hip_pitch_motor" joint="right_hip_pitch" gear="1" ctrllimited="true" ctrlrange="-216.9 216.9"/>
-    <motor name="right_knee_motor" joint="right_knee" gear="1" ctrllimited="true" ctrlrange="-231.3 231.3"/>
-    <motor name="right_ankle_pitch_motor" joint="right_ankle_pitch" gear="1" ctrllimited="true" ctrlrange="-42.0 42.0"/>
-    <motor name="right_ankle_roll_motor" joint="right_ankle_roll" gear="1" ctrllimited="true" ctrlrange="-42.0 42.0"/>
+    <general name="left_hip_roll_motor" joint="left_hip_roll" gear="1" ctrllimited="true" ctrlrange="-253.4 253.4" forcelimited="true"
+             forcerange="-126.7 126.7" biastype="affine" biasprm="0 0 -55.3275"/>
+    <general name="left_hip_yaw_motor" joint="left_hip_yaw" gear="1" ctrllimited="true" ctrlrange="-158.4 158.4" forcelimited="true"
+             forcerange="-79.2 79.2" biastype="affine" biasprm="0 0 -21.6098"/>
+    <general name="left_hip_pitch_motor" joint="left_hip_pitch" gear="1" ctrllimited="true" ctrlrange="-433.8 433.8" forcelimited="true"
+             forcerange="-216.9 216.9" biastype="affine" biasprm="0 0 -50.9753"/>
+    <general name="left_knee_motor" joint="left_knee" gear="1" ctrllimited="true" ctrlrange="-462.6 462.6" forcelimited="true"
+             forcerange="-231.3 231.3" biastype="affine" biasprm="0 0 -54.3596"/>
+    <general name="left_ankle_pitch_motor" joint="left_ankle_pitch" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
+             forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
+    <general name="left_ankle_roll_motor" joint="left_ankle_roll" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
+             forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
+    <general name="right_hip_roll_motor" joint="right_hip_roll" gear="1" ctrllimited="true" ctrlrange="-253.4 253.4" forcelimited="true"
+             forcerange="-126.7 126.7" biastype="affine" biasprm="0 0 -55.3275"/>
+    <general name="right_hip_yaw_motor" joint="right_hip_yaw" gear="1" ctrllimited="true" ctrlrange="-158.4 158.4" forcelimited="true"
+             forcerange="-79.2 79.2" biastype="affine" biasprm="0 0 -21.6098"/>
+    <general name="right_hip_pitch_motor" joint="right_hip_pitch" gear="1" ctrllimited="true" ctrlrange="-433.8 433.8" forcelimited="true"
+             forcerange="-216.9 216.9" biastype="affine" biasprm="0 0 -50.9753"/>
+    <general name="right_knee_motor" joint="right_knee" gear="1" ctrllimited="true" ctrlrange="-462.6 462.6" forcelimited="true"
+             forcerange="-231.3 231.3" biastype="affine" biasprm="0 0 -54.3596"/>
+    <general name="right_ankle_pitch_motor" joint="right_ankle_pitch" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
+             forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
+    <general name="right_ankle_roll_motor" joint="right_ankle_roll" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
+             forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
   </actuator>
+  <keyframe>
+    <key name="stand" qpos="-0.033232 0.000000 1.000000 1.000000 0.000000 0.000000 0.000000 0.014893 0.000000 0.523739 0.965882 0.442143 -0.014893 -0.014893 0.000000 0.523739 0.965882 0.442143 0.014893"/>
+  </keyframe>
 </mujoco>

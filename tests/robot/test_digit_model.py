@@ -70,3 +70,36 @@ def test_unactuated_robot_falls() -> None:
         if sim.fell:
             break
     assert sim.fell
+
+
+def test_standing_keyframe_has_the_soles_on_the_floor() -> None:
+    m = mujoco.MjModel.from_xml_path(str(default_model_path()))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert d.site("left_sole").xpos[2] < -0.05  # the default pose: straight legs, in the floor
+    mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+    mujoco.mj_forward(m, d)
+    for side in ("left", "right"):
+        assert abs(d.site(f"{side}_sole").xpos[2]) < 1e-5
+    assert d.body("pelvis").xpos[2] == pytest.approx(1.0, abs=1e-6)
+    assert 0.95 < d.subtree_com[d.body("pelvis").id][2] < 0.98
+
+
+def test_actuators_follow_their_torque_speed_curve(sim: DigitSim) -> None:
+    """Full torque up to half the published peak speed, none along the motion at it."""
+    m, d, rm = sim.model, sim.data, sim.map
+    assert rm.speed_limit[list(rm.actuated_roles).index("left_hip_pitch")] == pytest.approx(8.51)
+    for a, role in enumerate(rm.actuated_roles):
+        dof, peak, w_max = rm.actuated_dofs[a], rm.torque_limit[a], rm.speed_limit[a]
+        for speed, available in ((0.0, peak), (0.5 * w_max, peak), (0.75 * w_max, 0.5 * peak),
+                                 (w_max, 0.0), (1.2 * w_max, -0.4 * peak)):  # fmt: skip
+            sim.reset()
+            d.qvel[dof] = speed
+            d.ctrl[:] = 0.0
+            d.ctrl[a] = 1e9  # clamped to ctrlrange: the most the motor can push along +qdot
+            mujoco.mj_forward(m, d)
+            assert d.actuator_force[a] == pytest.approx(available, abs=1e-6), (role, speed)
+            d.ctrl[a] = -1e9  # braking is always available up to the peak torque
+            mujoco.mj_forward(m, d)
+            assert d.actuator_force[a] == pytest.approx(-peak, abs=1e-6), (role, speed)
+    sim.reset()

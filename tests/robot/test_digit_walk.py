@@ -40,6 +40,16 @@ def test_walks_forward_and_keeps_the_gait() -> None:
     assert sim.pelvis_position()[2] > 0.9
 
 
+def test_fast_walking_keeps_joint_speeds_and_pelvis_yaw() -> None:
+    """At 1.0 m/s: every joint below its published peak speed, pelvis yaw <= 5 deg p-p."""
+    from robot.trials import ramp_commands, run_trial
+
+    r = run_trial(ramp_commands(1.0, 0.0, 0.0, 14), seed=0, heading=0.0)
+    assert not r.fell, r.fall_reason
+    assert r.max_joint_speed_ratio < 1.0, r.joint_speed_ratio
+    assert r.pelvis_yaw_pp <= math.radians(5.0)
+
+
 def test_far_outside_the_envelope_falls() -> None:
     fast = DigitSim(seed=0, n_pedestrian_slots=1)
     _walk(fast, 2.5, 0.0, 8.0, ramp=0.5)
