@@ -24,6 +24,7 @@ import numpy as np
 
 SIDES = ("left", "right")
 LEG_JOINTS = ("hip_roll", "hip_yaw", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+ARM_JOINTS = ("shoulder_pitch",)  # optional: used when the model has them
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,17 @@ class RobotMap:
                 self.joint_ids[role] = jid
                 self.qpos_adr[role] = int(model.jnt_qposadr[jid])
                 self.dof_adr[role] = int(model.jnt_dofadr[jid])
+        # Arm joints are optional (an external model may have rigid arms).
+        self.arm_roles: list[str] = []
+        for side in SIDES:
+            for j in ARM_JOINTS:
+                role = f"{side}_{j}"
+                jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.joint(role))
+                if jid >= 0:
+                    self.arm_roles.append(role)
+                    self.joint_ids[role] = int(jid)
+                    self.qpos_adr[role] = int(model.jnt_qposadr[jid])
+                    self.dof_adr[role] = int(model.jnt_dofadr[jid])
         # One actuator per joint; controller torques are in actuator order.
         act_of_joint = {}
         for a in range(model.nu):
@@ -78,7 +90,7 @@ class RobotMap:
         # units (Nm s/rad), and the joint speed at which it leaves no torque along the motion.
         self.back_emf = np.zeros(model.nu)
         self.speed_limit = np.full(model.nu, np.inf)
-        roles = [f"{s}_{j}" for s in SIDES for j in LEG_JOINTS]
+        roles = [f"{s}_{j}" for s in SIDES for j in LEG_JOINTS] + self.arm_roles
         if len(act_of_joint) < len(roles):
             raise ValueError("the model needs one joint actuator per leg joint")
         for role in roles:
@@ -100,10 +112,13 @@ class RobotMap:
                 if kv > 0 and model.actuator_ctrllimited[a]:
                     self.speed_limit[a] = lim / kv
             if not np.isfinite(self.speed_limit[a]):  # no motor model: the published figure
-                self.speed_limit[a] = PEAK_JOINT_SPEED[role.split("_", 1)[1]]
+                self.speed_limit[a] = PEAK_JOINT_SPEED.get(role.split("_", 1)[1], np.inf)
         self.actuated_roles = [""] * model.nu
         for role in roles:
             self.actuated_roles[act_of_joint[self.joint_ids[role]]] = role
+        if "" in self.actuated_roles:
+            raise ValueError("every actuator must drive a leg or arm joint of the mapping")
+        self.arm_dofs = np.array([self.dof_adr[r] for r in self.arm_roles], dtype=int)
         self.leg_dofs = {
             side: np.array([self.dof_adr[f"{side}_{j}"] for j in LEG_JOINTS]) for side in SIDES
         }
@@ -133,9 +148,10 @@ class RobotMap:
 
 
 # Published Digit v3 peak joint speeds, rad/s (shared/digit/FACTS.md; toe for both ankle joints).
+# The shoulder has no published figure: assumed the toe actuator's.
 PEAK_JOINT_SPEED = {
     "hip_roll": 4.58, "hip_yaw": 7.33, "hip_pitch": 8.51, "knee": 8.51, "ankle_pitch": 11.52,
-    "ankle_roll": 11.52,
+    "ankle_roll": 11.52, "shoulder_pitch": 11.52,
 }  # fmt: skip
 
 

@@ -55,6 +55,10 @@ class WalkerParams:
     shift_offset: float = 0.03  # m: CoM left of the first (right) stance foot at lift-off
     liftoff_load: float = 0.15  # fraction of the weight on the first swing foot at lift-off
     target_freeze: float = 0.05  # s before touchdown
+    # Largest change of the mean speed command from one step to the next (m/s): what the LIP
+    # step map allows inside the foot-placement and CoM-offset bounds is 0.05-0.38 m/s per step
+    # (robot/lip.py), so a planner's command passes; a larger jump is walked over several steps.
+    max_speed_step: float = 0.4
     max_step_sag: tuple[float, float] = (-0.45, 0.65)
     max_step_lat: tuple[float, float] = (0.12, 0.75)  # |lateral foot spacing|
     kp_pelvis_rot: float = 400.0
@@ -69,11 +73,16 @@ class WalkerParams:
     kd_com: float = 15.0
     ki_speed: float = 0.3  # per step, on the measured mean step speed
     ki_width: float = 0.3  # per step, on the measured step width
-    yaw_relief_weight: float = 1e-3  # pelvis yaw task weight while the foot/hip yaw saturates
+    # Pelvis yaw task weight while the foot/hip yaw saturates: None = 1.0 with arm joints (they
+    # swing against the legs' yaw momentum), 1e-3 with rigid arms (the torso yaws instead).
+    yaw_relief_weight: float | None = None
     # m: |foot yaw moment| <= this x normal force. A box foot on four corner contacts holds up
     # to mu x 0.124 m (corner radius) x normal force; 0.08 keeps a third of it in reserve
     # (0.04: pelvis yaw 70 deg peak-to-peak at 1.0 m/s; 0.12: the foot spins at 1.3 m/s).
     foot_yaw_friction: float = 0.08
+    kp_arm: float = 25.0  # arm posture (single support): soft, so that the arms can swing
+    kd_arm: float = 10.0
+    arm_weight: float = 1e-2
     kp_posture: float = 100.0
     kd_posture: float = 20.0
     posture_weight: float = 1e-2
@@ -182,6 +191,10 @@ class WalkingController:
             [rmap.qpos_adr[r] for r in sorted(rmap.qpos_adr, key=lambda r: rmap.dof_adr[r])]
         )
         self.last_tau = np.zeros(model.nu)
+        self._arm_dofs = rmap.arm_dofs
+        self._arm_qpos = np.array([rmap.qpos_adr[r] for r in rmap.arm_roles], dtype=int)
+        self._arm_jac = np.zeros((len(self._arm_dofs), self.nv))
+        self._arm_jac[np.arange(len(self._arm_dofs)), self._arm_dofs] = 1.0
         p = self.params
         self._sw_ref = np.zeros(10)
         self._pel_ref = np.zeros(2)
@@ -269,7 +282,7 @@ class WalkingController:
                 # After an early lift-off, the first step takes the command given at the
                 # nominal start of walking (step k always runs the k-th command).
                 st.relatched = True
-                st.command = self._pending
+                st.command = self._accepted(st.prev_command)
                 st.heading_next = st.heading + st.command.dth
         if st.phase == "walk":
             tau = self._single_support(data, t - st.phase_start)
@@ -346,10 +359,15 @@ class WalkingController:
         )
         self._begin_step(data, t)
 
+    def _accepted(self, previous: Command) -> Command:
+        """The pending command with its speed change from ``previous`` limited."""
+        pend, v0, dv = self._pending, previous.v_sag, self.params.max_speed_step
+        return Command(min(max(pend.v_sag, v0 - dv), v0 + dv), pend.dth, pend.v_lat)
+
     def _begin_step(self, data: mujoco.MjData, t: float) -> None:
         st = self.state
         st.prev_command = st.command
-        st.command = self._pending
+        st.command = self._accepted(st.command)
         st.heading_next = st.heading + st.command.dth
         swing_site = self.map.soles[1 - st.stance]
         st.swing_start = data.site_xpos[swing_site].copy()
@@ -377,6 +395,14 @@ class WalkingController:
             Task(jac[5:6], a_rot[2:3]),
             Task(jac[2:3], np.array([a_z])),
         ]
+
+    def _arm_accel(self, data: mujoco.MjData) -> np.ndarray:
+        """Soft arm posture: back to the standing pose, leaving the swing to the yaw task."""
+        p = self.params
+        q = data.qpos[self._arm_qpos]
+        return (
+            p.kp_arm * (self.q_nominal[self._arm_qpos] - q) - p.kd_arm * data.qvel[self._arm_dofs]
+        )
 
     def _sole_jacobians(self, data: mujoco.MjData, side: int) -> tuple[np.ndarray, np.ndarray]:
         m = self.map
@@ -494,6 +520,8 @@ class WalkingController:
         )
         tasks.append(Task(Jsw[:3], a_pos))
         tasks.append(Task(Jsw[3:], a_rot))
+        if len(self._arm_dofs):
+            tasks.append(Task(self._arm_jac, self._arm_accel(data), p.arm_weight))
 
         def solve(weight: float, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
             tasks[1] = Task(tasks[1].jac, tasks[1].accel, weight)
@@ -579,6 +607,12 @@ class WalkingController:
             Jsw, bsw, data.site_xpos[m.soles[swing]], data.site_xmat[m.soles[swing]],
             _yaw_quat(yaw_d), ref, self._sw_gains, w.task_jac, w.task_accel, w.task_weight,
         )  # fmt: skip
+        na = len(self._arm_dofs)
+        if na:  # arm posture rows after the 10 of the kernel
+            w.task_jac[nt : nt + na] = self._arm_jac
+            w.task_accel[nt : nt + na] = self._arm_accel(data)
+            w.task_weight[nt : nt + na] = p.arm_weight
+            nt += na
         M = w.mass_matrix(data)
         h = data.qfrc_bias - data.qfrc_passive
 
@@ -597,6 +631,9 @@ class WalkingController:
         """
         p, w = self.params, self.wbc
         stance = self.state.stance
+        relief = p.yaw_relief_weight
+        if relief is None:
+            relief = 1.0 if len(self._arm_dofs) else 1e-3
         tau = solve(1.0, passive, self._zero2, None)
         fz = max(float(w.last_force[2]), 0.0)
         cap = p.foot_yaw_friction * fz
@@ -604,7 +641,7 @@ class WalkingController:
         wrench = None
         if abs(mz) > cap:
             wrench = (self._mz_index, np.array([math.copysign(cap, mz)]))
-            tau = solve(p.yaw_relief_weight, passive, self._zero2, wrench)
+            tau = solve(relief, passive, self._zero2, wrench)
         hy = self._hip_yaw_dof[stance]
         if w.backend == "numba":
             raw = float(w.raw_torque[self._hip_yaw_act[stance]])
@@ -614,7 +651,7 @@ class WalkingController:
         if abs(raw) > lim:
             fixed = np.append(passive, hy)
             tau_fixed = np.array([0.0, 0.0, math.copysign(lim, raw)])
-            tau = solve(p.yaw_relief_weight, fixed, tau_fixed, wrench)
+            tau = solve(relief, fixed, tau_fixed, wrench)
         return tau
 
     def _alip_target(self, data: mujoco.MjData, t_remaining: float) -> np.ndarray:

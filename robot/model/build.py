@@ -49,6 +49,9 @@ JOINTS = {
     "ankle_pitch": ("0 -1 0", -0.785, 0.785, 42.0, 0.02, PEAK_JOINT_SPEED["ankle_pitch"]),
     "ankle_roll": ("1 0 0", -0.611, 0.611, 42.0, 0.02, PEAK_JOINT_SPEED["ankle_roll"]),
 }
+# Arms: one shoulder pitch per arm (the real Digit has four arm joints), swinging against the
+# legs' yaw momentum. No published figures: the toe actuator's torque and speed are assumed.
+ARM_JOINT = ("0 -1 0", -1.2, 1.2, 42.0, 0.02, PEAK_JOINT_SPEED["shoulder_pitch"])
 # Torque-speed curve of each actuator (a voltage-limited motor): force = ctrl - kv qdot with
 # |ctrl| <= STALL_RATIO x peak torque (the supply voltage) and |force| <= peak torque (the
 # current limit). The torque that drives the joint along its motion is the peak torque up to
@@ -63,15 +66,17 @@ TIMESTEP = 0.001
 ROBOT_COLLIDE = 'contype="2" conaffinity="1"'
 
 
-def _leg(side: str, sign: int) -> str:
-    j = {k: v for k, v in JOINTS.items()}
+def _joint(name: str, figures: tuple) -> str:
+    axis, lo, hi, _, armature, _ = figures
+    return (
+        f'<joint name="{name}" axis="{axis}" range="{lo} {hi}" armature="{armature}" '
+        'damping="0.1"/>'
+    )
 
+
+def _leg(side: str, sign: int) -> str:
     def joint(name: str) -> str:
-        axis, lo, hi, _, arm, _ = j[name]
-        return (
-            f'<joint name="{side}_{name}" axis="{axis}" range="{lo} {hi}" armature="{arm}" '
-            'damping="0.1"/>'
-        )
+        return _joint(f"{side}_{name}", JOINTS[name])
 
     fx, fy, fz = (x / 2 for x in FOOT)
     return f"""
@@ -112,7 +117,7 @@ def _leg(side: str, sign: int) -> str:
 def _actuators() -> str:
     lines = []
     for side in ("left", "right"):
-        for name, (_, _, _, torque, _, speed) in JOINTS.items():
+        for name, (_, _, _, torque, _, speed) in [*JOINTS.items(), ("shoulder_pitch", ARM_JOINT)]:
             stall = STALL_RATIO * torque
             kv = round(stall / speed, 6)
             lines.append(
@@ -178,10 +183,12 @@ def _model_xml(keyframe: str) -> str:
       <geom name="head_geom" type="box" size="0.05 0.09 0.04" pos="0.06 0 0.56" density="0"
             rgba="0.2 0.2 0.25 1" {ROBOT_COLLIDE}/>
       <body name="left_arm" pos="0 0.19 0.48">
+        {_joint("left_shoulder_pitch", ARM_JOINT)}
         <geom name="left_arm_geom" type="capsule" fromto="0 0 0 0.05 0.03 -0.40" size="0.04"
               mass="{MASS["arm"]}" rgba="0.8 0.8 0.82 1" {ROBOT_COLLIDE}/>
       </body>
       <body name="right_arm" pos="0 -0.19 0.48">
+        {_joint("right_shoulder_pitch", ARM_JOINT)}
         <geom name="right_arm_geom" type="capsule" fromto="0 0 0 0.05 -0.03 -0.40" size="0.04"
               mass="{MASS["arm"]}" rgba="0.8 0.8 0.82 1" {ROBOT_COLLIDE}/>
       </body>

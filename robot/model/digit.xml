@@ -25,10 +25,12 @@
       <geom name="head_geom" type="box" size="0.05 0.09 0.04" pos="0.06 0 0.56" density="0"
             rgba="0.2 0.2 0.25 1" contype="2" conaffinity="1"/>
       <body name="left_arm" pos="0 0.19 0.48">
+        <joint name="left_shoulder_pitch" axis="0 -1 0" range="-1.2 1.2" armature="0.02" damping="0.1"/>
         <geom name="left_arm_geom" type="capsule" fromto="0 0 0 0.05 0.03 -0.40" size="0.04"
               mass="3.6" rgba="0.8 0.8 0.82 1" contype="2" conaffinity="1"/>
       </body>
       <body name="right_arm" pos="0 -0.19 0.48">
+        <joint name="right_shoulder_pitch" axis="0 -1 0" range="-1.2 1.2" armature="0.02" damping="0.1"/>
         <geom name="right_arm_geom" type="capsule" fromto="0 0 0 0.05 -0.03 -0.40" size="0.04"
               mass="3.6" rgba="0.8 0.8 0.82 1" contype="2" conaffinity="1"/>
       </body>
@@ -113,6 +115,8 @@
              forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
     <general name="left_ankle_roll_motor" joint="left_ankle_roll" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
              forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
+    <general name="left_shoulder_pitch_motor" joint="left_shoulder_pitch" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
+             forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
     <general name="right_hip_roll_motor" joint="right_hip_roll" gear="1" ctrllimited="true" ctrlrange="-253.4 253.4" forcelimited="true"
              forcerange="-126.7 126.7" biastype="affine" biasprm="0 0 -55.3275"/>
     <general name="right_hip_yaw_motor" joint="right_hip_yaw" gear="1" ctrllimited="true" ctrlrange="-158.4 158.4" forcelimited="true"
@@ -125,8 +129,10 @@
              forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
     <general name="right_ankle_roll_motor" joint="right_ankle_roll" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
              forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
+    <general name="right_shoulder_pitch_motor" joint="right_shoulder_pitch" gear="1" ctrllimited="true" ctrlrange="-84 84" forcelimited="true"
+             forcerange="-42.0 42.0" biastype="affine" biasprm="0 0 -7.29167"/>
   </actuator>
   <keyframe>
-    <key name="stand" qpos="-0.033232 0.000000 1.000000 1.000000 0.000000 0.000000 0.000000 0.014893 0.000000 0.523739 0.965882 0.442143 -0.014893 -0.014893 0.000000 0.523739 0.965882 0.442143 0.014893"/>
+    <key name="stand" qpos="-0.033232 0.000000 1.000000 1.000000 0.000000 0.000000 0.000000 0.000000 0.000000 0.014893 0.000000 0.523739 0.965882 0.442143 -0.014893 -0.014893 0.000000 0.523739 0.965882 0.442143 0.014893"/>
   </keyframe>
 </mujoco>

@@ -27,8 +27,9 @@ def test_model_figures(sim: DigitSim) -> None:
     assert 47.0 < sim.map.mass < 49.0
     com_height = sim.com_position()[2]
     assert 0.9 < com_height < 1.0
-    # Six torque-driven joints per leg with the published peak torques.
-    assert m.nu == 12
+    # Six torque-driven joints per leg with the published peak torques, one per arm.
+    assert m.nu == 14
+    assert sim.map.arm_roles == ["left_shoulder_pitch", "right_shoulder_pitch"]
     limits = dict(zip([m.actuator(i).name for i in range(m.nu)], sim.map.torque_limit, strict=True))
     assert limits["left_knee_motor"] == pytest.approx(231.3)
     assert limits["right_hip_pitch_motor"] == pytest.approx(216.9)
