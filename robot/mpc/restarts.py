@@ -153,16 +153,18 @@ class Restarts:
             # a few iterations tell the sides apart; only the cheaper is refined.  Cheaper by
             # the objective (exact penalty included), not feasibility first: after a few
             # iterations the better side can still cut into a disc that refining removes
-            res = sqp.solve(prob, (u0, None), max_iter=cfg.restart_iter)
+            res = sqp.solve(prob, (u0, None), max_iter=cfg.restart_iter, candidate=True)
             extra += res.iterations
+            if res.status == "safe_stop":  # its first QP failed: no side to compare
+                continue
             if side is None or res.cost < side.cost - 1e-9:
                 side, side_warm = res, sqp.warm
         best, best_warm = first, first_warm
         tol = cfg.slack_tol
-        if side.cost < first.cost - 1e-9 or better(side, first, tol):
-            side = sqp.solve(prob, side_warm)
+        if side is not None and (side.cost < first.cost - 1e-9 or better(side, first, tol)):
+            side = sqp.solve(prob, side_warm, candidate=True)
             extra += side.iterations
-            if better(side, first, tol):
+            if side.status != "safe_stop" and better(side, first, tol):
                 best, best_warm = side, sqp.warm
         best.iterations = first.iterations + extra
         sqp.warm = best_warm
@@ -179,7 +181,7 @@ class Restarts:
         first_warm = sqp.warm
         strict = replace(prob, rho1=prob.rho1 * cfg.slack_retry_penalty)
         u0 = np.column_stack([first.u_f, first.u_dth])
-        cand = sqp.solve(strict, (u0, None))
+        cand = sqp.solve(strict, (u0, None), candidate=True)
         if cand.status == "safe_stop":
             sqp.warm = first_warm
             return first

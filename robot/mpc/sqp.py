@@ -145,10 +145,17 @@ class SequentialQp:
 
     # ------------------------------------------------------------------ the loop
     def solve(
-        self, prob: MpcProblem, start: Start | None = None, max_iter: int | None = None
-    ) -> MpcResult:
+        self, prob: MpcProblem, start: Start | None = None, max_iter: int | None = None,
+        candidate: bool = False,
+    ) -> MpcResult:  # fmt: skip
         """SQP iterations from ``start`` (default: :meth:`initial_inputs`); leaves the plan
-        (and its duals) as the next warm start."""
+        (and its duals) as the next warm start.
+
+        ``candidate``: a trial beside a plan the caller already has (a restart, a penalty
+        retry).  If its first QP fails, the result is a safe stop that the caller discards:
+        ``on_failure`` is not called and the warm start is left as it was (a failure there
+        used to reset the planner in the middle of a restart, which then refined from the
+        reset's empty warm start and raised)."""
         cfg, qp = self.config, self.qp
         u_bar, y = self.initial_inputs(prob) if start is None else start
         u_bar, s_bar = self.feasible_rollout(prob.s0, u_bar)
@@ -178,7 +185,8 @@ class SequentialQp:
             iters += 1
             if not sol.usable or not finite:
                 if iters == 1:
-                    return self.safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters)
+                    return self.safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters,
+                                          notify=not candidate)  # fmt: skip
                 break
             y = sol.y
             du = qp.input_step(dz)
@@ -267,14 +275,17 @@ class SequentialQp:
         )
 
     def safe_stop(
-        self, state: LipState, prob: MpcProblem | None, iters: int = 0, qp_iters: int = 0
-    ) -> MpcResult:
-        """Decelerate within bounds, no heading change; never NaN.  Calls ``on_failure``."""
+        self, state: LipState, prob: MpcProblem | None, iters: int = 0, qp_iters: int = 0,
+        notify: bool = True,
+    ) -> MpcResult:  # fmt: skip
+        """Decelerate within bounds, no heading change; never NaN.  Calls ``on_failure``
+        (unless ``notify`` is False)."""
         s0 = state.as_array() if isinstance(state, LipState) else np.asarray(state, dtype=float)
         s0 = np.where(np.isfinite(s0), s0, 0.0)
         u = safe_stop_inputs(s0[3], self.horizon, self.limits)
         s = rollout(s0, u, self.limits)
-        self.on_failure()
+        if notify:
+            self.on_failure()
         cost, max_slack = math.inf, 0.0
         if prob is not None:
             cost = prob.objective(s, u)

@@ -53,3 +53,40 @@ def test_a_restart_from_the_sides_beats_the_first_plan_head_on(
     assert first.min_h >= 0.0 and with_restarts.min_h >= 0.0
     assert with_restarts.cost < 0.6 * first.cost
     assert better(with_restarts, first, CFG.slack_tol)
+
+
+def test_a_restart_whose_qp_fails_keeps_the_first_plan(monkeypatch, straight_path) -> None:
+    """Every QP of the restarts and the penalty retry fails (as when a side start meets bounds
+    that conflict): the first plan stands, with its warm start, and nothing is reset.  (It
+    used to reset the planner from inside the restart, which then refined from the reset's
+    empty warm start and raised numba's TypingError: issue 17, 0.37% of fuzzed calls.)"""
+    state = LipState(0.0, 0.0, 0.0, 0.5)
+    goal = np.array([6.0, 0.0])
+    ped = np.array([[2.5, 0.0, -0.4, 0.02]])  # head on: the first plan restarts
+    planner = StepPlanner(CFG)
+    sqp = planner.sqp
+    solve, qp_solve = sqp.solve, sqp.qp.solve
+    calls = {"candidate": 0, "reset": 0}
+
+    def failing_in_candidates(prob, start=None, max_iter=None, candidate=False):
+        if not candidate:
+            return solve(prob, start, max_iter)
+        calls["candidate"] += 1
+        from robot.mpc.qp import QpSolution, QpStatus
+
+        failed = QpSolution(QpStatus.FAILED, 0, np.zeros(sqp.qp.layout.n_vars),
+                            np.zeros(sqp.qp.layout.n_rows))  # fmt: skip
+        monkeypatch.setattr(sqp.qp, "solve", lambda y: failed)
+        try:
+            return solve(prob, start, max_iter, candidate)
+        finally:
+            monkeypatch.setattr(sqp.qp, "solve", qp_solve)
+
+    monkeypatch.setattr(sqp, "solve", failing_in_candidates)
+    monkeypatch.setattr(planner, "reset", lambda: calls.__setitem__("reset", calls["reset"] + 1))
+    sqp.on_failure = planner.reset
+    res = planner.solve(state, straight_path(state, goal), goal, ped)
+    assert calls["candidate"] >= 1 and calls["reset"] == 0
+    assert res.status in ("solved", "max_iter") and np.all(np.isfinite(res.u_f))
+    u_warm, _ = sqp.warm
+    np.testing.assert_array_equal(u_warm, np.column_stack([res.u_f, res.u_dth]))
