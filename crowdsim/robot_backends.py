@@ -556,7 +556,9 @@ def _obstacle_gap(
     else:  # on the segment: its left normal
         e = ab[k] / max(float(np.linalg.norm(ab[k])), 1e-12)
         normal = np.array([-e[1], e[0]])
-    if obstacles is not None and float(obstacles.clearance(point[None])[0]) < 0.0:
+    # only a polygon has an inside (walls are segments): skip the test where there is none
+    inside = obstacles is not None and len(getattr(obstacles, "polygons", (1,))) > 0
+    if inside and float(obstacles.clearance(point[None])[0]) < 0.0:
         gap, normal = -gap, -normal  # inside a polygon: out through the nearest edge
     return gap, normal
 

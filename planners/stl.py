@@ -54,27 +54,27 @@ class PathSignals:
 
 
 def path_signals(path: torch.Tensor, heading0: torch.Tensor, step_time: float) -> PathSignals:
-    """Signals of paths ``path`` (..., 8, 2) starting at 0 with heading ``heading0`` (...)."""
-    prev_point = torch.zeros_like(path[..., 0, :])
-    prev_heading = heading0.to(path.dtype)
-    v_sag, v_lat, dth, th = [], [], [], []
-    for k in range(path.shape[-2]):
-        d = path[..., k, :] - prev_point
-        c, s = torch.cos(prev_heading), torch.sin(prev_heading)
-        v_sag.append((d[..., 0] * c + d[..., 1] * s) / step_time)
-        v_lat.append((-d[..., 0] * s + d[..., 1] * c) / step_time)
-        moving = torch.linalg.vector_norm(d, dim=-1) >= MIN_STEP
-        # atan2 of a (near) zero vector has an unbounded gradient: feed a safe dummy there
-        safe = torch.where(moving[..., None], d, torch.ones_like(d))
-        heading = torch.where(moving, torch.atan2(safe[..., 1], safe[..., 0]), prev_heading)
-        dth.append(wrap_angle(heading - prev_heading))
-        th.append(heading)
-        prev_point, prev_heading = path[..., k, :], heading
+    """Signals of paths ``path`` (..., 8, 2) starting at 0 with heading ``heading0`` (...).
+
+    Vectorised over the steps: a step's heading is that of the last moving step up to it
+    (``heading0`` before any), gathered by a running maximum of moving-step indices; the
+    same values and gradients as stepping through the path one waypoint at a time."""
+    d = torch.diff(path, dim=-2, prepend=torch.zeros_like(path[..., :1, :]))
+    moving = torch.linalg.vector_norm(d, dim=-1) >= MIN_STEP
+    # atan2 of a (near) zero vector has an unbounded gradient: feed a safe dummy there
+    safe = torch.where(moving[..., None], d, torch.ones_like(d))
+    raw = torch.atan2(safe[..., 1], safe[..., 0])
+    steps = torch.arange(path.shape[-2], device=path.device).expand_as(moving)
+    last = torch.where(moving, steps, torch.full_like(steps, -1)).cummax(-1).values
+    h0 = heading0.to(path.dtype).expand(path.shape[:-2])[..., None]
+    heading = torch.gather(torch.cat([h0, raw], -1), -1, last + 1)
+    prev_heading = torch.cat([h0, heading[..., :-1]], -1)
+    c, s = torch.cos(prev_heading), torch.sin(prev_heading)
     return PathSignals(
-        v_sag=torch.stack(v_sag, -1),
-        v_lat=torch.stack(v_lat, -1),
-        dth=torch.stack(dth, -1),
-        heading=torch.stack(th, -1),
+        v_sag=(d[..., 0] * c + d[..., 1] * s) / step_time,
+        v_lat=(-d[..., 0] * s + d[..., 1] * c) / step_time,
+        dth=wrap_angle(heading - prev_heading),
+        heading=heading,
     )
 
 

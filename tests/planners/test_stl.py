@@ -142,3 +142,25 @@ def test_losses_have_finite_gradients_even_for_a_standing_robot():
     assert torch.isfinite(path.grad).all()
     with pytest.raises(ValueError, match="allowed"):
         LocomotionSpecs(method="softest")
+
+
+def test_vectorised_signals_equal_the_step_by_step_definition() -> None:
+    """path_signals (running-max gather) against the definition, one waypoint at a time."""
+    gen = torch.Generator().manual_seed(0)
+    path = torch.randn(6, 8, 2, generator=gen, dtype=torch.float64).cumsum(-2)
+    path[:, 3] = path[:, 2]  # standing steps hold the heading
+    path[1, :3] = 0.0  # no move before step 3: heading0 is held
+    heading0 = torch.randn(6, generator=gen, dtype=torch.float64)
+    sig = path_signals(path, heading0, 0.4)
+    prev_p, prev_h = torch.zeros(6, 2, dtype=torch.float64), heading0
+    for k in range(8):
+        d = path[:, k] - prev_p
+        c, s = torch.cos(prev_h), torch.sin(prev_h)
+        torch.testing.assert_close(sig.v_sag[:, k], (d[:, 0] * c + d[:, 1] * s) / 0.4)
+        torch.testing.assert_close(sig.v_lat[:, k], (-d[:, 0] * s + d[:, 1] * c) / 0.4)
+        moving = torch.linalg.vector_norm(d, dim=-1) >= 1e-3
+        h = torch.where(moving, torch.atan2(d[:, 1], d[:, 0]), prev_h)
+        torch.testing.assert_close(sig.heading[:, k], h)
+        torch.testing.assert_close(sig.dth[:, k], torch.atan2(torch.sin(h - prev_h),
+                                                               torch.cos(h - prev_h)))
+        prev_p, prev_h = path[:, k], h

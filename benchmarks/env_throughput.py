@@ -1,0 +1,152 @@
+"""Env throughput: steps per second of ``crowdsim.parallel_env``, per backend and crowd size,
+one env in this process and vectorised over worker processes (SuperSuit, the SB3 route).
+
+Single env: random actions from the action space (the planner-scale paths of +-8 m, as the
+issue measured), a reset whenever the episode ends (its time included), after a warm-up
+(numba compilation, first OSQP set-up) excluded. Reported per step: wall-clock and this
+process's CPU time (what one core delivers, less inflated by other jobs on a shared machine);
+``--repeats`` runs interleaved, medians.
+
+Vectorised: ``supersuit.concat_vec_envs_v1`` over ``pettingzoo_env_to_vec_env_v1`` of the
+flat-observation env, ``--procs`` worker processes with one env each, against one worker
+process with one env, both measured in the same run, interleaved; steps = env steps summed
+over the envs. The ratio is what the second process buys (ideal: the number of processes,
+on that many idle cores).
+
+    python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
+        [--seconds 6] [--repeats 3] [--procs 2] [--json OUT]
+
+Run it under the shared lock: ``flock /tmp/crowdsim-bench.lock python benchmarks/...``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+def single_env(backend: str, peds: int, seconds: float, seed: int = 0) -> dict[str, float]:
+    """(steps/s wall, steps/s CPU) of one env stepping for about ``seconds``."""
+    import torch
+
+    import crowdsim
+
+    torch.set_num_threads(1)
+    env = crowdsim.parallel_env(backend=backend, n_pedestrians=peds)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+
+    def run(n: int) -> int:
+        done = 0
+        for _ in range(n):
+            if not env.agents:
+                env.reset()
+            env.step({a: env.action_space(a).sample() for a in env.agents})
+            done += 1
+        return done
+
+    for a in env.possible_agents:
+        env.action_space(a).seed(int(rng.integers(1 << 31)))
+    run(5)
+    steps, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+    while time.perf_counter() - wall0 < seconds:
+        steps += run(5)
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    return {"wall": steps / wall, "cpu": steps / cpu}
+
+
+def _flat_env(backend: str, peds: int):  # noqa: ANN202 - a pettingzoo ParallelEnv
+    import crowdsim
+
+    return crowdsim.parallel_env(backend=backend, n_pedestrians=peds, flatten_observation=True,
+                                 normalize_actions=True, reward_scale="bounded")  # fmt: skip
+
+
+def vectorised(backend: str, peds: int, procs: int, seconds: float) -> float:
+    """Env steps per second (summed over envs) of ``procs`` worker processes, one env each
+    (``procs=1``: SuperSuit steps the one env in this process, no inter-process traffic)."""
+    import supersuit as ss
+
+    vec = ss.pettingzoo_env_to_vec_env_v1(_flat_env(backend, peds))
+    vec = ss.concat_vec_envs_v1(vec, procs, num_cpus=procs, base_class="stable_baselines3")
+    try:
+        vec.reset()
+        n_act = vec.action_space.shape
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
+        steps, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
+            steps += vec.num_envs
+        return steps / (time.perf_counter() - t0)
+    finally:
+        vec.close()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--backends", nargs="+", default=["lip", "lip_direct", "mujoco"])
+    ap.add_argument("--peds", nargs="+", type=int, default=[4, 12, 32])
+    ap.add_argument("--seconds", type=float, default=6.0, help="per measurement (mujoco: x2)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--procs", type=int, default=2)
+    ap.add_argument("--vector-backend", default="lip")
+    ap.add_argument("--vector-peds", type=int, default=12)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args()
+    load0 = os.getloadavg()
+    single: dict[str, dict[str, list[dict]]] = {}
+    for _ in range(args.repeats):
+        for backend in args.backends:
+            secs = args.seconds * (2 if backend == "mujoco" else 1)
+            for n in args.peds:
+                r = single_env(backend, n, secs)
+                single.setdefault(backend, {}).setdefault(str(n), []).append(r)
+    out: dict = {"single": {}, "load_before": load0}
+    for backend, by_n in single.items():
+        out["single"][backend] = {
+            n: {k: statistics.median(r[k] for r in runs) for k in ("wall", "cpu")}
+            for n, runs in by_n.items()
+        }
+    one, many = [], []
+    if args.procs > 1:
+        for _ in range(args.repeats):
+            one.append(vectorised(args.vector_backend, args.vector_peds, 1, args.seconds))
+            many.append(
+                vectorised(args.vector_backend, args.vector_peds, args.procs, args.seconds)
+            )
+        out["vector"] = {
+            "backend": args.vector_backend, "peds": args.vector_peds, "procs": args.procs,
+            "one_process": statistics.median(one), "n_processes": statistics.median(many),
+            "ratio": statistics.median(m / o for m, o in zip(many, one, strict=True)),
+            "runs_one": one, "runs_n": many,
+        }  # fmt: skip
+    out["load_after"] = os.getloadavg()
+    print(f"load average before {load0[0]:.2f}, after {out['load_after'][0]:.2f}")
+    print(f"{'backend':<12}{'peds':>6}{'steps/s wall':>14}{'steps/s CPU':>13}")
+    for backend, by_n in out["single"].items():
+        for n, r in by_n.items():
+            print(f"{backend:<12}{n:>6}{r['wall']:>14.1f}{r['cpu']:>13.1f}")
+    if "vector" in out:
+        v = out["vector"]
+        print(
+            f"vectorised {v['backend']} {v['peds']} peds: 1 process {v['one_process']:.1f}, "
+            f"{v['procs']} processes {v['n_processes']:.1f} steps/s, ratio {v['ratio']:.2f}"
+        )
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
