@@ -36,6 +36,7 @@ from robot.lip import step_coefficients
 from robot.mpc.condensed_kernel import gather_slack_free, load_condensed
 from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, CondensedLayout, as_block, csc_positions, with_fixed_variable
+from robot.mpc.linearisation import relax_missed_bounds
 from robot.mpc.problem import KernelArrays, kernel_limits
 from robot.mpc.qp import QP_INF, QpBackend, QpBuffers, QpSolution, make_qp_backend
 
@@ -155,12 +156,16 @@ class CondensedQp(QpBuffers):
         self.shifted_rows = lay.shifted_rows()
         self.slack_free = SlackFreeQp.of(self) if k else None
         self.backend: QpBackend | None = None
+        self._linear_rows = np.r_[lay.velocity_rows, lay.input_rows.ravel(), lay.com_rows]
+        self._relax = False  # relax_missed_bounds, for an exact back end
 
     def load(
         self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray, y: np.ndarray | None,
         soft: bool,
     ) -> None:  # fmt: skip
-        """The condensed QP at the rollout (s, u), written in place (see SparseQp.load)."""
+        """The condensed QP at the rollout (s, u), written in place (see SparseQp.load); for
+        an exact back end the linear bounds the rollout misses are relaxed to it
+        (linearisation.relax_missed_bounds)."""
         lay, cfg = self.layout, self.config
         use_y = y is not None
         load_condensed(
@@ -173,13 +178,17 @@ class CondensedQp(QpBuffers):
             int(lay.cbf_rows[0, 0]) if lay.n_pedestrians else lay.n_rows,
             self.p_values, self.a_values, self.q, self.lo, self.hi,
         )  # fmt: skip
+        if self._relax:
+            relax_missed_bounds(self.lo, self.hi, self._linear_rows)
 
     def set_up(self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray) -> None:
         """Load the QP at (s, u) with hard CBF rows and set both solvers up on it."""
         self.load(arrays, s, u, None, False)
         name = self.config.qp_solver
         self.backend = make_qp_backend(name, *self.matrices(), self.config)
-        if self.slack_free is not None:
+        self._relax = bool(getattr(self.backend, "exact", False))
+        if self.slack_free is not None and not getattr(self.backend, "drops_fixed_variables",
+                                                       False):  # fmt: skip
             h = self.slack_free
             h.gather(self)
             h.backend = make_qp_backend(name, *h.matrices(), self.config)

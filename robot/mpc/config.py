@@ -79,7 +79,9 @@ class MpcConfig:
     # ADMM iterations between rho updates; fixed, because OSQP's default (0) times the
     # factorisation and so made results depend on the machine's load
     osqp_adaptive_rho_interval: int = 25
-    # the QP solver behind the SQP: a name of robot.mpc.qp.QP_BACKENDS
+    # the QP solver behind the SQP: a name of robot.mpc.qp.QP_BACKENDS ("osqp": ADMM to
+    # osqp_eps with polishing; "daqp": exact dual active set, dense, warm-started from the
+    # last QP's active set)
     qp_solver: str = "osqp"
     # "condensed": the states eliminated, a dense QP in the 2N inputs (+ slacks), Hessian
     # clipped as a whole at condensed_floor; "sparse": states and inputs, per-stage clipping

@@ -96,3 +96,19 @@ def write_bounds(
     for i in range(lo.shape[0]):
         if lo[i] > hi[i]:
             lo[i] = hi[i]
+
+
+@njit(cache=True)
+def relax_missed_bounds(lo, hi, rows):  # pragma: no cover - compiled
+    """Rows (velocity, input, CoM) whose bounds the iterate (dz = 0) already misses are
+    relaxed to it: the QP may not make them worse but need not mend them.  The iterate is a
+    projected rollout, which misses a bound only when the bounds conflict (a state outside
+    the envelope: the projection then drops the velocity or CoM bound); ADMM gave an
+    approximate step of such an infeasible QP, an exact solver reports it infeasible."""
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        if lo[r] > 0.0:
+            lo[r] = 0.0
+        if hi[r] < 0.0:
+            hi[r] = 0.0
+

@@ -1,4 +1,5 @@
-"""QP back ends of the step planner: the interface the SQP loop sees, and OSQP behind it.
+"""QP back ends of the step planner: the interface the SQP loop sees, OSQP behind it here and
+DAQP in robot.mpc.qp_daqp.
 
 The SQP solves one QP per iteration with the same sparsity every time, so a back end is set
 up once on a representative QP and then, each iteration, has its values written in place,
@@ -28,6 +29,7 @@ Example:
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -55,6 +57,9 @@ class QpSolution:
     iterations: int  # the solver's own iterations (ADMM for OSQP)
     x: np.ndarray  # primal (a copy the caller may keep)
     y: np.ndarray  # multipliers of the rows, OSQP's sign convention (y > 0: upper bound)
+    # the QP's objective 1/2 x'Px + q'x at x where the back end gives it (the model's
+    # predicted change of the SQP's merit: exact for an exact back end), else NaN
+    objective: float = math.nan
 
     @property
     def usable(self) -> bool:
@@ -80,6 +85,12 @@ class QpBackend(Protocol):
 
     def reset_step_size(self) -> None:
         """Forget what earlier solves adapted (OSQP: its ADMM step size rho)."""
+
+    # class attributes a back end may set (read with getattr, default False):
+    # exact: its answers are exact optima (the SQP then skips its precise re-solve and may
+    #     stop on the predicted decrease of a full step, see robot.mpc.sqp);
+    # drops_fixed_variables: it eliminates variables whose bounds meet (a hard CBF row's
+    #     slack) itself, so the condensed form needs no slack-free twin QP for it.
 
     def solve(self) -> QpSolution:
         """Solve the QP as last written."""
@@ -187,8 +198,15 @@ class QpBuffers:
         backend.update(self.q, self.lo, self.hi, self.p_values, self.a_values)
 
 
+def _daqp_backend(*args) -> QpBackend:
+    """robot.mpc.qp_daqp.DaqpBackend (imported on first use: it builds on this module)."""
+    from robot.mpc.qp_daqp import DaqpBackend
+
+    return DaqpBackend(*args)
+
+
 # name -> class; MpcConfig.qp_solver picks one
-QP_BACKENDS: dict[str, Callable[..., QpBackend]] = {"osqp": OsqpBackend}
+QP_BACKENDS: dict[str, Callable[..., QpBackend]] = {"osqp": OsqpBackend, "daqp": _daqp_backend}
 
 
 def make_qp_backend(

@@ -31,7 +31,7 @@ from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import step_coefficients
 from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, SparseLayout, csc_positions
-from robot.mpc.linearisation import cbf_geometry, step_terms, write_bounds
+from robot.mpc.linearisation import cbf_geometry, relax_missed_bounds, step_terms, write_bounds
 from robot.mpc.problem import KernelArrays, kernel_limits
 from robot.mpc.qp import QP_INF, QpBackend, QpBuffers, QpSolution, make_qp_backend
 
@@ -150,6 +150,8 @@ class SparseQp(QpBuffers):
         self._zero_y = np.zeros(lay.n_rows)
         self.shifted_rows = lay.shifted_rows()
         self.backend: QpBackend | None = None
+        self._linear_rows = np.r_[lay.velocity_rows, lay.input_rows.ravel(), lay.com_rows]
+        self._relax = False
 
     def _cost_values(self) -> np.ndarray:
         """P's values from the cost alone, in pattern order: per stage q < N (xx, xy, yy, 6 of
@@ -199,11 +201,14 @@ class SparseQp(QpBuffers):
             int(lay.cbf_rows[0, 0]) if lay.n_pedestrians else lay.n_rows,
             self.p_values, self.a_values, self.q, self.lo, self.hi,
         )  # fmt: skip
+        if self._relax:  # an exact back end: see linearisation.relax_missed_bounds
+            relax_missed_bounds(self.lo, self.hi, self._linear_rows)
 
     def set_up(self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray) -> None:
         """Load the QP at (s, u) and set the solver up on it (see SequentialQp.reset)."""
         self.load(arrays, s, u, None)
         self.backend = make_qp_backend(self.config.qp_solver, *self.matrices(), self.config)
+        self._relax = bool(getattr(self.backend, "exact", False))
 
     def solve(self, y: np.ndarray | None) -> QpSolution:
         """Solve the QP written last, warm-started with the duals ``y`` (zero primal)."""

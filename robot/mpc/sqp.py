@@ -166,14 +166,17 @@ class SequentialQp:
         converged = False
         arrays = prob.kernel_arrays
         soft = False  # hard rows, slacks only where the nominal point misses
-        precise = False  # a QP solved to the tight tolerance after a failed line search
+        # a QP solved to the tight tolerance after a failed line search; an exact back end's
+        # answers are precise already
+        exact = bool(getattr(qp.backend, "exact", False))
+        precise = exact
         for _ in range(max_iter):
             for _attempt in range(2):
                 qp.load(arrays, s_bar, u_bar, y, soft)
-                if precise:
+                if precise and not exact:
                     qp.set_precise(True)
                 sol = qp.solve(y)
-                if precise:
+                if precise and not exact:
                     qp.set_precise(False)
                 qp_iters += sol.iterations
                 dz = sol.x

@@ -13,9 +13,11 @@ from hypothesis import strategies as st
 from robot.limits import DEFAULT_LIMITS
 from robot.lip import LipState, advance, steady_state_foot_placement, steady_step_length
 from robot.mpc import MpcConfig, StepPlanner, apply_first_step, build_problem
+from robot.mpc.qp import QP_BACKENDS
 
 LIM = DEFAULT_LIMITS
 CFG = MpcConfig()
+SOLVERS = sorted(QP_BACKENDS)  # every QP back end passes the closed-loop and accuracy tests
 NO_PEDS = np.zeros((0, 4))
 
 
@@ -109,11 +111,14 @@ def test_bounds_hold_on_random_problems(
     assert res.v_sag_cmd == res.states[1, 3] and res.dth_cmd == res.u_dth[0]
 
 
+@pytest.mark.parametrize("qp_solver", SOLVERS)
 @pytest.mark.parametrize(
     "ped0", [[6.0, 0.1, -0.6, 0.0], [7.0, -0.05, -1.0, 0.0], [4.0, 0.3, -0.4, 0.0]]
 )
-def test_closed_loop_head_on_encounter_keeps_h_nonnegative(ped0, straight_path) -> None:
-    planner = StepPlanner(CFG)
+def test_closed_loop_head_on_encounter_keeps_h_nonnegative(
+    ped0, qp_solver, straight_path
+) -> None:
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver))
     state = LipState(0.0, 0.0, 0.0, 0.5)
     goal = np.array([10.0, 0.0])
     ped = np.array(ped0)
@@ -173,12 +178,13 @@ def test_k_closest_pedestrians_are_used(straight_path) -> None:
     assert prob.active.tolist() == [1.0, 0.0, 0.0]
 
 
-def test_matches_ipopt_on_random_instances(straight_path, check_bounds) -> None:
+@pytest.mark.parametrize("qp_solver", SOLVERS)
+def test_matches_ipopt_on_random_instances(qp_solver, straight_path, check_bounds) -> None:
     pytest.importorskip("casadi")
     from robot.mpc.reference import IpoptStepPlanner
 
     ipopt = IpoptStepPlanner(CFG)
-    planner = StepPlanner(CFG)
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver))
     rng = np.random.default_rng(7)
     gaps = []
     for _ in range(20):
@@ -227,7 +233,9 @@ def test_rti_mode_solves_one_qp_per_call(straight_path, check_bounds) -> None:
         ped[:, :2] += LIM.step_time * ped[:, 2:]
 
 
-def test_deterministic_and_reset(planner, capfd, straight_path) -> None:
+@pytest.mark.parametrize("qp_solver", SOLVERS)
+def test_deterministic_and_reset(qp_solver, capfd, straight_path) -> None:
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver))
     state = LipState(0.0, 0.0, 0.0, 0.5)
     path = straight_path(state, np.array([4.0, 0.0]))
     peds = np.array([[2.5, 0.2, -0.5, 0.0]])
@@ -243,9 +251,10 @@ def test_deterministic_and_reset(planner, capfd, straight_path) -> None:
     assert out == "" and err == ""
 
 
+@pytest.mark.parametrize("qp_solver", SOLVERS)
 @pytest.mark.parametrize("form", ["condensed", "sparse"])
-def test_both_qp_forms_pass_a_pedestrian(form, straight_path, check_bounds) -> None:
-    planner = StepPlanner(MpcConfig(qp_form=form))
+def test_both_qp_forms_pass_a_pedestrian(form, qp_solver, straight_path, check_bounds) -> None:
+    planner = StepPlanner(MpcConfig(qp_form=form, qp_solver=qp_solver))
     state = LipState(0.0, 0.0, 0.0, 0.5)
     goal = np.array([8.0, 0.0])
     ped = np.array([5.0, 0.15, -0.5, 0.0])
