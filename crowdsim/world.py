@@ -380,7 +380,7 @@ class World:
                                         velocity)  # fmt: skip
             if self._any_controlled:
                 velocity[self.controlled] = self._commanded[self.controlled]
-            active = self.crowd.active.copy()
+            active = self.crowd.active  # reactive models keep presence as it is
         else:
             general = True
             velocity, kinematic, target, active = self._general_drive(robot_next)

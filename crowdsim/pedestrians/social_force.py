@@ -89,7 +89,7 @@ class SocialForceParams:
         return params
 
 
-@numba.njit(cache=True, fastmath=True)
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
 def _accelerations(
     pos, vel, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind,
     cutoff, wall_cutoff,
@@ -100,6 +100,23 @@ def _accelerations(
     for j in range(n):
         valid[j] = active[j]
     origin, nx, ny, start, order = build_grid(sources, valid, cutoff)
+    # Sources copied in cell order, with each one's elliptic step y = v dt_s and |y| computed
+    # once (not once per pair); a's neighbour cells gy-1..gy+1 of one column are contiguous.
+    k_all = order.size
+    sx = np.empty(k_all)
+    sy = np.empty(k_all)
+    syx = np.empty(k_all)
+    syy = np.empty(k_all)
+    ss = np.empty(k_all)
+    for idx in range(k_all):
+        b = order[idx]
+        sx[idx] = sources[b, 0]
+        sy[idx] = sources[b, 1]
+        yx = sources[b, 2] * step_time
+        yy = sources[b, 3] * step_time
+        syx[idx] = yx
+        syy[idx] = yy
+        ss[idx] = math.sqrt(yx * yx + yy * yy)
     acc = np.zeros((n, 2))
     cut2 = cutoff * cutoff
     for a in range(n):
@@ -113,43 +130,40 @@ def _accelerations(
         ex = pref[a, 0] / pn if pn > 1e-9 else 0.0
         ey = pref[a, 1] / pn if pn > 1e-9 else 0.0
         cx, cy = cell_of(px, py, origin, nx, ny)
+        gy0 = max(cy - 1, 0)
+        gy1 = min(cy + 1, ny - 1)
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-                k = gx * ny + gy
-                for idx in range(start[k], start[k + 1]):
-                    b = order[idx]
-                    if b == a:
-                        continue
-                    rx = px - sources[b, 0]
-                    ry = py - sources[b, 1]
-                    r2 = rx * rx + ry * ry
-                    if r2 > cut2 or r2 < 1e-18:
-                        continue
-                    r1 = math.sqrt(r2)
-                    vbx = sources[b, 2]
-                    vby = sources[b, 3]
-                    yx = vbx * step_time
-                    yy = vby * step_time
-                    s = math.sqrt(yx * yx + yy * yy)
-                    qx = rx - yx
-                    qy = ry - yy
-                    r2n = math.sqrt(qx * qx + qy * qy)
-                    sumr = r1 + r2n
-                    bb2 = sumr * sumr - s * s
-                    if bb2 < 1e-12:
-                        bb2 = 1e-12
-                    bsemi = 0.5 * math.sqrt(bb2)
-                    if r2n < 1e-9:
-                        r2n = 1e-9
-                    mag = (v0 / sigma) * math.exp(-bsemi / sigma) * sumr / (4.0 * bsemi)
-                    fx = mag * (rx / r1 + qx / r2n)
-                    fy = mag * (ry / r1 + qy / r2n)
-                    # b seen within the field of view of a's desired direction: full weight
-                    w = 1.0
-                    if -(ex * rx + ey * ry) < r1 * cos_phi:
-                        w = c_behind
-                    ax += w * fx
-                    ay += w * fy
+            for idx in range(start[gx * ny + gy0], start[gx * ny + gy1 + 1]):
+                if order[idx] == a:
+                    continue
+                rx = px - sx[idx]
+                ry = py - sy[idx]
+                r2 = rx * rx + ry * ry
+                if r2 > cut2 or r2 < 1e-18:
+                    continue
+                r1 = math.sqrt(r2)
+                yx = syx[idx]
+                yy = syy[idx]
+                s = ss[idx]
+                qx = rx - yx
+                qy = ry - yy
+                r2n = math.sqrt(qx * qx + qy * qy)
+                sumr = r1 + r2n
+                bb2 = sumr * sumr - s * s
+                if bb2 < 1e-12:
+                    bb2 = 1e-12
+                bsemi = 0.5 * math.sqrt(bb2)
+                if r2n < 1e-9:
+                    r2n = 1e-9
+                mag = (v0 / sigma) * math.exp(-bsemi / sigma) * sumr / (4.0 * bsemi)
+                fx = mag * (rx / r1 + qx / r2n)
+                fy = mag * (ry / r1 + qy / r2n)
+                # b seen within the field of view of a's desired direction: full weight
+                w = 1.0
+                if -(ex * rx + ey * ry) < r1 * cos_phi:
+                    w = c_behind
+                ax += w * fx
+                ay += w * fy
         for k in range(seg.shape[0]):
             qx, qy = closest_on_segment(px, py, seg[k])
             dx = px - qx
@@ -172,18 +186,18 @@ def sources_of(crowd: CrowdState, surroundings: Surroundings) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _velocities(
-    position, velocity, goal, speed, active, agents, seg, ahead, dt, noise, fluctuation,
-    vmax_factor, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind, cutoff, wall_cutoff,
-    tolerance, out,
-):  # fmt: skip
+def _velocities(position, velocity, goal, speed, active, agents, seg, ahead, dt, noise, k, out):
     """Velocities after one explicit step of dt into ``out`` (n, 2), zero when absent.
 
     With ``ahead`` the model plans from where every present pedestrian is after dt at its
     current velocity (the world's lock-step, see World.substep). ``noise`` (n, 2) standard
-    normal draws. The same arithmetic, in the same order, as ``preferred_velocity``, the speed
-    cap and the numpy glue did before.
+    normal draws, ``k`` the parameters packed by ``SocialForce._pack`` (fewer arguments: a
+    small crowd's substep is dominated by the call itself). The same arithmetic, in the same
+    order, as ``preferred_velocity``, the speed cap and the numpy glue did before.
     """
+    tau, v0, sigma, step_time, u0, r_wall = k[0], k[1], k[2], k[3], k[4], k[5]
+    cos_phi, c_behind, cutoff, wall_cutoff = k[6], k[7], k[8], k[9]
+    fluctuation, vmax_factor, tolerance = k[10], k[11], k[12]
     n = position.shape[0]
     m = agents.shape[0]
     pos = np.empty((n, 2))
@@ -235,7 +249,7 @@ class SocialForce(PedestrianModel):
         )
         self._rng = np.random.default_rng(0)
         self._noise = np.zeros((0, 2))  # reused buffer of the fluctuation draws
-        self._cos_phi = math.cos(math.radians(self.params.phi_deg))
+        self._packed: tuple[SocialForceParams, np.ndarray] | None = None
 
     def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
         self._rng = rng
@@ -255,6 +269,18 @@ class SocialForce(PedestrianModel):
         world's lock-step), into ``out``: the world's fast path, no CrowdState copy."""
         self._velocities(crowd, agents, segments4, dt, True, out)
 
+    def _kernel_params(self) -> np.ndarray:
+        """The parameters as one array for the kernel (rebuilt if ``params`` is replaced)."""
+        p = self.params
+        if self._packed is None or self._packed[0] is not p:
+            packed = np.array([
+                p.tau, p.v0, p.sigma, p.step_time, p.u0, p.r_wall,
+                math.cos(math.radians(p.phi_deg)), p.c_behind, p.cutoff, p.wall_cutoff,
+                p.fluctuation, p.vmax_factor, GOAL_TOLERANCE,
+            ])  # fmt: skip
+            self._packed = (p, packed)
+        return self._packed[1]
+
     def _velocities(self, crowd, agents, segments4, dt, ahead, out) -> None:
         p = self.params
         if self._noise.shape[0] != crowd.n:
@@ -262,10 +288,8 @@ class SocialForce(PedestrianModel):
         if p.fluctuation > 0:
             self._rng.standard_normal(out=self._noise)
         _velocities(
-            crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.active,
-            np.ascontiguousarray(agents[:, :4]), segments4, ahead, dt, self._noise,
-            p.fluctuation, p.vmax_factor, p.tau, p.v0, p.sigma, p.step_time, p.u0, p.r_wall,
-            self._cos_phi, p.c_behind, p.cutoff, p.wall_cutoff, GOAL_TOLERANCE, out,
+            crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.active, agents,
+            segments4, ahead, dt, self._noise, self._kernel_params(), out,
         )  # fmt: skip
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
