@@ -38,14 +38,16 @@ def advance_bodies(
     position, velocity, mass, radius, ids, crowd_active,
     command, kinematic, drive_active, target,
     robot_now, robot_next, segments4, wall_radius, dt, lookup_ids, lookup_code,
-    pairs_out, walls_out,
+    pairs_out, walls_out, rows_disc, disc_state,
 ):  # fmt: skip
     """One Pymunk substep of the crowd (in place on position, velocity, crowd_active).
 
     ``values`` is the NativeSpace's (n_bodies * 6) set array, ``got`` (n_bodies, 4) and
     ``before`` (n, 2) scratch. Reactive pedestrians get their ``command`` velocity as the force
     that reaches it within dt (they keep their contact-corrected velocity); kinematic ones and
-    robots get positions and velocities directly; absent ones wait at ``park``.
+    robots get positions and velocities directly; absent ones wait at ``park``. The robots'
+    dynamic discs (``rows_disc``, robot order) keep their own state ``disc_state`` (m, 4),
+    updated in place.
     Returns (non-finite commands zeroed, wall corrections, and :func:`list_contacts`' counts).
     """
     n = position.shape[0]
@@ -81,7 +83,15 @@ def advance_bodies(
         vals[r, 1] = robot_now[j, 1]
         vals[r, 2] = (robot_next[j, 0] - robot_now[j, 0]) / dt
         vals[r, 3] = (robot_next[j, 1] - robot_now[j, 1]) / dt
+    for j in range(rows_disc.size):
+        r = rows_disc[j]
+        for c in range(4):
+            vals[r, c] = disc_state[j, c]
     step_space(addr, dt, got)
+    for j in range(rows_disc.size):
+        r = rows_disc[j]
+        for c in range(4):
+            disc_state[j, c] = got[r, c]
 
     before[:] = position
     movable = np.empty(n, np.bool_)

@@ -63,6 +63,7 @@ from robot.limits import DEFAULT_LIMITS
 
 ACTION_LIMIT = act.ACTION_LIMIT
 PED_SPEED_LIMIT = act.PED_SPEED_LIMIT
+ROUTE_MARGIN = 0.25  # m kept beyond the robot disc and the wall when routing round obstacles
 
 # Every agent's infos, at reset and at every step: numbers and bools only (never NaN, which
 # equals nothing: -1 where not known, e.g. ade / fde / substituted_id outside dataset scenes).
@@ -228,7 +229,7 @@ class CrowdEnv(ParallelEnv):
         ego_now = self._history.now(e)
         if agent in self._robot_index:
             r = self._robot_index[agent]
-            goal = self._goal[r] - ego_now
+            goal = self._step_goal(r) - ego_now
             heading = self._robot_state[r, 2]
             velocity = self._robot_state[r, 3:5]
         else:
@@ -309,9 +310,8 @@ class CrowdEnv(ParallelEnv):
 
         dist_before = np.linalg.norm(self._goal - self._robot_state[:, :2], axis=1)
         ped_dist_before = self._ped_distances()
-        backend_info = advance(
-            world, self._backends, self._robot_state, self._alive, paths, self._goal
-        )
+        goals = np.array([self._step_goal(r) for r in range(len(self._goal))]).reshape(-1, 2)
+        backend_info = advance(world, self._backends, self._robot_state, self._alive, paths, goals)
         self._steps += 1
         self._write_history(world, push=True)
         return self._finish_step(
@@ -469,6 +469,18 @@ class CrowdEnv(ParallelEnv):
         pedestrian agent ``robot_contacts`` (indices of the robots that touched it)."""
         self._check_agent(agent)
         return self._details.get(agent, {})
+
+    def _step_goal(self, r: int) -> np.ndarray:
+        """Robot r's goal for this step: its goal, or with ``route_goals`` a goal towards the
+        next corner of the shortest route around the obstacles when the goal is out of sight
+        (crowdsim.routing.route_goal)."""
+        world = self._scene.world
+        if not self.config.route_goals or world.obstacles.all_segments().shape[0] == 0:
+            return self._goal[r]
+        from crowdsim.routing import route_goal
+
+        clearance = self.config.robot_radius + world.config.wall_radius + ROUTE_MARGIN
+        return route_goal(self._robot_state[r, :2], self._goal[r], world.obstacles, clearance)
 
     def _ped_distances(self) -> np.ndarray:
         crowd = self._scene.world.crowd

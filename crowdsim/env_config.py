@@ -58,6 +58,9 @@ class EnvConfig:
     substep: float = 0.05  # s, Pymunk substep (backends advance in lock-step)
     robot_radius: float = 0.3  # m
     robots_visible: bool = True  # pedestrians see and avoid robots
+    # the robot's planner and MPC get the first corner of the shortest route around the
+    # walls and obstacles as the step's goal (crowdsim/routing.py); the goal itself in sight
+    route_goals: bool = True
     leave_at_goal: bool | None = None  # reactive pedestrians leave at their goal (default:
     # yes for the crossing and corridor streams, no elsewhere)
     goal_radius: float = 0.3  # m, robot within this of its goal: reached

@@ -8,11 +8,12 @@ and reads the contact list (``get_space_arbiters``). Contacts are resolved by th
 no pedestrian passes through a wall or another pedestrian; they are counted and reported,
 robot-pedestrian contacts with the robot and the pedestrian id.
 
-Robots are kinematic proxies: the robot backend's pose drives them every substep, so
-pedestrians are pushed by (and, through the model, avoid) the robot, while the robot is not
-pushed back (its own dynamics live in the backend). Kinematic bodies do not collide with each
-other in Pymunk, so robot contacts are also checked geometrically (replayed pedestrians and
-walls included).
+Robots: the robot backend's pose drives a kinematic control body every substep; a dynamic
+disc of Digit's mass is pulled onto it by a pivot joint limited to ``ROBOT_PUSH_FORCE`` (the
+friction its feet can carry), so pedestrians are pushed by the robot with a finite force
+(and, through the model, avoid it), while the robot's own motion is the backend's. Robot
+contacts are checked geometrically on the backend's pose (replayed pedestrians and walls
+included).
 
 Example:
     >>> import numpy as np
@@ -46,6 +47,12 @@ from crowdsim.pedestrians.base import (
 )
 
 ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
+ROBOT_MASS = 47.9  # kg, Digit (shared/digit/FACTS.md)
+# N: the most horizontal force Digit's feet can pass to the ground, mu m g with mu = 0.8
+# (rubber on a dry floor): it cannot push people harder than that
+ROBOT_PUSH_FORCE = 0.8 * ROBOT_MASS * 9.81
+ROBOT_CATCH_UP = 2.0  # m/s: the fastest the robot's disc closes a gap to the robot's pose
+_WALL_CATEGORY, _PED_CATEGORY, _ROBOT_CATEGORY = 0b100, 0b001, 0b010
 _PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everything
 
 
@@ -201,13 +208,16 @@ class World:
         space.collision_slop = cfg.collision_slop
         space.damping = 1.0
         static = space.static_body
+        walls = pymunk.ShapeFilter(categories=_WALL_CATEGORY)
         for a, b in self.obstacles.segments.reshape(-1, 2, 2):
             seg = pymunk.Segment(static, tuple(a), tuple(b), cfg.wall_radius)
             seg.friction = 0.0
+            seg.filter = walls
             space.add(seg)
         for poly in self.obstacles.polygons:
             shape = pymunk.Poly(static, [tuple(p) for p in poly])
             shape.friction = 0.0
+            shape.filter = walls
             space.add(shape)
         self._ped_bodies: list[pymunk.Body] = []
         self._ped_shapes: list[pymunk.Circle] = []
@@ -220,22 +230,40 @@ class World:
             space.add(body, shape)
             self._ped_bodies.append(body)
             self._ped_shapes.append(shape)
+        # Each robot: a kinematic control body at the backend's pose (no shape) and a
+        # dynamic disc (Digit's mass) pulled onto it by a pivot joint whose force is limited
+        # to ROBOT_PUSH_FORCE. Pedestrians collide with the disc: the robot pushes them with
+        # a finite force, and a push back can hold the disc behind the robot's true pose
+        # (the robot's own dynamics, and its contacts, live in the backend). The disc meets
+        # pedestrians only (walls are the backend's business).
         self._robot_bodies: list[pymunk.Body] = []
+        self._robot_discs: list[pymunk.Body] = []
+        robots = pymunk.ShapeFilter(categories=_ROBOT_CATEGORY, mask=_PED_CATEGORY)
         for r in range(self.n_robots):
             body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
             body.position = (_PARK + r, -_PARK)
-            shape = pymunk.Circle(body, cfg.robot_radius)
+            disc = pymunk.Body(ROBOT_MASS, float("inf"))
+            disc.position = body.position
+            shape = pymunk.Circle(disc, cfg.robot_radius)
             shape.friction = 0.0
-            space.add(body, shape)
+            shape.filter = robots
+            pull = pymunk.PivotJoint(body, disc, (0.0, 0.0), (0.0, 0.0))
+            pull.max_force = ROBOT_PUSH_FORCE
+            pull.max_bias = ROBOT_CATCH_UP
+            space.add(body, disc, shape, pull)
             self._robot_bodies.append(body)
+            self._robot_discs.append(disc)
         self.space = space
         self._kinematic = np.zeros(self.crowd.n, bool)
         self._update_path()
         self._id_to_ped = {b.id: i for i, b in enumerate(self._ped_bodies)}
         self._id_to_robot = {b.id: r for r, b in enumerate(self._robot_bodies)}
+        self._id_to_disc = {b.id: r for r, b in enumerate(self._robot_discs)}
+        self._disc_state = np.zeros((self.n_robots, 4))  # x, y, vx, vy of each robot's disc
         self._static_id = static.id
         lookup = [(b.id, i) for i, b in enumerate(self._ped_bodies)]
-        lookup += [(b.id, -1) for b in self._robot_bodies] + [(static.id, -2)]
+        lookup += [(b.id, -1) for b in self._robot_bodies + self._robot_discs]
+        lookup += [(static.id, -2)]
         lookup.sort()
         self._lookup_ids = np.array([k for k, _ in lookup], dtype=np.uintp)
         self._lookup_code = np.array([c for _, c in lookup], dtype=np.int64)
@@ -257,13 +285,17 @@ class World:
         self._get.clear()
         pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, self._get)
         ids = np.frombuffer(self._get.int_buf(), dtype=np.uintp).astype(np.int64)
-        kind = np.zeros(ids.size, np.int8)  # 0 other, 1 pedestrian, 2 robot
+        kind = np.zeros(ids.size, np.int8)  # 0 other, 1 pedestrian, 2 robot, 3 robot disc
         index = np.zeros(ids.size, np.int64)
         for row, body_id in enumerate(ids.tolist()):
             if body_id in self._id_to_ped:
                 kind[row], index[row] = 1, self._id_to_ped[body_id]
             elif body_id in self._id_to_robot:
                 kind[row], index[row] = 2, self._id_to_robot[body_id]
+            elif body_id in self._id_to_disc:
+                kind[row], index[row] = 3, self._id_to_disc[body_id]
+        disc_rows = np.flatnonzero(kind == 3)
+        self._rows_disc = disc_rows[np.argsort(index[disc_rows], kind="stable")]
         self._rows_ped = np.flatnonzero(kind == 1)
         self._rows_ped_index = index[self._rows_ped]
         self._rows_robot = np.flatnonzero(kind == 2)
@@ -342,6 +374,8 @@ class World:
         self.robot_state = np.zeros((self.n_robots, 4))
         if robot_positions is not None:
             self.robot_state[:, :2] = np.asarray(robot_positions, float).reshape(-1, 2)
+        self._disc_state = np.zeros((self.n_robots, 4))
+        self._disc_state[:, :2] = self.robot_state[:, :2]
         self.controlled = np.zeros(self.crowd.n, bool)
         self._commanded = np.zeros((self.crowd.n, 2))
         self._any_controlled = False
@@ -440,7 +474,7 @@ class World:
             self._park, crowd.position, crowd.velocity, crowd.mass, crowd.radius, crowd.ids,
             crowd.active, velocity, kinematic, active, target, self.robot_state, robot_next,
             self._segments4, self.config.wall_radius, self.config.substep, self._lookup_ids,
-            self._lookup_code, self._pairs, self._walls,
+            self._lookup_code, self._pairs, self._walls, self._rows_disc, self._disc_state,
         )  # fmt: skip
         self.nan_events += nan
         self.contacts.wall_corrections += fixes

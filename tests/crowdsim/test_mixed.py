@@ -34,7 +34,9 @@ def test_robot_in_the_way_makes_the_pedestrian_react() -> None:
     world = run(model, [5.0, 0.05], 15)  # the robot stands on the recorded path
     assert model.is_reactive[0]
     x, y = world.crowd.position[0]
-    assert x > 5.5 and abs(y) > 0.3  # it went round the robot (the recording walks through)
+    # it left the recorded line (y = 0) round the robot; the robot's disc pushes with a finite
+    # force (crowdsim.world.ROBOT_PUSH_FORCE), so the deflection is the model's, not a shove
+    assert x > 5.5 and abs(y) > 0.1
 
 
 def test_switch_back_rejoins_the_recording() -> None:

@@ -60,13 +60,34 @@ def test_pedestrians_do_not_pass_through_each_other_and_contacts_are_counted() -
 def test_robot_contacts_are_attributed_and_the_robot_pushes() -> None:
     crowd = CrowdState.create([[2.0, 0.0]], [[2.0, 0.0]], ids=np.array([42]))
     world = World(crowd, SocialForce({"fluctuation": 0.0}), n_robots=1)
+    world.reset(np.random.default_rng(0), robot_positions=np.array([[1.2, 0.0]]))
+    hit, clearance = False, np.inf
+    for k in range(1, 33):  # the robot walks at 1 m/s into the standing pedestrian
+        if k % 8 == 1:
+            world.begin_step()
+        world.substep(np.array([[1.2 + 0.05 * k, 0.0, 1.0, 0.0]]))
+        hit |= (0, 42) in world.contacts.robot_ped
+        clearance = min(clearance, float(world.contacts.min_clearance[0]))
+    assert hit and clearance < 0.0
+    assert world.crowd.position[0, 0] > 2.3  # pushed ahead by the robot's disc
+
+
+def test_the_robot_pushes_with_a_finite_force() -> None:
+    """A pedestrian who insists (1.5 m/s straight through) shoves the standing robot's disc
+    aside and gets past: the robot's pull onto its pose is limited to ROBOT_PUSH_FORCE (a
+    kinematic proxy of infinite mass would stop the pedestrian dead)."""
+    from crowdsim.world import ROBOT_PUSH_FORCE
+
+    assert 300.0 < ROBOT_PUSH_FORCE < 450.0  # 0.8 x 47.9 kg x g
+    crowd = CrowdState.create([[2.0, 0.05]], [[-6.0, 0.05]], ids=np.array([3]))
+    world = World(crowd, Push(), n_robots=1)
     world.reset(np.random.default_rng(0), robot_positions=np.array([[0.0, 0.0]]))
-    world.begin_step()
-    for k in range(1, 9):  # the robot walks into the standing pedestrian at 0.5 m/substep
-        world.substep(np.array([[0.25 * k, 0.0, 5.0, 0.0]]))
-    assert (0, 42) in world.contacts.robot_ped
-    assert world.contacts.min_clearance[0] < 0.0
-    assert world.crowd.position[0, 0] > 2.0  # pushed ahead by the kinematic proxy
+    shoved = 0.0
+    for _ in range(6):
+        world.step()  # the robot stands at the origin
+        shoved = max(shoved, float(np.hypot(*world._disc_state[0, :2])))
+    assert world.crowd.position[0, 0] < -0.6  # through where the robot stands
+    assert shoved > 0.1
 
 
 def test_no_nan_reaches_the_state() -> None:
