@@ -43,8 +43,9 @@ class RobotTrack:
     fell: bool = False
     fall_time: float = float("nan")  # s, NaN if it did not fall
     goal_tolerance: float = 0.5  # m: the goal counts as reached within this distance
+    radius: float = 0.3  # m, the robot's footprint disc (clearances are surface to surface)
     contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    # (C, 3) contact onsets with pedestrians [time, ped_id, robot_hit_person (1) or not (0)]
+    # (C, 3) contact onsets [time, ped_id (-1: a wall or obstacle), robot at fault (1) or not (0)]
     ground_truth: np.ndarray | None = None  # (T, 2) substituted pedestrian's GT (NaN absent)
     # Dense MuJoCo states for smooth playback (MuJoCo backend only)
     qpos_times: np.ndarray | None = None  # (Q,)
@@ -130,7 +131,8 @@ class EpisodeRecord:
                 prefix = f"robot/{rid}/"
                 values = {k[len(prefix) :]: data[k] for k in data.files if k.startswith(prefix)}
                 values["fell"] = bool(values.get("fell", False))
-                for name in ("fall_time", "goal_tolerance"):  # 0-d arrays; older files lack them
+                # 0-d arrays; files written before these fields have none
+                for name in ("fall_time", "goal_tolerance", "radius"):
                     if name in values:
                         values[name] = float(values[name])
                 robots[rid] = RobotTrack(**values)

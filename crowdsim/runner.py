@@ -620,13 +620,15 @@ def run_episode(
                 f"first: {stacks[i].errors[0]}"
             )
     log.contacts.sort(key=lambda e: (e.time, e.robot, e.ped_id))
+    at_fault = ("robot_hit_person", "robot_hit_obstacle")
     for i, rid in enumerate(rids):  # the playback and the figures mark these
         track = rec.robots[rid]
         track.goal_tolerance = float(scenario.robots[i].goal_tolerance)
+        track.radius = float(stacks[i].radius)
         track.fall_time = float(log.fall_time.get(rid, math.nan))
         track.contacts = np.array(
             [
-                [e.time, e.ped_id, float(e.attribution == "robot_hit_person")]
+                [e.time, e.ped_id, float(e.attribution in at_fault)]
                 for e in log.contacts
                 if e.robot == rid
             ],

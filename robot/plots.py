@@ -56,29 +56,37 @@ def plot_walk(result: TrialResult, path: Path, frames: int = 8) -> None:
             colour = plt.cm.viridis(j / max(len(picks) - 1, 1))
             for a, b in segs:
                 ax_film.plot([s[a], s[b]], [pts[a, 2], pts[b, 2]], color=colour, lw=2)
-            ax_film.text(s[0], pts[0, 2] + 0.75, f"{(k + 1) * STEP:.1f} s", ha="center", fontsize=8)
+            # time labels under the ground line, inside the axes (not over the title)
+            ax_film.text(s[0], -0.08, f"{(k + 1) * STEP:.1f} s", ha="center", va="top",
+                         fontsize=8, color=colour)  # fmt: skip
         ax_film.axhline(0.0, color="k", lw=0.8)
+        ax_film.set_ylim(bottom=-0.3)
         ax_film.set_aspect("equal")
         ax_film.set_xlabel("distance along the initial heading (m)")
         ax_film.set_ylabel("height (m)")
         ax_film.set_title("filmstrip: the robot's links at step ends (side view)")
-    com = np.asarray(result.com_xy)
-    ax_top.plot(com[:, 0], com[:, 1], "k-", lw=1, label="CoM")
+    com = np.asarray(result.com_xy).reshape(-1, 2)
+    ax_top.plot(com[:, 0], com[:, 1], "k-", lw=1, label="CoM path")
     if result.footsteps:
         fs = np.asarray(result.footsteps)
-        ax_top.plot(fs[::2, 1], fs[::2, 2], "s", ms=3, color="tab:blue", label="footsteps")
-        ax_top.plot(fs[1::2, 1], fs[1::2, 2], "s", ms=3, color="tab:orange")
+        # feet alternate; the first touchdown's side of the initial heading names them
+        lateral = float(np.cross(e, fs[0, 1:3] - com[0])) if len(com) else 0.0
+        first, second = ("left", "right") if lateral > 0 else ("right", "left")
+        ax_top.plot(fs[::2, 1], fs[::2, 2], "s", ms=3, color="tab:blue",
+                    label=f"{first} foot touchdowns")  # fmt: skip
+        ax_top.plot(fs[1::2, 1], fs[1::2, 2], "s", ms=3, color="tab:orange",
+                    label=f"{second} foot touchdowns")  # fmt: skip
     ax_top.set_aspect("equal", adjustable="datalim")
-    ax_top.set_xlabel("x (m)")
-    ax_top.set_ylabel("y (m)")
+    ax_top.set_xlabel("x position [m]")
+    ax_top.set_ylabel("y position [m]")
     ax_top.legend(loc="best", fontsize=8)
     ax_top.set_title("top view")
     t = STEP * (np.arange(len(result.step_speed)) + 1)
     cmd = np.asarray(result.commands)[: len(t)]
-    ax_v.step(t, cmd[:, 0], where="post", color="tab:gray", label="command (m/s)")
-    ax_v.plot(t, result.step_speed, "k.-", lw=1, ms=3, label="measured step speed (m/s)")
-    ax_v.plot(t, cmd[:, 1], color="tab:red", lw=1, label="heading change (rad/step)")
-    ax_v.set_xlabel("time since walking started (s)")
+    ax_v.step(t, cmd[:, 0], where="post", color="tab:gray", label="commanded forward speed [m/s]")
+    ax_v.plot(t, result.step_speed, "k.-", lw=1, ms=3, label="measured step speed [m/s]")
+    ax_v.plot(t, cmd[:, 1], color="tab:red", lw=1, label="commanded heading change [rad/step]")
+    ax_v.set_xlabel("time since walking started [s]")
     ax_v.legend(loc="best", fontsize=8)
     title = f"fell at {result.fall_time:.1f} s" if result.fell else "no fall"
     ax_v.set_title(f"speed tracking ({title}, mean error {result.speed_error:.3f} m/s)")

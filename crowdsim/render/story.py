@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from crowdsim.outcome import measured_speed, outcome_line, reached_time, title_fields
 from crowdsim.recording import EpisodeRecord, RobotTrack
 from crowdsim.render.scene import (
     CONTACT_COLOUR,
@@ -50,34 +51,6 @@ KIND_LABELS = {
 }
 
 
-def reached_time(track: RobotTrack, times: np.ndarray) -> float | None:
-    """First frame time within the goal tolerance (as metrics.py counts it), else None."""
-    com = np.asarray(track.com, float)
-    goal = np.asarray(track.goal, float)
-    if not np.all(np.isfinite(goal)):
-        return None
-    d = np.linalg.norm(com - goal, axis=1)
-    hit = np.flatnonzero(np.isfinite(d) & (d <= track.goal_tolerance))
-    return float(times[hit[0]]) if hit.size else None
-
-
-def measured_speed(com: np.ndarray, dt: float) -> np.ndarray:
-    """Ground speed of the CoM per frame (m/s): centred differences over frames, NaN-safe.
-
-    Walking sways the CoM sideways every step; averaging consecutive frames (as the STL
-    metric does) keeps that sway out of the speed a viewer reads.
-    """
-    com = np.asarray(com, float)
-    n = com.shape[0]
-    if n < 2:
-        return np.zeros(n)
-    v = np.linalg.norm(np.diff(com, axis=0), axis=1) / dt  # (n-1,) speed over step k -> k+1
-    out = np.empty(n)
-    out[0], out[-1] = v[0], v[-1]
-    out[1:-1] = 0.5 * (v[:-1] + v[1:])
-    return out
-
-
 def _num(value: float) -> float | None:
     return float(value) if value is not None and math.isfinite(value) else None
 
@@ -93,43 +66,18 @@ def _events(rid: str, track: RobotTrack, times: np.ndarray) -> list[dict[str, An
         events.append({"time": t_goal, "kind": "goal", "robot": rid,
                        "label": f"{rid} reached its goal"})  # fmt: skip
     for t, pid, robot_fault in np.asarray(track.contacts, float).reshape(-1, 3):
-        who = f"{rid} walked into person {int(pid)}" if robot_fault else (
-            f"person {int(pid)} walked into {rid}")  # fmt: skip
+        if pid < 0:
+            who = f"{rid} touched a wall or obstacle"
+        elif robot_fault:
+            who = f"{rid} walked into person {int(pid)}"
+        else:
+            who = f"person {int(pid)} walked into {rid}"
         events.append({"time": float(t), "kind": "contact", "robot": rid, "ped": int(pid),
                        "label": f"contact: {who}"})  # fmt: skip
     if track.fell:
         t = track.fall_time if math.isfinite(track.fall_time) else float(times[-1])
         events.append({"time": float(t), "kind": "fall", "robot": rid, "label": f"{rid} fell"})
     return sorted(events, key=lambda e: e["time"])
-
-
-def outcome_line(rid: str, track: RobotTrack, times: np.ndarray) -> str:
-    """One sentence a reader can check at a glance: goal, contacts, fall."""
-    t_goal = reached_time(track, times)
-    parts = [f"reached its goal at {t_goal:.1f} s" if t_goal is not None
-             else "did not reach its goal"]  # fmt: skip
-    contacts = np.asarray(track.contacts, float).reshape(-1, 3)
-    if len(contacts):
-        when = ", ".join(f"{t:.1f} s" for t in contacts[:, 0])
-        parts.append(f"{len(contacts)} contact{'s' if len(contacts) > 1 else ''} ({when})")
-    else:
-        parts.append("no contact")
-    if track.fell:
-        t = track.fall_time
-        parts.append(f"fell at {t:.1f} s" if math.isfinite(t) else "fell")
-    return f"{rid}: " + ", ".join(parts)
-
-
-def title_fields(record: EpisodeRecord) -> list[tuple[str, str]]:
-    """(name, value) pairs of the title; each field named, so no value reads as another."""
-    meta = record.meta
-    fields = [
-        ("scenario", meta.get("scenario", "")),
-        ("planner", meta.get("planners", meta.get("planner", ""))),
-        ("backend", meta.get("backends", meta.get("backend", ""))),
-        ("seed", meta.get("seed", "")),
-    ]
-    return [(k, v) for k, v in fields if v]
 
 
 def legend_entries(scene: Scene) -> list[dict[str, Any]]:
@@ -223,4 +171,4 @@ def episode_story(
     }
 
 
-__all__ = ["episode_story", "legend_entries", "outcome_line", "reached_time", "title_fields"]
+__all__ = ["episode_story", "legend_entries"]

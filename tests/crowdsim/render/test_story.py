@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from crowdsim.outcome import measured_speed, reached_time
 from crowdsim.recording import PED_REACTIVE
 from crowdsim.render.scene import ROOT, build_scene
-from crowdsim.render.story import episode_story, legend_entries, measured_speed, reached_time
+from crowdsim.render.story import episode_story, legend_entries
 
 EPS = 1e-3
 
