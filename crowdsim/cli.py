@@ -13,6 +13,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from crowdsim import __version__
 from crowdsim.errors import UserError
 
 # name -> (module under crowdsim.commands, one-line help)
@@ -26,6 +27,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("sweep", "run scenario x seed x override sweeps (Ray or in-process)"),
     "view": ("view", "re-open a finished run's browser playback"),
     "data": ("data", "dataset utilities (fetch ETH/UCY into the user cache)"),
+    "list": ("list_names", "list scenarios, scenes, planners, pedestrian models or backends"),
 }
 
 
@@ -39,6 +41,10 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crowdsim", description="Digit walking among people: simulate, plan, evaluate."
     )
+    parser.add_argument(
+        "--version", action="version", version=f"crowdsim {__version__}",
+        help="print the version and exit",
+    )  # fmt: skip
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (_, help_text) in SUBCOMMANDS.items():
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)

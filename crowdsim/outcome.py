@@ -12,7 +12,7 @@ Example:
     >>> track.com[:] = np.stack([np.arange(6) * 0.3, np.zeros(6)], 1)
     >>> track.goal[:] = [1.5, 0.0]
     >>> outcome_line("digit_0", track, rec.times)
-    'digit_0: reached its goal at 1.2 s, no contact'
+    'digit_0: reached its goal at 1.6 s, no contact'
 """
 
 from __future__ import annotations

@@ -62,9 +62,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="planner: shipped checkpoint name, .pt file, straight or social_force (repeat)",
     )
     parser.add_argument("--seeds", default="0:20", help="seeds, e.g. 0:20 (default) or 0,3,5")
-    parser.add_argument("--backend", choices=["mujoco", "lip"], default=None)
+    parser.add_argument(
+        "--backend",
+        choices=["mujoco", "lip"],
+        default=None,
+        help="backend for every robot (default: the scenario's)",
+    )
     parser.add_argument("--duration", type=float, default=None, help="simulated seconds")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key for every planner, e.g. --set duration=20 (repeat)",
+    )
     parser.add_argument("--out", default=None, help="folder for compare.json/.md/.png")
     parser.add_argument("--force", action="store_true", help="replace an existing --out folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -229,5 +241,7 @@ def run(args: argparse.Namespace) -> int:
         table.add_row(*(get(s) for _, get in TABLE_COLUMNS))
     Console(width=160).print(table)
     if out is not None:
-        print(f"wrote {out}", file=sys.stderr)
+        names = ", ".join(sorted(p.name for p in out.iterdir()))
+        print(f"wrote {out}/: {names} (compare.png: trajectories and commands, seed "
+              f"{seeds[0]})", file=sys.stderr)  # fmt: skip
     return 0

@@ -12,7 +12,7 @@ from crowdsim.data.location import user_cache_dir
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="data_command", metavar="ACTION", required=True)
     fetch = sub.add_parser("fetch", help="download a dataset into the user cache")
-    fetch.add_argument("dataset", choices=["eth-ucy"])
+    fetch.add_argument("dataset", choices=["eth-ucy"], help="which dataset (only eth-ucy)")
     fetch.add_argument("--to", default=None, help="target folder (default: the user cache)")
     fetch.add_argument("--timeout", type=float, default=15.0, help="seconds per file")
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from crowdsim.commands._outputs import check_output_file
@@ -96,10 +97,12 @@ def run(args: argparse.Namespace) -> int:
             "limits": None if limits is None else limits.as_dict(),
         }
         args.json.write_text(json.dumps(out, indent=1))
+        print(f"wrote {args.json}", file=sys.stderr)
     if args.plot is not None:
         from robot.plots import plot_envelope
 
         plot_envelope(rows, args.plot, None if limits is None else limits.as_dict())
+        print(f"wrote {args.plot}", file=sys.stderr)
     if args.write:
         if limits is None:
             raise UserError("--write: no safe cell was found, robot/limits.py left unchanged")

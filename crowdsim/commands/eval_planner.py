@@ -21,7 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--holdout", help="evaluate on the all_data files of this scene")
     where.add_argument("--test-files", nargs="+", metavar="F", help="files in the ETH/UCY format")
     parser.add_argument("--samples", type=int, default=20, help="K samples per window")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the planner's samples (default 0)"
+    )
     parser.add_argument(
         "--nostl-checkpoint",
         default=None,
@@ -64,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{checkpoint}: no such checkpoint file")
     if args.holdout:
         scene = scene_by_name(args.holdout)
-        files = leave_one_out(scene.name, resolve_data_dir(args.data)).test
+        files = leave_one_out(scene.name, resolve_data_dir(args.data, source="--data")).test
         scene_label = scene.name
     else:
         files = tuple(Path(f) for f in args.test_files)
@@ -115,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.json)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {out}", file=sys.stderr)
     if args.plots:
         from planners.plots import draw_violins, save_metrics
 

@@ -85,14 +85,54 @@ def _fmt(value: object) -> str:
     return str(value)
 
 
+def _contact_text(event: dict) -> str:
+    who = {
+        "robot_hit_person": f"{event['robot']} walked into person {event['ped_id']}",
+        "person_hit_robot": f"person {event['ped_id']} walked into {event['robot']}",
+        "robot_hit_obstacle": f"{event['robot']} touched a wall or obstacle",
+    }.get(event["attribution"], f"{event['robot']} touched {event['ped_id']}")
+    return f"{who} at {event['time']:.1f} s"
+
+
+def failure_reasons(r: dict) -> list[str]:
+    """Why a robot's episode is not a success (metrics.py: goal, no fall, no contact)."""
+    reasons = []
+    if not r.get("reached_goal", r["time_to_goal"] is not None):
+        reasons.append("goal not reached")
+    if r["falls"]:
+        t = r.get("fall_time")
+        reasons.append(f"fell at {t:.1f} s" if t is not None else "fell")
+    events = r["collisions"].get("events", [])
+    if events:
+        first = _contact_text(events[0])
+        more = f" (+{len(events) - 1} more)" if len(events) > 1 else ""
+        reasons.append(f"contact: {first}{more}")
+    return reasons
+
+
+def _success_cell(r: dict) -> str:
+    if r["success"]:
+        return "yes"
+    reasons = failure_reasons(r)
+    return "no: " + reasons[0].split(":")[0] if reasons else "no"
+
+
+def _reached_cell(r: dict) -> str:
+    reached = r.get("reached_goal", r["time_to_goal"] is not None)
+    if not reached:
+        return "no"
+    t = r["time_to_goal"]
+    return f"yes, at {t:.1f} s" if t is not None else "yes"
+
+
 def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
     from rich.table import Table
 
     table = Table(title=title)
     table.add_column("metric")
     rows = [
-        ("success", lambda r: r["success"]),
-        ("time to goal (s)", lambda r: r["time_to_goal"]),
+        ("reached goal", _reached_cell),
+        ("success (goal, no fall, no contact)", _success_cell),
         ("path length (m)", lambda r: r["path_length"]),
         ("falls", lambda r: r["falls"]),
         ("robot at fault", lambda r: r["collisions"]["at_fault"]),
@@ -110,19 +150,37 @@ def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
         ("STL rho heading", lambda r: r["stl_robustness_heading"]),
         ("ADE / FDE (m)", lambda r: f"{_fmt(r['ade'])} / {_fmt(r['fde'])}"),
         ("jerk (m/s^3)", lambda r: r["jerk"]),
-        ("planner / MPC (ms)", lambda r: f"{_fmt(r['planner_ms'])} / {_fmt(r['mpc_ms'])}"),
+        (
+            "planner / MPC median (ms)",
+            lambda r: f"{_fmt(r['planner_ms'])} / {_fmt(r['mpc_ms'])}",
+        ),
     ]
     robots = metrics["robots"]
     for rid in robots:
         table.add_column(rid, justify="right")
     for label, get in rows:
         table.add_row(label, *(_fmt(get(robots[rid])) for rid in robots))
-    table.caption = (
+    return table
+
+
+def summary_lines(metrics: dict, out: Path) -> list[str]:
+    """The lines under the table: why not a success, timing, where everything is."""
+    lines = []
+    for rid, r in metrics["robots"].items():
+        if not r["success"]:
+            lines.append(f"{rid}: not a success: {'; '.join(failure_reasons(r)) or 'see metrics'}")
+    lines.append(
         f"{metrics['simulated_time']:.1f} s simulated in {metrics['wall_time']:.1f} s "
         f"(real-time factor {_fmt(metrics['real_time_factor'])}), "
-        f"{metrics['pedestrians']} pedestrians"
+        f"{metrics['pedestrians']} pedestrians; compute times: medians without the first call"
     )
-    return table
+    names = sorted(p.name for p in out.iterdir() if p.is_file()) if out.is_dir() else []
+    lines.append(f"wrote {out}/: {', '.join(names)}")
+    if (out / "summary.png").is_file():
+        lines.append(f"summary figure: {out / 'summary.png'}")
+    if (out / "playback.html").is_file():
+        lines.append(f"playback: {out / 'playback.html'}  (open it: crowdsim view {out})")
+    return lines
 
 
 def _one_thread() -> None:
@@ -162,6 +220,7 @@ def run(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     console.print(summary_table(result.metrics, f"{scenario.name} (seed {result.seed})"))
     for note in result.notes:
-        console.print(f"note: {note}")
-    print(f"wrote {out}", file=sys.stderr)
+        console.print(f"note: {note}", highlight=False)
+    for line in summary_lines(result.metrics, out):
+        print(line, file=sys.stderr)
     return 0

@@ -25,7 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="the paper's inputs only (no encoder of the robot's own past positions)",
     )
-    parser.add_argument("--robustness", choices=["exact", "logsumexp"], default="exact")
+    parser.add_argument(
+        "--robustness",
+        choices=["exact", "logsumexp"],
+        default="exact",
+        help="STL robustness in the loss: exact min/max, or its logsumexp smoothing "
+        "(default exact)",
+    )
     parser.add_argument(
         "--target",
         choices=["raw", "compliant"],
@@ -53,7 +59,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="share of training windows whose ego history is replaced by standing still, "
         "heading and future kept (teaches starting from rest; default 0)",
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of initialisation and batches (default 0)"
+    )
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     parser.add_argument("--data", default=None, help="ETH/UCY folder (default: CROWDSIM_DATA)")
     parser.add_argument(
@@ -95,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         changes["model"] = {**config.model, "ego_history": False}
     config = TrainConfig.from_dict({**config.to_dict(), **changes})
 
-    data_dir = resolve_data_dir(args.data)
+    data_dir = resolve_data_dir(args.data, source="--data")
     split = leave_one_out(scene.name, data_dir)
     windows = load_split(scene.name, data_dir)
     trainer = Trainer(config, windows.train, windows.val, DEFAULT_LIMITS)
@@ -133,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         f"{metrics['val_heading_violation']:.4f} rad, velocity "
         f"{metrics['val_velocity_violation']:.4f} m/s; {metrics['train_seconds']:.0f} s wall, "
         f"{metrics['train_cpu_seconds']:.0f} s CPU ({metrics['seconds_per_epoch']:.2f} s/epoch) "
-        f"-> {out}",
+        f"; wrote {out}",
         file=sys.stderr,
     )
     return 0

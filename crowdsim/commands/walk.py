@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 from crowdsim.commands._outputs import check_output_file
@@ -20,11 +21,15 @@ from crowdsim.errors import UserError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--speed", type=float, default=0.5, help="mean sagittal speed, m/s")
+    parser.add_argument(
+        "--speed", type=float, default=0.5, help="commanded forward (sagittal) speed, m/s"
+    )
     parser.add_argument("--turn", type=float, default=0.0, help="heading change per step, rad")
     parser.add_argument("--lateral", type=float, default=0.0, help="lateral speed, m/s")
     parser.add_argument("--duration", type=float, default=10.0, help="walking time, s")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the simulation and of --random (default 0)"
+    )
     parser.add_argument(
         "--heading", type=float, default=0.0, help="initial heading, rad (default 0)"
     )
@@ -52,6 +57,11 @@ def run(args: argparse.Namespace) -> int:
     check_output_file(args.json, args.force, "--json")
     check_output_file(args.plot, args.force, "--plot")
     n = max(1, int(round(args.duration / STEP)))
+    if not args.random:
+        from crowdsim.commands._envelope import envelope_warnings
+
+        for line in envelope_warnings(args.speed, args.turn, args.lateral, DEFAULT_LIMITS):
+            print(line, file=sys.stderr)
     if args.random:
         commands = random_commands(np.random.default_rng(args.seed), n, DEFAULT_LIMITS)
     else:
@@ -82,8 +92,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'fall_reason':<{width}}  {result.fall_reason}")
     if args.json is not None:
         args.json.write_text(json.dumps({"summary": summary, "trial": result.__dict__}, indent=1))
+        print(f"wrote {args.json}", file=sys.stderr)
     if args.plot is not None:
         from robot.plots import plot_walk
 
         plot_walk(result, args.plot)
+        print(f"wrote {args.plot}", file=sys.stderr)
     return 0

@@ -16,10 +16,15 @@ def user_cache_dir() -> Path:
     return Path(base) / "crowdsim" / "eth_ucy"
 
 
-def resolve_data_dir(explicit: str | Path | None = None, *, must_exist: bool = True) -> Path:
-    """Resolve the ETH/UCY folder (holding all_data/, train/, val/)."""
+def resolve_data_dir(
+    explicit: str | Path | None = None, *, must_exist: bool = True, source: str = "data_dir"
+) -> Path:
+    """Resolve the ETH/UCY folder (holding all_data/, train/, val/).
+
+    ``source`` names where ``explicit`` came from in the error (the CLI passes ``"--data"``).
+    """
     if explicit is not None:
-        path, origin = Path(explicit), "--data"
+        path, origin = Path(explicit), source
     elif os.environ.get(ENV_VAR):
         path, origin = Path(os.environ[ENV_VAR]), ENV_VAR
     else:
@@ -28,6 +33,6 @@ def resolve_data_dir(explicit: str | Path | None = None, *, must_exist: bool = T
     if must_exist and not (path / "all_data").is_dir():
         raise UserError(
             f"no ETH/UCY data at {path} (from {origin}): expected all_data/, train/, val/ "
-            f"there; pass --data DIR, set {ENV_VAR}, or run 'crowdsim data fetch eth-ucy'"
+            f"there; pass the folder, set {ENV_VAR}, or run 'crowdsim data fetch eth-ucy'"
         )
     return path
