@@ -37,9 +37,11 @@ STRICT = 0.999  # |dth| < dth_max is strict in the heading spec
 TURN_MIN_STEP = 2e-3  # m: shorter steps keep the heading (the spec holds it below 1 mm)
 
 
-def robot_action_space(normalized: bool) -> gymnasium.spaces.Box:
+def robot_action_space(normalized: bool, flat: bool = False) -> gymnasium.spaces.Box:
+    """(8, 2), or (16,) = the rows one after the other with ``flat`` (RLlib takes 1-D Boxes)."""
     bound = 1.0 if normalized else ACTION_LIMIT
-    return gymnasium.spaces.Box(-bound, bound, (FUTURE_LEN, 2), np.float32)
+    shape = (FUTURE_LEN * 2,) if flat else (FUTURE_LEN, 2)
+    return gymnasium.spaces.Box(-bound, bound, shape, np.float32)
 
 
 def pedestrian_action_space(normalized: bool) -> gymnasium.spaces.Box:

@@ -127,7 +127,7 @@ class CrowdEnv(ParallelEnv):
             if hasattr(backend, "set_obstacles"):
                 backend.set_obstacles(self._scene.world.obstacles)
         self._obs_space = OBSERVATION_SPEC.space(cfg.flatten_observation)
-        self._robot_action = act.robot_action_space(cfg.normalize_actions)
+        self._robot_action = act.robot_action_space(cfg.normalize_actions, cfg.flatten_action)
         self._ped_action = act.pedestrian_action_space(cfg.normalize_actions)
         n_state = cfg.n_robots * ROBOT_STATE + self._scene.world.crowd.n * PED_STATE
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), np.float32)
@@ -249,7 +249,7 @@ class CrowdEnv(ParallelEnv):
     def _robot_path(self, r: int, action: np.ndarray) -> np.ndarray:
         if self.config.normalize_actions:
             return act.normalized_path(action, float(self._robot_state[r, 2]), self.limits)
-        return action
+        return action.reshape(FUTURE_LEN, 2)
 
     def _stl_violations(self, paths: np.ndarray, live: np.ndarray) -> np.ndarray:
         """(m, 2) ReLU(-rho) of phi_vel, phi_dth of each live robot's commanded path, by
@@ -280,7 +280,7 @@ class CrowdEnv(ParallelEnv):
             if not self._alive[r]:
                 continue
             a, nonfinite, clipped = act.clean_action(
-                name, actions.get(name, np.zeros((FUTURE_LEN, 2))), self._robot_action,
+                name, actions.get(name, np.zeros(self._robot_action.shape)), self._robot_action,
                 hold_on_nonfinite=True,
             )  # fmt: skip
             flags[name] = (nonfinite, clipped)
@@ -512,7 +512,11 @@ class CrowdEnv(ParallelEnv):
         self.__init__(state["config"])
         tape: _Tape | None = state["tape"]
         if tape is None:
-            self._rng.bit_generator.state = state["rng_state"]
+            # Never reset: a seeded env is copied exactly; an unseeded one stays unseeded, so
+            # the copies a vector env makes of it draw their own entropy (as separately
+            # created envs would) instead of all replaying one stream.
+            if self.config.seed is not None:
+                self._rng.bit_generator.state = state["rng_state"]
             return
         self._rng.bit_generator.state = tape.rng_state
         self.reset(options=tape.options)

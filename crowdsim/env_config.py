@@ -75,6 +75,7 @@ class EnvConfig:
     max_cycles: int | None = None  # PettingZoo's name for max_steps (give one of the two)
     flatten_observation: bool = False  # one float32 Box (crowdsim.obs_spec) instead of a Dict
     normalize_actions: bool = False  # actions in [-1, 1] scaled to the locomotion envelope
+    flatten_action: bool = False  # robot actions as one (16,) Box (rows one after the other)
     reward_scale: str = "planner"  # "planner" (raw weights) or "bounded" (every step in [-1, 1])
     keep_agents: bool = False  # finished agents stay (masked, infos["active"] = 0) to the end
 
@@ -156,7 +157,7 @@ class EnvConfig:
             raise UserError(
                 f"reward_scale must be 'planner' or 'bounded', got {self.reward_scale!r}"
             )
-        for key in ("flatten_observation", "normalize_actions", "keep_agents"):
+        for key in ("flatten_observation", "flatten_action", "normalize_actions", "keep_agents"):
             if not isinstance(getattr(self, key), bool):
                 raise UserError(f"{key} must be true or false, got {getattr(self, key)!r}")
 
