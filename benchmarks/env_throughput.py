@@ -15,6 +15,7 @@ on that many idle cores).
 
     python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
         [--seconds 6] [--repeats 3] [--procs 2] [--json OUT]
+    python benchmarks/env_throughput.py --reward-terms 500   # reward scales, random actions
 
 Run it under the shared lock: ``flock /tmp/crowdsim-bench.lock python benchmarks/...``.
 """
@@ -94,6 +95,30 @@ def vectorised(backend: str, peds: int, procs: int, seconds: float) -> float:
         vec.close()
 
 
+def reward_terms(steps: int, seed: int = 0) -> dict[str, dict[str, float]]:
+    """Mean per-step reward terms of random actions: planner scale with raw +-8 m paths vs
+    the learning options (normalised actions, bounded reward); lip_direct, 12 pedestrians."""
+    import crowdsim
+
+    out = {}
+    learning = {"normalize_actions": True, "reward_scale": "bounded"}
+    for name, opts in (("planner", {}), ("learning", learning)):
+        env = crowdsim.parallel_env(backend="lip_direct", n_pedestrians=12, **opts)
+        env.reset(seed=seed)
+        env.action_space("digit_0").seed(seed)
+        sums: dict[str, float] = {}
+        for _ in range(steps):
+            if not env.agents:
+                env.reset()
+            _, rew, _, _, infos = env.step({"digit_0": env.action_space("digit_0").sample()})
+            info = infos["digit_0"]
+            for key in ("reward_progress", "reward_stl", "reward_collision", "reward_goal"):
+                sums[key] = sums.get(key, 0.0) + info[key]
+            sums["reward"] = sums.get("reward", 0.0) + rew["digit_0"]
+        out[name] = {k: v / steps for k, v in sums.items()}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", nargs="+", default=["lip", "lip_direct", "mujoco"])
@@ -104,7 +129,16 @@ def main() -> None:
     ap.add_argument("--vector-backend", default="lip")
     ap.add_argument("--vector-peds", type=int, default=12)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--reward-terms", type=int, default=0, metavar="STEPS",
+                    help="only report mean reward terms of random actions")  # fmt: skip
     args = ap.parse_args()
+    if args.reward_terms:
+        terms = reward_terms(args.reward_terms)
+        for name, t in terms.items():
+            print(name, " ".join(f"{k} {v:+.3f}" for k, v in t.items()))
+        if args.json:
+            args.json.write_text(json.dumps(terms, indent=2) + "\n")
+        return
     load0 = os.getloadavg()
     single: dict[str, dict[str, list[dict]]] = {}
     for _ in range(args.repeats):

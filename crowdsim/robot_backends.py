@@ -442,11 +442,16 @@ class RobotStack:
         if isinstance(self.low, MujocoLowLevel):
             self.low.set_pedestrians(peds, ids, self.ped_radius)
         self.low.advance(dt)
-        pos, vel, _ = self.low.position_velocity()
+        pos, vel, heading = self.low.position_velocity()
+        free = (pos, vel)
         if self._segments.shape[0]:
             pos, vel = self._obstacle_step(pos, vel)
         self._detect_contacts(pos, vel, peds, ids)
-        return self.state()
+        if pos is not free[0]:  # stopped at an obstacle: the low level's state moved
+            return self.state()
+        return RobotState(  # = self.state(), without computing the pose a second time
+            float(pos[0]), float(pos[1]), wrap(heading), float(vel[0]), float(vel[1]), self.fell
+        )
 
     def _obstacle_step(self, pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Walls and polygons: the LIP CoM disc is stopped at their surface; in MuJoCo the
