@@ -36,7 +36,6 @@ Example:
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,7 +43,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from crowdsim.errors import UserError
+from crowdsim.registry import Registry
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 
 
@@ -95,61 +94,24 @@ class RobotBackend(Protocol):
     def end_step(self) -> dict[str, Any]: ...
 
 
-_REGISTRY: dict[str, Callable[..., RobotBackend]] = {}
-# Modules that register further backends (``register_backend`` at import). They are imported
-# before the first lookup, so a name means the same backend whatever was imported before.
-PLUGIN_MODULES: tuple[str, ...] = ("crowdsim.robot_backends",)
-_plugins_loaded = False
-
-
-def _load_plugins() -> None:
-    global _plugins_loaded
-    if _plugins_loaded:
-        return
-    _plugins_loaded = True
-    for module in PLUGIN_MODULES:
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:  # that module is optional; its own imports are not
-            if exc.name != module:
-                raise
+# the robot backends by name; crowdsim.robot_backends registers "lip" and "mujoco" at import
+BACKENDS = Registry(
+    "robot backend", group="crowdsim.backends", plugins=("crowdsim.robot_backends",)
+)
 
 
 def register_backend(name: str, factory: Callable[..., RobotBackend] | None = None):  # noqa: ANN201
     """Register ``factory`` under ``name`` (usable as a decorator)."""
-
-    def add(f: Callable[..., RobotBackend]) -> Callable[..., RobotBackend]:
-        _REGISTRY[name] = f
-        return f
-
-    return add(factory) if factory is not None else add
+    return BACKENDS.register(name, factory) if factory is not None else BACKENDS.register(name)
 
 
 def backend_names() -> tuple[str, ...]:
-    _load_plugins()
-    return tuple(sorted(_REGISTRY))
+    return tuple(sorted(BACKENDS.names()))
 
 
 def make_backend(name: str, **kwargs: Any) -> RobotBackend:
     """A backend by registered name or ``"package.module:Factory"``."""
-    _load_plugins()
-    if name in _REGISTRY:
-        factory = _REGISTRY[name]
-    elif ":" in name:
-        module, _, attr = name.partition(":")
-        try:
-            factory = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise UserError(f"robot backend {name!r} cannot be imported: {exc}") from None
-    else:
-        raise UserError(
-            f"unknown robot backend {name!r}; allowed: {', '.join(backend_names())} "
-            f"or 'package.module:Factory'"
-        )
-    try:
-        return factory(**kwargs)
-    except TypeError as exc:
-        raise UserError(f"robot backend {name!r}: bad parameters ({exc})") from None
+    return BACKENDS.make(name, **kwargs)
 
 
 @register_backend("lip_direct")

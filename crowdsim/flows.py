@@ -30,9 +30,12 @@ import numpy as np
 
 from crowdsim.errors import UserError
 from crowdsim.pedestrians.base import PED_RADIUS, CrowdState
+from crowdsim.registry import Registry
 from crowdsim.world import Obstacles
 
-FLOW_NAMES: tuple[str, ...] = ("crossing", "corridor", "circle")
+# the flows by name (filled below, beside their builders: f(n, rng, n_robots) -> Flow); a new
+# flow is a builder and its FLOWS.register line
+FLOWS = Registry("flow")
 SPEED_MEAN, SPEED_STD, SPEED_MIN, SPEED_MAX = 1.34, 0.26, 0.6, 2.0
 
 
@@ -114,11 +117,10 @@ def _split(n: int) -> list[int]:
 
 def make_flow(name: str, n: int, rng: np.random.Generator, n_robots: int = 1) -> Flow:
     """A seeded synthetic flow of ``n`` pedestrians and ``n_robots`` robots."""
-    if name not in FLOW_NAMES:
-        raise UserError(f"unknown flow {name!r}; allowed: {', '.join(FLOW_NAMES)}")
+    builder = FLOWS.get(name)
     if n < 0 or n_robots < 0:
         raise UserError("flow: the numbers of pedestrians and robots must be >= 0")
-    return {"crossing": _crossing, "corridor": _corridor, "circle": _circle}[name](n, rng, n_robots)
+    return builder(n, rng, n_robots)
 
 
 def _robots_line(a: np.ndarray, b: np.ndarray, m: int, spread: np.ndarray) -> tuple:
@@ -175,6 +177,12 @@ def _circle(n: int, rng: np.random.Generator, m: int) -> Flow:
     return Flow("circle", CrowdState.create(pos, goal, speed=_speeds(n, rng)),
                 Obstacles.box(0, 0, 2 * half, 2 * half), (0.0, 0.0, 2 * half, 2 * half),
                 r_start + half, r_goal + half, (region,), np.zeros(n, np.int64))  # fmt: skip
+
+
+FLOWS.register("crossing", _crossing)
+FLOWS.register("corridor", _corridor)
+FLOWS.register("circle", _circle)
+FLOW_NAMES: tuple[str, ...] = FLOWS.names()
 
 
 def plot_flows(

@@ -36,7 +36,15 @@ from crowdsim import robot_backends as rb
 from crowdsim.errors import UserError
 from crowdsim.metrics import EpisodeLog, episode_metrics
 from crowdsim.recording import PED_REACTIVE, PED_REPLAY, EpisodeRecord
-from crowdsim.scenario import Box, Polygon, RobotSpec, Scenario, Segment, checkpoint_path
+from crowdsim.scenario import (
+    BACKENDS,
+    Box,
+    Polygon,
+    RobotSpec,
+    Scenario,
+    Segment,
+    checkpoint_path,
+)
 from robot.limits import DEFAULT_LIMITS
 
 STEP_TIME = DEFAULT_LIMITS.step_time
@@ -61,10 +69,6 @@ class EpisodeResult:
 
 def make_planner(spec: Any, base_dir: Path | None = None) -> Any:
     """The planner a robot spec names (``plan(obs, samples, seed) -> (B, K, 8, 2)``)."""
-    if spec.name == "social_force":
-        from planners.social_force_planner import SocialForcePlanner
-
-        return SocialForcePlanner(**spec.params)
     import planners
 
     if spec.name == "cvae":
@@ -460,8 +464,8 @@ def run_episode(
     from crowdsim.env import parallel_env
 
     seed = scenario.seed if seed is None else int(seed)
-    if backend is not None and backend not in ("mujoco", "lip"):
-        raise UserError(f"backend {backend!r}; allowed: mujoco, lip")
+    if backend is not None and backend not in BACKENDS:
+        raise UserError(f"backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     duration = scenario.duration if duration is None else float(duration)
     if not (duration > 0 and math.isfinite(duration)):
         raise UserError(f"duration must be a positive number of seconds, got {duration}")

@@ -37,12 +37,12 @@ from pydantic import (
 )
 
 from crowdsim.errors import UserError
+from crowdsim.flows import FLOWS
+from crowdsim.pedestrians import REACTIVE_MODELS
+from planners import PLANNERS
 
 SCHEMA_VERSION = 1
-BACKENDS = ("mujoco", "lip")
-PLANNERS = ("cvae", "straight", "social_force")
-REACTIVE_MODELS = ("social_force", "orca")
-FLOW_KINDS = ("crossing", "corridor", "circle")
+BACKENDS = ("mujoco", "lip")  # the robot stacks crowdsim.runner builds
 DEFAULT_CHECKPOINT = "zara1_stl"  # the shipped STL planner a robot uses unless told otherwise
 ROBOT_RADIUS = 0.3  # m: Digit's footprint for goal/obstacle checks (FACTS: CBF radius 0.3 m)
 
@@ -76,8 +76,13 @@ class DatasetCrowd(_Strict):
     # them as its observed past (the planner's training windows); false: from its first frame
     observed: bool = True
     switch_radius: float | None = Field(default=None, gt=0)  # mixed: replay -> reactive
-    switch_model: Literal["social_force", "orca"] = "social_force"
+    switch_model: str = "social_force"  # a reactive model (crowdsim.pedestrians)
     switch_back: bool = False
+
+    @field_validator("switch_model")
+    @classmethod
+    def _reactive_model(cls, value: str) -> str:
+        return REACTIVE_MODELS.check(value)
 
     @model_validator(mode="after")
     def _one_source(self) -> DatasetCrowd:
@@ -114,17 +119,27 @@ class Flow(_Strict):
     drops its walls. A robot without ``start``/``goal`` takes the first flow's.
     """
 
-    kind: Literal["crossing", "corridor", "circle"]
+    kind: str  # a flow of crowdsim.flows.FLOWS
     count: int = Field(ge=0, le=5000)
     offset: Point = (0.0, 0.0)
     walls: bool = True
 
+    @field_validator("kind")
+    @classmethod
+    def _known_flow(cls, value: str) -> str:
+        return FLOWS.check(value)
+
 
 class ReactiveCrowd(_Strict):
-    model: Literal["social_force", "orca"] = "social_force"
+    model: str = "social_force"  # a reactive model (crowdsim.pedestrians.REACTIVE_MODELS)
     flows: list[Flow] = Field(default_factory=list)
     see_robots: bool = True  # pedestrians avoid the robots (default on)
     params: dict[str, float] = Field(default_factory=dict)  # model parameters (see docs)
+
+    @field_validator("model")
+    @classmethod
+    def _reactive_model(cls, value: str) -> str:
+        return REACTIVE_MODELS.check(value)
 
     @property
     def count(self) -> int:
@@ -173,11 +188,16 @@ Obstacle = Annotated[Segment | Polygon | Box, Field(discriminator="kind")]
 
 
 class PlannerSpec(_Strict):
-    name: Literal["cvae", "straight", "social_force"] = "cvae"
+    name: str = "cvae"  # a planner of planners.PLANNERS, or "package.module:Class"
     checkpoint: str | None = None  # shipped name (e.g. zara1_stl) or a file path
     samples: int = Field(default=1, ge=1, le=100)  # K; 1 = the deterministic z = 0 plan
     select: Literal["first", "best_of_k"] = "first"
     params: dict[str, float] = Field(default_factory=dict)  # planner-specific settings
+
+    @field_validator("name")
+    @classmethod
+    def _known_planner(cls, value: str) -> str:
+        return PLANNERS.check(value)
 
     @model_validator(mode="after")
     def _needs_checkpoint(self) -> PlannerSpec:
@@ -214,12 +234,19 @@ class RobotSpec(_Strict):
     start: Point | None = None
     goal: Point | None = None
     substitute: bool = False  # take start, start frame and goal from the substituted pedestrian
-    backend: Literal["mujoco", "lip"] = "lip"
+    backend: str = "lip"  # one of BACKENDS
     planner: PlannerSpec = Field(
         default_factory=lambda: PlannerSpec(name="cvae", checkpoint=DEFAULT_CHECKPOINT)
     )
     mpc: MpcSpec = Field(default_factory=MpcSpec)
     goal_tolerance: float = Field(default=0.5, gt=0)  # m
+
+    @field_validator("backend")
+    @classmethod
+    def _known_backend(cls, value: str) -> str:
+        if value not in BACKENDS:
+            raise ValueError(f"not a robot backend; allowed: {', '.join(BACKENDS)}")
+        return value
 
     @field_validator("id")
     @classmethod

@@ -9,19 +9,17 @@ Example:
     >>> p = planners.make_planner("cvae", checkpoint=planners.weights_path("univ_stl"))
     >>> p.plan(p.example_observation(batch=2), samples=20).shape
     (2, 20, 8, 2)
-    >>> sorted(planners.PLANNERS)
-    ['cvae', 'cvm', 'cvm_s', 'straight']
+    >>> planners.PLANNERS.names()
+    ('cvae', 'straight', 'cvm', 'cvm_s', 'social_force')
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from crowdsim.errors import UserError
-from planners.baselines import CVM_S_ANGLE_STD, ConstantVelocity, StraightToGoal
-from planners.planner import CVAEPlanner, load_planner
+from crowdsim.registry import Registry
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 
@@ -35,33 +33,61 @@ def weights_path(name: str) -> Path:
     return path
 
 
-def _cvae(checkpoint: str | Path | None = None, **kwargs: Any) -> CVAEPlanner:
+def _cvae(checkpoint: str | Path | None = None, **kwargs: Any) -> Any:
     if checkpoint is None:
         raise UserError("planner 'cvae' needs checkpoint=FILE (e.g. weights_path('zara1_stl'))")
+    from planners.planner import load_planner
+
     path = Path(checkpoint)
     if not path.exists() and not path.suffix:
         path = weights_path(str(checkpoint))  # a shipped name like "zara1_stl"
     return load_planner(path, **kwargs)
 
 
-PLANNERS: dict[str, Callable[..., Any]] = {
-    "cvae": _cvae,
-    "straight": StraightToGoal,
-    "cvm": lambda: ConstantVelocity(0.0),
-    "cvm_s": lambda angle_std=CVM_S_ANGLE_STD: ConstantVelocity(angle_std),
-}
+def _cvm() -> Any:
+    from planners.baselines import ConstantVelocity
+
+    return ConstantVelocity(0.0)
+
+
+def _cvm_s(angle_std: float | None = None) -> Any:
+    from planners.baselines import CVM_S_ANGLE_STD, ConstantVelocity
+
+    return ConstantVelocity(CVM_S_ANGLE_STD if angle_std is None else angle_std)
+
+
+# The one list of planner names (the scenario schema validates against it).  A new planner:
+# its module, and one line here; an outside package: an entry point in the group
+# "crowdsim.planners", or "package.module:Class" as the name.  Entries are imported on use.
+PLANNERS = Registry("planner", group="crowdsim.planners")
+PLANNERS.register("cvae", _cvae)
+PLANNERS.register("straight", "planners.baselines:StraightToGoal")
+PLANNERS.register("cvm", _cvm)
+PLANNERS.register("cvm_s", _cvm_s)
+PLANNERS.register("social_force", "planners.social_force_planner:SocialForcePlanner")
 
 
 def make_planner(name: str, **kwargs: Any) -> Any:
-    """Build a planner by name: "cvae" (checkpoint=FILE or shipped name), "straight", ..."""
-    try:
-        factory = PLANNERS[name]
-    except KeyError:
-        raise UserError(f"unknown planner {name!r}; allowed: {', '.join(PLANNERS)}") from None
-    try:
-        return factory(**kwargs)
-    except TypeError as exc:
-        raise UserError(f"planner {name!r}: {exc}") from None
+    """Build a planner by name: "cvae" (checkpoint=FILE or shipped name), "straight", ...,
+    or "package.module:Class"."""
+    return PLANNERS.make(name, **kwargs)
+
+
+_LAZY = {
+    "CVAEPlanner": "planners.planner",
+    "load_planner": "planners.planner",
+    "ConstantVelocity": "planners.baselines",
+    "StraightToGoal": "planners.baselines",
+}
+
+
+def __getattr__(name: str) -> Any:
+    # the torch-backed classes load on first use: listing planner names stays cheap
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'planners' has no attribute {name!r}")
 
 
 __all__ = [

@@ -22,7 +22,6 @@ from typing import Any
 
 from crowdsim.errors import UserError
 
-BASELINES = ("straight", "social_force")
 # rho below -1e-3 counts as a violation: the MPC saturating a bound gives rho = -1e-7 (float32)
 VIOLATION_TOL = 1e-3
 
@@ -43,8 +42,11 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def planner_override(name: str, n_robots: int) -> list[str]:
-    """Scenario overrides that give every robot the planner ``name``."""
-    if name in BASELINES:
+    """Scenario overrides that give every robot the planner ``name``: a registered planner
+    other than "cvae" (or "package.module:Class"), else a CVAE checkpoint (file or shipped)."""
+    from planners import PLANNERS
+
+    if name != "cvae" and name in PLANNERS:
         spec = f"{{name: {name}}}"
     elif name.endswith(".pt"):
         spec = f"{{name: cvae, checkpoint: {json.dumps(str(Path(name).resolve()))}}}"
@@ -59,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--planner",
         action="append",
         required=True,
-        help="planner: shipped checkpoint name, .pt file, straight or social_force (repeat)",
+        help="planner: shipped checkpoint name, .pt file or planner name, e.g. straight (repeat)",
     )
     parser.add_argument("--seeds", default="0:20", help="seeds, e.g. 0:20 (default) or 0,3,5")
     parser.add_argument(

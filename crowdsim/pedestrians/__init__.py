@@ -24,9 +24,16 @@ from crowdsim.pedestrians.mixed import MixedModel
 from crowdsim.pedestrians.orca import Orca, OrcaParams
 from crowdsim.pedestrians.replay import ReplayModel
 from crowdsim.pedestrians.social_force import SocialForce, SocialForceParams
+from crowdsim.registry import Registry
 
-MODEL_NAMES: tuple[str, ...] = ("replay", "social_force", "orca", "mixed")
-REACTIVE_MODELS: dict[str, type[PedestrianModel]] = {"social_force": SocialForce, "orca": Orca}
+# The reactive models by name: a class taking its parameter dict (a new model: its module and
+# one line here; an outside one: the entry-point group "crowdsim.pedestrian_models").  With
+# "replay" and "mixed" (a replay handing pedestrians over to a reactive model) they are the
+# one list of model names the scenario schema and the env validate against.
+REACTIVE_MODELS = Registry("reactive pedestrian model", group="crowdsim.pedestrian_models")
+REACTIVE_MODELS.register("social_force", SocialForce)
+REACTIVE_MODELS.register("orca", Orca)
+MODEL_NAMES: tuple[str, ...] = ("replay", *REACTIVE_MODELS.names(), "mixed")
 
 
 def make_model(name: str, replay: ReplayModel | None = None, **params: Any) -> PedestrianModel:
@@ -34,7 +41,7 @@ def make_model(name: str, replay: ReplayModel | None = None, **params: Any) -> P
     model's parameters (for "mixed": switch_radius, switch_back, back_radius, reactive=<name>,
     reactive_params={...})."""
     if name in REACTIVE_MODELS:
-        return REACTIVE_MODELS[name](params)
+        return REACTIVE_MODELS.get(name)(params)
     if name in ("replay", "mixed") and replay is None:
         raise UserError(f"pedestrian model {name!r} needs a dataset scene to replay")
     if name == "replay":
@@ -47,9 +54,9 @@ def make_model(name: str, replay: ReplayModel | None = None, **params: Any) -> P
         if reactive_name not in REACTIVE_MODELS:
             raise UserError(
                 f"unknown reactive model {reactive_name!r} for 'mixed'; allowed: "
-                f"{', '.join(REACTIVE_MODELS)}"
+                f"{REACTIVE_MODELS.allowed()}"
             )
-        reactive = REACTIVE_MODELS[reactive_name](params.pop("reactive_params", None))
+        reactive = REACTIVE_MODELS.get(reactive_name)(params.pop("reactive_params", None))
         allowed = {"switch_radius", "switch_back", "back_radius", "rejoin_tolerance"}
         unknown = sorted(set(params) - allowed)
         if unknown:
@@ -63,6 +70,7 @@ def make_model(name: str, replay: ReplayModel | None = None, **params: Any) -> P
 
 __all__ = [
     "MODEL_NAMES",
+    "REACTIVE_MODELS",
     "Clock",
     "CrowdState",
     "Drive",

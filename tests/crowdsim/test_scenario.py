@@ -98,7 +98,7 @@ def test_unknown_key_names_path_line_and_allowed(tmp_path: Path) -> None:
 def test_wrong_type_names_value_and_allowed(tmp_path: Path) -> None:
     msg = error_of(write(tmp_path, GOOD.replace("backend: lip", "backend: wheels")))
     assert "s.yaml:16: robots[0].backend: got 'wheels'" in msg
-    assert "'mujoco'" in msg and "'lip'" in msg
+    assert "allowed: mujoco, lip" in msg
     msg = error_of(write(tmp_path, GOOD.replace("duration: 4.0", "duration: soon")))
     assert "s.yaml:4: duration: got 'soon'" in msg and "number" in msg
 
@@ -106,7 +106,7 @@ def test_wrong_type_names_value_and_allowed(tmp_path: Path) -> None:
 def test_error_from_an_override_names_it(tmp_path: Path) -> None:
     msg = error_of(write(tmp_path, GOOD), ("crowd.reactive.flows.0.kind=spiral",))
     assert "override crowd.reactive.flows.0.kind=spiral" in msg
-    assert "'crossing'" in msg and "'circle'" in msg
+    assert "allowed: crossing, corridor, circle" in msg
 
 
 def test_missing_file_and_bad_yaml(tmp_path: Path) -> None:
