@@ -51,7 +51,7 @@ ROBOT_COLOURS = ("tab:orange", "tab:blue", "tab:purple", "tab:brown")
 COMPARE_COLOURS = ("tab:green", "tab:red", "tab:blue", "tab:orange", "tab:purple")
 CONTACT_COLOUR = "red"
 ENVELOPE_LABEL = "Digit's envelope (robot/limits.py)"
-TICK_EVERY = 5.0  # s between time ticks along a path
+TICK_EVERY = 5.0  # s between time ticks along a path of 20 s or more (2 s, 1 s if shorter)
 
 
 class Marks:
@@ -125,7 +125,8 @@ def _draw_scene(ax: plt.Axes, rec: EpisodeRecord, peds: bool = True) -> None:
 
 def _time_ticks(ax: plt.Axes, times: np.ndarray, com: np.ndarray, colour: str, end: float) -> None:
     """Small dots every TICK_EVERY s along the path, each labelled with its time."""
-    step = TICK_EVERY if end - times[0] > 2 * TICK_EVERY else max(TICK_EVERY / 5, 1.0)
+    span = end - times[0]
+    step = TICK_EVERY if span >= 4 * TICK_EVERY else 2.0 if span >= 4.0 else 1.0
     ticks = np.arange(times[0] + step, end + 1e-9, step)
     for t in ticks:
         p = _interp_xy(times, com, t)

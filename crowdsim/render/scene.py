@@ -481,7 +481,12 @@ def add_robot(
     add_events(scene, path, track, record)
 
 
+APPEAR_EARLY = 0.1  # s: an event's marker shows a little before its time, so that seeking to
+# the time itself (a timeline click; float32 keyframe times) always shows it
+
+
 def _appear_at(scene: Scene, path: str, t: float, t0: float) -> None:
+    t = t - APPEAR_EARLY
     if t > t0:
         scene.animate(path, Track("visible", np.array([t0, t]), np.array([False, True])))
 

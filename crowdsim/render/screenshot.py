@@ -4,8 +4,10 @@ Used by the browser tests and to make the pictures in docs/::
 
     python -m crowdsim.render.screenshot RUN/playback.html --times 2 10 --out docs/img/playback
 
-writes ``docs/img/playback_t2.0.png`` and ``docs/img/playback_t10.0.png`` (``--follow
-digit_0 --distance 5`` points the camera at that robot). Needs selenium (the
+writes ``docs/img/playback_t2.0.png`` and ``docs/img/playback_t10.0.png`` (the page's own
+follow camera; ``--camera top`` presses its top-view button first, ``--follow digit_0
+--distance 5`` points a fixed camera at that robot, ``--marks`` also clicks each timeline mark
+and saves ``..._contact_t9.0.png`` and so on). Needs selenium (the
 ``test`` extra) and ``/usr/bin/chromium`` with ``/usr/bin/chromedriver``. Nothing is fetched:
 background networking, component updates, sync and QUIC are off and the profile is fresh.
 
@@ -168,6 +170,24 @@ def screenshot(
     return path
 
 
+def click_marks(driver, out: str | Path) -> list[Path]:  # noqa: ANN001
+    """Click each timeline mark in turn (as a reader would) and save the page after each:
+    ``{out}_{kind}_t{time}.png``."""
+    from selenium.webdriver.common.by import By
+
+    saved = []
+    for mark in driver.find_elements(By.CSS_SELECTOR, "#crowdsim-timeline .mark"):
+        mark.click()
+        driver.execute_script("if (window.crowdsimUpdate) { window.crowdsimUpdate(); }")
+        time.sleep(0.3)
+        kind, t = mark.get_attribute("data-kind"), float(mark.get_attribute("data-time"))
+        path = Path(f"{out}_{kind}_t{t:.1f}.png")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        driver.save_screenshot(str(path))
+        saved.append(path)
+    return saved
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("playback", type=Path, help="a playback.html")
@@ -187,6 +207,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--follow", default=None, metavar="ROBOT", help="point a fixed camera at this robot"
     )
     parser.add_argument("--distance", type=float, default=5.0, help="camera distance (--follow)")
+    parser.add_argument(
+        "--marks", action="store_true",
+        help="also click each timeline mark (contact, fall, goal) and save the page after each",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     with chromium(*args.size) as driver:
         open_playback(driver, args.playback)
@@ -196,6 +220,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.camera,
             )  # fmt: skip
             print(out)
+        if args.marks:
+            for out in click_marks(driver, args.out):
+                print(out)
     return 0
 
 

@@ -58,7 +58,7 @@ def test_trajectory_legend_lists_each_mark():
     for expected in ("pedestrian tracks", "walls", "digit_0: CoM path", "start",
                      "goal (reached within 0.5 m)", "contact with a person", "fall",
                      "digit_0: replaced pedestrian's recorded path",
-                     "time along the path (every 5 s)"):  # fmt: skip
+                     "time along the path (every 2 s)"):  # fmt: skip
         assert expected in texts, expected
 
 

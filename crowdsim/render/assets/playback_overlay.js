@@ -70,7 +70,7 @@
   // -- camera: follow Digit (default), top view, free --------------------------------------
   var camera = { mode: "follow", offset: null };
   var lead = rids.length ? S.robots[rids[0]] : null;
-  function followOffset() { // behind Digit along its start -> end direction, 4.5 m up
+  function followOffset() { // behind, beside and above Digit (its body hides less of the path)
     var pts = lead ? lead.follow.filter(function (p) { return p[0] !== null; }) : [];
     var dx = 0, dz = 1;
     if (pts.length > 1) {
@@ -78,7 +78,10 @@
       dz = pts[pts.length - 1][1] - pts[0][1];
     }
     var n = Math.hypot(dx, dz) || 1;
-    return [-7.0 * dx / n, 4.5, -7.0 * dz / n];
+    dx /= n; dz /= n;
+    // 5.5 m back, 1.2 m to the side, 6 m up: steep enough to see the ground ahead of Digit,
+    // the goal still ahead in the picture
+    return [-5.5 * dx + 1.2 * dz, 6.0, -5.5 * dz - 1.2 * dx];
   }
   function setCamera(mode) {
     camera.mode = mode;

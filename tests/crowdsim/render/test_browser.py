@@ -206,7 +206,7 @@ def test_timeline_marks_jump_to_their_time(storied):
     assert abs(cursor - contact.location["x"]) <= 3
     # pixels: the contact marker is drawn at its time and not before
     node = ["crowdsim", "robots", "digit_0", "contacts", "c0"]
-    shown, hidden = _shown_without(driver, node, CONTACT_T + 0.05)
+    shown, hidden = _shown_without(driver, node, CONTACT_T)  # at the time the mark jumps to
     assert _diff_fraction(shown, hidden) > 0.001
     shown, hidden = _shown_without(driver, node, CONTACT_T - 0.5)
     assert _diff_fraction(shown, hidden) == 0.0

@@ -38,9 +38,9 @@ def test_contacts_and_fall_appear_in_legend_scene_and_events(episode):
     scene = build_scene(rec, robot_fps=None)
     assert {"contact", "fall"} <= {e["key"] for e in legend_entries(scene)}
     disc = f"{ROOT}/robots/digit_0/contacts/c0/disc"
-    assert not scene.visible(disc, 1.2 - 0.1) and scene.visible(disc, 1.2 + EPS)
+    assert not scene.visible(disc, 1.2 - 0.2) and scene.visible(disc, 1.2)
     fall = f"{ROOT}/robots/digit_0/fall/bar0"
-    assert not scene.visible(fall, 3.1) and scene.visible(fall, 3.2 + EPS)
+    assert not scene.visible(fall, 3.0) and scene.visible(fall, 3.2)
     story = episode_story(rec, scene)
     assert [(e["kind"], e["time"]) for e in story["events"]] == [
         ("contact", 1.2), ("contact", 2.8), ("fall", 3.2)
