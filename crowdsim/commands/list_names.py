@@ -85,7 +85,6 @@ def planner_rows() -> list[tuple[str, str]]:
     import planners
 
     rows = [(n, f"planner: {{name: {n}}}") for n in planners.PLANNERS if n != "cvae"]
-    rows.append(("social_force", "planner: {name: social_force}"))
     for path in sorted(planners.WEIGHTS_DIR.glob("*.pt")):
         spec = f"{{name: cvae, checkpoint: {path.stem}}}"
         rows.append((path.stem, f"CVAE weights: planner: {spec}"))
