@@ -60,6 +60,10 @@ CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robo
 CONTACT_SLACK = 0.02  # m: discs this close count as touching in the 2D world
 CONTACT_GAP = 0.25  # s without touching (in either simulator) before a new contact counts
 WALL_RADIUS = 0.05  # m, half thickness of wall segments (crowdsim.world.WorldConfig)
+OBSTACLE_WALLS = 2  # the nearest walls / obstacle edges get CBF rows, three each
+OBSTACLE_ROWS = 3 * OBSTACLE_WALLS
+OBSTACLE_SPACING = 0.45  # m between a wall's CBF points (discs of 0.55 m: >= 0.50 m off it)
+OBSTACLE_RANGE = 2.0  # m: walls farther than this from the CoM get no CBF row
 
 
 def wrap(angle: float) -> float:
@@ -98,7 +102,7 @@ class LipLowLevel:
     def reset(self, position: np.ndarray, heading: float) -> None:
         self.state = LipState(float(position[0]), float(position[1]), wrap(heading), 0.0)
         self._next = self.state
-        self._u_f, self._tau = 0.0, 0.0
+        self._u_f, self._u_dth, self._tau = 0.0, 0.0, 0.0
         self.time = 0.0
         self.footsteps: list[tuple[float, float, float]] = []
 
@@ -375,6 +379,35 @@ class RobotStack:
         self._wall_radius = float(getattr(obstacles, "wall_radius", WALL_RADIUS))
         if isinstance(self.low, MujocoLowLevel):
             self.low.set_obstacles(obstacles.segments, tuple(obstacles.polygons))
+        if self._segments.shape[0]:  # CBF rows for the nearest walls, beside the people's
+            from dataclasses import replace
+
+            from robot.mpc import StepPlanner
+
+            cfg = self.mpc.config
+            self.mpc = StepPlanner(
+                replace(cfg, n_pedestrians=cfg.n_pedestrians + OBSTACLE_ROWS), self.limits
+            )
+
+    def _obstacle_points(self, here: np.ndarray) -> np.ndarray:
+        """(k, 4) the closest points of the ``OBSTACLE_ROWS`` nearest walls / polygon edges
+        within ``OBSTACLE_RANGE``, at rest: the MPC's CBF keeps Digit out of them as out of
+        a standing person (its radius, 0.55 m, holds the CoM 0.2 m farther off than the
+        0.35 m a wall needs)."""
+        segs = self._segments
+        a, b = segs[:, 0], segs[:, 1]
+        ab = b - a
+        t = np.clip(((here - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
+        closest = a + t[:, None] * ab
+        d = np.linalg.norm(closest - here, axis=1)
+        order = np.argsort(d, kind="stable")[:OBSTACLE_WALLS]
+        order = order[d[order] < OBSTACLE_RANGE]
+        # the closest point and one either side along the wall (a disc at the closest point
+        # alone lets a robot sliding along the wall in by the side)
+        e = ab[order] / np.maximum(np.linalg.norm(ab[order], axis=1, keepdims=True), 1e-12)
+        pts = [closest[order] + off * e for off in (0.0, -OBSTACLE_SPACING, OBSTACLE_SPACING)]
+        pts = np.concatenate(pts)
+        return np.concatenate([pts, np.zeros((pts.shape[0], 2))], axis=1)
 
     def begin_step(
         self, path_world: np.ndarray, goal_world: np.ndarray, pedestrians: np.ndarray
@@ -386,6 +419,9 @@ class RobotStack:
         if peds.shape[0]:
             near = np.linalg.norm(peds[:, :2] - [state.x, state.y], axis=1) < SENSING_RADIUS
             peds = peds[near]
+        if self._segments.shape[0]:
+            walls = self._obstacle_points(np.array([state.x, state.y]))
+            peds = np.concatenate([peds, walls]) if walls.shape[0] else peds
         # The planner's waypoints are anchored at the robot's position (Digit's pelvis, which
         # drives the Pymunk proxy); the MPC tracks them with the CoM, which walks about 3 cm
         # ahead of the pelvis: the path moves with it, or every plan would start by holding
@@ -458,6 +494,7 @@ class RobotStack:
         geoms stop the body. A touch (after ``CONTACT_GAP`` s without) is one event."""
         reach = self.radius + self._wall_radius
         gap, normal = _obstacle_gap(self._segments, pos, self.obstacles)
+        speed = float(-np.dot(vel, normal))  # towards the obstacle, before any stop
         touching = gap < reach + CONTACT_SLACK
         if isinstance(self.low, MujocoLowLevel):
             touching = touching or self.low.obstacle_contact()
@@ -468,7 +505,6 @@ class RobotStack:
         if touching:
             now = float(self.low.time)
             if now - self._wall_touch > CONTACT_GAP + 1e-9:
-                speed = float(-np.dot(vel, normal))
                 self.contacts.append(
                     ContactEvent(now, self.id, -1, "robot_hit_obstacle", speed, 0.0,
                                  "mujoco" if isinstance(self.low, MujocoLowLevel) else "lip")

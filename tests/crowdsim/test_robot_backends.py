@@ -155,14 +155,13 @@ def test_an_mpc_exception_makes_a_safe_stop_not_a_crash() -> None:
     assert abs(robot.low.state.xdot) < abs(v_before)  # decelerating
 
 
-def test_lip_stack_is_stopped_by_a_wall_and_the_touch_is_a_collision() -> None:
-    """The planner's path runs through a wall 1 m ahead: the LIP CoM disc stops at its
-    surface (never passes), and the touch is one robot-at-fault obstacle event."""
+def test_lip_stack_stops_short_of_a_wall_its_path_runs_into() -> None:
+    """The planner's path runs through a wall 1 m ahead: the MPC's wall rows stop Digit
+    before it (no contact); had it got there, the LIP CoM disc would stop at the surface."""
     from crowdsim.world import Obstacles
 
     robot = make_backend("lip")
-    wall = Obstacles(segments=np.array([[[1.0, -3.0], [1.0, 3.0]]]))
-    robot.set_obstacles(wall)
+    robot.set_obstacles(Obstacles(segments=np.array([[[1.0, -3.0], [1.0, 3.0]]])))
     robot.reset(np.zeros(2), 0.0)
     xs = []
     for _ in range(12):
@@ -172,10 +171,22 @@ def test_lip_stack_is_stopped_by_a_wall_and_the_touch_is_a_collision() -> None:
         for _ in range(8):
             xs.append(robot.advance(0.05, np.zeros((0, 4))).x)
         robot.end_step()
-    assert max(xs) <= 1.0 - robot.radius - 0.05 + 1e-9
-    assert max(xs) > 0.5  # it did walk up to the wall
+    assert 0.3 < max(xs) <= 1.0 - robot.radius - 0.05
+    assert robot.contacts == []
+
+
+def test_lip_com_disc_is_stopped_at_a_wall_and_the_touch_is_a_collision() -> None:
+    from crowdsim.world import Obstacles
+
+    robot = make_backend("lip")
+    robot.set_obstacles(Obstacles(segments=np.array([[[1.0, -3.0], [1.0, 3.0]]])))
+    robot.reset(np.zeros(2), 0.0)
+    robot.low.advance(0.05)
+    pos, vel = robot._obstacle_step(np.array([0.8, 0.1]), np.array([0.5, 0.0]))
+    np.testing.assert_allclose(pos, [1.0 - robot.radius - 0.05, 0.1])
+    assert np.allclose(vel, 0.0) and robot.low.state.xdot == 0.0
     hits = [e for e in robot.contacts if e.attribution == "robot_hit_obstacle"]
-    assert len(hits) >= 1 and hits[0].ped_id == -1
+    assert len(hits) == 1 and hits[0].ped_id == -1 and hits[0].robot_speed == pytest.approx(0.5)
 
 
 def test_mujoco_pedestrian_keeps_its_slot_while_near() -> None:
