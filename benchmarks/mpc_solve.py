@@ -10,9 +10,13 @@ problems: the default SQP, the SQP with restarts whenever a pedestrian binds ("b
 the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the sparse QP form
 (states and inputs as variables, ``MpcConfig(qp_form="sparse")``, "sparse_*").
 
-    python benchmarks/mpc_solve.py --json OUT [--scenes 12] [--steps 25] [--seed 0]
+    python -m benchmarks.mpc_solve --json OUT [--scenes 12] [--steps 25] [--seed 0]
                                    [--envelope default|published] [--loops sqp,binding,rti,sparse]
-                                   [--mpc KEY=VALUE ...]
+                                   [--qp-solvers osqp,daqp] [--mpc KEY=VALUE ...]
+
+Every loop runs once per QP back end of ``--qp-solvers`` (default: all of
+robot.mpc.qp.QP_BACKENDS), on the same scenes, each with IPOPT on its own problems in the
+same run.
 
 ``--loops`` runs only the named loops (their keys only; default: all four): ``--loops sqp``
 is the quick check of the default SQP on another scene set.  ``--mpc KEY=VALUE`` (repeat)
@@ -21,7 +25,12 @@ changes an ``MpcConfig`` setting of every loop, e.g. ``--mpc osqp_rho=0.1``.
 ``--envelope`` picks the bounds: ``default`` = robot/limits.py's DEFAULT_LIMITS (the measured
 envelope once it is written), ``published`` = the published Digit figures (PUBLISHED).
 
-Keys of OUT (and with the prefixes binding_, rti_, sparse_):
+Keys of OUT: ``rows``, one per loop and QP back end (``loop``, ``qp_solver`` and the keys
+below without prefix); ``median_ms_by_qp_solver`` / ``cpu_median_ms_by_qp_solver`` /
+``speedup_by_qp_solver`` / ``cpu_speedup_by_qp_solver``: {back end: {loop: value}};
+``load_average``: the machine's 1-minute load at the start and end.  The flat keys below
+(with the prefixes binding_, rti_, sparse_) are those of the default back end
+(``default_qp_solver``):
   median_ms, p95_ms, ipopt_median_ms  wall time per solve; speedup = IPOPT / SQP medians
   cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup  thread CPU time (steadier when the
                                       machine is shared)
@@ -41,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -52,6 +62,7 @@ from tqdm import tqdm
 from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
 from robot.lip import LipState, advance
 from robot.mpc import MpcConfig, StepPlanner, build_problem
+from robot.mpc.qp import QP_BACKENDS
 from robot.mpc.reference import IpoptStepPlanner
 
 GOAL_DISTANCE = 8.0  # m
@@ -195,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--envelope", choices=("default", "published"), default="default")
     ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
+    ap.add_argument("--qp-solvers", default=",".join(QP_BACKENDS),
+                    help="comma-separated QP back ends: " + ",".join(QP_BACKENDS))  # fmt: skip
     ap.add_argument("--mpc", action="append", default=[], metavar="KEY=VALUE",
                     help="an MpcConfig setting for every loop (repeat)")  # fmt: skip
     args = ap.parse_args(argv)
@@ -207,24 +220,44 @@ def main(argv: list[str] | None = None) -> int:
     if not loops or any(x not in LOOPS for x in loops):
         print(f"error: --loops {args.loops!r}; allowed: {', '.join(LOOPS)}", file=sys.stderr)
         return 2
+    solvers = [x for x in args.qp_solvers.split(",") if x]
+    if not solvers or any(x not in QP_BACKENDS for x in solvers) or "qp_solver" in settings:
+        print(f"error: --qp-solvers {args.qp_solvers!r}; allowed: {', '.join(QP_BACKENDS)} "
+              "(not --mpc qp_solver=...)", file=sys.stderr)  # fmt: skip
+        return 2
     if args.json is not None and args.json.exists():
         print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
         return 2
     lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
     ipopt = IpoptStepPlanner(MpcConfig.from_settings(settings), lim)
     common = (args.scenes, args.steps, args.seed)
-    out: dict = {}
+    default = MpcConfig().qp_solver
+    out: dict = {"default_qp_solver": default, "rows": []}
+    load = [os.getloadavg()[0]]
     for name in loops:
         rti, kw, prefix = LOOPS[name]
-        rec = run(*common, rti, ipopt, name, lim, **{**settings, **kw})
-        out.update(summarise(rec, prefix))
-        out["n_problems"] = len(rec["ms"])
+        for solver in solvers:
+            rec = run(*common, rti, ipopt, f"{name} {solver}", lim,
+                      **{**settings, **kw, "qp_solver": solver})  # fmt: skip
+            row = summarise(rec)
+            out["rows"].append({"loop": name, "qp_solver": solver, **row})
+            if solver == default or (default not in solvers and solver == solvers[0]):
+                out.update(summarise(rec, prefix))
+            out["n_problems"] = len(rec["ms"])
+    load.append(os.getloadavg()[0])
+    for key in ("median_ms", "cpu_median_ms", "speedup", "cpu_speedup"):
+        out[f"{key}_by_qp_solver"] = {
+            solver: {r["loop"]: r[key] for r in out["rows"] if r["qp_solver"] == solver}
+            for solver in solvers
+        }
+    out["load_average"] = load
     out["envelope"] = lim.as_dict()
-    out["command"] = "python benchmarks/mpc_solve.py " + " ".join(argv or sys.argv[1:])
+    out["command"] = "python -m benchmarks.mpc_solve " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
-    keys += ("cpu_median_ms", "ipopt_cpu_median_ms")
+    keys += ("cpu_median_ms", "ipopt_cpu_median_ms", "mean_sqp_iterations")
+    print(f"load average (1 min) at start / end: {load[0]:.2f} / {load[1]:.2f}")
     for key in keys + ("h_min_plan_feasible", "feasible_violations"):
-        cells = [f"{name} {out[LOOPS[name][2] + key]:.4g}" for name in loops]
+        cells = [f"{r['loop']}/{r['qp_solver']} {r[key]:.4g}" for r in out["rows"]]
         print(f"{key:>20}: " + "   ".join(cells))
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2) + "\n")

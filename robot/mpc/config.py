@@ -63,6 +63,10 @@ class MpcConfig:
     tol: float = 1.0e-3  # stop when |alpha du|_inf is below this
     tol_cost: float = 1.0e-3  # ... or when the predicted decrease is below this (relative)
     tol_gain: float = 1.0e-3  # ... or when a full step gained less than this (relative); 0: off
+    # exact QP back ends (DAQP): ... or after a full step whose QP predicted a decrease below
+    # tol_taken (relative) and that gained it within taken_match (relative); 0: off
+    tol_taken: float = 1.0e-2
+    taken_match: float = 0.1
     line_search_steps: int = 8
     armijo: float = 1.0e-4
     hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
@@ -82,7 +86,7 @@ class MpcConfig:
     # the QP solver behind the SQP: a name of robot.mpc.qp.QP_BACKENDS ("osqp": ADMM to
     # osqp_eps with polishing; "daqp": exact dual active set, dense, warm-started from the
     # last QP's active set)
-    qp_solver: str = "osqp"
+    qp_solver: str = "daqp"
     # "condensed": the states eliminated, a dense QP in the 2N inputs (+ slacks), Hessian
     # clipped as a whole at condensed_floor; "sparse": states and inputs, per-stage clipping
     qp_form: str = "condensed"
@@ -157,6 +161,8 @@ class MpcConfig:
             bad("restart_bearing", "a |sin(bearing)| in [0, 1]")
         if self.restart_side_turn < 0.0:
             bad("restart_side_turn", "a fraction >= 0")
+        if self.tol_taken < 0.0 or self.taken_match < 0.0:
+            bad("tol_taken", "tol_taken >= 0 (0: off) and taken_match >= 0")
         if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
             bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
 

@@ -225,9 +225,22 @@ class SequentialQp:
             if step < cfg.tol:
                 converged = True
                 break
+            scale = 1.0 + abs(merit)
+            if exact and alpha == 1.0 and cfg.tol_taken > 0.0 and (
+                soft or g_bar.min(initial=np.inf) >= -cfg.slack_tol
+            ):
+                # an exact QP's objective is the model's predicted change: a full step that
+                # predicted little and gained what it predicted ends near a KKT point (the
+                # confirming QP would predict less still), so that QP is skipped
+                predicted = -sol.objective
+                if predicted < cfg.tol_taken * scale and (
+                    abs(gain - predicted) <= cfg.taken_match * predicted
+                ):
+                    converged = True
+                    break
             # a full step that gained (almost) nothing: after it the next QP's predicted
             # decrease would be smaller still, so that QP is skipped
-            if alpha == 1.0 and gain < cfg.tol_gain * (1.0 + abs(merit)):
+            if alpha == 1.0 and gain < cfg.tol_gain * scale:
                 if g_bar.min(initial=np.inf) >= -cfg.slack_tol or soft:
                     converged = True
                     break

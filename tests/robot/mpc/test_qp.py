@@ -37,12 +37,18 @@ def test_an_unknown_solver_is_refused_with_the_known_ones() -> None:
         MpcConfig(qp_solver="nosuch")
 
 
-def test_a_failing_solver_gives_a_safe_stop(monkeypatch, straight_path, check_bounds) -> None:
-    cfg = MpcConfig()
+@pytest.mark.parametrize("qp_solver", ["osqp", "daqp"])
+def test_a_failing_solver_gives_a_safe_stop(
+    qp_solver, monkeypatch, straight_path, check_bounds
+) -> None:
+    from robot.mpc.qp_daqp import DaqpBackend
+
+    cfg = MpcConfig(qp_solver=qp_solver)
     planner = StepPlanner(cfg)
     failed = QpSolution(QpStatus.FAILED, 0, np.full(64, np.nan), np.zeros(128))
     # every solver of the planner (the full and the slack-free condensed QP)
-    monkeypatch.setattr(OsqpBackend, "solve", lambda self: failed)
+    backend = {"osqp": OsqpBackend, "daqp": DaqpBackend}[qp_solver]
+    monkeypatch.setattr(backend, "solve", lambda self: failed)
     v0 = 0.9 * LIM.v_sag_max  # 0.9 m/s published
     state = LipState(0.0, 0.0, 0.2, v0)
     res = planner.solve(state, straight_path(state, np.array([5.0, 0.0])), [5.0, 0.0],
