@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from crowdsim._chipmunk_native import arbiter_bodies, step_space
-from crowdsim.pedestrians._grid import uncross_walls
+from crowdsim.pedestrians.grid import uncross_walls
 
 _CODE_ROBOT = -1
 _CODE_STATIC = -2

@@ -11,8 +11,9 @@ shorter than 1 mm keep the previous heading, like the STL signals.
 Example:
     >>> import numpy as np
     >>> fast = np.array([[[0.8 * k, 0.0] for k in range(1, 9)]])  # 2 m/s
-    >>> project_paths(fast, np.zeros(1))[0, :2].round(3).tolist()
-    [[0.4, 0.0], [0.8, 0.0]]
+    >>> step = DEFAULT_LIMITS.v_sag_max * DEFAULT_LIMITS.step_time  # the longest step
+    >>> bool(np.allclose(project_paths(fast, np.zeros(1))[0, :2, 0], [step, 2 * step]))
+    True
 """
 
 from __future__ import annotations

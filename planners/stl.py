@@ -18,11 +18,14 @@ the log-sum-exp approximation of min/max at a temperature (smooth gradients).
 
 Example:
     >>> import torch
-    >>> path = torch.tensor([[[0.32 * k, 0.0] for k in range(1, 9)]])  # 0.8 m/s straight on
+    >>> path = torch.tensor([[[0.2 * k, 0.0] for k in range(1, 9)]])  # 0.5 m/s straight on
     >>> specs = LocomotionSpecs()
     >>> rho = specs.robustness(path, torch.zeros(1))
-    >>> round(float(rho["velocity"][0]), 3), round(float(rho["heading"][0]), 4)
-    (0.2, 0.2617)
+    >>> v_max, dth_max = DEFAULT_LIMITS.v_sag_max, DEFAULT_LIMITS.dth_max
+    >>> bool(abs(float(rho["velocity"][0]) - (v_max - 0.5)) < 1e-5)  # v_max - v_sag
+    True
+    >>> bool(abs(float(rho["heading"][0]) - dth_max) < 1e-5)  # no turn: dth_max - 0
+    True
 """
 
 from __future__ import annotations

@@ -180,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
     from tqdm import tqdm
 
-    from crowdsim.commands.run import _one_thread, commit_out_dir, prepare_out_dir
+    from crowdsim.commands.run import commit_out_dir, one_thread, prepare_out_dir
     from crowdsim.runner import run_episode
     from crowdsim.scenario import load_scenario
 
@@ -201,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
     base = next(iter(scenarios.values()))
     out = Path(args.out) if args.out else None
     tmp = prepare_out_dir(out, args.force) if out is not None else None
-    _one_thread()
+    one_thread()
     try:
         results: dict[str, list[dict[str, Any]]] = {}
         firsts = []

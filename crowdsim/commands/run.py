@@ -183,7 +183,7 @@ def summary_lines(metrics: dict, out: Path) -> list[str]:
     return lines
 
 
-def _one_thread() -> None:
+def one_thread() -> None:
     """One small network per step: torch's thread pool only adds overhead (and contention)."""
     import torch
 
@@ -203,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(path, overrides)
     out = Path(args.out) if args.out else default_out_dir(scenario.name)
     tmp = prepare_out_dir(out, args.force)
-    _one_thread()
+    one_thread()
     try:
         result = run_episode(
             scenario,

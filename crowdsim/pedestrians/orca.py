@@ -35,7 +35,6 @@ import numba
 import numpy as np
 
 from crowdsim.errors import UserError
-from crowdsim.pedestrians._grid import build_grid, cell_of, closest_on_segment
 from crowdsim.pedestrians.base import (
     GOAL_TOLERANCE,
     Clock,
@@ -44,6 +43,7 @@ from crowdsim.pedestrians.base import (
     PedestrianModel,
     Surroundings,
 )
+from crowdsim.pedestrians.grid import build_grid, cell_of, closest_on_segment
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,119 @@
+"""The package's import rules (docs/architecture.md): layers only import downwards, and no
+module imports another module's private name.
+
+Every module of robot/, crowdsim/ and planners/ belongs to one layer (the longest prefix in
+LAYERS); an import, at module level or inside a function, may name only its own layer or a
+layer below.  A new module outside every prefix fails here: place it in docs/architecture.md
+and in LAYERS.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("robot", "crowdsim", "planners")
+
+# bottom up; each entry: (layer, module prefixes)
+LAYERS: list[tuple[str, tuple[str, ...]]] = [
+    ("robot", ("robot",)),
+    ("base", ("crowdsim.errors", "crowdsim.registry", "crowdsim.data")),
+    ("crowd", ("crowdsim.pedestrians", "crowdsim.world", "crowdsim._world_step",
+               "crowdsim._chipmunk_native", "crowdsim.routing")),
+    ("planners", ("planners",)),
+    ("sim", ("crowdsim.flows", "crowdsim.backend", "crowdsim.robot_backends", "crowdsim.env",
+             "crowdsim.env_config", "crowdsim.env_scene", "crowdsim.substitution",
+             "crowdsim.metrics", "crowdsim.recording", "crowdsim.recorder", "crowdsim.rewards",
+             "crowdsim.actions", "crowdsim.lockstep", "crowdsim.obs_spec", "crowdsim.outcome",
+             "crowdsim.gymnasium_env", "crowdsim.crowdsim_v0",
+             # the env renders (Gymnasium's render_mode) and the recorder writes playback
+             "crowdsim.render")),
+    ("app", ("crowdsim.scenario", "crowdsim.runner", "crowdsim.sweep", "crowdsim.plots")),
+    ("cli", ("crowdsim.commands", "crowdsim.cli")),
+]  # fmt: skip
+# the package roots hold lazy fronts (crowdsim.parallel_env) and count as the top
+TOP_LEVEL = {"crowdsim": "cli", "planners": "planners", "robot": "robot"}
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
+
+
+def _layer(module: str) -> int:
+    if module in TOP_LEVEL:
+        return [name for name, _ in LAYERS].index(TOP_LEVEL[module])
+    best, index = -1, None
+    for i, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+                best, index = len(prefix), i
+    if index is None:
+        raise KeyError(module)
+    return index
+
+
+def _imports(path: Path) -> list[tuple[str, str | None, int]]:
+    """(module, imported name or None, line) of every absolute import of the packages."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out += [(node.module, a.name, node.lineno) for a in node.names]
+        elif isinstance(node, ast.Import):
+            out += [(a.name, None, node.lineno) for a in node.names]
+    return [x for x in out if x[0].split(".")[0] in PACKAGES]
+
+
+MODULES = _modules()
+
+
+def test_every_module_has_a_layer() -> None:
+    missing = []
+    for module in MODULES:
+        try:
+            _layer(module)
+        except KeyError:
+            missing.append(module)
+    assert not missing, f"modules outside every layer (add them to LAYERS): {missing}"
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_imports_run_down_the_layers(module: str) -> None:
+    mine = _layer(module)
+    up = [
+        f"{MODULES[module].relative_to(ROOT)}:{line} imports {target} "
+        f"({LAYERS[_layer(target)][0]} above {LAYERS[mine][0]})"
+        for target, _, line in _imports(MODULES[module])
+        if target not in TOP_LEVEL and _layer(target) > mine
+    ]
+    assert not up, "; ".join(up)
+
+
+def _private_owner(target: str, name: str | None) -> str | None:
+    """The module or package that holds the first private part of ``target[.name]``."""
+    parts = target.split(".") + ([name] if name else [])
+    for i, part in enumerate(parts):
+        if part.startswith("_") and not part.startswith("__"):
+            return ".".join(parts[:i])
+    return None
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_no_private_name_crosses_a_package(module: str) -> None:
+    """A private name (``_x``, or anything in a ``_x`` module) is imported only inside the
+    module or package that holds it."""
+    path = MODULES[module]
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    bad = [
+        f"{path.relative_to(ROOT)}:{line} imports {target}{'.' + name if name else ''}"
+        for target, name, line in _imports(path)
+        if (owner := _private_owner(target, name)) is not None and owner not in (module, package)
+    ]
+    assert not bad, "; ".join(bad)
