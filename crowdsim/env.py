@@ -110,6 +110,7 @@ class CrowdEnv(ParallelEnv):
         self.render_mode = cfg.render_mode
         self.limits = DEFAULT_LIMITS
         self._rng = np.random.default_rng(cfg.seed)
+        self._routed: dict[int, np.ndarray] = {}
         self._scene = build_scene(cfg, np.random.default_rng(cfg.seed or 0))
         robots = [f"digit_{i}" for i in range(cfg.n_robots)]
         crowd_ids = self._scene.world.crowd.ids
@@ -172,6 +173,7 @@ class CrowdEnv(ParallelEnv):
             s = backend.reset(scene.robot_start[r].copy(), float(scene.robot_heading[r]), self._rng)
             self._robot_state[r] = s.as_array()
         world.robot_state = self._robot_state[:, [0, 1, 3, 4]].copy()
+        self._routed: dict[int, np.ndarray] = {}  # route goals of the robots' current states
         self._goal = scene.robot_goal.copy()
         self._paths_world = np.full((cfg.n_robots, FUTURE_LEN, 2), np.nan)
         self._steps = 0
@@ -312,6 +314,7 @@ class CrowdEnv(ParallelEnv):
         ped_dist_before = self._ped_distances()
         goals = np.array([self._step_goal(r) for r in range(len(self._goal))]).reshape(-1, 2)
         backend_info = advance(world, self._backends, self._robot_state, self._alive, paths, goals)
+        self._routed = {}  # the robots moved: their routes change
         self._steps += 1
         self._write_history(world, push=True)
         return self._finish_step(
@@ -477,10 +480,14 @@ class CrowdEnv(ParallelEnv):
         world = self._scene.world
         if not self.config.route_goals or world.obstacles.all_segments().shape[0] == 0:
             return self._goal[r]
+        if r in self._routed:  # the observation after a step and the next step share it
+            return self._routed[r]
         from crowdsim.routing import route_goal
 
         clearance = self.config.robot_radius + world.config.wall_radius + ROUTE_MARGIN
-        return route_goal(self._robot_state[r, :2], self._goal[r], world.obstacles, clearance)
+        goal = route_goal(self._robot_state[r, :2], self._goal[r], world.obstacles, clearance)
+        self._routed[r] = goal
+        return goal
 
     def _ped_distances(self) -> np.ndarray:
         crowd = self._scene.world.crowd
