@@ -1,8 +1,9 @@
 """`crowdsim list scenarios|scenes|planners|models|backends`: what can be named where.
 
-Each list is read from the place the simulator itself looks names up (the scenario folder,
-the dataset scene table, the planner table and shipped weights, the pedestrian model names,
-the backend registry), so it cannot drift from what a scenario or flag accepts.
+Each list is read from the place the simulator itself looks names up (the scenario folders,
+the dataset scene table, the registries of crowdsim.registry: planners (plus the shipped
+weights), pedestrian models, flows and backends, entry-point plugins included), so it cannot
+drift from what a scenario or flag accepts.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-KINDS = ("scenarios", "scenes", "planners", "models", "backends")
+KINDS = ("scenarios", "scenes", "planners", "models", "flows", "backends")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "kind",
         choices=KINDS,
         help="what to list: scenario files, dataset scenes, social planners, pedestrian "
-        "models, robot backends",
+        "models, synthetic crowd flows, robot backends",
     )
 
 
@@ -84,7 +85,7 @@ def scene_rows() -> list[tuple[str, str]]:
 def planner_rows() -> list[tuple[str, str]]:
     import planners
 
-    rows = [(n, f"planner: {{name: {n}}}") for n in planners.PLANNERS if n != "cvae"]
+    rows = [(n, f"planner: {{name: {n}}}") for n in planners.PLANNERS.names() if n != "cvae"]
     for path in sorted(planners.WEIGHTS_DIR.glob("*.pt")):
         spec = f"{{name: cvae, checkpoint: {path.stem}}}"
         rows.append((path.stem, f"CVAE weights: planner: {spec}"))
@@ -96,6 +97,12 @@ def model_rows() -> list[tuple[str, str]]:
 
     notes = {"replay": "the dataset's recorded tracks", "mixed": "replay, reactive near a robot"}
     return [(n, "reactive" if n in REACTIVE_MODELS else notes.get(n, "")) for n in MODEL_NAMES]
+
+
+def flow_rows() -> list[tuple[str, str]]:
+    from crowdsim.flows import FLOWS
+
+    return [(n, f"crowd.reactive.flows: - {{kind: {n}, count: N}}") for n in FLOWS.names()]
 
 
 def backend_rows() -> list[tuple[str, str]]:
@@ -114,6 +121,7 @@ ROWS: dict[str, Callable[[], list[tuple[str, str]]]] = {
     "scenes": scene_rows,
     "planners": planner_rows,
     "models": model_rows,
+    "flows": flow_rows,
     "backends": backend_rows,
 }
 

@@ -69,7 +69,13 @@ def test_list_reads_the_registries(capsys):
     main(["list", "planners"])
     listed = {ln.split()[0] for ln in capsys.readouterr().out.splitlines()}
     shipped = {p.stem for p in planners.WEIGHTS_DIR.glob("*.pt")}
-    assert (set(planners.PLANNERS) - {"cvae"}) | shipped <= listed
+    assert (set(planners.PLANNERS.names()) - {"cvae"}) | shipped <= listed
+    assert "social_force" in listed
+
+    from crowdsim.flows import FLOWS
+
+    main(["list", "flows"])
+    assert [ln.split()[0] for ln in capsys.readouterr().out.splitlines()] == list(FLOWS.names())
 
 
 def test_list_unknown_kind_is_a_usage_error(capsys):
