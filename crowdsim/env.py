@@ -13,14 +13,15 @@ Observation of every agent (:data:`crowdsim.obs_spec.OBSERVATION_SPEC`): the pla
 :func:`~crowdsim.data.windows.gather_neighbours`, plus the agent's own ``velocity`` (2,); or
 all of it as one float32 vector (``flatten_observation=True``).
 
-Infos carry the same numeric keys (:data:`INFO_KEYS`) for every agent at reset and at every
-step; structured details (the backend's report, contact lists) come from :meth:`details`.
-Rewards are :func:`crowdsim.rewards.robot_reward` of each robot's
+Infos carry the same numeric keys (:data:`crowdsim.env_infos.INFO_KEYS`) for every agent at
+reset and at every step; structured details (the backend's report, contact lists) come from
+:meth:`details`. Rewards are :func:`crowdsim.rewards.robot_reward` of each robot's
 :class:`~crowdsim.rewards.RobotOutcome`. The env pickles and deep-copies: the copy rebuilds
 itself from its config and replays the episode so far, so it continues it bitwise.
 
 Example:
     >>> import numpy as np
+    >>> from crowdsim.env_infos import INFO_KEYS
     >>> env = parallel_env()
     >>> obs, infos = env.reset(seed=0)
     >>> sorted(obs["digit_0"]), obs["digit_0"]["neighbours"].shape
@@ -50,6 +51,7 @@ from crowdsim.backend import RobotBackend, make_backend
 from crowdsim.data.history import History
 from crowdsim.data.windows import FUTURE_LEN, PAST_LEN
 from crowdsim.env_config import EnvConfig
+from crowdsim.env_infos import full_info, outcome_info
 from crowdsim.env_scene import EnvScene, build_scene
 from crowdsim.errors import UserError
 from crowdsim.flows import make_flow
@@ -65,16 +67,6 @@ ACTION_LIMIT = act.ACTION_LIMIT
 PED_SPEED_LIMIT = act.PED_SPEED_LIMIT
 ROUTE_MARGIN = 0.25  # m kept beyond the robot disc and the wall when routing round obstacles
 
-# Every agent's infos, at reset and at every step: numbers and bools only (never NaN, which
-# equals nothing: -1 where not known, e.g. ade / fde / substituted_id outside dataset scenes).
-INFO_KEYS: tuple[str, ...] = (
-    "step", "time", "active", "ped_ped_contacts", "ped_wall_contacts", "wall_corrections",
-    "pedestrians_present", "nan_events", "distance_to_goal", "progress", "speed", "collision",
-    "robot_ped_contacts", "robot_wall_contact", "min_clearance", "stl_velocity_violation",
-    "stl_heading_violation", "reached_goal", "fell", "action_nonfinite", "action_clipped",
-    "reward_progress", "reward_stl", "reward_collision", "reward_goal", "substituted_id",
-    "displacement_error", "ade", "fde",
-)  # fmt: skip
 PED_STATE = 5  # per pedestrian in state(): x, y, vx, vy, present
 ROBOT_STATE = 6  # per robot: x, y, heading, vx, vy, fell
 
@@ -363,7 +355,7 @@ class CrowdEnv(ParallelEnv):
                 wall_contact=hit_wall,
             )
             reward, terms = robot_reward(out, cfg.reward, cfg.reward_scale, self._max_progress)
-            info = {**shared, **self._outcome_info(out), **terms}
+            info = {**shared, **outcome_info(out), **terms}
             info["action_nonfinite"], info["action_clipped"] = flags[name]
             if scene.substitution is not None:
                 info.update(self._displacement(r))
@@ -408,7 +400,7 @@ class CrowdEnv(ParallelEnv):
         obs, term, trunc, out_infos, out_rew = {}, {}, {}, {}, {}
         for name in self.agents:
             acted = name in infos
-            info = _full_info(infos.get(name, {"step": self._steps}), active=acted)
+            info = full_info(infos.get(name, {"step": self._steps}), active=acted)
             if keep:
                 finished = self._finished(name)
                 term[name] = bool(episode_over and finished)
@@ -438,22 +430,6 @@ class CrowdEnv(ParallelEnv):
         reached = np.linalg.norm(crowd.goal[j] - crowd.position[j]) < self.config.goal_radius
         return bool(reached or not crowd.active[j])
 
-    @staticmethod
-    def _outcome_info(out: RobotOutcome) -> dict[str, Any]:
-        return {
-            "distance_to_goal": out.distance_to_goal,
-            "progress": out.progress,
-            "speed": out.speed,
-            "collision": out.collided,
-            "robot_ped_contacts": out.pedestrian_contacts,
-            "robot_wall_contact": out.wall_contact,
-            "min_clearance": out.min_clearance,
-            "stl_velocity_violation": out.stl_velocity,
-            "stl_heading_violation": out.stl_heading,
-            "reached_goal": out.reached_goal,
-            "fell": out.fell,
-        }
-
     def _reset_info(self, agent: str) -> dict[str, Any]:
         world = self._scene.world
         if agent in self._robot_index:
@@ -464,7 +440,7 @@ class CrowdEnv(ParallelEnv):
         info = {"distance_to_goal": dist, "pedestrians_present": int(world.crowd.active.sum())}
         if self._scene.substitution is not None:
             info["substituted_id"] = self._scene.substitution.ped_id
-        return _full_info(info, active=True)
+        return full_info(info, active=True)
 
     def details(self, agent: str) -> dict[str, Any]:
         """The last step's structured report of ``agent``: ``backend`` (the robot backend's
@@ -601,26 +577,3 @@ class CrowdEnv(ParallelEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-
-_INFO_DEFAULTS: dict[str, Any] = {
-    **dict.fromkeys(INFO_KEYS, 0),
-    **dict.fromkeys(
-        ("distance_to_goal", "progress", "speed", "stl_velocity_violation",
-         "stl_heading_violation", "reward_progress", "reward_stl", "reward_collision",
-         "reward_goal", "time"), 0.0),
-    **dict.fromkeys(("collision", "robot_wall_contact", "reached_goal", "fell",
-                     "action_nonfinite", "action_clipped"), False),
-    "min_clearance": math.inf,
-    "substituted_id": -1,
-    "displacement_error": -1.0,
-    "ade": -1.0,
-    "fde": -1.0,
-}  # fmt: skip
-
-
-def _full_info(values: dict[str, Any], active: bool) -> dict[str, Any]:
-    """Every key of :data:`INFO_KEYS`, in that order, defaults where ``values`` lacks one."""
-    info = {k: values.get(k, _INFO_DEFAULTS[k]) for k in INFO_KEYS}
-    info["active"] = int(active)
-    return info

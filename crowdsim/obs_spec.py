@@ -111,3 +111,6 @@ OBSERVATION_SPEC = ObservationSpec(
         Field("velocity", (2,), -_INF, _INF, "own velocity, m/s, world axes"),
     )
 )  # fmt: skip
+
+# What the planners take (crowdsim.data.windows.Windows.observation()): all but the velocity.
+PLANNER_KEYS: tuple[str, ...] = OBSERVATION_SPEC.names[:5]

@@ -35,6 +35,7 @@ import yaml
 from crowdsim import robot_backends as rb
 from crowdsim.errors import UserError
 from crowdsim.metrics import EpisodeLog, episode_metrics
+from crowdsim.obs_spec import PLANNER_KEYS
 from crowdsim.recording import PED_REACTIVE, PED_REPLAY, EpisodeRecord
 from crowdsim.scenario import (
     BACKENDS,
@@ -48,7 +49,7 @@ from crowdsim.scenario import (
 from robot.limits import DEFAULT_LIMITS
 
 STEP_TIME = DEFAULT_LIMITS.step_time
-OBS_KEYS = ("ego_past", "neighbours", "neighbour_mask", "goal", "heading")
+OBS_KEYS = PLANNER_KEYS  # the planner input part of the env observation
 _POOL_BACKEND = "crowdsim_runner_pool"
 
 

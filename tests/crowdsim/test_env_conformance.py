@@ -16,7 +16,7 @@ from pettingzoo.test import (
 
 import crowdsim
 from crowdsim import crowdsim_v0
-from crowdsim.env import INFO_KEYS
+from crowdsim.env_infos import INFO_KEYS
 from crowdsim.errors import UserError
 
 FAST = {"backend": "lip_direct"}
