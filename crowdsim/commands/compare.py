@@ -110,6 +110,7 @@ def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "episodes": len(episodes),
         "robots": n,
         "success_rate": sum(r["success"] for r in rows) / n,
+        "reached_rate": sum(bool(r.get("reached_goal")) for r in rows) / n,
         "falls": sum(r["falls"] for r in rows),
         "fall_rate": sum(r["falls"] for r in rows) / n,
         # falls with no contact before them: the locomotion failed, nobody knocked Digit over
@@ -150,7 +151,10 @@ def _f(v: Any, pct: bool = False) -> str:
 TABLE_COLUMNS = (
     ("planner", lambda s: s["planner"]),
     ("episodes", lambda s: _f(s["episodes"])),
-    ("success", lambda s: _f(s["success_rate"], True)),
+    (
+        "success (reached goal)",
+        lambda s: f"{_f(s['success_rate'], True)} ({_f(s['reached_rate'], True)})",
+    ),
     ("falls", lambda s: f"{s['falls']}/{s['robots']}"),
     ("falls without contact", lambda s: f"{s['falls_without_contact']}/{s['robots']}"),
     ("robot at fault", lambda s: str(s["at_fault"])),

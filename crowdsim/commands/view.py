@@ -64,7 +64,10 @@ def make_server(directory: Path, port: int = 0) -> http.server.ThreadingHTTPServ
 
 
 def run(args: argparse.Namespace) -> int:
+    existed = (Path(args.dir) / PLAYBACK).is_file() or Path(args.dir).is_file()
     playback = find_playback(args.dir)
+    if not existed:
+        print(f"wrote {playback} (from {playback.parent / EPISODE})")
     if not args.serve:
         url = playback.resolve().as_uri()
         opened = False if args.no_open else webbrowser.open(url, new=2)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import threading
 import urllib.request
 
+import numpy as np
+
 from crowdsim.cli import main
 from crowdsim.commands.view import make_server
 
@@ -26,6 +28,7 @@ def test_episode_only_gets_a_playback(tmp_path, capsys, episode):
     out = capsys.readouterr().out
     assert (tmp_path / "playback.html").is_file()
     assert (tmp_path / "playback.html").resolve().as_uri() in out
+    assert f"wrote {tmp_path / 'playback.html'} (from {tmp_path / 'episode.npz'})" in out
 
 
 def test_existing_playback_untouched(tmp_path, capsys):
@@ -47,3 +50,17 @@ def test_serves_the_folder_on_localhost(tmp_path):
     finally:
         server.shutdown()
         server.server_close()
+
+
+def test_new_fields_survive_the_episode_file(tmp_path, episode):
+    from crowdsim.recording import EpisodeRecord
+
+    rec = episode()
+    track = rec.robots["digit_0"]
+    track.contacts = np.array([[1.2, 11, 1.0]])
+    track.fell, track.fall_time, track.goal_tolerance, track.radius = True, 2.0, 0.4, 0.35
+    rec.save(tmp_path / "episode.npz")
+    back = EpisodeRecord.load(tmp_path / "episode.npz").robots["digit_0"]
+    np.testing.assert_array_equal(back.contacts, track.contacts)
+    assert (back.fall_time, back.goal_tolerance, back.radius) == (2.0, 0.4, 0.35)
+    assert isinstance(back.fall_time, float)
