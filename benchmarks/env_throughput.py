@@ -11,7 +11,9 @@ Vectorised: ``supersuit.concat_vec_envs_v1`` over ``pettingzoo_env_to_vec_env_v1
 flat-observation env, ``--procs`` worker processes with one env each, against one worker
 process with one env, both measured in the same run, interleaved; steps = env steps summed
 over the envs. The ratio is what the second process buys (ideal: the number of processes,
-on that many idle cores).
+on that many idle cores). On a shared machine the wall-clock ratio measures the other jobs as
+much as the env, so the run also reports steps per CPU second of the busiest process (this
+one or a worker, from /proc): the rate with a core per process, IPC and pickling included.
 
     python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
         [--seconds 6] [--repeats 3] [--procs 2] [--json OUT]
@@ -73,24 +75,37 @@ def _flat_env(backend: str, peds: int):  # noqa: ANN202 - a pettingzoo ParallelE
                                  normalize_actions=True, reward_scale="bounded")  # fmt: skip
 
 
-def vectorised(backend: str, peds: int, procs: int, seconds: float) -> float:
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def vectorised(backend: str, peds: int, procs: int, seconds: float) -> dict[str, float]:
     """Env steps per second (summed over envs) of ``procs`` worker processes, one env each
-    (``procs=1``: SuperSuit steps the one env in this process, no inter-process traffic)."""
+    (``procs=1``: SuperSuit steps the one env in this process, no inter-process traffic):
+    ``wall``, and ``capacity`` = steps over the largest CPU time any one process (this one or
+    a worker) spent in the window, the rate if each had a core of its own."""
     import supersuit as ss
 
     vec = ss.pettingzoo_env_to_vec_env_v1(_flat_env(backend, peds))
     vec = ss.concat_vec_envs_v1(vec, procs, num_cpus=procs, base_class="stable_baselines3")
+    workers = [p.pid for p in getattr(vec.venv, "procs", [])]
     try:
         vec.reset()
         n_act = vec.action_space.shape
         rng = np.random.default_rng(0)
         for _ in range(5):
             vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
+        cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
         steps, t0 = 0, time.perf_counter()
         while time.perf_counter() - t0 < seconds:
             vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
             steps += vec.num_envs
-        return steps / (time.perf_counter() - t0)
+        wall = time.perf_counter() - t0
+        cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
+        busiest = max(b - a for a, b in zip(cpu0, cpu1, strict=True))
+        return {"wall": steps / wall, "capacity": steps / busiest}
     finally:
         vec.close()
 
@@ -160,10 +175,15 @@ def main() -> None:
             many.append(
                 vectorised(args.vector_backend, args.vector_peds, args.procs, args.seconds)
             )
+        pairs = list(zip(many, one, strict=True))
         out["vector"] = {
             "backend": args.vector_backend, "peds": args.vector_peds, "procs": args.procs,
-            "one_process": statistics.median(one), "n_processes": statistics.median(many),
-            "ratio": statistics.median(m / o for m, o in zip(many, one, strict=True)),
+            "one_process": statistics.median(o["wall"] for o in one),
+            "n_processes": statistics.median(m["wall"] for m in many),
+            "ratio": statistics.median(m["wall"] / o["wall"] for m, o in pairs),
+            "capacity_one": statistics.median(o["capacity"] for o in one),
+            "capacity_n": statistics.median(m["capacity"] for m in many),
+            "capacity_ratio": statistics.median(m["capacity"] / o["capacity"] for m, o in pairs),
             "runs_one": one, "runs_n": many,
         }  # fmt: skip
     out["load_after"] = os.getloadavg()
@@ -176,7 +196,9 @@ def main() -> None:
         v = out["vector"]
         print(
             f"vectorised {v['backend']} {v['peds']} peds: 1 process {v['one_process']:.1f}, "
-            f"{v['procs']} processes {v['n_processes']:.1f} steps/s, ratio {v['ratio']:.2f}"
+            f"{v['procs']} processes {v['n_processes']:.1f} steps/s, ratio {v['ratio']:.2f}; "
+            f"per busiest-process CPU second {v['capacity_one']:.1f} vs {v['capacity_n']:.1f}, "
+            f"ratio {v['capacity_ratio']:.2f}"
         )
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
