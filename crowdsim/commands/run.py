@@ -3,9 +3,12 @@
 With no scenario it runs the built-in demo (crowdsim/scenarios/demo.yaml: a synthetic crowd
 crossing Digit's path, the shipped STL planner, the MuJoCo backend; no dataset needed). The
 output folder gets ``metrics.json``, ``episode.npz``, ``scenario.yaml`` (the resolved
-scenario), the figures and ``playback.html``. An existing folder is never overwritten without
-``--force``; a failed run leaves no folder behind (it is written beside the target under a
-temporary name and renamed at the end).
+scenario), the figures (``trajectory.png``, ``commands.png``, the one-page ``summary.png``)
+and ``playback.html``. The table says whether each robot reached its goal and, if the episode
+is not a success, why (the fall time, the first contact and who walked into whom); the lines
+under it say where every file is and how to open the playback (``crowdsim view DIR``).
+An existing folder is never overwritten without ``--force``; a failed run leaves no folder
+behind (it is written beside the target under a temporary name and renamed at the end).
 """
 
 from __future__ import annotations
