@@ -45,12 +45,7 @@ import numpy as np
 
 from crowdsim.registry import Registry
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
-
-
-def wrap_angle(a: float) -> float:
-    """Angle in (-pi, pi]."""
-    w = math.atan2(math.sin(a), math.cos(a))
-    return math.pi if w == -math.pi else w
+from robot.lip import wrap_angle
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
 
@@ -57,6 +58,17 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _show_library_log() -> None:
+    """The library reports through ``logging`` (it never prints): the CLI shows crowdsim's
+    warnings and errors on stderr, one line each."""
+    logger = logging.getLogger("crowdsim")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.WARNING)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `crowdsim` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -73,6 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"crowdsim: error: '{args.command}' is not available yet", file=sys.stderr)
             return 2
         raise
+    _show_library_log()
     try:
         return int(module.run(args) or 0)
     except UserError as exc:

@@ -19,10 +19,12 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from crowdsim.data import FRAME_DT
 from crowdsim.data.scenes import SCENES
 from crowdsim.errors import UserError
 from crowdsim.flows import FLOW_NAMES
 from crowdsim.pedestrians import MODEL_NAMES
+from robot.limits import DEFAULT_LIMITS, ROBOT_RADIUS
 
 SCENE_NAMES: tuple[str, ...] = (*FLOW_NAMES, "custom", *SCENES)
 RENDER_MODES: tuple[str | None, ...] = (None, "rgb_array", "human")
@@ -54,9 +56,9 @@ class EnvConfig:
     recording: int = 0  # dataset scenes: which recording of the scene
     data_dir: str | None = None  # ETH/UCY folder (default: CROWDSIM_DATA or the user cache)
     max_steps: int | None = None  # default 100 (synthetic) or 2 x the substituted track
-    step_time: float = 0.4  # s, one env step = one dataset frame = one Digit step
+    step_time: float = DEFAULT_LIMITS.step_time  # s, one env step = one Digit step
     substep: float = 0.05  # s, Pymunk substep (backends advance in lock-step)
-    robot_radius: float = 0.3  # m
+    robot_radius: float = ROBOT_RADIUS  # m
     robots_visible: bool = True  # pedestrians see and avoid robots
     # the robot's planner and MPC get the first corner of the shortest route around the
     # walls and obstacles as the step's goal (crowdsim/routing.py); the goal itself in sight
@@ -139,8 +141,10 @@ class EnvConfig:
                 raise UserError(f"{key} must be a positive number, got {value!r}")
         if self.is_dataset and self.n_robots != 1:
             raise UserError("dataset scenes substitute one pedestrian: n_robots must be 1")
-        if self.is_dataset and abs(self.step_time - 0.4) > 1e-9:
-            raise UserError("dataset scenes replay 0.4 s frames: step_time must be 0.4")
+        if self.is_dataset and abs(self.step_time - FRAME_DT) > 1e-9:
+            raise UserError(
+                f"dataset scenes replay {FRAME_DT} s frames: step_time must be {FRAME_DT}"
+            )
         if not isinstance(self.model_params, dict) or not isinstance(self.backend_params, dict):
             raise UserError("model_params and backend_params must be mappings")
         if self.render_mode not in RENDER_MODES:

@@ -60,11 +60,11 @@ from typing import Any
 import numpy as np
 
 from crowdsim.recording import EpisodeRecord
+from robot.limits import ROBOT_RADIUS
 
 INTIMATE = 0.45  # m, Hall 1966: intimate zone
 PERSONAL = 1.2  # m, Hall 1966: personal zone
 DENSE = 10  # samples per 0.4 s step for distance-based metrics
-DEFAULT_ROBOT_RADIUS = 0.3  # m
 # m/s: slower motion of the robot along the normal is not "moving into" anyone (Digit's CoM
 # sways by about this much standing and stepping in place)
 FAULT_SPEED = 0.05
@@ -182,7 +182,7 @@ def robot_metrics(
     com = np.asarray(track.com, float)
     valid = ~np.isnan(com[:, 0])
     tol = log.goal_tolerance.get(rid, 0.5)
-    r_robot = log.robot_radius.get(rid, DEFAULT_ROBOT_RADIUS)
+    r_robot = log.robot_radius.get(rid, ROBOT_RADIUS)
     goal = np.asarray(track.goal, float)
     d_goal = np.linalg.norm(com - goal, axis=1)
     reached_idx = np.flatnonzero(valid & (d_goal <= tol))

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from robot.limits import ROBOT_RADIUS
+
 # Pedestrian kinds (codes in ``ped_kind``): colours in the playback follow them.
 PED_REPLAY = 0
 PED_REACTIVE = 1
@@ -43,7 +45,7 @@ class RobotTrack:
     fell: bool = False
     fall_time: float = float("nan")  # s, NaN if it did not fall
     goal_tolerance: float = 0.5  # m: the goal counts as reached within this distance
-    radius: float = 0.3  # m, the robot's footprint disc (clearances are surface to surface)
+    radius: float = ROBOT_RADIUS  # m, the footprint disc (clearances are surface to surface)
     contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     # (C, 3) contact onsets [time, ped_id (-1: a wall or obstacle), robot at fault (1) or not (0)]
     ground_truth: np.ndarray | None = None  # (T, 2) substituted pedestrian's GT (NaN absent)

@@ -49,12 +49,17 @@ import numpy as np
 
 from crowdsim.backend import RobotState, register_backend
 from crowdsim.metrics import ContactEvent, attribute_contact
-from robot.limits import DEFAULT_LIMITS, LocomotionLimits
-from robot.lip import LipState, continuous_lip, mean_to_end_velocity, step_coefficients
+from robot.limits import DEFAULT_LIMITS, ROBOT_RADIUS, LocomotionLimits
+from robot.lip import (
+    LipState,
+    continuous_lip,
+    mean_to_end_velocity,
+    step_coefficients,
+    wrap_angle,
+)
 from robot.mpc import MpcConfig
 
 STEP_TIME = DEFAULT_LIMITS.step_time
-ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (FACTS: CBF pedestrian radius 0.3 m)
 SENSING_RADIUS = 4.0  # m, pedestrians the MPC considers (the paper's r)
 CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robot
 CONTACT_SLACK = 0.02  # m: discs this close count as touching in the 2D world
@@ -64,10 +69,6 @@ OBSTACLE_WALLS = 2  # the nearest walls / obstacle edges get CBF rows, three eac
 OBSTACLE_ROWS = 3 * OBSTACLE_WALLS
 OBSTACLE_SPACING = 0.45  # m between a wall's CBF points (discs of 0.55 m: >= 0.50 m off it)
 OBSTACLE_RANGE = 2.0  # m: walls farther than this from the CoM get no CBF row
-
-
-def wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 @dataclass
@@ -100,7 +101,8 @@ class LipLowLevel:
         self.time = 0.0
 
     def reset(self, position: np.ndarray, heading: float) -> None:
-        self.state = LipState(float(position[0]), float(position[1]), wrap(heading), 0.0)
+        heading = wrap_angle(float(heading))
+        self.state = LipState(float(position[0]), float(position[1]), heading, 0.0)
         self._next = self.state
         self._u_f, self._u_dth, self._tau = 0.0, 0.0, 0.0
         self.time = 0.0
@@ -123,14 +125,15 @@ class LipLowLevel:
         self.time += dt
 
     def end_step(self) -> None:
-        self.state = LipState(self._next.x, self._next.y, wrap(self._next.theta), self._next.xdot)
+        nxt = self._next
+        self.state = LipState(nxt.x, nxt.y, wrap_angle(float(nxt.theta)), nxt.xdot)
         self._tau = 0.0
 
     def block(self, position: np.ndarray) -> None:
         """An obstacle stopped the CoM at ``position``: the rest of the step is a stop there
         (a perfectly inelastic impact; the LIP has no velocity across its heading to keep)."""
         _, _, th = self.position_velocity()
-        self.state = LipState(float(position[0]), float(position[1]), wrap(th), 0.0)
+        self.state = LipState(float(position[0]), float(position[1]), wrap_angle(float(th)), 0.0)
         self._next = self.state
         self._u_f, self._u_dth, self._tau = 0.0, 0.0, 0.0
 
@@ -148,7 +151,7 @@ class LipLowLevel:
         pos = np.array([s.x, s.y]) + (float(p) + self._u_f) * e
         # the heading turns at touchdown; blend it over the step for a smooth proxy
         frac = self._tau / self.limits.step_time
-        return pos, float(v) * e, wrap(th + frac * self._u_dth)
+        return pos, float(v) * e, wrap_angle(float(th + frac * self._u_dth))
 
 
 class MujocoLowLevel:
@@ -486,7 +489,8 @@ class RobotStack:
         if pos is not free[0]:  # stopped at an obstacle: the low level's state moved
             return self.state()
         return RobotState(  # = self.state(), without computing the pose a second time
-            float(pos[0]), float(pos[1]), wrap(heading), float(vel[0]), float(vel[1]), self.fell
+            float(pos[0]), float(pos[1]), wrap_angle(float(heading)), float(vel[0]), float(vel[1]),
+            self.fell,
         )
 
     def _obstacle_step(self, pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -533,7 +537,8 @@ class RobotStack:
     def state(self) -> RobotState:
         pos, vel, heading = self.low.position_velocity()
         return RobotState(
-            float(pos[0]), float(pos[1]), wrap(heading), float(vel[0]), float(vel[1]), self.fell
+            float(pos[0]), float(pos[1]), wrap_angle(float(heading)), float(vel[0]), float(vel[1]),
+            self.fell,
         )
 
     @property

@@ -22,6 +22,7 @@ This is the contract the sweep runner (issue 8) relies on:
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 from collections.abc import Callable
@@ -47,6 +48,8 @@ from crowdsim.scenario import (
     checkpoint_path,
 )
 from robot.limits import DEFAULT_LIMITS
+
+log = logging.getLogger(__name__)
 
 STEP_TIME = DEFAULT_LIMITS.step_time
 OBS_KEYS = PLANNER_KEYS  # the planner input part of the env observation
@@ -693,9 +696,7 @@ def _live_viewer(sc: Scenario, rec: EpisodeRecord):  # noqa: ANN202 - LiveViewer
     except ImportError as exc:
         raise UserError(f"--render live is not available: {exc}") from None
     viewer = LiveViewer(rec)
-    import sys
-
-    print(f"live view: {viewer.url}", file=sys.stderr)
+    log.warning("live view: %s", viewer.url)  # the CLI shows crowdsim's log on stderr
     return viewer
 
 

@@ -40,11 +40,11 @@ from crowdsim.errors import UserError
 from crowdsim.flows import FLOWS
 from crowdsim.pedestrians import REACTIVE_MODELS
 from planners import PLANNERS
+from robot.limits import DEFAULT_LIMITS, ROBOT_RADIUS
 
 SCHEMA_VERSION = 1
 BACKENDS = ("mujoco", "lip")  # the robot stacks crowdsim.runner builds
 DEFAULT_CHECKPOINT = "zara1_stl"  # the shipped STL planner a robot uses unless told otherwise
-ROBOT_RADIUS = 0.3  # m: Digit's footprint for goal/obstacle checks (FACTS: CBF radius 0.3 m)
 
 Point = tuple[float, float]
 
@@ -277,14 +277,16 @@ class RenderSpec(_Strict):
 
 
 class WorldSpec(_Strict):
-    substep: float = Field(default=0.05, gt=0, le=0.4)  # Pymunk substep, s (divides 0.4 s)
+    # Pymunk substep, s (divides the step time, 0.4 s)
+    substep: float = Field(default=0.05, gt=0, le=DEFAULT_LIMITS.step_time)
 
     @field_validator("substep")
     @classmethod
     def _divides_step(cls, value: float) -> float:
-        n = 0.4 / value
+        step = DEFAULT_LIMITS.step_time
+        n = step / value
         if abs(n - round(n)) > 1e-9:
-            raise ValueError("substep must divide the 0.4 s step (0.05, 0.1, 0.2, 0.4, ...)")
+            raise ValueError(f"substep must divide the {step} s step (0.05, 0.1, 0.2, {step}, ...)")
         return value
 
 

@@ -45,8 +45,8 @@ from crowdsim.pedestrians.base import (
     PedestrianModel,
     Surroundings,
 )
+from robot.limits import DEFAULT_LIMITS, ROBOT_RADIUS
 
-ROBOT_RADIUS = 0.3  # m, Digit's footprint disc (step width 0.4 m plus the feet)
 ROBOT_MASS = 47.9  # kg, Digit (shared/digit/FACTS.md)
 # N: the most horizontal force Digit's feet can pass to the ground, mu m g with mu = 0.8
 # (rubber on a dry floor): it cannot push people harder than that
@@ -60,7 +60,7 @@ _PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everythi
 class WorldConfig:
     """Time stepping and physics settings."""
 
-    step_time: float = 0.4  # s, one env step (= one dataset frame = one Digit step)
+    step_time: float = DEFAULT_LIMITS.step_time  # s, one env step (= one Digit step)
     substep: float = 0.05  # s, Pymunk substep
     iterations: int = 10  # Pymunk solver iterations
     collision_slop: float = 0.005  # m of overlap Pymunk tolerates before correcting

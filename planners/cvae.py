@@ -28,7 +28,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from crowdsim.data import FUTURE_LEN, MAX_NEIGHBOURS, PAST_LEN
+from crowdsim.data import FRAME_DT, FUTURE_LEN, MAX_NEIGHBOURS, PAST_LEN
 from crowdsim.errors import CheckpointError
 
 OBSERVATION_KEYS = ("ego_past", "neighbours", "neighbour_mask", "goal", "heading")
@@ -160,12 +160,12 @@ def example_inputs(batch: int = 1, seed: int = 0) -> dict[str, np.ndarray]:
     """A valid observation batch: walking along +x at 1 m/s, a goal 8 m ahead, 2 neighbours."""
     rng = np.random.default_rng(seed)
     steps = np.arange(-PAST_LEN + 1, 1, dtype=np.float32)[:, None]
-    ego_past = np.repeat((steps * np.array([0.4, 0.0], np.float32))[None], batch, 0)
+    ego_past = np.repeat((steps * np.array([FRAME_DT, 0.0], np.float32))[None], batch, 0)
     neighbours = np.zeros((batch, MAX_NEIGHBOURS, PAST_LEN, 2), np.float32)
     mask = np.zeros((batch, MAX_NEIGHBOURS, PAST_LEN), bool)
     start = rng.uniform(-3.0, 3.0, size=(batch, 2, 2)).astype(np.float32)
     velocity = rng.uniform(-0.5, 0.5, size=(batch, 2, 2)).astype(np.float32)
-    neighbours[:, :2] = start[:, :, None] + steps[None, None] * velocity[:, :, None] * 0.4
+    neighbours[:, :2] = start[:, :, None] + steps[None, None] * velocity[:, :, None] * FRAME_DT
     mask[:, :2] = True
     return {
         "ego_past": ego_past,

@@ -24,8 +24,8 @@ import numpy as np
 from crowdsim.data import FRAME_DT, FUTURE_LEN
 from crowdsim.errors import UserError
 from planners.planner import as_batch
+from robot.limits import ROBOT_RADIUS
 
-ROBOT_RADIUS = 0.3  # m, Digit's footprint as seen by the social force
 NEIGHBOUR_RADIUS = 0.25  # m, the pedestrians' disc
 ROBOT_V0 = 5.0  # m^2/s^2, pedestrian potential strength for the robot (default of this planner)
 

@@ -24,6 +24,9 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 GRAVITY = 9.81  # m/s^2
+# m: Digit's footprint disc (step width 0.4 m plus the feet; FACTS: CBF radius 0.3 m), the one
+# radius of the robot in the 2D world, the metrics, the scenario checks and the planners
+ROBOT_RADIUS = 0.3
 
 
 @dataclass(frozen=True)

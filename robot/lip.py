@@ -82,7 +82,20 @@ class LipState:
 
 
 def wrap_angle(theta: ArrayLike) -> ArrayLike:
-    """Heading wrapped into (-pi, pi] with atan2(sin, cos)."""
+    """Heading wrapped into (-pi, pi] with atan2(sin, cos): the project's one angle wrap.
+
+    A Python float goes through ``math`` (libm), anything else through numpy: numpy's
+    vectorised sin/cos differ from libm in the last bit for about 8% of inputs, so each caller
+    keeps the arithmetic (and the bits) it had.
+
+    >>> wrap_angle(-math.pi), round(wrap_angle(3 * math.pi / 2), 12)
+    (3.141592653589793, -1.570796326795)
+    >>> wrap_angle(np.array([-np.pi, 0.5])).tolist()
+    [3.141592653589793, 0.5]
+    """
+    if type(theta) is float:
+        w = math.atan2(math.sin(theta), math.cos(theta))
+        return math.pi if w == -math.pi else w
     out = np.arctan2(np.sin(theta), np.cos(theta))
     # atan2 gives -pi for the negative zero branch; the convention is (-pi, pi]
     out = np.where(out <= -np.pi, np.pi, out)

@@ -118,3 +118,30 @@ def test_no_private_name_crosses_a_package(module: str) -> None:
         if (owner := _private_owner(target, name)) is not None and owner not in (module, package)
     ]
     assert not bad, "; ".join(bad)
+
+
+def _prints_outside_main(tree: ast.AST) -> list[int]:
+    """Lines of print() calls that are not inside a function called ``main``."""
+    lines: list[int] = []
+
+    def visit(node: ast.AST, in_main: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            inside = in_main or (isinstance(child, ast.FunctionDef) and child.name == "main")
+            if (isinstance(child, ast.Call) and isinstance(child.func, ast.Name)
+                    and child.func.id == "print" and not inside):  # fmt: skip
+                lines.append(child.lineno)
+            visit(child, inside)
+
+    visit(tree, False)
+    return lines
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_library_code_does_not_print(module: str) -> None:
+    """Only the CLI (crowdsim.commands, crowdsim.cli) and script ``main()``s print; the
+    library reports through ``logging`` (shown on stderr by the CLI) or return values."""
+    if _layer(module) == [name for name, _ in LAYERS].index("cli"):
+        return
+    path = MODULES[module]
+    lines = _prints_outside_main(ast.parse(path.read_text()))
+    assert not lines, f"{path.relative_to(ROOT)} prints at lines {lines}"
