@@ -11,6 +11,9 @@ Specifications (bounds from :data:`robot.limits.DEFAULT_LIMITS`, never hard-code
 
 - phi_sag = always(v_min <= v_sag <= v_max), phi_lat = always(|v_lat| <= v_lat_max)
 - phi_vel = phi_sag and phi_lat;  phi_dth = always(|dth| < dth_max)
+- with a region (``limits.is_region``): phi_lat = always(|v_lat| <= g(v_sag)) and
+  phi_dth = always(|dth| < f(v_sag)), f and g the piecewise-linear bounds of the limits
+  (``limits.dth_bound``, ``limits.v_lat_bound``, at most dth_max / v_lat_max)
 
 Robustness comes from the stlcgpp library (Leung et al.; its formulas take one signal of
 shape (time, ...), so batches go through :func:`torch.vmap`), either exact (min/max) or with
@@ -35,7 +38,7 @@ from dataclasses import dataclass
 import torch
 from stlcgpp.formula import Always, Predicate
 
-from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.limits import DEFAULT_LIMITS, LocomotionLimits, SpeedBound
 
 MIN_STEP = 1e-3  # m: a displacement shorter than this carries no heading (held)
 ROBUSTNESS_METHODS = ("exact", "logsumexp")
@@ -85,6 +88,39 @@ def _component(index: int, name: str) -> Predicate:
     return Predicate(name, lambda s: s[..., index])
 
 
+def speed_bound(bound: SpeedBound, v: torch.Tensor) -> torch.Tensor:
+    """b(v) of a piecewise-linear SpeedBound in torch (np.interp's values, differentiable)."""
+    out = torch.full_like(v, bound.values[0])
+    for i in range(len(bound.speeds) - 1):
+        v0, v1 = bound.speeds[i], bound.speeds[i + 1]
+        slope = (bound.values[i + 1] - bound.values[i]) / (v1 - v0)
+        out = out + slope * (torch.clamp(v, v0, v1) - v0)
+    return out
+
+
+def _limit(bound: SpeedBound | None, cap: float, v: torch.Tensor) -> torch.Tensor:
+    limit = torch.full_like(v, cap)
+    return limit if bound is None else torch.minimum(limit, speed_bound(bound, v))
+
+
+def _region(
+    bound: SpeedBound | None, cap: float, name: str, x: int, v: int, strict: bool
+) -> Predicate:
+    """+-x <= min(cap, b(v)) (``<`` if strict) on a signal whose components x, v are the
+    bounded quantity and the sagittal speed."""
+    upper = Predicate(name, lambda s: s[..., x] - _limit(bound, cap, s[..., v]))
+    lower = Predicate(f"-{name}", lambda s: -s[..., x] - _limit(bound, cap, s[..., v]))
+    return (upper < 0.0) & (lower < 0.0) if strict else (upper <= 0.0) & (lower <= 0.0)
+
+
+def _region_margin(
+    bound: SpeedBound | None, cap: float, x: torch.Tensor, v: torch.Tensor
+) -> torch.Tensor:
+    """min(cap, b(v)) -+ x: the closed form of :func:`_region`'s robustness, per step."""
+    limit = _limit(bound, cap, v)
+    return torch.minimum(limit - x, limit + x)
+
+
 class LocomotionSpecs:
     """phi_vel and phi_dth for one envelope, evaluated with stlcgpp over a batch."""
 
@@ -102,9 +138,19 @@ class LocomotionSpecs:
         sag, lat = _component(0, "v_sag"), _component(1, "v_lat")
         dth = _component(0, "dth")
         self.phi_sag = Always((sag <= limits.v_sag_max) & (sag >= limits.v_sag_min))
-        self.phi_lat = Always((lat <= limits.v_lat_max) & (lat >= -limits.v_lat_max))
+        if limits.is_region:
+            # |x| <= b(v_sag), the region's piecewise-linear bounds (robot/limits.py); the
+            # heading signal carries v_sag as its second component.
+            self.phi_lat = Always(
+                _region(limits.v_lat_bound, limits.v_lat_max, "v_lat", 1, 0, strict=False)
+            )
+            self.phi_dth = Always(
+                _region(limits.dth_bound, limits.dth_max, "dth", 0, 1, strict=True)
+            )
+        else:
+            self.phi_lat = Always((lat <= limits.v_lat_max) & (lat >= -limits.v_lat_max))
+            self.phi_dth = Always((dth < limits.dth_max) & (dth > -limits.dth_max))
         self.phi_vel = self.phi_sag & self.phi_lat
-        self.phi_dth = Always((dth < limits.dth_max) & (dth > -limits.dth_max))
         kwargs = (
             {"approx_method": "true"}
             if method == "exact"
@@ -122,7 +168,11 @@ class LocomotionSpecs:
         lead = path.shape[:-2]
         # stlcgpp builds its masks in float32: evaluate in float32 (signals keep the input dtype)
         vel_signal = torch.stack([sig.v_sag, sig.v_lat], -1).reshape(-1, path.shape[-2], 2).float()
-        dth_signal = sig.dth.reshape(-1, path.shape[-2], 1).float()
+        if self.limits.is_region:
+            dth_signal = torch.stack([sig.dth, sig.v_sag], -1).reshape(-1, path.shape[-2], 2)
+            dth_signal = dth_signal.float()
+        else:
+            dth_signal = sig.dth.reshape(-1, path.shape[-2], 1).float()
         if vel_signal.shape[0] == 0:
             empty = path.new_zeros(lead)
             return {"velocity": empty, "heading": empty.clone()}
@@ -139,11 +189,14 @@ class LocomotionSpecs:
         """
         lim = self.limits
         sig = self.signals(path, heading0)
-        vel = torch.minimum(
-            torch.minimum(lim.v_sag_max - sig.v_sag, sig.v_sag - lim.v_sag_min),
-            torch.minimum(lim.v_lat_max - sig.v_lat, sig.v_lat + lim.v_lat_max),
-        )
-        head = lim.dth_max - sig.dth.abs()
+        sag = torch.minimum(lim.v_sag_max - sig.v_sag, sig.v_sag - lim.v_sag_min)
+        if lim.is_region:
+            lat = _region_margin(lim.v_lat_bound, lim.v_lat_max, sig.v_lat, sig.v_sag)
+            head = _region_margin(lim.dth_bound, lim.dth_max, sig.dth, sig.v_sag)
+        else:
+            lat = torch.minimum(lim.v_lat_max - sig.v_lat, sig.v_lat + lim.v_lat_max)
+            head = lim.dth_max - sig.dth.abs()
+        vel = torch.minimum(sag, lat)
         return {"velocity": vel.amin(-1), "heading": head.amin(-1)}
 
     def losses(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:

@@ -5,7 +5,10 @@ grid command (mean sagittal speed, heading change per step, lateral speed) for `
 seconds either ``held`` (speed ramped 0.2 m/s per step, as a step planner does) or ``stepped``
 (applied at once). Odd seeds mirror the turn and the lateral speed (the robot is symmetric);
 every seed also changes the initial heading and root-velocity perturbation. A cell is safe if
-no trial in it fell. The safe box is the largest box [v_min, v_max] x [0, dth_max] x
+no trial in it fell. The region (:func:`safe_region`, on :data:`REGION_GRID`: speeds x
+(turn, lateral) corners) gives per speed the largest safe box, |dth| <= f(v), |v_lat| <= g(v),
+piecewise linear, checked by :func:`validate` on seeds never used for measuring. The safe box
+of a product grid is the largest box [v_min, v_max] x [0, dth_max] x
 [0, v_lat_max] of safe cells (all cells inside it safe; largest in the balanced sense of
 :func:`safe_box`), shrunk by ``margin`` (x0.9). The safe limits (:func:`safe_limits`) are that
 box capped at the published bounds: the model may walk where the published figures do not
@@ -29,13 +32,13 @@ import itertools
 import json
 import re
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, fields, replace
 from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
-from robot.limits import PUBLISHED, LocomotionLimits
+from robot.limits import PUBLISHED, LocomotionLimits, SpeedBound
 from robot.trials import STEP, run_trial
 
 BASELINE_SPEED = 0.3  # m/s, steady walking before the test command
@@ -44,7 +47,15 @@ BASELINE_STEPS = 5  # 2 s
 
 @dataclass(frozen=True)
 class EnvelopeGrid:
-    """Commands tested and how (SI units)."""
+    """Commands tested and how (SI units).
+
+    With ``corners`` (pairs of heading change and lateral speed) each speed is tried at those
+    corners only, instead of at every combination of ``turns`` x ``laterals``: a box
+    |dth| <= d, |v_lat| <= l counts as safe at a speed when its corner (d, l) is (falls grow
+    with |dth| and |v_lat|; the validation trials of :func:`validate` check the inside). With
+    ``paired`` the seeds are shared out over the modes in turn (held on seed 0, stepped on seed 1,
+    held on 2, ...).
+    """
 
     speeds: tuple[float, ...] = (-0.6, -0.4, -0.2, 0.0, 0.3, 0.6, 0.75, 0.9, 1.05, 1.2, 1.5)
     turns: tuple[float, ...] = (0.0, 0.15, 0.3, 0.45)
@@ -53,12 +64,52 @@ class EnvelopeGrid:
     seeds: tuple[int, ...] = (0, 1)
     duration: float = 10.0
     margin: float = 0.9
+    corners: tuple[tuple[float, float], ...] | None = None
+    paired: bool = False
+
+    def pairs(self) -> list[tuple[float, float]]:
+        """(heading change, lateral speed) combinations tried at every speed."""
+        if self.corners is not None:
+            return [tuple(c) for c in self.corners]
+        return list(itertools.product(self.turns, self.laterals))
+
+    def runs(self) -> list[tuple[str, int]]:
+        if self.paired:  # seeds shared out over the modes in turn
+            n = len(self.modes)
+            return [(self.modes[i % n], seed) for i, seed in enumerate(self.seeds)]
+        return list(itertools.product(self.modes, self.seeds))
 
     def cells(self) -> list[tuple[float, float, float, str, int]]:
-        return list(
-            itertools.product(self.speeds, self.turns, self.laterals, self.modes, self.seeds)
-        )
+        return [
+            (v, d, vl, mode, seed)
+            for v in self.speeds
+            for d, vl in self.pairs()
+            for mode, seed in self.runs()
+        ]
 
+
+# The region's grid (`crowdsim envelope`): 9 speeds x 9 corners, held on seed 0 and stepped
+# on seed 1 (mirrored), 8 s each: 162 trials. The product grid above (EnvelopeGrid()) is the
+# earlier box measurement's (528 trials).
+REGION_GRID = EnvelopeGrid(
+    speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3, 1.45),
+    turns=(0.0, 0.13, 0.2617, 0.4),
+    laterals=(0.0, 0.15, 0.3),
+    duration=8.0,
+    margin=1.0,
+    corners=(
+        (0.0, 0.0),
+        (0.065, 0.075),
+        (0.13, 0.075),
+        (0.2617, 0.075),
+        (0.13, 0.15),
+        (0.2617, 0.15),
+        (0.13, 0.3),
+        (0.2617, 0.3),
+        (0.4, 0.3),
+    ),  # fmt: skip
+    paired=True,
+)
 
 QUICK_GRID = EnvelopeGrid(
     speeds=(0.3, 2.5), turns=(0.0, 1.0), laterals=(0.0,), modes=("held",), seeds=(0,),
@@ -92,6 +143,9 @@ def _run_cell(args: tuple[float, float, float, str, int, float]) -> dict:
         "fall_time": None if result.fall_time is None else result.fall_time - baseline,
         "fall_reason": result.fall_reason,
         "speed_error": result.speed_error,
+        "mean_speed": result.mean_speed,
+        "pelvis_yaw_pp": result.pelvis_yaw_pp,
+        "max_joint_speed_ratio": result.max_joint_speed_ratio,
         "real_time_factor": result.real_time_factor,
     }
 
@@ -116,7 +170,7 @@ def measure(
                 if progress:
                     progress(rec)
     rows = []
-    for v, d, vl, mode in itertools.product(grid.speeds, grid.turns, grid.laterals, grid.modes):
+    for v, (d, vl), mode in itertools.product(grid.speeds, grid.pairs(), grid.modes):
         cell = [
             t for t in trials if (t["v_sag"], t["dth"], t["v_lat"], t["mode"]) == (v, d, vl, mode)
         ]
@@ -228,6 +282,84 @@ def safe_limits(
     )
 
 
+def safe_region(
+    rows: list[dict],
+    grid: EnvelopeGrid,
+    base: LocomotionLimits = PUBLISHED,
+    cap: LocomotionLimits | None = PUBLISHED,
+) -> LocomotionLimits | None:
+    """The speed-dependent safe region: |dth| <= f(v_sag), |v_lat| <= g(v_sag).
+
+    Per grid speed, the box of the safe (heading change, lateral speed) corner with the largest
+    heading change, then the largest lateral speed (every corner inside it safe too): a crowd
+    planner turns more than it side-steps, and at speed the robot can do less of both at once.
+    A speed counts if walking straight at it is safe; the speed range is the run of such
+    speeds around standing. f and g are piecewise linear through those knots (x
+    ``grid.margin``): the edges sit at the last safe grid value, the next value out fell;
+    between the knots the validation trials (:func:`validate`) check it. ``cap`` bounds only the
+    backward speed (the MPC has no cost against walking backward and would use it to turn).
+    The step time, LIP height and step width stay ``base``'s; u_f_max and com_offset_max are
+    raised to what steady walking at the top speed needs (MPC bounds, not measured limits).
+    """
+    safe: dict[tuple[float, float, float], bool] = {}
+    for r in rows:
+        key = (r["v_sag"], r["dth"], r["v_lat"])
+        safe[key] = safe.get(key, True) and r["falls"] == 0
+    pairs = grid.pairs()
+    speeds = sorted(grid.speeds)
+    boxes: dict[float, tuple[float, float]] = {}
+    for v in speeds:
+        if not safe.get((v, 0.0, 0.0), False):
+            continue
+        best, best_key = (0.0, 0.0), (-1.0, -1.0, -1.0)
+        for d, vl in pairs:
+            inside = [(dd, ll) for dd, ll in pairs if dd <= d and ll <= vl]
+            if not all(safe.get((v, dd, ll), False) for dd, ll in inside):
+                continue
+            key = (d, vl)
+            if key > best_key:
+                best, best_key = (d, vl), key
+        boxes[v] = best
+    if 0.0 not in boxes:
+        return None
+    i0 = speeds.index(0.0)
+    lo = hi = i0
+    while lo > 0 and speeds[lo - 1] in boxes:
+        lo -= 1
+    while hi < len(speeds) - 1 and speeds[hi + 1] in boxes:
+        hi += 1
+    knots = speeds[lo : hi + 1]
+    k = grid.margin
+    f = [round(k * boxes[v][0], 4) for v in knots]
+    g = [round(k * boxes[v][1], 4) for v in knots]
+    v_min, v_max = knots[0], knots[-1]
+    if cap is not None:
+        v_min = max(v_min, cap.v_sag_min)
+    from robot.lip import com_offset_end, mean_to_end_velocity, steady_state_foot_placement
+
+    v_end = float(mean_to_end_velocity(v_max, base))
+    u_top = float(steady_state_foot_placement(v_end, base))
+    offset = abs(float(com_offset_end(v_end, u_top, base)))
+    how = (
+        f"measured: crowdsim envelope, robot/model/digit.xml, {len(speeds)} speeds x "
+        f"{len(pairs)} (dth, v_lat) corners, {'+'.join(grid.modes)} for {grid.duration:g} s; "
+        f"edges at the last safe grid value (x {k:g}); v_sag {knots[0]:g}..{v_max:g} m/s"
+        + (f", backward capped at {cap.v_sag_min:g}" if cap is not None else "")
+    )
+    return replace(
+        base,
+        v_sag_min=round(v_min, 3),
+        v_sag_max=round(v_max, 3),
+        dth_max=max(f),
+        v_lat_max=max(g),
+        u_f_max=round(max(base.u_f_max, u_top + 0.02), 3),
+        com_offset_max=round(max(base.com_offset_max, offset + 0.02), 3),
+        dth_bound=SpeedBound(tuple(knots), tuple(f)),
+        v_lat_bound=SpeedBound(tuple(knots), tuple(g)),
+        source=how,
+    )
+
+
 def consistency_problems(limits: LocomotionLimits) -> list[str]:
     """Why ``limits`` cannot be walked as one envelope (empty: consistent).
 
@@ -253,15 +385,21 @@ def consistency_problems(limits: LocomotionLimits) -> list[str]:
     return out
 
 
-_MEASURED_RE = re.compile(
-    r"^MEASURED: LocomotionLimits \| None = (?:None|LocomotionLimits\((?:.|\n)*?^\))$",
-    re.MULTILINE,
-)
+def _statement_re(name: str) -> re.Pattern:
+    return re.compile(
+        rf"^{name}: LocomotionLimits \| None = (?:None|LocomotionLimits\((?:.|\n)*?^\))$",
+        re.MULTILINE,
+    )
 
 
 def _literal(value: object, width: int = 86) -> str:
     """Python source for a field value; a long string as parenthesised chunks of at most
     ``width`` characters (line length 100 at an indent of 8)."""
+    if isinstance(value, SpeedBound):
+        return (
+            f"SpeedBound(\n        speeds={value.speeds!r},\n"
+            f"        values={value.values!r},\n    )"
+        )
     if not isinstance(value, str):
         return repr(value)
     if len(value) + 20 <= width:
@@ -279,22 +417,72 @@ def _literal(value: object, width: int = 86) -> str:
     return f"(\n{inner}    )"
 
 
-def write_limits(limits: LocomotionLimits, path: Path | None = None) -> Path:
-    """Replace the ``MEASURED = ...`` statement of robot/limits.py (nothing else changes).
+def write_limits(
+    limits: LocomotionLimits, path: Path | None = None, name: str | None = None
+) -> Path:
+    """Replace the ``MEASURED = ...`` statement of robot/limits.py (a box) or its
+    ``REGION = ...`` (a region: ``limits.is_region``), nothing else.
 
     Raises ValueError if ``limits`` fails :func:`consistency_problems`."""
+    name = name or ("REGION" if limits.is_region else "MEASURED")
+    pattern = _statement_re(name)
     problems = consistency_problems(limits)
     if problems:
         raise ValueError("inconsistent limits: " + "; ".join(problems))
     path = path or Path(__file__).with_name("limits.py")
     text = path.read_text()
-    if len(_MEASURED_RE.findall(text)) != 1:
-        raise ValueError(f"{path}: no single 'MEASURED: LocomotionLimits | None = ...' statement")
+    if len(pattern.findall(text)) != 1:
+        raise ValueError(f"{path}: no single '{name}: LocomotionLimits | None = ...' statement")
     changed = {
-        k: v for k, v in asdict(limits).items() if v != getattr(PUBLISHED, k) or k == "source"
+        f.name: getattr(limits, f.name)
+        for f in fields(limits)
+        if getattr(limits, f.name) != getattr(PUBLISHED, f.name) or f.name == "source"
     }
     # Double-quoted strings, one field per line: the file stays `ruff format` clean.
     body = "".join(f"    {k}={_literal(v)},\n" for k, v in changed.items())
-    stmt = f"MEASURED: LocomotionLimits | None = LocomotionLimits(\n{body})"
-    path.write_text(_MEASURED_RE.sub(lambda _m: stmt, text))
+    stmt = f"{name}: LocomotionLimits | None = LocomotionLimits(\n{body})"
+    path.write_text(pattern.sub(lambda _m: stmt, text))
     return path
+
+
+VALIDATION_SEED = 1000  # validation seeds start here: never used while tuning or measuring
+
+
+def validation_commands(
+    limits: LocomotionLimits, n: int, seed: int = VALIDATION_SEED
+) -> list[tuple[float, float, float, str, int]]:
+    """``n`` region-edge commands (v, dth, v_lat, mode, seed): a speed drawn uniformly in the
+    region with the heading change and lateral speed at its bounds there (the corner of the
+    region's box at that speed, the hardest point of it), held and stepped in turn, each on
+    its own seed from ``seed`` on."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        v = float(rng.uniform(limits.v_sag_min, limits.v_sag_max))
+        d, vl = float(limits.dth_limit(v)), float(limits.v_lat_limit(v))
+        out.append((round(v, 4), round(d, 4), round(vl, 4), ("held", "stepped")[i % 2], seed + i))
+    return out
+
+
+def validate(
+    limits: LocomotionLimits,
+    n: int = 40,
+    duration: float = 8.0,
+    workers: int = 1,
+    progress: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Trials of :func:`validation_commands` (odd seeds mirror the turn and lateral speed)."""
+    jobs = [(*c, duration) for c in validation_commands(limits, n)]
+    out: list[dict] = []
+    if workers <= 1:
+        for job in jobs:
+            out.append(_run_cell(job))
+            if progress:
+                progress(out[-1])
+        return out
+    with get_context("spawn").Pool(workers) as pool:
+        for rec in pool.imap(_run_cell, jobs):
+            out.append(rec)
+            if progress:
+                progress(rec)
+    return out

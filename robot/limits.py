@@ -3,19 +3,23 @@
 Used by the STL specifications of the social planner (planners/stl.py), the bounds of the
 MPC step planner (robot/mpc/) and the locomotion metrics (crowdsim/metrics.py).
 ``PUBLISHED`` holds the figures of the seed paper's line of work (../shared/digit/FACTS.md,
-"Locomotion parameters"); ``MEASURED`` is the envelope of the project's own Digit model,
-written by ``crowdsim envelope --from-json docs/digit_envelope.json --write`` (robot/envelope.py:
-the largest safe box of the measured grid, x0.9, capped at the published bounds), and is
-``DEFAULT_LIMITS``. The measured speeds are mean speeds over a step; the MPC bounds the
-end-of-step velocity with them, which at steady walking is 1.125 x the mean (so it commands at
-most 0.6 m/s mean: conservative).
+"Locomotion parameters"); ``MEASURED`` is the safe box of the project's own Digit model
+(``crowdsim envelope --from-json docs/digit_envelope_box.json --write``: the largest safe box
+of the earlier product grid, x0.9, capped at the published bounds) and is ``DEFAULT_LIMITS``;
+``REGION`` is the speed-dependent safe region, |dth| <= f(v_sag) and |v_lat| <= g(v_sag)
+(:class:`SpeedBound`, piecewise linear), written by ``crowdsim envelope --from-json
+docs/digit_envelope.json --write`` (robot/envelope.py: safe_region). The measured speeds are
+mean speeds over a step; the MPC bounds the end-of-step velocity with them, which at steady
+walking is 1.125 x the mean (conservative).
 
 Example:
-    >>> from robot.limits import DEFAULT_LIMITS, PUBLISHED
-    >>> DEFAULT_LIMITS.v_sag_max, PUBLISHED.v_sag_max
-    (0.675, 1.0)
-    >>> DEFAULT_LIMITS.source.startswith("measured")
-    True
+    >>> from robot.limits import DEFAULT_LIMITS, PUBLISHED, REGION
+    >>> DEFAULT_LIMITS.v_sag_max, PUBLISHED.v_sag_max, REGION.v_sag_max
+    (0.675, 1.0, 1.3)
+    >>> float(REGION.dth_limit(1.0)), float(REGION.v_lat_limit(0.6))
+    (0.2617, 0.3)
+    >>> REGION.contains(1.3, 0.0, 0.0), REGION.contains(1.3, 0.2617, 0.0)
+    (True, False)
 """
 
 from __future__ import annotations
@@ -23,10 +27,39 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
+import numpy as np
+
 GRAVITY = 9.81  # m/s^2
 # m: Digit's footprint disc (step width 0.4 m plus the feet; FACTS: CBF radius 0.3 m), the one
 # radius of the robot in the 2D world, the metrics, the scenario checks and the planners
 ROBOT_RADIUS = 0.3
+
+
+@dataclass(frozen=True)
+class SpeedBound:
+    """A piecewise-linear bound b(v) >= 0 of the mean sagittal speed v, through knots.
+
+    Linear between the knots, the end values beyond them. The MPC takes it at each stage's
+    end-of-step velocity of the current iterate (a bound on that stage's input, so its QPs
+    stay linear), its projected rollout at the rolled-out velocity (robot/mpc/kernels.py).
+
+        >>> b = SpeedBound(speeds=(0.0, 1.0, 1.3), values=(0.4, 0.26, 0.0))
+        >>> round(float(b(0.5)), 3), float(b(2.0))
+        (0.33, 0.0)
+    """
+
+    speeds: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        v, b = np.asarray(self.speeds, float), np.asarray(self.values, float)
+        if v.ndim != 1 or len(v) < 1 or v.shape != b.shape:
+            raise ValueError("SpeedBound needs as many values as speeds (at least one)")
+        if np.any(np.diff(v) <= 0) or np.any(b < 0):
+            raise ValueError("SpeedBound speeds must increase and its values be >= 0")
+
+    def __call__(self, v: float | np.ndarray) -> float | np.ndarray:
+        return np.interp(v, self.speeds, self.values)
 
 
 @dataclass(frozen=True)
@@ -44,11 +77,39 @@ class LocomotionLimits:
     u_f_max: float = 0.4  # m
     com_offset_max: float = 0.2  # m, |CoM position relative to stance foot|
     source: str = "published Digit v3 figures (shared/digit/FACTS.md)"
+    # The safe region: |dth| <= dth_bound(v_sag) and |v_lat| <= v_lat_bound(v_sag) (both also
+    # capped by dth_max / v_lat_max); None = the box of the scalar bounds.
+    dth_bound: SpeedBound | None = None
+    v_lat_bound: SpeedBound | None = None
 
     @property
     def omega(self) -> float:
         """LIP natural frequency sqrt(g/H), 1/s."""
         return math.sqrt(GRAVITY / self.com_height)
+
+    @property
+    def is_region(self) -> bool:
+        return self.dth_bound is not None or self.v_lat_bound is not None
+
+    def dth_limit(self, v_sag: float | np.ndarray) -> float | np.ndarray:
+        """Largest |heading change| per step at mean sagittal speed ``v_sag``, rad."""
+        if self.dth_bound is None:
+            return np.full_like(np.asarray(v_sag, float), self.dth_max)[()]
+        return np.minimum(self.dth_bound(v_sag), self.dth_max)
+
+    def v_lat_limit(self, v_sag: float | np.ndarray) -> float | np.ndarray:
+        """Largest |lateral speed| at mean sagittal speed ``v_sag``, m/s."""
+        if self.v_lat_bound is None:
+            return np.full_like(np.asarray(v_sag, float), self.v_lat_max)[()]
+        return np.minimum(self.v_lat_bound(v_sag), self.v_lat_max)
+
+    def contains(self, v_sag: float, dth: float, v_lat: float) -> bool:
+        """Whether the command (mean speed, heading change, lateral speed) is in the region."""
+        return bool(
+            self.v_sag_min <= v_sag <= self.v_sag_max
+            and abs(dth) <= self.dth_limit(v_sag) + 1e-12
+            and abs(v_lat) <= self.v_lat_limit(v_sag) + 1e-12
+        )
 
     def as_dict(self) -> dict[str, float | str]:
         return asdict(self)
@@ -68,6 +129,30 @@ MEASURED: LocomotionLimits | None = LocomotionLimits(
         "measured: crowdsim envelope, robot/model/digit.xml, 11x4x3 commands held+stepped for "
         "10 s, 2 seeds each; safe box x 0.9: v_sag -0.36..0.675 m/s, |dth| 0.27 rad, |v_lat| "
         "0.27 m/s; capped at the published bounds"
+    ),
+)
+
+# The speed-dependent safe region, written by `crowdsim envelope --write` from
+# docs/digit_envelope.json (robot/envelope.py: safe_region); the STL specifications, the MPC and
+# the metrics take it when given it (LocomotionSpecs(REGION), StepPlanner(cfg, REGION), ...).
+# Not yet the default: see docs/digit.md ("The measured region") for why.
+REGION: LocomotionLimits | None = LocomotionLimits(
+    v_sag_max=1.3,
+    v_lat_max=0.3,
+    dth_max=0.4,
+    com_offset_max=0.28,
+    source=(
+        "measured: crowdsim envelope, robot/model/digit.xml, 9 speeds x 9 (dth, v_lat) "
+        "corners, held+stepped for 8 s; edges at the last safe grid value (x 1); v_sag "
+        "-0.15..1.3 m/s, backward capped at -0.1"
+    ),
+    dth_bound=SpeedBound(
+        speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
+        values=(0.4, 0.4, 0.4, 0.4, 0.2617, 0.2617, 0.065, 0.065),
+    ),
+    v_lat_bound=SpeedBound(
+        speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
+        values=(0.3, 0.3, 0.3, 0.3, 0.3, 0.075, 0.075, 0.075),
     ),
 )
 

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from robot.limits import LocomotionLimits  # noqa: E402
 from robot.sim import default_model_path  # noqa: E402
 from robot.trials import STEP, TrialResult  # noqa: E402
 
@@ -138,5 +139,33 @@ def plot_envelope(
     fig.suptitle(
         "Digit's measured envelope: falls per cell (dashed: the safe limits in robot/limits.py)"
     )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_region(rows: list[dict], path: Path, limits: LocomotionLimits | None = None) -> None:
+    """The measured corners (safe: green circle, fell in a mode: red cross) over speed, with
+    the region's bounds f(v) on the heading change (left) and g(v) on the lateral speed."""
+    safe: dict[tuple[float, float, float], bool] = {}
+    for r in rows:
+        key = (r["v_sag"], r["dth"], r["v_lat"])
+        safe[key] = safe.get(key, True) and r["falls"] == 0
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for ax, axis, label in ((axes[0], 1, "heading change (rad/step)"),
+                            (axes[1], 2, "lateral speed (m/s)")):  # fmt: skip
+        for key, ok in safe.items():
+            other = key[3 - axis]
+            ax.plot(key[0], key[axis], "o" if ok else "x", color="tab:green" if ok else "tab:red",
+                    ms=5 + 14 * other, mfc="none")  # fmt: skip
+        if limits is not None:
+            v = np.linspace(limits.v_sag_min, limits.v_sag_max, 200)
+            b = limits.dth_limit(v) if axis == 1 else limits.v_lat_limit(v)
+            ax.fill_between(v, 0, b, color="tab:blue", alpha=0.15, label="written region")
+            ax.legend(loc="upper right", fontsize=8)
+        ax.set_xlabel("commanded mean speed (m/s)")
+        ax.set_ylabel(label)
+    axes[0].set_title("marker size: the corner's lateral speed", fontsize=9)
+    axes[1].set_title("marker size: the corner's heading change", fontsize=9)
+    fig.suptitle("Digit's measured region: corners held and stepped (x: a fall)")
     fig.savefig(path, dpi=110)
     plt.close(fig)

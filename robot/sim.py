@@ -456,6 +456,10 @@ class DigitSim:
         p = self.controller.params
         return p.stand_time + p.shift_time
 
+    def reset_joint_speed_peak(self) -> None:
+        """Start the joint speed peaks of :meth:`joint_speed_ratios` again from now."""
+        self._joint_speed_peak[:] = 0.0
+
     def joint_speed_ratios(self) -> dict[str, float]:
         """Largest |joint speed| / its limit since reset, per actuated joint (role name)."""
         ratio = self._joint_speed_peak / self.map.speed_limit

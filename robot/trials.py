@@ -13,7 +13,7 @@ A trial resets :class:`robot.sim.DigitSim`, perturbs the initial root velocity w
 - ``real_time_factor``: simulated seconds per wall-clock second;
 - ``pelvis_yaw_pp``: largest peak-to-peak, over walking steps after the first two, of the
   pelvis yaw minus the controller's yaw reference (the heading ramped through the step), rad;
-- ``max_joint_speed_ratio``: largest |joint speed| / the joint's speed limit over the trial
+- ``max_joint_speed_ratio``: largest |joint speed| / the joint's speed limit while walking
   (``joint_speed_ratio`` per joint), sampled at every 1 ms tick.
 
 Example:
@@ -98,24 +98,30 @@ def random_commands(
     """Seeded piecewise-constant commands inside ``limits`` (x margin), ramped by dv per step.
 
     Each target (sagittal speed, heading change, lateral speed) is held 5-15 steps; the speed
-    is ramped so that it changes at most ``dv`` per step (as a step planner would).
+    is ramped so that it changes at most ``dv`` per step (as a step planner would). Turn and
+    lateral speed are drawn inside the region's bounds at the target speed, and every step's
+    are clipped to the bounds at its ramped speed (every command is inside the region).
     """
     out = np.zeros((n_steps, 3))
     vc, k = 0.0, 0
     target = np.zeros(3)
     while k < n_steps:
+        v = rng.uniform(limits.v_sag_min, limits.v_sag_max) * margin
+        # the turn and lateral bounds of the region at that speed (the box: dth_max, v_lat_max)
+        dth_max, v_lat_max = float(limits.dth_limit(v)), float(limits.v_lat_limit(v))
         target = np.array(
             [
-                rng.uniform(limits.v_sag_min, limits.v_sag_max) * margin,
-                rng.uniform(-limits.dth_max, limits.dth_max) * margin,
-                rng.uniform(-limits.v_lat_max, limits.v_lat_max) * margin * (rng.random() < 0.3),
+                v,
+                rng.uniform(-dth_max, dth_max) * margin,
+                rng.uniform(-v_lat_max, v_lat_max) * margin * (rng.random() < 0.3),
             ]
         )
         for _ in range(int(rng.integers(hold[0], hold[1] + 1))):
             if k >= n_steps:
                 break
             vc += float(np.clip(target[0] - vc, -dv, dv))
-            out[k] = (vc, target[1], target[2])
+            d_lim, l_lim = float(limits.dth_limit(vc)), float(limits.v_lat_limit(vc))
+            out[k] = (vc, np.clip(target[1], -d_lim, d_lim), np.clip(target[2], -l_lim, l_lim))
             k += 1
     return out
 
@@ -148,6 +154,9 @@ def run_trial(
     sim.data.qvel[0:2] += rng.normal(0.0, perturb, size=2)
     wall = time.perf_counter()
     sim.advance(sim.start_delay)
+    # Joint speeds count from the first walking step: the root-velocity kick at reset can
+    # flap an ankle past its limit while standing (seed 1008: 1.18x for 0.03 s).
+    sim.reset_joint_speed_peak()
     com_prev = sim.com_position()[:2]
     heading_cmd = heading0
     speeds, yaw_err, com_xy, yaws = [], [], [com_prev.tolist()], [sim.heading_unwrapped()]

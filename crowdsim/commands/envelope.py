@@ -3,12 +3,15 @@
     crowdsim envelope --json envelope.json --plot docs/images/digit_envelope.png --write
     crowdsim envelope --quick            # a 4-trial smoke run (seconds)
 
-Runs the grid of robot/envelope.py (commanded sagittal speed x heading change per step x
-lateral speed, held or stepped for 10 s, over seeds), prints the falls per cell, the safe box
-(x0.9) and the safe limits (the box capped at the published bounds; ``--uncapped``: the box);
-``--write`` puts the limits into robot/limits.py as ``MEASURED`` (only that statement changes),
-after checking that they are consistent (robot.envelope.consistency_problems). ``--from-json``
-re-derives limits and plot from an earlier --json without running:
+Runs the grid of robot/envelope.py (commanded sagittal speed x (heading change per step,
+lateral speed) corners, held or stepped for 8 s), prints the falls per cell and the safe
+region (|dth| <= f(v_sag), |v_lat| <= g(v_sag), piecewise linear; the backward speed capped
+at the published bound, ``--uncapped``: not); ``--write`` puts it into robot/limits.py as
+``MEASURED`` (only that statement changes), after checking that it is consistent
+(robot.envelope.consistency_problems). ``--from-json`` re-derives the region and plot from an
+earlier --json without running; a grid without corners (the old product grid) gives the safe
+box (robot.envelope.safe_limits) instead. ``--validate N`` walks N commands at the region's
+edge (a random speed, the turn and lateral bounds there) on seeds never used for measuring:
 
     crowdsim envelope --from-json docs/digit_envelope.json --write
 """
@@ -29,10 +32,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", type=Path, default=None, help="write the envelope figure")
     parser.add_argument("--write", action="store_true", help="write MEASURED in robot/limits.py")
     parser.add_argument("--seeds", type=int, default=2, help="seeds per cell (default 2)")
-    parser.add_argument("--duration", type=float, default=10.0, help="test command time, s")
+    parser.add_argument("--duration", type=float, default=8.0, help="test command time, s")
     parser.add_argument("--workers", type=int, default=1, help="parallel processes")
     parser.add_argument("--quick", action="store_true", help="tiny grid (smoke test)")
     parser.add_argument("--from-json", type=Path, default=None, help="reuse an earlier --json")
+    parser.add_argument(
+        "--validate", type=int, default=0,
+        help="N trials at the region's edge on seeds never used for measuring (1000 on)",
+    )  # fmt: skip
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
     parser.add_argument(
         "--uncapped", action="store_true", help="limits = the safe box, not capped at published"
@@ -46,16 +53,19 @@ def run(args: argparse.Namespace) -> int:
 
     from robot.envelope import (
         QUICK_GRID,
+        REGION_GRID,
         EnvelopeGrid,
         measure,
         safe_box,
         safe_limits,
+        safe_region,
+        validate,
         write_limits,
     )
     from robot.limits import PUBLISHED
 
-    if args.seeds < 1 or args.workers < 1 or not args.duration > 0:
-        raise UserError("--seeds, --workers and --duration must be positive")
+    if args.seeds < 1 or args.workers < 1 or not args.duration > 0 or args.validate < 0:
+        raise UserError("--seeds, --workers and --duration must be positive, --validate >= 0")
     check_output_file(args.json, args.force, "--json")
     check_output_file(args.plot, args.force, "--plot")
     if args.from_json is not None:
@@ -64,17 +74,23 @@ def run(args: argparse.Namespace) -> int:
             grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
                                    for k, v in saved["grid"].items()})  # fmt: skip
             rows, trials = saved["rows"], saved["trials"]
+            validation = saved.get("validation", [])
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UserError(f"--from-json {args.from_json}: not an envelope file ({exc})") from exc
     else:
-        grid = QUICK_GRID if args.quick else EnvelopeGrid(duration=args.duration)
+        grid = QUICK_GRID if args.quick else replace(REGION_GRID, duration=args.duration)
         if not args.quick:
             grid = replace(grid, seeds=tuple(range(args.seeds)))
         n = len(grid.cells())
         with tqdm(total=n, desc="envelope trials", unit="trial") as bar:
             rows, trials = measure(grid, workers=args.workers, progress=lambda _r: bar.update(1))
-    box = safe_box(rows, grid)
-    limits = safe_limits(rows, grid, cap=None if args.uncapped else PUBLISHED)
+        validation = []
+    cap = None if args.uncapped else PUBLISHED
+    if grid.corners is not None:
+        box = limits = safe_region(rows, grid, cap=cap)
+    else:
+        box = safe_box(rows, grid)
+        limits = safe_limits(rows, grid, cap=cap)
     print(f"{'v_sag':>6} {'dth':>5} {'v_lat':>5} {'mode':>8}  falls")
     for r in rows:
         print(
@@ -84,24 +100,49 @@ def run(args: argparse.Namespace) -> int:
     if limits is None:
         print("no safe cell: no limits derived")
     else:
-        for name, lim in (("safe box", box), ("safe limits", limits)):
+        for name, lim in (("safe box", box), ("safe limits", limits))[limits.is_region :]:
             print(
                 f"{name}: v_sag {lim.v_sag_min:+.3f}..{lim.v_sag_max:+.3f} m/s, "
                 f"|dth| <= {lim.dth_max:.4f} rad/step, |v_lat| <= {lim.v_lat_max:.3f} m/s"
             )
+        for name, bound in (("|dth| <=", limits.dth_bound), ("|v_lat| <=", limits.v_lat_bound)):
+            if bound is not None:
+                knots = ", ".join(
+                    f"{b:g} at {v:g}" for v, b in zip(bound.speeds, bound.values, strict=True)
+                )
+                print(f"region {name} {knots} (m/s; linear between)")
+    if args.validate and limits is not None:
+        with tqdm(total=args.validate, desc="validation trials", unit="trial") as bar:
+            validation = validate(
+                limits, args.validate, grid.duration, args.workers, lambda _r: bar.update(1)
+            )
+    if validation:
+        falls = [t for t in validation if t["fell"]]
+        worst = max(t["max_joint_speed_ratio"] for t in validation)
+        print(
+            f"validation: {len(falls)} falls in {len(validation)} trials at the region's edge "
+            f"(seeds {validation[0]['seed']}..{validation[-1]['seed']}); largest joint speed / "
+            f"limit {worst:.2f}"
+        )
+        for t in falls:
+            print(f"  fell: v {t['v_sag']:g} dth {t['dth']:g} v_lat {t['v_lat']:g} {t['mode']}")
     if args.json is not None:
         out = {
             "grid": asdict(grid),
             "rows": rows,
             "trials": trials,
             "limits": None if limits is None else limits.as_dict(),
+            "validation": validation,
         }
         args.json.write_text(json.dumps(out, indent=1))
         print(f"wrote {args.json}", file=sys.stderr)
     if args.plot is not None:
-        from robot.plots import plot_envelope
+        from robot.plots import plot_envelope, plot_region
 
-        plot_envelope(rows, args.plot, None if limits is None else limits.as_dict())
+        if grid.corners is not None:
+            plot_region(rows, args.plot, limits)
+        else:
+            plot_envelope(rows, args.plot, None if limits is None else limits.as_dict())
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.write:
         if limits is None:
@@ -110,5 +151,5 @@ def run(args: argparse.Namespace) -> int:
             path = write_limits(limits)
         except ValueError as exc:
             raise UserError(f"--write: {exc}; robot/limits.py left unchanged") from exc
-        print(f"wrote MEASURED into {path}")
+        print(f"wrote {'REGION' if limits.is_region else 'MEASURED'} into {path}")
     return 0

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.stl import LocomotionSpecs, path_signals
-from robot.limits import DEFAULT_LIMITS
+from robot.limits import DEFAULT_LIMITS, PUBLISHED, SpeedBound
 
 T = DEFAULT_LIMITS.step_time
 L = DEFAULT_LIMITS
@@ -161,6 +161,39 @@ def test_vectorised_signals_equal_the_step_by_step_definition() -> None:
         moving = torch.linalg.vector_norm(d, dim=-1) >= 1e-3
         h = torch.where(moving, torch.atan2(d[:, 1], d[:, 0]), prev_h)
         torch.testing.assert_close(sig.heading[:, k], h)
-        torch.testing.assert_close(sig.dth[:, k], torch.atan2(torch.sin(h - prev_h),
-                                                               torch.cos(h - prev_h)))
+        torch.testing.assert_close(
+            sig.dth[:, k], torch.atan2(torch.sin(h - prev_h), torch.cos(h - prev_h))
+        )
         prev_p, prev_h = path[:, k], h
+
+
+REGION = PUBLISHED.with_updates(
+    v_sag_max=1.3, dth_max=0.4, v_lat_max=0.3,
+    dth_bound=SpeedBound((-0.1, 0.3, 1.0, 1.3), (0.4, 0.4, 0.2617, 0.05)),
+    v_lat_bound=SpeedBound((-0.1, 0.6, 1.3), (0.3, 0.3, 0.0)),
+)  # fmt: skip
+
+
+def test_region_specs_bound_the_turn_and_lateral_speed_by_the_speed() -> None:
+    specs = LocomotionSpecs(REGION)
+
+    def arc(v: float, dth: float) -> torch.Tensor:  # 8 steps of v T, turning dth per step
+        heading = dth * torch.arange(1, 9, dtype=torch.float64)
+        steps = v * REGION.step_time * torch.stack([torch.cos(heading), torch.sin(heading)], -1)
+        return torch.cumsum(steps, 0)[None]
+
+    rho = specs.robustness(arc(0.9, 0.1), torch.zeros(1))  # f(0.9) = 0.28, g(0.9) = 0.17
+    assert float(rho["heading"][0]) > 0 and float(rho["velocity"][0]) > 0
+    assert float(specs.robustness(arc(0.3, 0.35), torch.zeros(1))["heading"][0]) > 0
+    assert float(specs.robustness(arc(1.25, 0.2), torch.zeros(1))["heading"][0]) < 0
+    assert (
+        float(LocomotionSpecs(PUBLISHED).robustness(arc(0.3, 0.35), torch.zeros(1))["heading"][0])
+        < 0
+    )
+    # The closed form equals stlcgpp's exact robustness on a random batch.
+    gen = torch.Generator().manual_seed(0)
+    path = torch.cumsum(torch.randn(64, 8, 2, generator=gen) * 0.25 + 0.3, 1)
+    heading0 = torch.randn(64, generator=gen) * 0.3
+    exact, closed = specs.robustness(path, heading0), specs.margins(path, heading0)
+    for key in ("velocity", "heading"):
+        assert torch.allclose(exact[key], closed[key].float(), atol=1e-5)

@@ -11,11 +11,13 @@ import pytest
 
 from crowdsim.cli import main
 from robot.envelope import (
+    REGION_GRID,
     EnvelopeGrid,
     consistency_problems,
     measure,
     safe_box,
     safe_limits,
+    safe_region,
     write_limits,
 )
 from robot.limits import PUBLISHED
@@ -25,10 +27,12 @@ def test_walk_reports_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     out = tmp_path / "walk.json"
     assert main(["walk", "--speed", "0.3", "--duration", "1.6", "--json", str(out)]) == 0
     text = capsys.readouterr().out
-    for key in ("fell", "fall_time", "mean_speed", "speed_error", "heading_error"):
+    for key in ("fell", "fall_time", "mean_speed", "speed_error", "heading_error",
+                "pelvis_yaw_pp", "max_joint_speed_ratio"):  # fmt: skip
         assert key in text
     report = json.loads(out.read_text())["summary"]
     assert report["fell"] is False
+    assert 0.0 < report["max_joint_speed_ratio"] < 1.0 and report["pelvis_yaw_pp"] >= 0.0
     assert report["real_time_factor"] > 0
     # Nothing the user had is overwritten.
     assert main(["walk", "--duration", "0.4", "--json", str(out)]) == 2
@@ -137,3 +141,56 @@ def test_envelope_cli_prints_the_box_and_the_capped_limits(
     assert "safe limits: v_sag -0.100..+0.450 m/s, |dth| <= 0.2617" in text  # capped
     assert main(["envelope", "--from-json", str(out), "--uncapped"]) == 0
     assert "safe limits: v_sag -0.360..+0.450 m/s, |dth| <= 0.3600" in capsys.readouterr().out
+
+
+def _region_rows(unsafe) -> list[dict]:  # noqa: ANN001
+    grid = REGION_GRID
+    return [
+        {"v_sag": v, "dth": d, "v_lat": vl, "mode": "held", "trials": 1,
+         "falls": int(unsafe(v, d, vl)), "fall_fraction": float(unsafe(v, d, vl))}
+        for v in grid.speeds
+        for d, vl in grid.pairs()
+    ]  # fmt: skip
+
+
+def test_safe_region_takes_each_speeds_largest_safe_turn(tmp_path: Path) -> None:
+    def unsafe(v: float, d: float, vl: float) -> bool:
+        return v >= 1.45 or (v >= 1.3 and d > 0.2) or (v >= 0.8 and d >= 0.4) or v + vl > 1.3
+
+    region = safe_region(_region_rows(unsafe), REGION_GRID)
+    assert region is not None and region.is_region
+    assert (region.v_sag_min, region.v_sag_max) == (-0.1, 1.3)  # backward capped as before
+    f, g = region.dth_bound, region.v_lat_bound
+    # Every knot is a safe corner: the largest turn, then the largest lateral speed with it.
+    for v, d, vl in zip(f.speeds, f.values, g.values, strict=True):
+        assert not unsafe(v, d, vl)
+    assert (f(0.3), g(0.3)) == (0.4, 0.3)
+    assert (f(1.0), g(1.0)) == (0.2617, 0.3)
+    assert (f(1.3), g(1.3)) == (0.0, 0.0)  # every corner with v_lat > 0 fell there
+    assert region.contains(1.3, 0.0, 0.0) and not region.contains(1.3, 0.05, 0.0)
+    assert not region.contains(1.35, 0.0, 0.0)
+    assert consistency_problems(region) == []
+    # Written into a copy of robot/limits.py (as REGION) and read back, it is the same.
+    copy = tmp_path / "limits_copy.py"
+    copy.write_text((Path(__file__).parents[2] / "robot" / "limits.py").read_text())
+    write_limits(region, copy)
+    spec = importlib.util.spec_from_file_location("limits_copy", copy)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["limits_copy"] = module
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        del sys.modules["limits_copy"]
+    assert module.REGION.as_dict() == region.as_dict()
+    assert module.DEFAULT_LIMITS is module.MEASURED
+
+
+def test_speed_bound_refuses_bad_knots() -> None:
+    from robot.limits import SpeedBound
+
+    with pytest.raises(ValueError, match="increase"):
+        SpeedBound(speeds=(0.0, 0.0), values=(0.3, 0.2))
+    with pytest.raises(ValueError, match=">= 0"):
+        SpeedBound(speeds=(0.0, 1.0), values=(0.3, -0.1))
+    with pytest.raises(ValueError, match="as many"):
+        SpeedBound(speeds=(0.0, 1.0), values=(0.3,))

@@ -100,7 +100,8 @@ def test_measured_envelope_matches_the_stored_trials() -> None:
     from robot.envelope import EnvelopeGrid, consistency_problems, safe_box, safe_limits
     from robot.limits import MEASURED
 
-    saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
+    # the box measured on the model before its arms and motor curves (docs/digit_envelope_box.json)
+    saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope_box.json").read_text())
     grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
                            for k, v in saved["grid"].items()})  # fmt: skip
     box = safe_box(saved["rows"], grid)
@@ -118,12 +119,35 @@ def test_measured_envelope_matches_the_stored_trials() -> None:
         assert MEASURED == lim
 
 
+def test_measured_region_matches_the_stored_trials() -> None:
+    """docs/digit_envelope.json (crowdsim envelope --validate 40) is robot.limits.REGION; it
+    holds the issue's goal commands and the default box, and no validation trial fell."""
+    import json
+    from pathlib import Path
+
+    from robot.envelope import EnvelopeGrid, consistency_problems, safe_region
+    from robot.limits import MEASURED, REGION
+
+    saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
+    grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
+                           for k, v in saved["grid"].items()})  # fmt: skip
+    region = safe_region(saved["rows"], grid)
+    assert region == REGION and consistency_problems(region) == []
+    for v, dth, v_lat in ((1.3, 0.0, 0.0), (1.0, 0.2617, 0.0), (0.6, 0.0, 0.3)):
+        assert region.contains(v, dth, v_lat)
+    for v in np.linspace(MEASURED.v_sag_min, MEASURED.v_sag_max, 50):
+        assert region.contains(v, MEASURED.dth_max, MEASURED.v_lat_max)
+    validation = saved["validation"]
+    assert len(validation) >= 40 and not any(t["fell"] for t in validation)
+    assert min(t["seed"] for t in validation) >= 1000  # seeds never used for measuring
+
+
 def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
+    from robot.limits import REGION
     from robot.trials import random_commands, run_trial
 
     n = int(round(seconds / 0.4))
-    limits = measured_envelope()
-    return run_trial(random_commands(np.random.default_rng(seed), n, limits), seed=seed)
+    return run_trial(random_commands(np.random.default_rng(seed), n, REGION), seed=seed)
 
 
 def test_random_commands_inside_the_envelope_short() -> None:
