@@ -4,8 +4,10 @@ The SQP evaluates the program dozens of times per walking step (line search, sta
 variants); as numpy expressions each evaluation was ~30 small array calls (~0.2 ms on the
 development machine), compiled it is a few microseconds.  The kernels take the problem as
 plain arrays (:attr:`robot.mpc.problem.MpcProblem.kernel_arrays`): ``lims`` = (u_f_min,
-u_f_max, dth_max, v_sag_min, v_sag_max, com_offset_max), ``coef4`` = the step map's (a, b, c,
-d) (:func:`robot.mpc.problem.kernel_limits`).
+u_f_max, dth_max, v_sag_min, v_sag_max, com_offset_max) followed, for a speed-dependent region,
+by its heading-change bound's knots (n, speeds n, values n): |u_dth,q| <= f(xdot_(q+1))
+(:func:`turn_limit`), ``coef4`` = the step map's (a, b, c, d)
+(:func:`robot.mpc.problem.kernel_limits`).
 """
 
 from __future__ import annotations
@@ -17,9 +19,31 @@ from numba import njit
 
 
 @njit(cache=True)
+def turn_limit(lims, xdot):  # pragma: no cover - compiled
+    """The largest |heading change| of a step ending at velocity ``xdot``: dth_max and, after
+    the six bounds of ``lims``, the region's piecewise-linear f (robot/limits.py, of the mean
+    speed; taken at the end-of-step velocity, 1.12x the mean: conservative where f falls)."""
+    lim = lims[2]
+    if lims.shape[0] > 6:
+        n = int(lims[6])
+        v, b = lims[7 : 7 + n], lims[7 + n : 7 + 2 * n]
+        if xdot <= v[0]:
+            f = b[0]
+        elif xdot >= v[n - 1]:
+            f = b[n - 1]
+        else:
+            i = 0
+            while v[i + 1] < xdot:
+                i += 1
+            f = b[i] + (b[i + 1] - b[i]) * (xdot - v[i]) / (v[i + 1] - v[i])
+        lim = min(lim, f)
+    return max(lim, 0.0)
+
+
+@njit(cache=True)
 def project_rollout(s0, u_in, lims, coef4, u_out, s_out):  # pragma: no cover - compiled
     """``project_inputs`` followed by the LIP rollout, in one pass (writes u_out, s_out)."""
-    u_f_min, u_f_max, dth_max, v_min, v_max, com_max = lims
+    u_f_min, u_f_max, v_min, v_max, com_max = lims[0], lims[1], lims[3], lims[4], lims[5]
     a, b, c, d = coef4
     n = u_in.shape[0]
     xdot = s0[3]
@@ -29,7 +53,6 @@ def project_rollout(s0, u_in, lims, coef4, u_out, s_out):  # pragma: no cover - 
     for i in range(4):
         s_out[0, i] = s0[i]
     for q in range(n):
-        dth = min(max(u_in[q, 1], -dth_max), dth_max)
         lo, hi = u_f_min, u_f_max
         vlo, vhi = (v_max - c * xdot) / d, (v_min - c * xdot) / d
         if max(lo, vlo) <= min(hi, vhi):
@@ -38,6 +61,8 @@ def project_rollout(s0, u_in, lims, coef4, u_out, s_out):  # pragma: no cover - 
         if max(lo, clo) <= min(hi, chi):
             lo, hi = max(lo, clo), min(hi, chi)
         uf = min(max(u_in[q, 0], lo), hi)
+        dth_max = turn_limit(lims, c * xdot + d * uf)
+        dth = min(max(u_in[q, 1], -dth_max), dth_max)
         u_out[q, 0] = uf
         u_out[q, 1] = dth
         dx = a * xdot + b * uf

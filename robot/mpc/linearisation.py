@@ -11,6 +11,8 @@ import math
 import numpy as np
 from numba import njit
 
+from robot.mpc.kernels import turn_limit
+
 
 @njit(cache=True)
 def step_terms(s, u, a, b):  # pragma: no cover - compiled
@@ -63,7 +65,7 @@ def write_bounds(
     CBF kN); hard CBF rows fix their slack at zero."""
     n, k = u.shape[0], active.shape[0]
     a, c = coef4[0], coef4[2]
-    u_f_min, u_f_max, dth_max, v_min, v_max, com_max = lims
+    u_f_min, u_f_max, v_min, v_max, com_max = lims[0], lims[1], lims[3], lims[4], lims[5]
     big = 1.0e30
     r = r0
     for q in range(n):
@@ -73,6 +75,8 @@ def write_bounds(
     for q in range(n):
         lo[r + 2 * q] = u_f_min - u[q, 0]
         hi[r + 2 * q] = u_f_max - u[q, 0]
+        # the region's turn bound at the iterate's end-of-step velocity (a box: dth_max)
+        dth_max = turn_limit(lims, s[q + 1, 3])
         lo[r + 2 * q + 1] = -dth_max - u[q, 1]
         hi[r + 2 * q + 1] = dth_max - u[q, 1]
     r += 2 * n
@@ -111,4 +115,3 @@ def relax_missed_bounds(lo, hi, rows):  # pragma: no cover - compiled
             lo[r] = 0.0
         if hi[r] < 0.0:
             hi[r] = 0.0
-

@@ -329,10 +329,13 @@ def project_inputs(
 def kernel_limits(
     limits: LocomotionLimits, coef: StepCoefficients
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The bounds (u_f_min, u_f_max, dth_max, v_sag_min, v_sag_max, com_offset_max) and the
-    step-map coefficients (a, b, c, d) as the compiled kernels take them."""
+    """The bounds (u_f_min, u_f_max, dth_max, v_sag_min, v_sag_max, com_offset_max), then a
+    region's heading-change bound (n, its n speeds, its n values; robot.mpc.kernels.turn_limit),
+    and the step-map coefficients (a, b, c, d) as the compiled kernels take them."""
+    f = limits.dth_bound
+    rows = [] if f is None else [len(f.speeds), *f.speeds, *f.values]
     lims = np.array(
         [limits.u_f_min, limits.u_f_max, limits.dth_max, limits.v_sag_min, limits.v_sag_max,
-         limits.com_offset_max]
+         limits.com_offset_max, *rows]
     )  # fmt: skip
     return lims, np.array([coef.a, coef.b, coef.c, coef.d])
