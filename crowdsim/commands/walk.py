@@ -36,6 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--random", action="store_true", help="seeded random commands inside the envelope"
     )
+    parser.add_argument(
+        "--limits", choices=("default", "region", "published"), default="default",
+        help="the envelope --random draws from: robot.limits DEFAULT_LIMITS (the measured "
+        "box), REGION (the measured speed-dependent region) or PUBLISHED",
+    )  # fmt: skip
     parser.add_argument("--model", type=Path, default=None, help="robot MJCF (default: ours)")
     parser.add_argument("--json", type=Path, default=None, help="write the report here")
     parser.add_argument("--plot", type=Path, default=None, help="write a figure of the walk")
@@ -46,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from robot.limits import DEFAULT_LIMITS
+    from robot.limits import DEFAULT_LIMITS, PUBLISHED, REGION
     from robot.sim import DigitSim
     from robot.trials import STEP, ramp_commands, random_commands, run_trial
 
@@ -63,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
         for line in envelope_warnings(args.speed, args.turn, args.lateral, DEFAULT_LIMITS):
             print(line, file=sys.stderr)
     if args.random:
-        commands = random_commands(np.random.default_rng(args.seed), n, DEFAULT_LIMITS)
+        limits = {"default": DEFAULT_LIMITS, "region": REGION, "published": PUBLISHED}[args.limits]
+        if limits is None:
+            raise UserError("--limits region: robot/limits.py has no REGION written yet")
+        commands = random_commands(np.random.default_rng(args.seed), n, limits)
     else:
         commands = ramp_commands(args.speed, args.turn, args.lateral, n)
     try:
