@@ -65,6 +65,11 @@ CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robo
 CONTACT_SLACK = 0.02  # m: discs this close count as touching in the 2D world
 CONTACT_GAP = 0.25  # s without touching (in either simulator) before a new contact counts
 WALL_RADIUS = 0.05  # m, half thickness of wall segments (crowdsim.world.WorldConfig)
+# m kept between the bodies' discs by the MPC's CBF beyond touching: the CBF holds only at
+# the step boundaries (every 0.4 s) and a contact counts within CONTACT_SLACK. Demo, LIP, 18
+# seeds: clearance 0 -> 10/18 success, 10 contacts (6 robot at fault); 0.15 -> 16/18, 1 (0);
+# 0.25 -> 15/18, 4 (1), later arrivals
+CBF_CLEARANCE = 0.15
 OBSTACLE_WALLS = 2  # the nearest walls / obstacle edges get CBF rows, three each
 OBSTACLE_ROWS = 3 * OBSTACLE_WALLS
 OBSTACLE_SPACING = 0.45  # m between a wall's CBF points (discs of 0.55 m: >= 0.50 m off it)
@@ -344,7 +349,12 @@ class RobotStack:
         self.id = robot_id
         self.low = low_level
         self.limits = limits
-        self.mpc = StepPlanner(mpc_config, limits)
+        cfg = mpc_config or MpcConfig()
+        if cfg.cbf_radius is None:  # the CBF's disc: both bodies plus a clearance
+            from dataclasses import replace
+
+            cfg = replace(cfg, cbf_radius=float(radius) + float(ped_radius) + CBF_CLEARANCE)
+        self.mpc = StepPlanner(cfg, limits)
         self.radius = float(radius)
         self.ped_radius = float(ped_radius)
         self.ids_provider: Callable[[], np.ndarray] | None = None
@@ -393,10 +403,9 @@ class RobotStack:
             )
 
     def _obstacle_points(self, here: np.ndarray) -> np.ndarray:
-        """(k, 4) the closest points of the ``OBSTACLE_ROWS`` nearest walls / polygon edges
-        within ``OBSTACLE_RANGE``, at rest: the MPC's CBF keeps Digit out of them as out of
-        a standing person (its radius, 0.55 m, holds the CoM 0.2 m farther off than the
-        0.35 m a wall needs)."""
+        """(k, 4) points of the ``OBSTACLE_WALLS`` nearest walls / polygon edges within
+        ``OBSTACLE_RANGE``, at rest: the MPC's CBF keeps Digit out of them as out of a
+        standing person (its radius, 0.7 m, holds the CoM at least 0.66 m off a wall)."""
         segs = self._segments
         a, b = segs[:, 0], segs[:, 1]
         ab = b - a

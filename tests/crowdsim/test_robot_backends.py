@@ -171,7 +171,7 @@ def test_lip_stack_stops_short_of_a_wall_its_path_runs_into() -> None:
         for _ in range(8):
             xs.append(robot.advance(0.05, np.zeros((0, 4))).x)
         robot.end_step()
-    assert 0.3 < max(xs) <= 1.0 - robot.radius - 0.05
+    assert 0.2 < max(xs) <= 1.0 - robot.radius - 0.05
     assert robot.contacts == []
 
 
