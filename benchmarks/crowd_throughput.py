@@ -77,7 +77,7 @@ def scene(n: int, seed: int = 0, side: float = ROOM) -> tuple[np.ndarray, np.nda
     pts = []
     for count, west in ((half, True), (n - half, False)):
         depth = 11.0 * side / ROOM
-        depth = min(max(depth, SPACING**2 * count / (side - 2.0)), side / 2 - 1.5)
+        depth = min(max(depth, SPACING**2 * count / (side - 2.0)), side / 2 - 1.35)
         x0, x1 = (1.0, 1.0 + depth) if west else (side - 1.0 - depth, side - 1.0)
         cols = max(1, int(np.ceil(np.sqrt(count * (x1 - x0) / (side - 2.0)))))
         rows = int(np.ceil(count / cols))
