@@ -201,17 +201,18 @@ def span_of(name: str, n: int, seconds: float) -> float:
     """Simulated seconds per timing: shorter for the slow peers (rates are per second)."""
     if name == "pysocialforce_dt005":
         return min(seconds, 0.5 if n < 1000 else 0.15)
-    if name == "pysocialforce":
-        return min(seconds, 10.0 if n < 4000 else 3.0)
+    if name == "pysocialforce":  # 1 s steps, all pairs: about 10 wall s a step at N = 4000
+        return min(seconds, 10.0 if n < 4000 else 1.0)
     return seconds
 
 
 def measure_once(make: Runner, sim_seconds: float, warmup_steps: int = 5) -> tuple[float, ...]:
-    """(simulated s per CPU s, per wall s, dt) of one fresh scene after a warm-up."""
+    """(simulated s per CPU s, per wall s, dt) of one fresh scene after a warm-up (a step
+    of dt >= 1 s warms up once and is timed over at least one step)."""
     step, dt = make()
-    for _ in range(warmup_steps):
+    for _ in range(warmup_steps if dt < 1.0 else 1):
         step()
-    cpu, wall = time_run(step, dt, sim_seconds)
+    cpu, wall = time_run(step, dt, sim_seconds, min_steps=3 if dt < 1.0 else 1)
     return 1.0 / cpu, 1.0 / wall, dt
 
 

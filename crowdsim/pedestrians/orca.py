@@ -306,11 +306,11 @@ def _orca(
 @numba.njit(cache=True)
 def _velocities(
     position, velocity, radius, goal, speed, active, responsive, agents, seg, ahead, dt,
-    cos_a, sin_a, size, vmax_factor, tau, tau_o, ndist, kmax, margin, tolerance,
+    angle, size, vmax_factor, tau, tau_o, ndist, kmax, margin, tolerance,
 ):  # fmt: skip
     """ORCA velocities (n, 2) and the fall-back statistics; with ``ahead`` planned from where
     every present pedestrian is after dt at its current velocity (the world's lock-step).
-    ``size`` * (``cos_a``, ``sin_a``) is the jitter of the preferred velocity. The same
+    ``size`` * (cos, sin)(``angle``) is the jitter of the preferred velocity. The same
     arithmetic, in the same order, as ``preferred_velocity`` and the numpy glue did before."""
     n = position.shape[0]
     m = agents.shape[0]
@@ -330,8 +330,8 @@ def _velocities(
         scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
         qx, qy = dx * scale, dy * scale
         moving = 1.0 if math.sqrt(qx * qx + qy * qy) > 0 else 0.0
-        pref[i, 0] = qx + (size[i] * moving) * cos_a[i]
-        pref[i, 1] = qy + (size[i] * moving) * sin_a[i]
+        pref[i, 0] = qx + (size[i] * moving) * math.cos(angle[i])
+        pref[i, 1] = qy + (size[i] * moving) * math.sin(angle[i])
         vmax[i] = vmax_factor * speed[i]
         sources[i, 0], sources[i, 1] = px, py
         sources[i, 2], sources[i, 3] = velocity[i, 0], velocity[i, 1]
@@ -389,13 +389,12 @@ class Orca(PedestrianModel):
         if p.perturbation > 0:
             angle = self._rng.uniform(-np.pi, np.pi, crowd.n)
             size = p.perturbation * self._rng.uniform(0.0, 1.0, crowd.n)
-            cos_a, sin_a = np.cos(angle), np.sin(angle)
         else:
-            size = cos_a = sin_a = np.zeros(crowd.n)
+            size = angle = np.zeros(crowd.n)
         v, stats = _velocities(
             crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
             responsive, np.ascontiguousarray(agents, dtype=np.float64), segments4, ahead, dt,
-            cos_a, sin_a, size, p.vmax_factor, p.time_horizon, p.obstacle_horizon,
+            angle, size, p.vmax_factor, p.time_horizon, p.obstacle_horizon,
             p.neighbour_dist, int(p.max_neighbours), p.safety_margin, GOAL_TOLERANCE,
         )  # fmt: skip
         self.last_fallbacks = int(stats[0])
