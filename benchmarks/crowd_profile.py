@@ -9,13 +9,21 @@ timed loop into stages:
         python -m benchmarks.crowd_profile run --n 1000 --seconds 8
     python -m benchmarks.crowd_profile summarize prof.txt [--n 1000]
 
-Stages (by the innermost frame py-spy names): the Pymunk step (``cpSpaceStep`` and below),
-body state in and out (``cpSpaceEachBody``: Pymunk's batch iterators), the contact list
-(``cpSpaceEachCachedArbiter``), the world's numba kernel (packing, read-back, wall check,
-contact mapping: samples in ``advance_bodies`` outside Chipmunk), the model's numba kernel
-(``velocities_ahead``: neighbour grid and forces; ``--n`` splits off the grid by timing
-``build_grid`` alone on the same crowd), the fluctuation draws, the geometric robot contacts and
-the Python between them; with ``--env`` also the robot backend and the observation.
+and, for the split inside the compiled code (self time by shared object and symbol; py-spy
+cannot unwind numba's frames, perf needs no unwinding):
+
+    perf record -F 999 -D 8000 -o perf.data -- \
+        python -m benchmarks.crowd_profile run --n 1000 --seconds 12
+    perf report -i perf.data --sort dso,sym --stdio > perf.txt
+    python -m benchmarks.crowd_profile summarize perf.txt --perf
+
+Stages (the first of the list below that any frame of a sample names): the world's numba kernel
+(``advance_bodies``: bodies in and out through Pymunk's batch iterators, ``cpSpaceStep``, wall
+check, contact list), the model's numba kernel (``velocities_ahead``: neighbour grid and
+forces), the fluctuation draws, the geometric robot contacts and the Python between them; with
+``--env`` also the robot backend and the observation. ``--n`` splits the kernels by timing
+their parts alone on the same crowd: ``build_grid`` (the neighbour search) and the Pymunk step
+(``Space.step`` on a copy of the world's space).
 """
 
 from __future__ import annotations
@@ -31,13 +39,12 @@ from benchmarks.crowd_throughput import ROOM, project_runner, scene
 
 LOOP_MARK = "crowd_profile.py"  # frames of the timed loop (see _timed_loop)
 
-# (stage, test on the stack's frame names): the first match from the innermost frame wins
+# (stage, test on the stack's frame names): the first stage any frame of a sample matches
+# (py-spy cannot unwind numba's frames reliably, so Chipmunk's functions called from the world
+# kernel are not told apart by their frames: ``--n`` times the Pymunk step alone instead)
 STAGES = [
-    ("Pymunk step (cpSpaceStep)", ("cpSpaceStep",)),
-    ("body state in/out (batch iterators)", ("cpSpaceEachBody",)),
-    ("contact list (arbiters)", ("cpSpaceEachCachedArbiter",)),
     ("fluctuation draws (numpy Generator)", ("standard_normal",)),
-    ("world kernel (pack, read back, walls, contacts)", ("advance_bodies",)),
+    ("world kernel (Pymunk step, bodies in/out, walls, contacts)", ("advance_bodies",)),
     ("model kernel (neighbour grid + forces)", ("velocities_ahead", "velocities (")),
     ("robot contacts, leave at goal", ("_check_robot_contacts", "leave_at_goal")),
     ("observation (env)", ("_observe", "observation", "gather_neighbours", "_push_history")),
@@ -84,9 +91,12 @@ def run(args: argparse.Namespace) -> None:
     print(f"N={args.n}: {count} substeps in {args.seconds} s: {args.seconds / count * 1e6:.1f} us")
 
 
-def grid_share(n: int, substeps: int = 40) -> float:
-    """Fraction of the social-force kernel's time spent building the neighbour grid, on the
+def shares(n: int, substeps: int = 40) -> tuple[float, float]:
+    """(neighbour grid / social-force kernel, Pymunk step / world kernel) times on the
     benchmark's crowd after ``substeps``."""
+    import copy
+
+    from crowdsim import _world_step
     from crowdsim.pedestrians import CrowdState, SocialForce
     from crowdsim.pedestrians._grid import build_grid
     from crowdsim.world import Obstacles, World
@@ -109,7 +119,29 @@ def grid_share(n: int, substeps: int = 40) -> float:
 
     t_grid = best(lambda: build_grid(sources, crowd.active, 2.0))
     t_all = best(lambda: world.model.velocities_ahead(crowd, agents, world._segments4, 0.05, out))
-    return t_grid / t_all
+    kernel, step = [], []
+    advance = _world_step.advance_bodies
+    for _ in range(7):
+        twin = copy.deepcopy(world.space)  # the same bodies and contacts, stepped alone
+        twin.step(0.05)  # warm (a fresh copy's first step runs on cold caches)
+        t0 = time.perf_counter()
+        twin.step(0.05)
+        step.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        _world_step.advance_bodies = _timed(advance, kernel)
+        world.substep(np.zeros((0, 4)))
+        _world_step.advance_bodies = advance
+    return t_grid / t_all, min(step) / min(kernel)
+
+
+def _timed(f, out: list):
+    def call(*args):
+        t0 = time.perf_counter()
+        result = f(*args)
+        out.append(time.perf_counter() - t0)
+        return result
+
+    return call
 
 
 def _time(f, k: int) -> float:
@@ -128,23 +160,79 @@ def summarize(args: argparse.Namespace) -> None:
             continue
         frames = stack.split(";")
         loop = max(i for i, f in enumerate(frames) if "_timed_loop" in f)
-        inner = frames[loop + 1 :][::-1]  # innermost first
+        inner = frames[loop + 1 :]
         stage = next(
-            (name for f in inner for name, keys in STAGES if any(k in f for k in keys)),
+            (name for name, keys in STAGES if any(k in f for f in inner for k in keys)),
             "other",
         )
         counts[stage] += int(num)
         total += int(num)
     if args.n:
-        share = grid_share(args.n)
-        model = "model kernel (neighbour grid + forces)"
-        if counts[model]:
-            grid = int(round(counts[model] * share))
-            counts["model: neighbour grid (build_grid)"] = grid
-            counts["model: forces"] = counts.pop(model) - grid
+        grid, pymunk = shares(args.n)
+        for stage, part, rest, share in (
+            ("model kernel (neighbour grid + forces)", "model: neighbour grid (build_grid)",
+             "model: forces", grid),
+            ("world kernel (Pymunk step, bodies in/out, walls, contacts)",
+             "world: Pymunk step (Space.step)", "world: bodies in/out, walls, contacts", pymunk),
+        ):  # fmt: skip
+            if counts[stage]:
+                k = int(round(counts[stage] * min(share, 1.0)))
+                counts[part] = k
+                counts[rest] = counts.pop(stage) - k
     print(f"{total} samples in the timed loop")
     for stage, c in counts.most_common():
         print(f"| {stage} | {100.0 * c / max(total, 1):.1f} % |")
+
+
+# perf's self time by shared object and symbol (``perf report --sort dso,sym``)
+_BODIES = (
+    "pmSpaceBody",
+    "pmFloatArray",
+    "cpBodySetPosition",
+    "cpBodySetVelocity",
+    "cpBodySetForce",
+    "cpBodyGetPosition",
+    "cpBodyGetVelocity",
+    "cpSpaceEachBody",
+)
+_CONTACTS = ("pmSpaceArbiter", "pmIntArray", "cpArbiterGetBodies", "cpSpaceEachCachedArbiter")
+
+
+def perf_stage(dso: str, sym: str) -> str:
+    """The stage of one line of ``perf report --sort dso,sym``."""
+    if "_chipmunk" in dso:
+        if any(k in sym for k in _BODIES):
+            return "Pymunk: bodies in/out (batch iterators)"
+        if any(k in sym for k in _CONTACTS):
+            return "Pymunk: contact list (arbiters)"
+        return "Pymunk: step (cpSpaceStep)"
+    if "[JIT]" in dso or "libm." in dso or "_helperlib" in dso:
+        return "numba kernels (model forces + grid, world packing, walls, contacts)"
+    if "_nrt_python" in dso:
+        return "numba runtime (arrays allocated in kernels, results boxed)"
+    if "_generator" in dso or "_pcg64" in dso:
+        return "fluctuation draws (numpy Generator)"
+    if "libpython" in dso or "_multiarray" in dso or "_dispatcher" in dso or "libc." in dso:
+        return "Python, numpy and numba call glue"
+    if "osqp" in dso or "daqp" in dso:
+        return "QP solver (env's MPC)"
+    if "kernel" in dso:
+        return "operating system"
+    return "other"
+
+
+def summarize_perf(args: argparse.Namespace) -> None:
+    counts: collections.Counter = collections.Counter()
+    for line in Path(args.raw).read_text().splitlines():
+        parts = line.split()
+        if len(parts) < 4 or not parts[0].endswith("%") or line.lstrip().startswith("#"):
+            continue
+        share = float(parts[0].rstrip("%"))
+        dso = parts[1] if parts[1] != "[JIT]" else "[JIT]"
+        sym = parts[-1]
+        counts[perf_stage(dso, sym)] += share
+    for stage, c in counts.most_common():
+        print(f"| {stage} | {c:.1f} % |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -158,9 +246,12 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("summarize", help="stage shares of a py-spy raw profile")
     s.add_argument("raw", type=Path)
     s.add_argument("--n", type=int, help="split the model's grid share off (time it alone)")
+    s.add_argument("--perf", action="store_true", help="raw is `perf report --stdio` text")
     args = parser.parse_args(argv)
     if args.command == "run":
         run(args)
+    elif args.perf:
+        summarize_perf(args)
     else:
         if not args.raw.is_file():
             parser.error(f"{args.raw}: no such file")

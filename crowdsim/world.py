@@ -1,10 +1,12 @@
 """The Pymunk crowd world: pedestrians, static obstacles and kinematic robot proxies.
 
 Pedestrians are discs (dynamic bodies of infinite moment; replayed ones kinematic). Each
-substep (0.05 s by default, 8 per 0.4 s env step) the pedestrian model returns velocities,
-the world writes every body's position and velocity in one batch call
-(``pymunk.batch.set_space_bodies``), steps the space, reads everything back in one batch call
-and reads the contact list (``get_space_arbiters``). Contacts are resolved by the physics, so
+substep (0.05 s by default, 8 per 0.4 s env step) the pedestrian model returns velocities
+(social force and ORCA from the crowd arrays, ``velocities_ahead``; other models through
+``drive``), then one numba kernel (``crowdsim._world_step``) writes every body's position,
+velocity and force through Pymunk's batch iterators, steps the space, reads everything back
+and maps the contact list, calling Pymunk's C functions directly
+(``crowdsim._chipmunk_native``). Contacts are resolved by the physics, so
 no pedestrian passes through a wall or another pedestrian; they are counted and reported,
 robot-pedestrian contacts with the robot and the pedestrian id.
 
