@@ -98,7 +98,7 @@ def shares(n: int, substeps: int = 40) -> tuple[float, float]:
 
     from crowdsim import _world_step
     from crowdsim.pedestrians import CrowdState, SocialForce
-    from crowdsim.pedestrians._grid import build_grid
+    from crowdsim.pedestrians.social_force import build_grid  # the grid it uses
     from crowdsim.world import Obstacles, World
 
     start, goal = scene(n)
