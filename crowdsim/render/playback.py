@@ -4,7 +4,8 @@ The file inlines Meshcat's viewer script (``meshcat/viewer/dist/main.min.js`` of
 meshcat package) and the scene as msgpack commands in base64, decoded synchronously in order
 (Meshcat's own static export goes through ``fetch`` of data URLs, which is asynchronous). It
 opens from ``file://`` and fetches nothing. Animation keyframes are float32 typed arrays, so a
-60 s MuJoCo episode fits well under 20 MB; if it would not, MuJoCo frames are decimated further.
+60 s MuJoCo episode fits well under 20 MB; if it would not, MuJoCo frames are decimated further,
+then the env frames (:func:`write_playback`): a long run's page is thinned, never refused.
 
 Example:
     >>> import tempfile, pathlib
@@ -21,6 +22,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -200,30 +202,79 @@ def _title(record: EpisodeRecord) -> str:
     return "crowdsim: " + ", ".join(f"{k} {v}" for k, v in fields) if fields else "crowdsim"
 
 
+def decimated_in_time(record: EpisodeRecord, every: int) -> EpisodeRecord:
+    """A copy of ``record`` keeping every ``every``-th env frame (and the last one).
+
+    Events (footsteps, contacts, the fall time) and dense MuJoCo states are kept as they are;
+    only the per-frame arrays (times, pedestrians, CoM, plans, commands) are thinned.
+    """
+    if every <= 1 or record.n_frames <= 2:
+        return record
+    keep = np.unique(np.r_[np.arange(0, record.n_frames, every), record.n_frames - 1])
+    robots = {}
+    for rid, track in record.robots.items():
+        values = dict(vars(track))
+        for name in ("com", "heading", "planner_path", "mpc_footsteps", "commands"):
+            values[name] = np.asarray(values[name])[keep]
+        if track.ground_truth is not None:
+            values["ground_truth"] = np.asarray(track.ground_truth)[keep]
+        robots[rid] = type(track)(**values)
+    return replace(
+        record,
+        dt=record.dt * every,
+        times=record.times[keep],
+        ped_kind=record.ped_kind[keep],
+        ped_positions=record.ped_positions[keep],
+        robots=robots,
+    )
+
+
+def _render_record(record: EpisodeRecord, fps: float, title: str) -> str:
+    scene = build_scene(record, robot_fps=fps)
+    return render_html(scene, title=title, story=episode_story(record, scene))
+
+
 def write_playback(
-    record: EpisodeRecord, path: Path, *, max_bytes: int = DEFAULT_MAX_BYTES
+    record: EpisodeRecord,
+    path: Path,
+    *,
+    max_bytes: int = DEFAULT_MAX_BYTES,
+    notes: list[str] | None = None,
 ) -> Path:
     """Write the episode's self-contained playback HTML to ``path``; returns ``path``.
 
     MuJoCo states are kept at up to 60 frames per second and decimated (30, 15, ... 1 fps)
-    until the file fits ``max_bytes``; raises ValueError if even 1 fps does not fit.
+    until the file fits ``max_bytes``; if even 1 fps does not fit, the env frames are thinned
+    in time too (every 2nd, 4th, ... frame). The page is always written: when it had to be
+    thinned, or still does not fit, a line saying so is appended to ``notes``.
     """
     path = Path(path)
     title = _title(record)
     text = ""
     for fps in FPS_LADDER:
-        scene = build_scene(record, robot_fps=fps)
-        story = episode_story(record, scene)
-        text = render_html(scene, title=title, story=story)
+        text = _render_record(record, fps, title)
         if len(text.encode("utf-8")) <= max_bytes:
             break
         if not any(t.qpos is not None for t in record.robots.values()):
             break  # nothing left to decimate
     size = len(text.encode("utf-8"))
-    if size > max_bytes:
-        raise ValueError(f"playback of {size} bytes exceeds max_bytes={max_bytes}")
+    every = 1
+    fixed = len(viewer_js().encode("utf-8"))  # the page without its scene
+    while size > max_bytes and every < record.n_frames:
+        # the scene grows about linearly with the frames: jump near the right factor first
+        ratio = (size - fixed) / max(max_bytes - fixed, 1)
+        every = min(max(2 * every, int(np.ceil(every * ratio))), record.n_frames)
+        text = _render_record(decimated_in_time(record, every), FPS_LADDER[-1], title)
+        size = len(text.encode("utf-8"))
+    if notes is not None and every > 1:
+        notes.append(
+            f"playback.html: 1 frame in {every} kept ({record.dt * every:g} s apart; the "
+            f"full record is in episode.npz) to stay under {max_bytes} bytes"
+        )
+    if notes is not None and size > max_bytes:
+        notes.append(f"playback.html: {size} bytes, over max_bytes={max_bytes} at its coarsest")
     path.write_text(text, encoding="utf-8")
     return path
 
 
-__all__ = ["ROOT", "render_html", "write_playback", "viewer_js"]
+__all__ = ["ROOT", "decimated_in_time", "render_html", "write_playback", "viewer_js"]

@@ -92,9 +92,32 @@ def test_tighter_budget_decimates_further(tmp_path, chain_mjcf):
     full = write_playback(rec, tmp_path / "full.html").stat().st_size
     small = write_playback(rec, tmp_path / "small.html", max_bytes=full // 2).stat().st_size
     assert small <= full // 2
-    with pytest.raises(ValueError, match="max_bytes"):
-        write_playback(rec, tmp_path / "none.html", max_bytes=100_000)
-    assert not (tmp_path / "none.html").exists()
+    # below the viewer bundle's own size nothing fits: the coarsest page is written with a note
+    notes: list[str] = []
+    write_playback(rec, tmp_path / "none.html", max_bytes=100_000, notes=notes)
+    assert (tmp_path / "none.html").is_file()
+    assert any("over max_bytes=100000" in n for n in notes)
+
+
+def test_over_budget_after_one_fps_thins_env_frames(tmp_path):
+    """A long crowded record: the page keeps 1 frame in k (noted), the record is untouched."""
+    from crowdsim.render.playback import decimated_in_time, viewer_js
+
+    n_steps, n_peds = 400, 40
+    rec = EpisodeRecord.empty(dt=0.4, n_steps=n_steps, ped_ids=list(range(n_peds)), robot_ids=[])
+    rng = np.random.default_rng(0)
+    rec.ped_positions[:] = rng.uniform(-5, 5, rec.ped_positions.shape)
+    full = write_playback(rec, tmp_path / "full.html").stat().st_size
+    budget = len(viewer_js()) + (full - len(viewer_js())) // 3
+    notes: list[str] = []
+    page = write_playback(rec, tmp_path / "thin.html", max_bytes=budget, notes=notes)
+    assert page.stat().st_size <= budget
+    assert len(notes) == 1 and "frame in" in notes[0] and "episode.npz" in notes[0]
+    assert rec.n_frames == n_steps + 1  # the caller's record is not thinned
+    thin = decimated_in_time(rec, 4)
+    assert thin.n_frames == len(range(0, n_steps + 1, 4)) + (n_steps % 4 != 0)
+    assert thin.times[-1] == rec.times[-1] and thin.dt == pytest.approx(1.6)
+    np.testing.assert_array_equal(thin.ped_positions[1], rec.ped_positions[4])
 
 
 def test_fall_and_run_named_in_the_page(tmp_path, episode):
