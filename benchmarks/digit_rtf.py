@@ -25,30 +25,36 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
     os.environ.setdefault(_var, "1")
 
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 from robot.sim import DigitSim  # noqa: E402
 
 
-def one_run(backend: str, seconds: float) -> dict:
-    sim = DigitSim(seed=0, n_pedestrian_slots=16, backend=backend)
+def one_run(backend: str, seconds: float, slots: int = 16) -> dict:
+    sim = DigitSim(seed=0, n_pedestrian_slots=slots, backend=backend)
     sim.set_command(0.6, 0.05)
     sim.advance(0.01)  # compile / warm caches outside the timing
     sim.reset()
     sim.set_command(0.6, 0.05)
-    m, d, ctrl = sim.model, sim.data, sim.controller
+    m, d = sim.model, sim.data
     n = int(round(seconds / m.opt.timestep))
     physics = 0.0
     clock = time.perf_counter
     start = clock()
-    # The body of DigitSim.advance, with the physics calls timed separately.
+    # The body of DigitSim.advance (pedestrian bodies, the controller on its robot-only mirror,
+    # joint speed peaks, fall check), with the physics calls timed separately.
+    peds, dofs, peak = sim.peds, sim.map.actuated_dofs, sim._joint_speed_peak
     for _ in range(n):
         t0 = clock()
         mujoco.mj_step1(m, d)
         t1 = clock()
-        d.ctrl[:] = ctrl.control(d)
+        if peds.n:
+            peds.apply(d)
+        d.ctrl[:] = sim.compute_control()
         t2 = clock()
         mujoco.mj_step2(m, d)
         t3 = clock()
+        np.maximum(peak, np.abs(d.qvel[dofs]), out=peak)
         sim._tick += 1
         sim._check_fall()
         physics += (t1 - t0) + (t3 - t2)
@@ -70,13 +76,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None)
+    parser.add_argument(
+        "--slots", type=int, default=16, help="parked pedestrian bodies (0: Digit alone)"
+    )
     args = parser.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
     runs: dict[str, list[dict]] = {"numba": [], "numpy": []}
     for _ in range(args.repeats):
         for backend in runs:
-            runs[backend].append(one_run(backend, args.seconds))
+            runs[backend].append(one_run(backend, args.seconds, args.slots))
 
     def med(backend: str, key: str) -> float:
         return statistics.median(r[key] for r in runs[backend])
