@@ -39,6 +39,13 @@ from pydantic import (
 from crowdsim.errors import UserError
 from crowdsim.flows import FLOWS
 from crowdsim.pedestrians import REACTIVE_MODELS
+from crowdsim.scenario_keys import (
+    apply_override,
+    format_error,
+    format_loc,
+    key_place,
+    short_repr,
+)
 from planners import PLANNERS
 from robot.limits import DEFAULT_LIMITS, ROBOT_RADIUS
 
@@ -430,177 +437,6 @@ def builtin_scenario_path(name: str = "demo") -> Path:
     return path
 
 
-def _split_key(key: str) -> list[str | int]:
-    parts: list[str | int] = []
-    for token in re.split(r"\.(?![^\[]*\])", key):
-        for m in re.finditer(r"([^\[\]]+)|\[(\d+)\]", token):
-            name, index = m.group(1), m.group(2)
-            if index is not None:
-                parts.append(int(index))
-            elif name.isdigit():
-                parts.append(int(name))
-            else:
-                parts.append(name)
-    if not parts:
-        raise UserError(f"override {key!r}: empty key path")
-    return parts
-
-
-def apply_override(data: dict, override: str) -> None:
-    """Apply one ``key.path=value`` override (value parsed as YAML) to raw scenario data."""
-    if "=" not in override:
-        raise UserError(f"override {override!r}: expected key.path=value (e.g. duration=10)")
-    key, raw = override.split("=", 1)
-    try:
-        value = yaml.safe_load(raw) if raw.strip() else None
-    except yaml.YAMLError as exc:
-        line = str(exc).splitlines()[0]
-        raise UserError(f"override {override!r}: value is not valid YAML ({line})") from None
-    parts = _split_key(key.strip())
-    node: Any = data
-    for depth, part in enumerate(parts[:-1]):
-        nxt = parts[depth + 1]
-        if isinstance(part, int):
-            if not isinstance(node, list) or part >= len(node):
-                size = len(node) if isinstance(node, list) else 0
-                raise UserError(
-                    f"override {override!r}: {_fmt_loc(parts[: depth + 1])} does not exist "
-                    f"(list of {size})"
-                )
-            node = node[part]
-        else:
-            if not isinstance(node, dict):
-                raise UserError(
-                    f"override {override!r}: {_fmt_loc(parts[:depth])} is not a mapping"
-                )
-            if node.get(part) is None:
-                node[part] = [] if isinstance(nxt, int) else {}
-            node = node[part]
-    last = parts[-1]
-    if isinstance(last, int):
-        if not isinstance(node, list) or last > len(node):
-            raise UserError(f"override {override!r}: {_fmt_loc(parts)} does not exist")
-        if last == len(node):
-            node.append(value)
-        else:
-            node[last] = value
-    else:
-        if not isinstance(node, dict):
-            raise UserError(f"override {override!r}: {_fmt_loc(parts[:-1])} is not a mapping")
-        node[last] = value
-
-
-def _fmt_loc(loc: Sequence[str | int]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
-
-
-def _yaml_line(root: yaml.Node | None, loc: Sequence[str | int]) -> int | None:
-    """1-based line of the deepest YAML node along ``loc`` that exists."""
-    if root is None:
-        return None
-    node, line = root, root.start_mark.line + 1
-    for part in loc:
-        if isinstance(node, yaml.MappingNode) and isinstance(part, str):
-            for k, v in node.value:
-                if getattr(k, "value", None) == part:
-                    node, line = v, k.start_mark.line + 1
-                    break
-            else:
-                return line
-        elif isinstance(node, yaml.SequenceNode) and isinstance(part, int):
-            if part >= len(node.value):
-                return line
-            node = node.value[part]
-            line = node.start_mark.line + 1
-        else:
-            return line
-    return line
-
-
-def _allowed_keys(loc: Sequence[str | int]) -> list[str]:
-    """Keys allowed in the mapping that holds ``loc[-1]`` (walks the schema)."""
-    model: Any = Scenario
-    for part in loc[:-1]:
-        if isinstance(part, int):
-            continue
-        fields = getattr(model, "model_fields", {})
-        if part not in fields:
-            return []
-        model = _inner_model(fields[part].annotation)
-        if model is None:
-            return []
-    if isinstance(model, tuple):  # a discriminated union: offer the union of keys
-        keys: list[str] = []
-        for m in model:
-            keys += [k for k in m.model_fields if k not in keys]
-        return keys
-    return [k for k in getattr(model, "model_fields", {}) if k != "base_dir"]
-
-
-def _inner_model(annotation: Any) -> Any:
-    import typing
-
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    args = typing.get_args(annotation)
-    models = []
-    for arg in args:
-        inner = _inner_model(arg)
-        if isinstance(inner, tuple):
-            models += list(inner)
-        elif inner is not None:
-            models.append(inner)
-    if len(models) == 1:
-        return models[0]
-    return tuple(models) if models else None
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _place(
-    where: str, root: yaml.Node | None, loc: Sequence[str | int], overrides: Sequence[str]
-) -> str:
-    """``file:line`` of a key, or ``file (override k=v)`` when an override set it."""
-    for ov in overrides:
-        key = _split_key(ov.split("=", 1)[0].strip())
-        if list(loc[: len(key)]) == key or list(key[: len(loc)]) == list(loc):
-            return f"{where} (override {ov})"
-    line = _yaml_line(root, loc)
-    return f"{where}:{line}" if line else where
-
-
-def _format_error(
-    where: str, root: yaml.Node | None, err: dict, overrides: Sequence[str] = ()
-) -> str:
-    loc = [p for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)]
-    place = _place(where, root, loc, overrides)
-    key = _fmt_loc(loc)
-    etype = err["type"]
-    if etype == "extra_forbidden":
-        allowed = _allowed_keys(loc)
-        return f"{place}: {key}: unknown key; allowed keys here: {', '.join(allowed)}"
-    if etype == "missing":
-        return f"{place}: {key}: missing required key"
-    msg = err["msg"]
-    msg = msg.removeprefix("Value error, ")
-    if etype == "union_tag_invalid":
-        return f"{place}: {key}.kind: got {_short(err['input'].get('kind'))}; {msg}"
-    value = err.get("input")
-    if isinstance(value, dict) and etype == "value_error":
-        return f"{place}: {key}: {msg}"
-    return f"{place}: {key}: got {_short(value)}; {msg}"
-
-
-_UNION_TAGS = {"wall", "polygon", "box", "str", "int", "literal['auto','random']", "none"}
 
 
 def validate_scenario(
@@ -617,8 +453,8 @@ def validate_scenario(
         raise UserError(f"{where}: version: missing required key; allowed: {SCHEMA_VERSION}")
     if data.get("version") != SCHEMA_VERSION:
         raise UserError(
-            f"{_place(where, root, ['version'], overrides)}: version: got "
-            f"{_short(data.get('version'))}; allowed: {SCHEMA_VERSION}"
+            f"{key_place(where, root, ['version'], overrides)}: version: got "
+            f"{short_repr(data.get('version'))}; allowed: {SCHEMA_VERSION}"
         )
     try:
         sc = Scenario.model_validate(data)
@@ -629,13 +465,13 @@ def validate_scenario(
         # specific error (longest key path).
         first = max(errors, key=lambda e: (e["type"] == "extra_forbidden", len(e["loc"])))
         extra = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-        raise UserError(_format_error(where, root, first, overrides) + extra) from None
+        raise UserError(format_error(Scenario, where, root, first, overrides) + extra) from None
     try:
         check_geometry(sc)
     except _GeometryError as exc:
-        place = _place(where, root, exc.loc, overrides)
+        place = key_place(where, root, exc.loc, overrides)
         raise UserError(
-            f"{place}: {_fmt_loc(exc.loc)}: got {_short(exc.value)}; {exc.problem}"
+            f"{place}: {format_loc(exc.loc)}: got {short_repr(exc.value)}; {exc.problem}"
         ) from None
     return sc
 
@@ -728,20 +564,20 @@ def resolve_files(
         for i, f in enumerate(dataset_files(sc)):
             if not f.is_file():
                 loc = key if ds.scene is not None else [*key, i]
-                place = _place(where, root, loc, overrides)
+                place = key_place(where, root, loc, overrides)
                 raise UserError(
-                    f"{place}: {_fmt_loc(loc)}: dataset file {f} not found; allowed: an "
+                    f"{place}: {format_loc(loc)}: dataset file {f} not found; allowed: an "
                     "existing ETH/UCY-format file (set CROWDSIM_DATA for registered scenes)"
                 )
     for i, robot in enumerate(sc.robots):
         ck = checkpoint_path(robot.planner, sc.base_dir)
         if ck is not None and not ck.is_file():
             loc = ["robots", i, "planner", "checkpoint"]
-            place = _place(where, root, loc, overrides)
+            place = key_place(where, root, loc, overrides)
             shipped = sorted(
                 p.stem for p in Path(str(resources.files("planners") / "weights")).glob("*.pt")
             )
             raise UserError(
-                f"{place}: {_fmt_loc(loc)}: got {robot.planner.checkpoint!r}: no file {ck}; "
+                f"{place}: {format_loc(loc)}: got {robot.planner.checkpoint!r}: no file {ck}; "
                 f"allowed: a .pt file or a shipped name ({', '.join(shipped) or 'none shipped'})"
             )
