@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from crowdsim import __version__
@@ -69,6 +71,30 @@ def _show_library_log() -> None:
         logger.setLevel(logging.WARNING)
 
 
+class _Terminated(list):
+    """Truthy once SIGTERM arrived (the handler appends to it)."""
+
+    installed = False
+
+
+def _terminate_like_interrupt() -> _Terminated:
+    """SIGTERM (``kill``, a job scheduler) unwinds like Ctrl-C: partial outputs are cleaned,
+    a sweep's journal keeps its finished rows. Only where SIGTERM has its default action."""
+    terminated = _Terminated()
+    if (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    ):
+
+        def handler(signum: int, frame: object) -> None:
+            terminated.append(signum)
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, handler)
+        terminated.installed = True
+    return terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `crowdsim` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -86,19 +112,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         raise
     _show_library_log()
+    terminated = _terminate_like_interrupt()
     try:
         return int(module.run(args) or 0)
     except UserError as exc:
         print(f"crowdsim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"crowdsim {args.command}: interrupted", file=sys.stderr)
-        return 130
+        how = "terminated (SIGTERM)" if terminated else "interrupted"
+        print(f"crowdsim {args.command}: {how}", file=sys.stderr)
+        return 143 if terminated else 130
     except BrokenPipeError:  # `crowdsim list planners | head`: the reader left, not an error
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        if terminated.installed:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":

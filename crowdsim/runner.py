@@ -40,6 +40,7 @@ from crowdsim.obs_spec import PLANNER_KEYS
 from crowdsim.recording import PED_REACTIVE, PED_REPLAY, EpisodeRecord
 from crowdsim.scenario import (
     BACKENDS,
+    MAX_DURATION,
     Box,
     Polygon,
     RobotSpec,
@@ -468,11 +469,15 @@ def run_episode(
     from crowdsim.env import parallel_env
 
     seed = scenario.seed if seed is None else int(seed)
+    if seed < 0:
+        raise UserError(f"seed {seed}: must be an integer >= 0")
     if backend is not None and backend not in BACKENDS:
         raise UserError(f"backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     duration = scenario.duration if duration is None else float(duration)
-    if not (duration > 0 and math.isfinite(duration)):
-        raise UserError(f"duration must be a positive number of seconds, got {duration}")
+    if not (0 < duration <= MAX_DURATION):  # also refuses NaN
+        raise UserError(
+            f"duration {duration:g}: must be in (0, {MAX_DURATION:g}] seconds (the schema's cap)"
+        )
     n_steps = max(1, int(math.ceil(duration / STEP_TIME - 1e-9)))
     rids = scenario.robot_ids
     backends = [backend or r.backend for r in scenario.robots]

@@ -297,6 +297,9 @@ class WorldSpec(_Strict):
         return value
 
 
+MAX_DURATION = 3600.0  # s: the longest episode (the schema's cap, also for CLI --duration)
+
+
 class Scenario(_Strict):
     """A whole scenario file (``version: 1``)."""
 
@@ -304,7 +307,7 @@ class Scenario(_Strict):
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
     description: str = ""
     seed: int = Field(default=0, ge=0)
-    duration: float = Field(default=30.0, gt=0, le=3600)  # s of simulated time
+    duration: float = Field(default=30.0, gt=0, le=MAX_DURATION)  # s of simulated time
     world: WorldSpec = Field(default_factory=WorldSpec)
     crowd: Crowd = Field(default_factory=Crowd)
     obstacles: list[Obstacle] = Field(default_factory=list)
@@ -476,6 +479,30 @@ def validate_scenario(
     return sc
 
 
+def duplicate_key(node: yaml.Node | None) -> tuple[str, int] | None:
+    """The first key repeated inside one YAML mapping (``safe_load`` keeps the last silently).
+
+    >>> duplicate_key(yaml.compose("a: 1\\nb: {c: 1, c: 2}\\n", Loader=yaml.SafeLoader))
+    ('c', 2)
+    """
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for key, value in node.value:
+            if isinstance(key, yaml.ScalarNode):
+                if key.value in seen:
+                    return key.value, key.start_mark.line + 1
+                seen.add(key.value)
+            found = duplicate_key(value)
+            if found is not None:
+                return found
+    elif isinstance(node, yaml.SequenceNode):
+        for item in node.value:
+            found = duplicate_key(item)
+            if found is not None:
+                return found
+    return None
+
+
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     """Load, override (``"key.path=value"``, YAML values) and validate a scenario file.
 
@@ -500,6 +527,10 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
         line = f":{mark.line + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise UserError(f"{path}{line}: invalid YAML: {problem}") from None
+    duplicate = duplicate_key(root)
+    if duplicate is not None:
+        key, line = duplicate
+        raise UserError(f"{path}:{line}: duplicate key {key!r} (each key may appear once)")
     if overrides:
         if not isinstance(data, dict):
             data = {}

@@ -55,16 +55,53 @@ def default_out_dir(name: str) -> Path:
 
 def prepare_out_dir(out: Path, force: bool) -> Path:
     """Check the target and return a fresh temporary folder beside it."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: exists and is not a folder")
     if out.exists() and not force:
         raise UserError(f"{out} exists; pass --force to replace it (nothing was written)")
-    if out.exists() and not out.is_dir():
-        raise UserError(f"{out} exists and is not a folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    above = next((a for a in out.parents if a.exists()), None)
+    if above is not None and not above.is_dir():
+        raise UserError(f"--out {out}: {above} is a file, not a folder")
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_partials(out)
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        (tmp / ".write-check").write_bytes(b"")  # a file system that refuses files fails here
+        (tmp / ".write-check").unlink()
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        reason = exc.strerror or type(exc).__name__
+        raise UserError(f"--out {out}: cannot create the folder there ({reason})") from None
     return tmp
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_stale_partials(out: Path) -> list[Path]:
+    """Delete ``.NAME.partial-PID`` / ``.NAME.old-PID`` folders left by dead processes.
+
+    A run killed by SIGKILL (or a power cut) cannot clean up; the next run of the same
+    ``--out`` does. Folders of live processes (a parallel run) are left alone.
+    """
+    removed = []
+    for pattern in (f".{out.name}.partial-*", f".{out.name}.old-*"):
+        for path in out.parent.glob(pattern):
+            pid = path.name.rsplit("-", 1)[-1]
+            if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append(path)
+    return removed
 
 
 def commit_out_dir(tmp: Path, out: Path) -> None:
@@ -196,9 +233,14 @@ def one_thread() -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from crowdsim.commands._values import check_range
     from crowdsim.runner import run_episode
-    from crowdsim.scenario import builtin_scenario_path, load_scenario
+    from crowdsim.scenario import MAX_DURATION, builtin_scenario_path, load_scenario
 
+    if args.duration is not None:
+        check_range("--duration", args.duration, 0.0, MAX_DURATION, "s", low_open=True)
+    if args.seed is not None and args.seed < 0:
+        raise UserError(f"--seed {args.seed}: must be an integer >= 0")
     path = Path(args.scenario) if args.scenario else builtin_scenario_path("demo")
     overrides = list(args.overrides)
     if args.render is not None:
@@ -206,8 +248,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(path, overrides)
     out = Path(args.out) if args.out else default_out_dir(scenario.name)
     tmp = prepare_out_dir(out, args.force)
-    one_thread()
     try:
+        one_thread()
         result = run_episode(
             scenario,
             seed=args.seed,

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from crowdsim.commands._outputs import check_output_file
+from crowdsim.commands._values import check_range
 from crowdsim.errors import UserError
 
 
@@ -47,6 +48,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
 
 
+# Hard caps of the flags (the envelope, robot/limits.py, only warns): beyond them a command
+# is not an experiment but a typo (50 m/s) or a NaN that would break the controller.
+SPEED_RANGE = (-1.0, 3.0)  # m/s: 3x Digit's top sagittal speed
+LATERAL_MAX = 1.0  # m/s
+TURN_MAX = math.pi / 2  # rad per step
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """One line and exit 2 for a NaN, infinite or absurd value, before anything runs."""
+    from crowdsim.scenario import MAX_DURATION  # the schema's cap (imported late: pydantic)
+
+    check_range("--duration", args.duration, 0.0, MAX_DURATION, "s", low_open=True)
+    check_range("--speed", args.speed, *SPEED_RANGE, "m/s")
+    check_range("--turn", args.turn, -TURN_MAX, TURN_MAX, "rad per step")
+    check_range("--lateral", args.lateral, -LATERAL_MAX, LATERAL_MAX, "m/s")
+    check_range("--heading", args.heading, -1e3, 1e3, "rad")
+    if args.seed < 0:
+        raise UserError(f"--seed {args.seed}: must be an integer >= 0")
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
@@ -55,8 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from robot.sim import DigitSim
     from robot.trials import STEP, ramp_commands, random_commands, run_trial
 
-    if not (args.duration > 0 and math.isfinite(args.duration)):
-        raise UserError(f"--duration {args.duration}: must be a positive number of seconds")
+    check_arguments(args)
     if args.model is not None and not args.model.is_file():
         raise UserError(f"--model {args.model}: no such file")
     check_output_file(args.json, args.force, "--json")

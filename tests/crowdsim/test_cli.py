@@ -122,12 +122,13 @@ def test_walk_outside_the_envelope_warns_in_one_line(tmp_path, capsys):
     from robot.limits import DEFAULT_LIMITS
 
     out = tmp_path / "walk.json"
-    assert main(["walk", "--speed", "9", "--duration", "0.4", "--json", str(out)]) == 0
+    assert main(["walk", "--speed", "2.5", "--duration", "0.4", "--json", str(out)]) == 0
     err = capsys.readouterr().err
     warnings = [ln for ln in err.splitlines() if ln.startswith("warning:")]
     assert warnings == [
-        f"warning: --speed 9 m/s is above Digit's envelope: v_sag_max {DEFAULT_LIMITS.v_sag_max:g}"
-        " m/s (robot/limits.py); expect it to fall short of the command or to fall"
+        "warning: --speed 2.5 m/s is above Digit's envelope: "
+        f"v_sag_max {DEFAULT_LIMITS.v_sag_max:g} m/s (robot/limits.py); "
+        "expect it to fall short of the command or to fall"
     ]
     assert f"wrote {out}" in err
 

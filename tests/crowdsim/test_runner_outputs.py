@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -61,3 +66,36 @@ def test_an_impossible_budget_still_writes_the_page(tmp_path, budget):
     notes: list[str] = []
     write_playback(rec, tmp_path / "p.html", max_bytes=budget, notes=notes)
     assert (tmp_path / "p.html").is_file() and f"over max_bytes={budget}" in notes[-1]
+
+
+def test_stale_partial_folders_of_dead_processes_are_removed(tmp_path):
+    from crowdsim.commands.run import prepare_out_dir
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out = tmp_path / "run"
+    stale = [tmp_path / f".run.partial-{dead.pid}", tmp_path / f".run.old-{dead.pid}"]
+    live = tmp_path / f".run.partial-{os.getppid()}"  # a live process's (a parallel run)
+    for folder in [*stale, live]:
+        folder.mkdir()
+        (folder / "metrics.json").write_text("{}")
+    tmp = prepare_out_dir(out, force=False)
+    assert tmp.is_dir() and live.is_dir()
+    assert not any(p.exists() for p in stale)
+
+
+def test_sigterm_is_handled_like_ctrl_c(tmp_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "crowdsim.cli", "run", *ARGS[:-1], "600", "--out", str(out)]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
+    deadline = time.monotonic() + 240
+    while not list(tmp_path.glob(".run.partial-*")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(1.0)  # inside the episode loop
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert err.strip().splitlines()[-1] == "crowdsim run: terminated (SIGTERM)"
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no partial folder left

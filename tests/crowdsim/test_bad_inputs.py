@@ -1,0 +1,116 @@
+"""Every bad input: one line on stderr, exit 2, no traceback, nothing left behind.
+
+Each case runs the real command line in a subprocess. The table of docs/reliability.md is
+this file's output: ``CROWDSIM_WRITE_DOCS=1 python -m pytest tests/crowdsim/test_bad_inputs.py``
+rewrites it, and :func:`test_docs_table_is_current` fails when it is stale.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from crowdsim.scenario import builtin_scenario_path
+
+ROOT = Path(__file__).resolve().parents[2]
+DOC = ROOT / "docs" / "reliability.md"
+BEGIN, END = "<!-- bad-input table: begin -->", "<!-- bad-input table: end -->"
+FAST = ["--set", "robots.0.planner={name: straight}", "--backend", "lip", "--quiet"]
+
+
+def _scenario(tmp: Path, edit: Callable[[str], str]) -> str:
+    text = builtin_scenario_path("demo").read_text()
+    text = text.replace("planner: {name: cvae, checkpoint: zara1_stl}", "planner: {name: straight}")
+    path = tmp / "bad.yaml"
+    path.write_text(edit(text))
+    return str(path)
+
+
+def _file(tmp: Path) -> str:
+    (tmp / "afile").write_text("x")
+    return str(tmp / "afile")
+
+
+# (case, argv given a scratch folder, a fragment the one line must contain)
+CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
+    ("run --duration 1e9", lambda t: ["run", "--duration", "1e9", *FAST], "(0, 3600] s"),
+    ("run --duration nan", lambda t: ["run", "--duration", "nan", *FAST], "(0, 3600] s"),
+    ("run --seed -1", lambda t: ["run", "--seed", "-1", *FAST], "must be an integer >= 0"),
+    ("walk --duration 1e9", lambda t: ["walk", "--duration", "1e9"], "(0, 3600] s"),
+    ("walk --speed nan", lambda t: ["walk", "--speed", "nan"], "[-1, 3] m/s"),
+    ("walk --speed inf", lambda t: ["walk", "--speed", "inf"], "[-1, 3] m/s"),
+    ("walk --speed 50", lambda t: ["walk", "--speed", "50"], "[-1, 3] m/s"),
+    ("walk --turn nan", lambda t: ["walk", "--turn", "nan"], "rad per step"),
+    (
+        "scenario with a duplicate key",
+        lambda t: ["run", _scenario(t, lambda s: s + "seed: 3\nseed: 4\n"), *FAST],
+        "duplicate key 'seed'",
+    ),
+    (
+        "--out under a file",
+        lambda t: ["run", *FAST, "--out", _file(t) + "/run"],
+        "is a file, not a folder",
+    ),
+    ("--out under /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null/run"], "is a file"),
+    ("--out /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null"], "is not a folder"),
+    (
+        "--out in a virtual file system (/proc)",
+        lambda t: ["run", *FAST, "--out", "/proc/crowdsim-run"],
+        "cannot create the folder there",
+    ),
+]
+
+
+def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "crowdsim.cli", *argv],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+
+
+_RESULTS: dict[str, tuple[int, str]] = {}
+
+
+@pytest.mark.parametrize("case", [c[0] for c in CASES])
+def test_one_line_exit_2_nothing_left(case: str, tmp_path: Path) -> None:
+    _, argv_of, fragment = next(c for c in CASES if c[0] == case)
+    (tmp_path / "cwd").mkdir()
+    argv = argv_of(tmp_path)
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    done = _run(argv, tmp_path / "cwd")
+    err = done.stderr.strip()
+    assert done.returncode == 2, err
+    assert "\n" not in err and "Traceback" not in err, err
+    assert fragment in err, err
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before  # nothing written
+    _RESULTS[case] = (done.returncode, err.replace(str(tmp_path), "TMP"))
+
+
+def table() -> str:
+    rows = ["| case | exit | message |", "|---|---|---|"]
+    for case, _, _ in CASES:
+        code, err = _RESULTS[case]
+        rows.append(f"| `{case}` | {code} | `{err}` |")
+    return "\n".join(rows)
+
+
+def test_docs_table_is_current() -> None:
+    if set(_RESULTS) != {c[0] for c in CASES}:
+        pytest.skip("needs every case of this file in the same session")
+    text = DOC.read_text()
+    head, rest = text.split(BEGIN)
+    _, tail = rest.split(END)
+    fresh = f"{head}{BEGIN}\n{table()}\n{END}{tail}"
+    if os.environ.get("CROWDSIM_WRITE_DOCS") == "1":
+        DOC.write_text(fresh)
+        return
+    assert text == fresh, "docs/reliability.md is stale: rerun with CROWDSIM_WRITE_DOCS=1"
