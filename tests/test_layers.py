@@ -20,7 +20,7 @@ PACKAGES = ("robot", "crowdsim", "planners")
 # bottom up; each entry: (layer, module prefixes)
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("robot", ("robot",)),
-    ("base", ("crowdsim.errors", "crowdsim.registry", "crowdsim.data")),
+    ("base", ("crowdsim.errors", "crowdsim.registry", "crowdsim.data", "crowdsim.stats")),
     ("crowd", ("crowdsim.pedestrians", "crowdsim.world", "crowdsim._world_step",
                "crowdsim._chipmunk_native", "crowdsim.routing")),
     ("planners", ("planners",)),

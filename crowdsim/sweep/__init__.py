@@ -11,7 +11,7 @@ Example:
 from crowdsim.sweep.driver import SweepResult, run_sweep
 from crowdsim.sweep.execute import InProcessExecutor, RayExecutor, make_executor, run_task
 from crowdsim.sweep.store import ResultStore
-from crowdsim.sweep.summary import mean_ci, render_summary, summarize, write_summary
+from crowdsim.sweep.summary import metric_stat, render_summary, summarize, write_summary
 from crowdsim.sweep.tasks import Task, expand_tasks, override_grid, parse_seeds
 
 __all__ = [
@@ -22,7 +22,7 @@ __all__ = [
     "Task",
     "expand_tasks",
     "make_executor",
-    "mean_ci",
+    "metric_stat",
     "override_grid",
     "parse_seeds",
     "render_summary",

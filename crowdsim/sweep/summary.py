@@ -1,16 +1,19 @@
 """``DIR/summary.md``: per group (scenario, overrides, backend) the mean of every numeric
-metric over its seeds with a 95% confidence interval (Student t), and every failed episode
-with its error.
+metric over its seeds with a 95% confidence interval, and every failed episode with its error.
 
-The interval is ``mean +- t_{0.975, n-1} * s / sqrt(n)`` with ``s`` the sample standard
-deviation of the ``n`` non-missing values of that metric in the group's successful episodes
-(booleans count as 0/1, so a success rate gets its interval too). With ``n = 1`` there is no
-interval. Failed episodes never enter the means; they are counted and listed.
+The interval fits the metric (crowdsim.stats, the same code as ``crowdsim compare``): a
+boolean metric (success, fell) is a rate with its Wilson interval, a non-negative integer
+metric (collision counts) a count per episode with its exact Poisson interval, anything else
+(times, distances) a mean with a seeded bootstrap interval; none of them leaves the range the
+metric can take (0 of 3 successes gives [0, 0.56], a count is never below 0). ``n`` is the
+number of non-missing values of that metric in the group's successful episodes; with one
+value a mean has no interval. Failed episodes never enter the means; they are counted and
+listed.
 
 Example:
-    >>> lo, hi = mean_ci([1.0, 2.0, 3.0])[1:]
-    >>> round(lo, 3), round(hi, 3)
-    (-0.484, 4.484)
+    >>> s = metric_stat("success", [False, False, False])
+    >>> s.method, round(s.low, 3), round(s.high, 3)
+    ('wilson', 0.0, 0.561)
 """
 
 from __future__ import annotations
@@ -22,28 +25,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from crowdsim.stats import CONFIDENCE, interval
 from crowdsim.sweep.store import OVERRIDE_PREFIX, columns_of, metric_columns
 
-CONFIDENCE = 0.95
 # metrics shown in the overview table when present (suffix match on the metric column)
 HEADLINE = (
     "success", "collisions.total", "collisions.at_fault", "min_distance", "time_to_goal", "falls",
 )  # fmt: skip
-
-
-def mean_ci(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float, float]:
-    """(mean, low, high) of the Student-t interval; low = high = nan when ``n < 2``."""
-    from scipy import stats
-
-    n = len(values)
-    if n == 0:
-        return math.nan, math.nan, math.nan
-    mean = math.fsum(values) / n
-    if n < 2:
-        return mean, math.nan, math.nan
-    var = math.fsum((v - mean) ** 2 for v in values) / (n - 1)
-    half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * math.sqrt(var / n)
-    return mean, mean - half, mean + half
+METHOD_NOTE = {"wilson": "Wilson", "poisson": "Poisson", "bootstrap": "bootstrap", "none": "-"}
 
 
 @dataclass
@@ -53,6 +42,13 @@ class MetricStat:
     mean: float
     low: float
     high: float
+    method: str = "none"  # crowdsim.stats.Interval.method
+
+
+def metric_stat(name: str, values: Sequence[Any]) -> MetricStat:
+    """The statistic of one metric's values (bool, int or float, no missing ones)."""
+    iv = interval(list(values))
+    return MetricStat(name, iv.n, iv.estimate, iv.low, iv.high, iv.method)
 
 
 @dataclass
@@ -78,11 +74,12 @@ class GroupSummary:
         return [s for s in self.stats if s.name == suffix or s.name.endswith("." + suffix)]
 
 
-def _numeric(value: Any) -> float | None:
-    if isinstance(value, bool):
-        return float(value)
-    if isinstance(value, (int, float)) and not (isinstance(value, float) and math.isnan(value)):
-        return float(value)
+def _numeric(value: Any) -> bool | int | float | None:
+    """The value if it is a number (bool and int kept: they choose the interval), else None."""
+    if isinstance(value, (bool, int)):
+        return value
+    if isinstance(value, float) and not math.isnan(value):
+        return value
     return None
 
 
@@ -108,8 +105,7 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[GroupSummary]:
             values = [v for v in (_numeric(r.get(col)) for r in ok) if v is not None]
             if not values:
                 continue
-            mean, low, high = mean_ci(values)
-            g.stats.append(MetricStat(col, len(values), mean, low, high))
+            g.stats.append(metric_stat(col, values))
         out.append(g)
     varying = _varying_columns(rows)
     for g, members in zip(out, groups.values(), strict=True):
@@ -167,8 +163,10 @@ def render_summary(
     lines = [f"# {title}", ""]
     lines += [f"{total} episodes, {total - failed} ok, {failed} failed, {len(groups)} groups."]
     lines += [
-        f"Means over seeds with {CONFIDENCE:.0%} confidence intervals (Student t), "
-        "shown as `mean [low, high]`; failed episodes are not in the means.",
+        f"Means over seeds with {CONFIDENCE:.0%} confidence intervals, shown as "
+        "`mean [low, high]`: Wilson for rates (booleans), exact Poisson for counts per "
+        "episode (non-negative integers), a seeded bootstrap of the mean for other values "
+        "(crowdsim.stats); failed episodes are not in the means.",
         "",
     ]
     fixed = fixed_settings(rows) if rows else []
@@ -201,10 +199,12 @@ def render_summary(
         lines.append(f"{g.episodes} episodes, {g.failed} failed.")
         lines.append("")
         if g.stats:
-            lines += ["| metric | n | mean | 95% CI |", "|---|---|---|---|"]
+            lines += ["| metric | n | mean | 95% CI | interval |", "|---|---|---|---|---|"]
             for s in g.stats:
                 ci = "-" if math.isnan(s.low) else f"[{_num(s.low)}, {_num(s.high)}]"
-                lines.append(f"| {s.name} | {s.n} | {_num(s.mean)} | {ci} |")
+                lines.append(
+                    f"| {s.name} | {s.n} | {_num(s.mean)} | {ci} | {METHOD_NOTE[s.method]} |"
+                )
             lines.append("")
     bad = [r for r in rows if r.get("status") != "ok"]
     lines += ["## Failed episodes", ""]

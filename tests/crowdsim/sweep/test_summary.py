@@ -5,18 +5,25 @@ import math
 import pytest
 from scipy import stats
 
-from crowdsim.sweep.summary import mean_ci, render_summary, summarize
+from crowdsim.sweep.summary import metric_stat, render_summary, summarize
 
 
-def test_mean_ci_matches_student_t() -> None:
+def test_metric_stat_fits_the_metric() -> None:
+    """The issue's two cases: 0 of 3 successes and a collision count over 3 seeds."""
+    rate = metric_stat("digit_0.success", [False, False, False])
+    assert rate.method == "wilson" and rate.mean == 0.0 and rate.low == 0.0
+    assert rate.high == pytest.approx(stats.binomtest(0, 3).proportion_ci(method="wilson").high)
+    count = metric_stat("digit_0.collisions.total", [0, 0, 3])
+    assert count.method == "poisson" and count.mean == 1.0
+    assert count.low == pytest.approx(stats.chi2.ppf(0.025, 6) / 6) and count.low > 0
+    assert count.high == pytest.approx(stats.chi2.ppf(0.975, 8) / 6)
     values = [0.3, 1.1, 0.7, 2.0, 0.9]
-    mean, low, high = mean_ci(values)
-    ref = stats.t.interval(0.95, len(values) - 1, loc=stats.tmean(values), scale=stats.sem(values))
-    assert mean == pytest.approx(sum(values) / 5)
-    assert (low, high) == pytest.approx(ref)
-    m1, lo1, hi1 = mean_ci([4.0])
-    assert m1 == 4.0 and math.isnan(lo1) and math.isnan(hi1)
-    assert mean_ci([2.0, 2.0, 2.0]) == (2.0, 2.0, 2.0)
+    value = metric_stat("digit_0.min_distance", values)
+    assert value.method == "bootstrap" and value.mean == pytest.approx(sum(values) / 5)
+    assert min(values) <= value.low < value.mean < value.high <= max(values)
+    assert metric_stat("x", values) == value  # seeded
+    one = metric_stat("x", [4.0])
+    assert one.mean == 4.0 and math.isnan(one.low) and math.isnan(one.high)
 
 
 def _rows() -> list[dict]:
@@ -53,5 +60,7 @@ def test_render_lists_failures_with_errors() -> None:
     assert "| cross \\| k=1 | 5 | 1 |" in text  # only what varies labels a group
     assert "| corr \\| k=2 | 1 | 0 |" in text
     assert "Every episode: `backend=lip`; `d=4`." in text
-    lo, hi = mean_ci([0.5, 1.5, 2.5, 3.5])[1:]
-    assert f"[{lo:.4g}, {hi:.4g}]" in text
+    s = metric_stat("m", [0.5, 1.5, 2.5, 3.5])
+    assert f"[{s.low:.4g}, {s.high:.4g}] | bootstrap |" in text
+    rate = metric_stat("r", [True, False, True, False])
+    assert f"| digit_0.success | 4 | 0.5 | [{rate.low:.4g}, {rate.high:.4g}] | Wilson |" in text
