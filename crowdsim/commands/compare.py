@@ -5,8 +5,12 @@ A planner is named by a shipped checkpoint (``zara1_stl``, ``zara1_nostl``, ...)
 file, or a baseline (``straight``, ``social_force``). The table has, per planner over the
 seeds: success rate, falls, collisions (robot hit person / person hit robot), min distance,
 STL violations of the executed path (share of episodes with negative robustness), time to
-goal. With ``--out DIR`` it writes ``compare.json`` (every episode's metrics), ``compare.md``
-(the table) and ``compare.png`` (trajectories and commands of the first seed per planner, as
+goal. Under the table: 95% intervals (Wilson for rates, exact Poisson for counts per robot
+episode, seeded bootstrap for mean times and distances) and the exact McNemar test of each
+planner against the first on the same seeds (success, reached goal, no contact at fault), all
+from crowdsim.stats. With ``--out DIR`` it writes ``compare.json`` (every episode's metrics,
+the summaries with their intervals and the paired tests), ``compare.md`` (the tables) and
+``compare.png`` (trajectories and commands of the first seed per planner, as
 in the seed paper's Fig. 5c-d).
 """
 
@@ -21,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from crowdsim.errors import UserError
+from crowdsim.stats import Interval, interval, mcnemar_exact
 
 # rho below -1e-3 counts as a violation: the MPC saturating a bound gives rho = -1e-7 (float32)
 VIOLATION_TOL = 1e-3
@@ -102,11 +107,71 @@ def _at_fault(c: dict[str, Any]) -> int:
     return int(c.get("at_fault", c["robot_hit_person"] + c.get("robot_hit_obstacle", 0)))
 
 
+def _robot_rows(episodes: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Every robot of every episode, in episode order then robot id order."""
+    return [ep["robots"][k] for ep in episodes for k in sorted(ep["robots"])]
+
+
+def _present(values: list[Any]) -> list[Any]:
+    return [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+
+
+def intervals(rows: list[dict[str, Any]]) -> dict[str, Interval]:
+    """95% intervals of the headline metrics over robot episodes (crowdsim.stats)."""
+    return {
+        "success_rate": interval([bool(r["success"]) for r in rows], "rate"),
+        "reached_rate": interval([bool(r.get("reached_goal")) for r in rows], "rate"),
+        "fall_rate": interval([bool(r["falls"]) for r in rows], "rate"),
+        "at_fault_per_episode": interval([_at_fault(r["collisions"]) for r in rows], "count"),
+        "collisions_per_episode": interval([int(r["collisions"]["total"]) for r in rows], "count"),
+        "mean_min_distance": interval(_present([r["min_distance"] for r in rows]), "value"),
+        "mean_time_to_goal": interval(_present([r["time_to_goal"] for r in rows]), "value"),
+    }
+
+
+def _interval_json(iv: Interval) -> dict[str, Any]:
+    def num(x: float) -> float | None:
+        return None if math.isnan(x) else x
+
+    return {"estimate": num(iv.estimate), "low": num(iv.low), "high": num(iv.high),
+            "method": iv.method, "n": iv.n}  # fmt: skip
+
+
+# binary outcomes paired per (seed, robot) between two planners
+PAIRED_OUTCOMES: dict[str, Any] = {
+    "success": lambda r: bool(r["success"]),
+    "reached goal": lambda r: bool(r.get("reached_goal")),
+    "no contact at fault": lambda r: _at_fault(r["collisions"]) == 0,
+}
+
+
+def paired_tests(
+    results: dict[str, list[dict[str, Any]]], reference: str | None = None
+) -> list[dict[str, Any]]:
+    """The exact McNemar test of each planner against ``reference`` (default: the first) on
+    each outcome of PAIRED_OUTCOMES; the episodes of both are the same seeds, in order."""
+    names = list(results)
+    reference = reference or names[0]
+    ref_rows = _robot_rows(results[reference])
+    out = []
+    for name in names:
+        if name == reference:
+            continue
+        rows = _robot_rows(results[name])
+        for outcome, get in PAIRED_OUTCOMES.items():
+            t = mcnemar_exact([get(r) for r in ref_rows], [get(r) for r in rows])
+            out.append({"reference": reference, "planner": name, "outcome": outcome,
+                        "pairs": t.n, "only_reference": t.only_a, "only_planner": t.only_b,
+                        "p_value": t.p_value})  # fmt: skip
+    return out
+
+
 def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """Aggregate robot-level metrics over episodes (every robot of every episode counts)."""
-    rows = [r for ep in episodes for r in ep["robots"].values()]
+    rows = _robot_rows(episodes)
     n = len(rows)
     return {
+        "intervals": {k: _interval_json(iv) for k, iv in intervals(rows).items()},
         "episodes": len(episodes),
         "robots": n,
         "success_rate": sum(r["success"] for r in rows) / n,
@@ -179,6 +244,61 @@ def markdown_table(summaries: list[dict[str, Any]]) -> str:
     return "\n".join([head, sep, *body])
 
 
+INTERVAL_ROWS = (
+    ("success", "success_rate", True),
+    ("reached goal", "reached_rate", True),
+    ("falls", "fall_rate", True),
+    ("contacts at fault per episode", "at_fault_per_episode", False),
+    ("collisions per episode", "collisions_per_episode", False),
+    ("mean min distance (m)", "mean_min_distance", False),
+    ("mean time to goal (s)", "mean_time_to_goal", False),
+)
+METHOD_NAMES = {"wilson": "Wilson", "poisson": "exact Poisson", "bootstrap": "bootstrap"}
+
+
+def _iv_cell(iv: dict[str, Any], pct: bool) -> str:
+    if iv["estimate"] is None:
+        return "-"
+    if iv["low"] is None:
+        return _f(iv["estimate"], pct)
+    return f"{_f(iv['estimate'], pct)} [{_f(iv['low'], pct)}, {_f(iv['high'], pct)}]"
+
+
+def interval_table(summaries: list[dict[str, Any]]) -> str:
+    """Markdown: one row per metric, one column per planner, ``estimate [low, high]``."""
+    head = "| metric (95% interval) | method | " + " | ".join(s["planner"] for s in summaries)
+    lines = [head + " |", "|---|---|" + "---|" * len(summaries)]
+    for label, key, pct in INTERVAL_ROWS:
+        methods = {s["intervals"][key]["method"] for s in summaries} - {"none"}
+        method = ", ".join(METHOD_NAMES[m] for m in sorted(methods)) or "-"
+        cells = [_iv_cell(s["intervals"][key], pct) for s in summaries]
+        lines.append(f"| {label} | {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def paired_table(tests: list[dict[str, Any]]) -> str:
+    """Markdown: one row per (planner, outcome) against the reference planner."""
+    lines = ["| planner vs reference | outcome | pairs | only reference | only planner | "
+             "p (exact McNemar) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for t in tests:
+        lines.append(
+            f"| {t['planner']} vs {t['reference']} | {t['outcome']} | {t['pairs']} | "
+            f"{t['only_reference']} | {t['only_planner']} | {t['p_value']:.3g} |"
+        )
+    return "\n".join(lines)
+
+
+def compare_markdown(summaries: list[dict[str, Any]], tests: list[dict[str, Any]]) -> str:
+    """The text of compare.md: the table, the intervals, the paired tests."""
+    parts = [markdown_table(summaries), "", "95% intervals over robot episodes "
+             "(crowdsim.stats):", "", interval_table(summaries)]  # fmt: skip
+    if tests:
+        parts += ["", f"Paired on the same seeds against {tests[0]['reference']} (exact "
+                  "McNemar: only the pairs where one planner has the outcome and the other "
+                  "not count):", "", paired_table(tests)]  # fmt: skip
+    return "\n".join(parts) + "\n"
+
+
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
@@ -222,6 +342,7 @@ def run(args: argparse.Namespace) -> int:
                 bar.update(1)
         bar.close()
         summaries = [{"planner": k, **summarise(v)} for k, v in results.items()]
+        tests = paired_tests(results)
         if tmp is not None and out is not None:
             from crowdsim.plots import plot_comparison
 
@@ -230,10 +351,11 @@ def run(args: argparse.Namespace) -> int:
                 "seeds": seeds,
                 "backend": args.backend,
                 "summaries": summaries,
+                "paired_tests": tests,
                 "episodes": results,
             }
             (tmp / "compare.json").write_text(json.dumps(payload, indent=1, default=str))
-            (tmp / "compare.md").write_text(markdown_table(summaries) + "\n")
+            (tmp / "compare.md").write_text(compare_markdown(summaries, tests))
             plot_comparison(firsts, tmp / "compare.png", title=f"{base.name}, seed {seeds[0]}")
             commit_out_dir(tmp, out)
     except BaseException:
@@ -246,6 +368,10 @@ def run(args: argparse.Namespace) -> int:
     for s in summaries:
         table.add_row(*(get(s) for _, get in TABLE_COLUMNS))
     Console(width=160).print(table)
+    for t in tests:
+        print(f"{t['planner']} vs {t['reference']}, {t['outcome']}: only {t['reference']} "
+              f"{t['only_reference']}, only {t['planner']} {t['only_planner']} of {t['pairs']} "
+              f"pairs, exact McNemar p = {t['p_value']:.3g}")  # fmt: skip
     if out is not None:
         names = ", ".join(sorted(p.name for p in out.iterdir()))
         print(f"wrote {out}/: {names} (compare.png: trajectories and commands, seed "
