@@ -89,6 +89,9 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
         raise CheckpointError(
             f"{path}: weights do not match the stored network shape ({detail[:200]})"
         ) from None
+    for name, tensor in model.state_dict().items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise CheckpointError(f"{path}: weights {name} contain NaN or infinite values")
     model.eval()
     return Checkpoint(
         model=model,

@@ -68,7 +68,49 @@ class CVAEConfig:
         if unknown:
             raise CheckpointError(f"unknown model config keys {unknown}; allowed: {sorted(names)}")
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        return cls(**values)
+        config = cls(**values)
+        config.check()
+        return config
+
+    def check(self) -> None:
+        """Refuse sizes that cannot be a planner of ours before any tensor is allocated.
+
+        Widths are integers in [1, MAX_WIDTH], at most MAX_LAYERS hidden layers per MLP (a
+        stored config asking for 1e6-wide layers would try to allocate terabytes); the
+        horizons are the observation's (PAST_LEN, FUTURE_LEN); the scale a positive number.
+        """
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name.endswith("_hidden"):
+                if not isinstance(value, tuple) or len(value) > MAX_LAYERS:
+                    raise CheckpointError(
+                        f"model config {f.name}: expected a list of at most {MAX_LAYERS} widths"
+                    )
+                for width in value:
+                    _check_width(f.name, width)
+            elif f.name.endswith("_dim"):
+                _check_width(f.name, value)
+        if not isinstance(self.ego_history, bool):
+            raise CheckpointError(f"model config ego_history {self.ego_history!r}: expected bool")
+        if (self.past_len, self.future_len) != (PAST_LEN, FUTURE_LEN):
+            raise CheckpointError(
+                f"model config past_len/future_len {self.past_len}/{self.future_len}: "
+                f"this crowdsim observes {PAST_LEN} past and plans {FUTURE_LEN} future frames"
+            )
+        scale = self.position_scale
+        if isinstance(scale, bool) or not isinstance(scale, int | float) or not 0 < scale < 1e3:
+            raise CheckpointError(f"model config position_scale {scale!r}: expected (0, 1000) m")
+
+
+MAX_WIDTH = 4096  # units per layer: 16x the widest layer we train
+MAX_LAYERS = 8  # hidden layers per MLP
+
+
+def _check_width(name: str, width: object) -> None:
+    if isinstance(width, bool) or not isinstance(width, int) or not 1 <= width <= MAX_WIDTH:
+        raise CheckpointError(
+            f"model config {name}: width {width!r}; expected an integer in [1, {MAX_WIDTH}]"
+        )
 
 
 def mlp(sizes: tuple[int, ...] | list[int], last_relu: bool = False) -> nn.Sequential:

@@ -247,6 +247,7 @@ def run(args: argparse.Namespace) -> int:
         overrides.append(f"render.mode={args.render}")
     scenario = load_scenario(path, overrides)
     out = Path(args.out) if args.out else default_out_dir(scenario.name)
+    created = [a for a in out.parents if not a.exists()]  # made here: go again on failure
     tmp = prepare_out_dir(out, args.force)
     try:
         one_thread()
@@ -261,6 +262,11 @@ def run(args: argparse.Namespace) -> int:
         commit_out_dir(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for folder in created:  # innermost first
+            try:
+                folder.rmdir()
+            except OSError:
+                break  # not empty (or not ours any more)
         raise
     console = Console(stderr=True)
     console.print(summary_table(result.metrics, f"{scenario.name} (seed {result.seed})"))

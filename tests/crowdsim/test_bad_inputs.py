@@ -36,6 +36,26 @@ def _file(tmp: Path) -> str:
     return str(tmp / "afile")
 
 
+def _checkpoint(tmp: Path, model_config: dict | None = None, nan: bool = False) -> str:
+    import torch
+
+    from planners.checkpoint import save_checkpoint
+    from planners.cvae import CVAE, CVAEConfig
+
+    path = save_checkpoint(tmp / "ck.pt", CVAE(CVAEConfig(decoder_hidden=(32,))), {}, {})
+    raw = torch.load(path, weights_only=True)
+    raw["model_config"].update(model_config or {})
+    if nan:
+        raw["state_dict"]["d_latent.0.weight"][0, 0] = float("nan")
+    torch.save(raw, path)
+    return str(path)
+
+
+def _with_checkpoint(tmp: Path, **kwargs: object) -> list[str]:
+    spec = f"robots.0.planner={{name: cvae, checkpoint: {_checkpoint(tmp, **kwargs)}}}"
+    return ["run", "--backend", "lip", "--quiet", "--duration", "1", "--set", spec]
+
+
 # (case, argv given a scratch folder, a fragment the one line must contain)
 CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
     ("run --duration 1e9", lambda t: ["run", "--duration", "1e9", *FAST], "(0, 3600] s"),
@@ -57,6 +77,21 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
         "is a file, not a folder",
     ),
     ("--out under /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null/run"], "is a file"),
+    (
+        "checkpoint asking for 1e6-wide layers",
+        lambda t: _with_checkpoint(t, model_config={"decoder_hidden": [1_000_000]}),
+        "width 1000000; expected an integer in [1, 4096]",
+    ),
+    (
+        "checkpoint with a negative layer size",
+        lambda t: _with_checkpoint(t, model_config={"ped_dim": -1}),
+        "ped_dim: width -1",
+    ),
+    (
+        "checkpoint with NaN weights",
+        lambda t: _with_checkpoint(t, nan=True),
+        "contain NaN or infinite values",
+    ),
     ("--out /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null"], "is not a folder"),
     (
         "--out in a virtual file system (/proc)",
