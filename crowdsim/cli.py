@@ -23,6 +23,7 @@ from crowdsim.errors import UserError
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("run", "run one scenario end to end (default: a built-in demo, no dataset needed)"),
     "compare": ("compare", "run one scenario with several planners over seeds; print a table"),
+    "stats": ("stats", "intervals and paired tests of a finished compare (compare.json)"),
     "train": ("train", "train the CVAE social path planner on ETH/UCY (leave-one-out)"),
     "eval-planner": ("eval_planner", "evaluate a planner checkpoint against ground truth"),
     "walk": ("walk", "walk Digit alone in MuJoCo under a velocity/heading command"),

@@ -7,11 +7,12 @@ seeds: success rate, falls, collisions (robot hit person / person hit robot), mi
 STL violations of the executed path (share of episodes with negative robustness), time to
 goal. Under the table: 95% intervals (Wilson for rates, exact Poisson for counts per robot
 episode, seeded bootstrap for mean times and distances) and the exact McNemar test of each
-planner against the first on the same seeds (success, reached goal, no contact at fault), all
-from crowdsim.stats. With ``--out DIR`` it writes ``compare.json`` (every episode's metrics,
-the summaries with their intervals and the paired tests), ``compare.md`` (the tables) and
-``compare.png`` (trajectories and commands of the first seed per planner, as
-in the seed paper's Fig. 5c-d).
+planner against the first on the same seeds (success, reached goal, no contact at fault, no
+fall, no fall without contact; beside it the unpaired Fisher test), all from crowdsim.stats.
+With ``--out DIR`` it writes ``compare.json`` (every episode's metrics, the summaries with
+their intervals and the paired tests), ``compare.md`` (the tables) and ``compare.png``
+(trajectories and commands of the first seed per planner, as in the seed paper's Fig. 5c-d).
+``crowdsim stats DIR/compare.json`` recomputes the intervals and tests of a finished compare.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from crowdsim.errors import UserError
-from crowdsim.stats import Interval, interval, mcnemar_exact
+from crowdsim.stats import Interval, fisher_exact, interval, mcnemar_exact
 
 # rho below -1e-3 counts as a violation: the MPC saturating a bound gives rho = -1e-7 (float32)
 VIOLATION_TOL = 1e-3
@@ -142,27 +143,38 @@ PAIRED_OUTCOMES: dict[str, Any] = {
     "success": lambda r: bool(r["success"]),
     "reached goal": lambda r: bool(r.get("reached_goal")),
     "no contact at fault": lambda r: _at_fault(r["collisions"]) == 0,
+    "no fall": lambda r: not r["falls"],
+    "no fall without contact": lambda r: not _fell_alone(r),
 }
 
 
 def paired_tests(
     results: dict[str, list[dict[str, Any]]], reference: str | None = None
 ) -> list[dict[str, Any]]:
-    """The exact McNemar test of each planner against ``reference`` (default: the first) on
-    each outcome of PAIRED_OUTCOMES; the episodes of both are the same seeds, in order."""
+    """Each planner against ``reference`` (default: the first) on each outcome of
+    PAIRED_OUTCOMES: the exact McNemar test (the episodes of both are the same seeds, in
+    order) and, for comparison with unpaired reports, the two-sided Fisher exact test."""
     names = list(results)
     reference = reference or names[0]
+    if reference not in results:
+        raise UserError(f"--reference {reference!r}: not one of the planners {names}")
     ref_rows = _robot_rows(results[reference])
     out = []
     for name in names:
         if name == reference:
             continue
         rows = _robot_rows(results[name])
+        if len(rows) != len(ref_rows):
+            raise UserError(f"{name}: {len(rows)} robot episodes, {reference}: "
+                            f"{len(ref_rows)}; a paired test needs the same seeds")  # fmt: skip
         for outcome, get in PAIRED_OUTCOMES.items():
-            t = mcnemar_exact([get(r) for r in ref_rows], [get(r) for r in rows])
+            a, b = [get(r) for r in ref_rows], [get(r) for r in rows]
+            t = mcnemar_exact(a, b)
+            fisher = fisher_exact(sum(a), len(a), sum(b), len(b))
             out.append({"reference": reference, "planner": name, "outcome": outcome,
-                        "pairs": t.n, "only_reference": t.only_a, "only_planner": t.only_b,
-                        "p_value": t.p_value})  # fmt: skip
+                        "pairs": t.n, "reference_count": sum(a), "planner_count": sum(b),
+                        "only_reference": t.only_a, "only_planner": t.only_b,
+                        "p_value": t.p_value, "fisher_p_value": fisher})  # fmt: skip
     return out
 
 
@@ -279,11 +291,13 @@ def interval_table(summaries: list[dict[str, Any]]) -> str:
 def paired_table(tests: list[dict[str, Any]]) -> str:
     """Markdown: one row per (planner, outcome) against the reference planner."""
     lines = ["| planner vs reference | outcome | pairs | only reference | only planner | "
-             "p (exact McNemar) |", "|---|---|---|---|---|---|"]  # fmt: skip
+             "p (exact McNemar) | counts | p (Fisher, unpaired) |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for t in tests:
         lines.append(
             f"| {t['planner']} vs {t['reference']} | {t['outcome']} | {t['pairs']} | "
-            f"{t['only_reference']} | {t['only_planner']} | {t['p_value']:.3g} |"
+            f"{t['only_reference']} | {t['only_planner']} | {t['p_value']:.3g} | "
+            f"{t['reference_count']} vs {t['planner_count']} | {t['fisher_p_value']:.3g} |"
         )
     return "\n".join(lines)
 
