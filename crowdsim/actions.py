@@ -69,17 +69,34 @@ def clean_action(
 
     Non-finite entries become 0; ``hold_on_nonfinite`` zeroes the whole action (a robot then
     holds its position rather than walk a half-broken path)."""
+    allowed = action_shapes(space)
     try:
-        a = np.asarray(action, dtype=np.float64).reshape(space.shape)
-    except (TypeError, ValueError):
+        raw = np.asarray(action)
+    except (TypeError, ValueError):  # ragged nested lists
+        raw = np.asarray(None)
+    wanted = " or ".join(str(s) for s in allowed)
+    if raw.dtype.kind not in "iuf":  # bool, complex, strings, objects: not a command
         raise UserError(
-            f"action for {agent} must have shape {space.shape}, got {np.shape(action)}"
-        ) from None
+            f"action for {agent} must be real numbers of shape {wanted}, got dtype {raw.dtype}"
+        )
+    if raw.shape not in allowed:  # exactly: a (4, 4) or transposed (2, 8) is a caller's bug
+        raise UserError(f"action for {agent} must have shape {wanted}, got {raw.shape}")
+    a = raw.astype(np.float64).reshape(space.shape)
     nonfinite = not np.isfinite(a).all()
     if nonfinite:
         a = np.zeros(space.shape) if hold_on_nonfinite else np.where(np.isfinite(a), a, 0.0)
     clipped = np.clip(a, space.low, space.high)
     return clipped, bool(nonfinite), bool((clipped != a).any())
+
+
+def action_shapes(space: gymnasium.spaces.Box) -> tuple[tuple[int, ...], ...]:
+    """The shapes an action of ``space`` may come in: its own and, for a path, flat.
+
+    >>> action_shapes(robot_action_space(normalized=False))
+    ((8, 2), (16,))
+    """
+    flat = (int(np.prod(space.shape)),)
+    return (space.shape,) if space.shape == flat else (space.shape, flat)
 
 
 def max_step_progress(limits: LocomotionLimits = DEFAULT_LIMITS) -> float:

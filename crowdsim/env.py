@@ -151,6 +151,8 @@ class CrowdEnv(ParallelEnv):
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, Any], dict[str, dict]]:
         if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+                raise UserError(f"reset(seed={seed!r}): seed must be an integer >= 0 or None")
             self._rng = np.random.default_rng(seed)
         self._tape = _Tape(copy.deepcopy(self._rng.bit_generator.state), copy.deepcopy(options))
         cfg = self.config
@@ -262,6 +264,8 @@ class CrowdEnv(ParallelEnv):
         cfg = self.config
         scene = self._scene
         world = scene.world
+        if getattr(self, "_alive", None) is None:
+            raise UserError("step() before reset(): call env.reset(seed=...) first")
         unknown = set(actions) - set(self.possible_agents)
         if unknown:
             raise UserError(
