@@ -195,9 +195,14 @@ class ResultStore:
             try:
                 row = json.loads(line)
             except json.JSONDecodeError:
-                if i == len(lines) - 1:
-                    continue  # torn by a kill in the middle of a write: that episode reruns
-                raise UserError(f"{self.journal_path}:{i + 1}: not a JSON row") from None
+                # A kill in the middle of a write leaves a torn row (a prefix of one: that
+                # episode reruns); append() ends it with a newline before the next row, so it
+                # may be any line. Journals written before that may have the next row glued
+                # onto the torn one: that row is the line's longest JSON object suffix.
+                row = _glued_row(line)
+                torn = line.lstrip().startswith("{")
+                if row is None and not torn and i != len(lines) - 1:
+                    raise UserError(f"{self.journal_path}:{i + 1}: not a JSON row") from None
             if isinstance(row, dict) and "task_id" in row:
                 rows.append(row)
         return rows
@@ -226,6 +231,8 @@ class ResultStore:
         self._dirty = True
         if self._journal is None:
             self._journal = open(self.journal_path, "a", encoding="utf-8")  # noqa: SIM115
+            if _ends_torn(self.journal_path):
+                line = "\n" + line  # end the torn row first: never glue a new one onto it
         self._journal.write(line)
         self._journal.flush()
         os.fsync(self._journal.fileno())
@@ -293,6 +300,29 @@ class ResultStore:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _ends_torn(path: Path) -> bool:
+    """Whether the file's last line lacks its newline (a write cut off by a crash)."""
+    with open(path, "rb") as f:
+        f.seek(0, os.SEEK_END)
+        if f.tell() == 0:
+            return False
+        f.seek(-1, os.SEEK_END)
+        return f.read(1) != b"\n"
+
+
+def _glued_row(line: str) -> dict[str, Any] | None:
+    """The complete row at the end of ``torn-prefix + row`` (None if there is none)."""
+    start = line.find("{", 1)
+    while start != -1:
+        try:
+            row = json.loads(line[start:])
+        except json.JSONDecodeError:
+            start = line.find("{", start + 1)
+            continue
+        return row if isinstance(row, dict) and "task_id" in row else None
+    return None
 
 
 def read_rows(out_dir: str | Path) -> list[dict[str, Any]]:

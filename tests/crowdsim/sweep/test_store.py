@@ -104,3 +104,32 @@ def test_bad_files_are_user_errors(tmp_path) -> None:
     (e / JOURNAL).write_text("garbage\n" + json.dumps({"task_id": "x"}) + "\n")
     with pytest.raises(UserError, match="not a JSON row"):
         ResultStore(e)
+
+
+def test_no_crash_sequence_loses_a_row(tmp_path) -> None:
+    """Torn line, restart, one more row, second crash: the new row stays a row of its own."""
+    store = ResultStore(tmp_path, fmt="csv")
+    store.append(ROWS[0])
+    with open(tmp_path / JOURNAL, "a") as f:
+        f.write('{"task_id": "b", "sta')  # first crash in the middle of a write
+    store._journal.close()
+    (tmp_path / ".sweep.lock").write_text("999999999")
+    again = ResultStore(tmp_path, fmt="csv")
+    again.append(ROWS[2])  # the next episode, then a second crash (no flush, no close)
+    again._journal.close()
+    (tmp_path / ".sweep.lock").write_text("999999999")
+    lines = (tmp_path / JOURNAL).read_text().splitlines()
+    assert lines[1] == '{"task_id": "b", "sta' and json.loads(lines[2])["task_id"] == "c"
+    third = ResultStore(tmp_path, fmt="csv")
+    assert third.finished_ids() == {"a", "c"}  # b reruns; a and c are kept
+    third.close()
+
+
+def test_a_row_glued_onto_a_torn_one_by_older_versions_is_recovered(tmp_path) -> None:
+    row = json.dumps({"task_id": "c", "status": "ok", "metrics": {"x": 1}})
+    (tmp_path / JOURNAL).write_text(
+        json.dumps({"task_id": "a"}) + "\n" + '{"task_id": "b", "m": {"s' + row + "\n"
+    )
+    store = ResultStore(tmp_path, fmt="csv")
+    assert store.finished_ids() == {"a", "c"}
+    store.close()
