@@ -1,18 +1,20 @@
 """`crowdsim compare SCENARIO --planner A --planner B [--seeds 0:20]`: one table of planners.
 
-The same scenario, MPC and low level; only the social planner changes (every robot gets it).
-A planner is named by a shipped checkpoint (``zara1_stl``, ``zara1_nostl``, ...), a ``.pt``
-file, or a baseline (``straight``, ``social_force``). The table has, per planner over the
-seeds: success rate, falls, collisions (robot hit person / person hit robot), min distance,
-STL violations of the executed path (share of episodes with negative robustness), time to
-goal. Under the table: 95% intervals (Wilson for rates, exact Poisson for counts per robot
-episode, seeded bootstrap for mean times and distances) and the exact McNemar test of each
-planner against the first on the same seeds (success, reached goal, no contact at fault, no
-fall, no fall without contact; beside it the unpaired Fisher test), all from crowdsim.stats.
-With ``--out DIR`` it writes ``compare.json`` (every episode's metrics, the summaries with
-their intervals and the paired tests), ``compare.md`` (the tables) and ``compare.png``
-(trajectories and commands of the first seed per planner, as in the seed paper's Fig. 5c-d).
-``crowdsim stats DIR/compare.json`` recomputes the intervals and tests of a finished compare.
+The same scenario, MPC and low level; only the social planner changes (every robot gets it). A
+planner is named by a shipped checkpoint (``zara1_stl``, ``zara1_nostl``, ...), a ``.pt`` file,
+a baseline (``straight``, ``social_force``), or any importable ``package.module:Class`` that
+follows the planner protocol (docs/architecture.md; examples/clearance_planner.py). The table
+has, per planner over the seeds: success rate, falls, collisions (robot hit person / person hit
+robot), min distance, STL violations of the executed path (share of episodes with negative
+robustness), time to goal. Under the table: 95% intervals (Wilson for rates, exact Poisson for
+counts per robot episode, seeded bootstrap for mean times and distances) and the exact McNemar
+test of each planner against the first on the same seeds (success, reached goal, no contact at
+fault, no fall, no fall without contact; beside it the unpaired Fisher test), all from
+crowdsim.stats. With ``--out DIR`` it writes ``compare.json`` (every episode's metrics, the
+summaries with their intervals and the paired tests), ``compare.md`` (the tables) and
+``compare.png`` (trajectories and commands of the first seed per planner, as in the seed paper's
+Fig. 5c-d). ``crowdsim stats DIR/compare.json`` recomputes the intervals and tests of a finished
+compare.
 """
 
 from __future__ import annotations
@@ -67,7 +69,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--planner",
         action="append",
         required=True,
-        help="planner: shipped checkpoint name, .pt file or planner name, e.g. straight (repeat)",
+        help="planner: shipped checkpoint name, .pt file, registered name (straight) or an "
+        "importable package.module:Class following the planner protocol (repeat)",
     )
     parser.add_argument("--seeds", default="0:20", help="seeds, e.g. 0:20 (default) or 0,3,5")
     parser.add_argument(
