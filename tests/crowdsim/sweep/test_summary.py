@@ -21,7 +21,7 @@ def test_metric_stat_fits_the_metric() -> None:
     value = metric_stat("digit_0.min_distance", values)
     assert value.method == "bootstrap" and value.mean == pytest.approx(sum(values) / 5)
     assert min(values) <= value.low < value.mean < value.high <= max(values)
-    assert metric_stat("x", values) == value  # seeded
+    assert metric_stat("digit_0.min_distance", values) == value  # seeded: bitwise the same
     one = metric_stat("x", [4.0])
     assert one.mean == 4.0 and math.isnan(one.low) and math.isnan(one.high)
 
