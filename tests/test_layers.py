@@ -32,7 +32,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
              "crowdsim.gymnasium_env", "crowdsim.crowdsim_v0",
              # the env renders (Gymnasium's render_mode) and the recorder writes playback
              "crowdsim.render")),
-    ("app", ("crowdsim.scenario", "crowdsim.scenario_keys", "crowdsim.runner", "crowdsim.sweep",
+    ("app", ("crowdsim.scenario", "crowdsim.scenario_keys", "crowdsim.runner",
+             "crowdsim.replay_staging", "crowdsim.episode_outputs", "crowdsim.sweep",
              "crowdsim.plots")),
     ("cli", ("crowdsim.commands", "crowdsim.cli")),
 ]  # fmt: skip

@@ -234,7 +234,7 @@ def test_dataset_scene_rejects_what_the_env_cannot_replay(tmp_path: Path) -> Non
 
 
 def test_random_substitute_is_seeded_and_keeps_clear_starts(tmp_path: Path) -> None:
-    from crowdsim.runner import random_substitute
+    from crowdsim.replay_staging import random_substitute
 
     lines = []
     for k in range(30):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-import crowdsim.runner as runner
+import crowdsim.episode_outputs as runner
 from crowdsim.cli import main
 from crowdsim.render.playback import viewer_js, write_playback
 
