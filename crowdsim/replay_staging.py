@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from crowdsim.errors import UserError
+from crowdsim.errors import DataFormatError, UserError
 from crowdsim.scenario import Scenario
 
 _STAGE_SCENE, _STAGE_RECORDING = "eth", "biwi_eth"
@@ -136,8 +136,27 @@ def _tracks_of_lines(lines: list[str], source: Path):  # noqa: ANN202 - Tracks
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / source.name
         path.write_text("\n".join(lines) + "\n")
-        tracks = read_tracks(path)
+        try:
+            tracks = read_tracks(path)
+        except DataFormatError as exc:  # name the user's file, not this scratch copy
+            raise DataFormatError(str(source), None, f"{exc.problem} (after start_frame)") from None
     return tracks
+
+
+def named_by_source(exc: UserError, sc: Scenario, staging: str) -> UserError:
+    """``exc`` with the runner's staging copy of the recording replaced by the user's file.
+
+    The staged copy holds the user's lines minus the frames cut by ``start_frame`` and the
+    substitute's observed past, so a line number of the copy is not one of the user's file.
+    """
+    text = str(exc)
+    if staging not in text or sc.crowd.dataset is None:
+        return exc
+    source = str(_source_file(sc))
+    if isinstance(exc, DataFormatError) and staging in exc.path:
+        return DataFormatError(source, None, f"{exc.problem} (in the frames replayed)")
+    staged = str(Path(staging) / "all_data" / f"{_STAGE_RECORDING}.txt")
+    return UserError(text.replace(staged, source).replace(staging, str(Path(source).parent)))
 
 
 RANDOM_MIN_FRAMES = 20  # 8 s of track

@@ -37,7 +37,7 @@ from crowdsim.errors import UserError
 from crowdsim.metrics import EpisodeLog, episode_metrics
 from crowdsim.obs_spec import PLANNER_KEYS
 from crowdsim.recording import PED_REACTIVE, PED_REPLAY, EpisodeRecord
-from crowdsim.replay_staging import OBSERVED_FRAMES, ReplaySetup, replay_setup
+from crowdsim.replay_staging import OBSERVED_FRAMES, ReplaySetup, named_by_source, replay_setup
 from crowdsim.scenario import (
     BACKENDS,
     MAX_DURATION,
@@ -344,9 +344,12 @@ def run_episode(
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="crowdsim-replay-") as staging:
-        replay = replay_setup(scenario, seed, Path(staging)) if scenario.crowd.dataset else None
-        cfg = env_config(scenario, seed, n_steps, Path(staging), replay)
-        env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
+        try:
+            replay = replay_setup(scenario, seed, Path(staging)) if scenario.crowd.dataset else None
+            cfg = env_config(scenario, seed, n_steps, Path(staging), replay)
+            env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
+        except UserError as exc:  # name the user's file, not the staging copy
+            raise named_by_source(exc, scenario, staging) from None
     obs, _ = env.reset(seed=seed)
     world = env.world
     for s in stacks:

@@ -98,6 +98,7 @@ def read_tracks(path: str | Path) -> Tracks:
     frames_raw = np.rint(data[:, 0]).astype(np.int64)
     ids_raw = np.rint(data[:, 1]).astype(np.int64)
     first, last = frames_raw.min(), frames_raw.max()
+    _check_extent(path, frames_raw, ids_raw)
     frames = np.arange(first, last + 1, FRAME_STEP, dtype=np.int64)
     ids, col = np.unique(ids_raw, return_inverse=True)
     row = (frames_raw - first) // FRAME_STEP
@@ -110,6 +111,36 @@ def read_tracks(path: str | Path) -> Tracks:
         dup = np.sort(np.flatnonzero(np.isin(key, key[first_idx[counts > 1]])))[1]
         raise DataFormatError(str(path), _line_of_row(path, dup), "duplicate (frame, id)")
     return Tracks(source=str(path), frames=frames, ids=ids, positions=positions)
+
+
+def _check_extent(path: Path, frames: np.ndarray, ids: np.ndarray) -> None:
+    """Refuse a file whose dense grid would be absurd before allocating it.
+
+    The grid has one row per FRAME_STEP between the first and last frame: two lines with
+    frames 0 and 1e10 would ask for 1e9 rows (GiBs). ETH/UCY's recordings are at most
+    ~15 min with gaps of seconds; a gap over MAX_GAP_FRAMES or a grid over MAX_GRID_CELLS
+    is not a recording.
+    """
+    order = np.argsort(frames, kind="stable")
+    gaps = np.diff(frames[order])
+    if gaps.size and gaps.max() > MAX_GAP_FRAMES:
+        at = int(np.argmax(gaps))
+        raise DataFormatError(
+            str(path), _line_of_row(path, int(order[at + 1])),
+            f"frame {int(frames[order[at + 1]])} comes {int(gaps[at])} frames after the previous "
+            f"one ({int(frames[order[at]])}); at most {MAX_GAP_FRAMES} frames "
+            f"({MAX_GAP_FRAMES // FRAME_STEP * 0.4:g} s) without anyone recorded",
+        )  # fmt: skip
+    cells = ((int(frames.max()) - int(frames.min())) // FRAME_STEP + 1) * np.unique(ids).size
+    if cells > MAX_GRID_CELLS:
+        raise DataFormatError(
+            str(path), None,
+            f"{cells} frame x pedestrian cells; at most {MAX_GRID_CELLS} (split the file)",
+        )  # fmt: skip
+
+
+MAX_GAP_FRAMES = 10 * 60 * 25  # frame numbers: 10 min at 25 frames per second
+MAX_GRID_CELLS = 20_000_000  # frames x pedestrians of the dense grid: 320 MB of positions
 
 
 def _line_of_row(path: Path, data_row: int) -> int:

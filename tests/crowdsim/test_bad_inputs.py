@@ -56,6 +56,19 @@ def _with_checkpoint(tmp: Path, **kwargs: object) -> list[str]:
     return ["run", "--backend", "lip", "--quiet", "--duration", "1", "--set", spec]
 
 
+def _dataset_run(tmp: Path, lines: list[str], dataset: str) -> list[str]:
+    (tmp / "walk.txt").write_text("\n".join(lines) + "\n")
+    (tmp / "s.yaml").write_text(
+        f"version: 1\nname: walk\nduration: 2.0\ncrowd:\n  dataset: {{files: [walk.txt], "
+        f"{dataset}}}\nrobots:\n"
+        "  - {substitute: true, backend: lip, planner: {name: straight}}\n"
+    )
+    return ["run", str(tmp / "s.yaml"), "--quiet"]
+
+
+WALK = [f"{10 * k} {pid} {0.4 * k:.2f} {2.0 * pid:.2f}" for k in range(40) for pid in (1, 2)]
+
+
 # (case, argv given a scratch folder, a fragment the one line must contain)
 CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
     ("run --duration 1e9", lambda t: ["run", "--duration", "1e9", *FAST], "(0, 3600] s"),
@@ -92,6 +105,16 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
         lambda t: _with_checkpoint(t, nan=True),
         "contain NaN or infinite values",
     ),
+    (
+        "dataset of two lines, frames 0 and 1e10",
+        lambda t: _dataset_run(t, ["0 1 0 0", "10000000000 1 1 0"], "substitute: 1"),
+        "at most 15000 frames (600 s) without anyone recorded",
+    ),
+    (
+        "dataset substitute not in the replayed frames",
+        lambda t: _dataset_run(t, WALK, "start_frame: 100, substitute: 99"),
+        "TMP/walk.txt: no pedestrian with id 99",
+    ),
     ("--out /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null"], "is not a folder"),
     (
         "--out in a virtual file system (/proc)",
@@ -125,7 +148,8 @@ def test_one_line_exit_2_nothing_left(case: str, tmp_path: Path) -> None:
     err = done.stderr.strip()
     assert done.returncode == 2, err
     assert "\n" not in err and "Traceback" not in err, err
-    assert fragment in err, err
+    assert fragment in err.replace(str(tmp_path), "TMP"), err
+    assert "crowdsim-replay-" not in err  # the user's file, never the runner's staging copy
     assert sorted(str(p) for p in tmp_path.rglob("*")) == before  # nothing written
     _RESULTS[case] = (done.returncode, err.replace(str(tmp_path), "TMP"))
 

@@ -59,3 +59,21 @@ def test_reads_every_registered_recording(data_dir):
     for path in sorted((data_dir / "all_data").glob("*.txt")):
         tracks = read_tracks(path)
         assert tracks.present.sum() > 1000
+
+
+def test_frame_gaps_and_grid_sizes_are_bounded_before_allocating(tmp_path):
+    from crowdsim.data.reader import MAX_GAP_FRAMES, MAX_GRID_CELLS
+
+    gap = tmp_path / "gap.txt"
+    gap.write_text("0 1 0 0\n10 2 0 0\n10000000000 1 1 0\n")
+    with pytest.raises(DataFormatError, match=r"gap.txt:3: frame 10000000000 comes"):
+        read_tracks(gap)
+    ok = tmp_path / "ok.txt"
+    ok.write_text(f"0 1 0 0\n{MAX_GAP_FRAMES} 1 1 0\n")
+    assert read_tracks(ok).n_frames == MAX_GAP_FRAMES // 10 + 1
+    wide = tmp_path / "wide.txt"  # many pedestrians x a long recording, gaps all allowed
+    n_ids = MAX_GRID_CELLS // 1000 + 1
+    rows = [f"{10 * (k % 1000)} {k} 0 0" for k in range(n_ids)] + [f"9990 {n_ids} 0 0"]
+    wide.write_text("\n".join(rows) + "\n")
+    with pytest.raises(DataFormatError, match="frame x pedestrian cells"):
+        read_tracks(wide)
