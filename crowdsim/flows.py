@@ -24,6 +24,7 @@ Example:
 from __future__ import annotations
 
 import argparse
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,9 +85,12 @@ def sample_in_regions(
         hi = np.array([region.xmax - radius, region.ymax - radius])
         if (hi <= lo).any():
             raise UserError(f"spawn region {region} is thinner than a pedestrian")
+        if count > _packing_bound(hi - lo, gap):  # more discs than fit even packed densely
+            raise FlowCapacityError(count, region)
         got = 0
         for _ in range(200):
             cand = rng.uniform(lo, hi, size=(max(64, 4 * count), 2))
+            before = got
             for c in cand:
                 if got == count:
                     break
@@ -97,14 +101,29 @@ def sample_in_regions(
                     continue
                 placed.append(c)
                 got += 1
-            if got == count:
+            if got == count or got == before:  # done, or a whole round found no room
                 break
         if got < count:
-            raise UserError(
-                f"cannot place {count} pedestrians without overlap in {region}; "
-                f"use fewer pedestrians or a larger scene"
-            )
+            raise FlowCapacityError(count, region)
     return np.array(placed).reshape(-1, 2)
+
+
+class FlowCapacityError(UserError):
+    """A spawn region that cannot hold the pedestrians asked of it without overlap."""
+
+    def __init__(self, count: int, region: Region) -> None:
+        self.count = count
+        super().__init__(
+            f"cannot place {count} pedestrians without overlap in {region}; "
+            f"use fewer pedestrians or a larger scene"
+        )
+
+
+def _packing_bound(size: np.ndarray, gap: float) -> int:
+    """Most centres ``gap`` apart in a ``size`` box (hexagonal rows: an upper bound)."""
+    per_row = int(size[0] // gap) + 1
+    rows = int(size[1] // (gap * np.sqrt(3) / 2)) + 1
+    return per_row * rows
 
 
 def _speeds(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -120,7 +139,32 @@ def make_flow(name: str, n: int, rng: np.random.Generator, n_robots: int = 1) ->
     builder = FLOWS.get(name)
     if n < 0 or n_robots < 0:
         raise UserError("flow: the numbers of pedestrians and robots must be >= 0")
-    return builder(n, rng, n_robots)
+    state = copy.deepcopy(rng.bit_generator.state)
+    try:
+        return builder(n, rng, n_robots)
+    except FlowCapacityError:
+        fits = largest_count(name, n, state, n_robots)
+        raise UserError(
+            f"flow {name}: {n} pedestrians cannot be placed without overlap with this seed; "
+            f"{fits} can (the largest count found that fits)"
+        ) from None
+
+
+def largest_count(name: str, n: int, state: dict, n_robots: int = 1) -> int:
+    """The largest count below ``n`` that flow ``name`` places from rng ``state`` (bisection:
+    placement is random, so a count that fits is nearly but not strictly monotone)."""
+    builder = FLOWS.get(name)
+    low, high = 0, n  # low fits, high does not
+    while high - low > 1:
+        mid = (low + high) // 2
+        rng = np.random.default_rng()
+        rng.bit_generator.state = copy.deepcopy(state)
+        try:
+            builder(mid, rng, n_robots)
+            low = mid
+        except FlowCapacityError:
+            high = mid
+    return low
 
 
 def _robots_line(a: np.ndarray, b: np.ndarray, m: int, spread: np.ndarray) -> tuple:

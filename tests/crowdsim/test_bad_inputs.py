@@ -115,6 +115,13 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
         lambda t: _dataset_run(t, WALK, "start_frame: 100, substitute: 99"),
         "TMP/walk.txt: no pedestrian with id 99",
     ),
+    (
+        "flow count the region cannot place (crossing, 5000)",
+        lambda t: [
+            "run", _scenario(t, lambda s: s.replace("count: 16", "count: 5000")), *FAST,
+        ],  # fmt: skip
+        "flow crossing: 5000 pedestrians cannot be placed without overlap",
+    ),
     ("--out /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null"], "is not a folder"),
     (
         "--out in a virtual file system (/proc)",

@@ -43,3 +43,13 @@ def test_plot_command_writes_one_picture_per_flow(tmp_path) -> None:
     assert sorted(f.name for f in tmp_path.iterdir()) == [
         f"flow_{n}.png" for n in sorted(FLOW_NAMES)
     ]
+
+
+def test_a_count_the_region_cannot_place_names_one_that_fits_quickly():
+    import re
+
+    with pytest.raises(UserError) as exc:
+        make_flow("corridor", 5000, np.random.default_rng(0))  # used to take minutes
+    fits = int(re.search(r"; (\d+) can", str(exc.value)).group(1))
+    assert 0 < fits < 5000
+    assert make_flow("corridor", fits, np.random.default_rng(0)).crowd.n == fits
