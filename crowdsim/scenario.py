@@ -41,6 +41,7 @@ from crowdsim.flows import FLOWS
 from crowdsim.pedestrians import REACTIVE_MODELS
 from crowdsim.scenario_keys import (
     apply_override,
+    duplicate_key,
     format_error,
     format_loc,
     key_place,
@@ -477,30 +478,6 @@ def validate_scenario(
             f"{place}: {format_loc(exc.loc)}: got {short_repr(exc.value)}; {exc.problem}"
         ) from None
     return sc
-
-
-def duplicate_key(node: yaml.Node | None) -> tuple[str, int] | None:
-    """The first key repeated inside one YAML mapping (``safe_load`` keeps the last silently).
-
-    >>> duplicate_key(yaml.compose("a: 1\\nb: {c: 1, c: 2}\\n", Loader=yaml.SafeLoader))
-    ('c', 2)
-    """
-    if isinstance(node, yaml.MappingNode):
-        seen: set[str] = set()
-        for key, value in node.value:
-            if isinstance(key, yaml.ScalarNode):
-                if key.value in seen:
-                    return key.value, key.start_mark.line + 1
-                seen.add(key.value)
-            found = duplicate_key(value)
-            if found is not None:
-                return found
-    elif isinstance(node, yaml.SequenceNode):
-        for item in node.value:
-            found = duplicate_key(item)
-            if found is not None:
-                return found
-    return None
 
 
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:

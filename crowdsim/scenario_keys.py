@@ -204,3 +204,27 @@ def format_error(
 
 # pydantic's union-member tags, dropped from key paths
 UNION_TAGS = {"wall", "polygon", "box", "str", "int", "literal['auto','random']", "none"}
+
+
+def duplicate_key(node: yaml.Node | None) -> tuple[str, int] | None:
+    """The first key repeated inside one YAML mapping (``safe_load`` keeps the last silently).
+
+    >>> duplicate_key(yaml.compose("a: 1\\nb: {c: 1, c: 2}\\n", Loader=yaml.SafeLoader))
+    ('c', 2)
+    """
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for key, value in node.value:
+            if isinstance(key, yaml.ScalarNode):
+                if key.value in seen:
+                    return key.value, key.start_mark.line + 1
+                seen.add(key.value)
+            found = duplicate_key(value)
+            if found is not None:
+                return found
+    elif isinstance(node, yaml.SequenceNode):
+        for item in node.value:
+            found = duplicate_key(item)
+            if found is not None:
+                return found
+    return None
