@@ -104,3 +104,35 @@ def test_its_docstring_example_runs(importable: None) -> None:
     import clearance_planner
 
     assert doctest.testmod(clearance_planner).failed == 0
+
+
+def test_an_installed_entry_point_names_it(tmp_path: Path) -> None:
+    """A package that declares ``[project.entry-points."crowdsim.planners"]`` (here its
+    installed metadata, a dist-info folder) makes its name a planner name, in a fresh
+    process as a user's shell would run it."""
+    import os
+    import subprocess
+    import sys
+
+    root = EXAMPLES.parent
+    site = tmp_path / "site"
+    info = site / "clearance_plugin-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: clearance-plugin\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[crowdsim.planners]\nclearance = {SPEC}\n")
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(SCENE)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(EXAMPLES), str(root)])}
+
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "crowdsim.cli", *args], cwd=tmp_path,
+                              env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
+
+    listed = cli("list", "planners")
+    assert listed.returncode == 0 and "clearance" in listed.stdout, listed.stderr[-2000:]
+    out = tmp_path / "cmp"
+    ran = cli("compare", str(scene), "--planner", "clearance", "--planner", "straight",
+              "--seeds", "0", "--backend", "lip", "--out", str(out), "--quiet")  # fmt: skip
+    assert ran.returncode == 0, ran.stderr[-2000:]
+    data = json.loads((out / "compare.json").read_text())
+    assert [s["planner"] for s in data["summaries"]] == ["clearance", "straight"]
