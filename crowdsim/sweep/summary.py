@@ -2,9 +2,10 @@
 metric over its seeds with a 95% confidence interval, and every failed episode with its error.
 
 The interval fits the metric (crowdsim.stats, the same code as ``crowdsim compare``): a
-boolean metric (success, fell) is a rate with its Wilson interval, a non-negative integer
-metric (collision counts) a count per episode with its exact Poisson interval, anything else
-(times, distances) a mean with a seeded bootstrap interval; none of them leaves the range the
+boolean metric (success, fell) is a rate with its Wilson interval, an integer event count
+(``collisions.*``, ``falls``, ``*.entries``, ``mpc_status.*``) a count per episode with its
+exact Poisson interval, anything else (times, distances, sizes such as ``steps``) a mean with
+a seeded bootstrap interval; none of them leaves the range the
 metric can take (0 of 3 successes gives [0, 0.56], a count is never below 0). ``n`` is the
 number of non-missing values of that metric in the group's successful episodes; with one
 value a mean has no interval. Failed episodes never enter the means; they are counted and
@@ -25,13 +26,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crowdsim.stats import CONFIDENCE, interval
+from crowdsim.stats import CONFIDENCE, Kind, interval, kind_of
 from crowdsim.sweep.store import OVERRIDE_PREFIX, columns_of, metric_columns
 
 # metrics shown in the overview table when present (suffix match on the metric column)
 HEADLINE = (
     "success", "collisions.total", "collisions.at_fault", "min_distance", "time_to_goal", "falls",
 )  # fmt: skip
+# integer metrics that count events in an episode (exact Poisson); other integers, such as
+# `steps` or `pedestrians`, are settings or sizes and get the bootstrap (constant -> [x, x])
+COUNT_METRICS = ("collisions", "falls", "entries", "mpc_status")
 METHOD_NOTE = {"wilson": "Wilson", "poisson": "Poisson", "bootstrap": "bootstrap", "none": "-"}
 
 
@@ -45,9 +49,18 @@ class MetricStat:
     method: str = "none"  # crowdsim.stats.Interval.method
 
 
+def metric_kind(name: str, values: Sequence[Any]) -> Kind:
+    """``"rate"`` for booleans, ``"count"`` for the integers of an event count (COUNT_METRICS: a
+    part of the dotted name), else ``"value"``."""
+    kind = kind_of(list(values))
+    if kind == "count" and not set(name.split(".")) & set(COUNT_METRICS):
+        return "value"
+    return kind
+
+
 def metric_stat(name: str, values: Sequence[Any]) -> MetricStat:
     """The statistic of one metric's values (bool, int or float, no missing ones)."""
-    iv = interval(list(values))
+    iv = interval(list(values), metric_kind(name, values))
     return MetricStat(name, iv.n, iv.estimate, iv.low, iv.high, iv.method)
 
 
@@ -164,9 +177,9 @@ def render_summary(
     lines += [f"{total} episodes, {total - failed} ok, {failed} failed, {len(groups)} groups."]
     lines += [
         f"Means over seeds with {CONFIDENCE:.0%} confidence intervals, shown as "
-        "`mean [low, high]`: Wilson for rates (booleans), exact Poisson for counts per "
-        "episode (non-negative integers), a seeded bootstrap of the mean for other values "
-        "(crowdsim.stats); failed episodes are not in the means.",
+        "`mean [low, high]`: Wilson for rates (booleans), exact Poisson for event counts per "
+        "episode (collisions, falls, entries, MPC outcomes), a seeded bootstrap of the mean "
+        "for other values (crowdsim.stats); failed episodes are not in the means.",
         "",
     ]
     fixed = fixed_settings(rows) if rows else []

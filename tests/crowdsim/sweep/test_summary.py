@@ -22,6 +22,11 @@ def test_metric_stat_fits_the_metric() -> None:
     assert value.method == "bootstrap" and value.mean == pytest.approx(sum(values) / 5)
     assert min(values) <= value.low < value.mean < value.high <= max(values)
     assert metric_stat("digit_0.min_distance", values) == value  # seeded: bitwise the same
+    # an integer that counts no events (a size, a setting) is not a Poisson count
+    steps = metric_stat("steps", [6, 6, 6])
+    assert (steps.method, steps.low, steps.high) == ("bootstrap", 6.0, 6.0)
+    assert metric_stat("digit_0.falls", [0, 1, 0]).method == "poisson"
+    assert metric_stat("digit_0.mpc_status.solved", [40, 38]).method == "poisson"
     one = metric_stat("x", [4.0])
     assert one.mean == 4.0 and math.isnan(one.low) and math.isnan(one.high)
 
