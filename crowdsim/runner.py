@@ -183,9 +183,11 @@ def _synthetic_custom(sc: Scenario, seed: int) -> dict[str, Any]:
             flow_starts, flow_goals = list(flow.robot_start + off), list(flow.robot_goal + off)
         b = flow.bounds
         boxes.append([b[0] + off[0], b[1] + off[1], b[2] + off[0], b[3] + off[1]])
+    walled = [(fl.kind, b) for fl, b in zip(flows, boxes, strict=True) if fl.walls]
     robots = []
-    for r in sc.robots:
+    for i, r in enumerate(sc.robots):
         if r.start is not None:
+            _check_inside_walls(i, {"start": r.start, "goal": r.goal}, walled)
             robots.append({"start": list(r.start), "goal": list(r.goal)})
         else:
             robots.append(
@@ -206,6 +208,22 @@ def _synthetic_custom(sc: Scenario, seed: int) -> dict[str, Any]:
         "bounds": [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])],
         "robots": robots,
     }
+
+
+def _check_inside_walls(i: int, points: dict[str, Any], walled: list) -> None:
+    """A robot's start and goal lie inside a walled flow's box (else the goal is unreachable
+    and the run ends as a silent failure). No walled flow: no constraint."""
+    if not walled:
+        return
+    for key, point in points.items():
+        x, y = float(point[0]), float(point[1])
+        if not any(b[0] < x < b[2] and b[1] < y < b[3] for _, b in walled):
+            kind, b = walled[0]
+            raise UserError(
+                f"robots[{i}].{key} [{x:g}, {y:g}]: outside the walls of the {kind} flow "
+                f"(x in ({b[0]:g}, {b[2]:g}), y in ({b[1]:g}, {b[3]:g})); the robot could not "
+                f"get there (or set walls: false on the flow)"
+            )
 
 
 def env_config(

@@ -122,6 +122,14 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
         ],  # fmt: skip
         "flow crossing: 5000 pedestrians cannot be placed without overlap",
     ),
+    (
+        "robot goal outside the walled world",
+        lambda t: ["run", _scenario(t, lambda s: s.replace(
+            "    backend: mujoco", "    backend: mujoco\n    start: [1.5, 1.5]\n"
+            "    goal: [100, 1.5]"
+        )), *FAST],  # fmt: skip
+        "robots[0].goal [100, 1.5]: outside the walls of the crossing flow",
+    ),
     ("--out /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null"], "is not a folder"),
     (
         "--out in a virtual file system (/proc)",
