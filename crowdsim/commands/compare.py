@@ -385,6 +385,8 @@ def run(args: argparse.Namespace) -> int:
     for s in summaries:
         table.add_row(*(get(s) for _, get in TABLE_COLUMNS))
     Console(width=160).print(table)
+    print("95% intervals over robot episodes (crowdsim.stats):")
+    print(interval_table(summaries))
     for t in tests:
         print(f"{t['planner']} vs {t['reference']}, {t['outcome']}: only {t['reference']} "
               f"{t['only_reference']}, only {t['planner']} {t['only_planner']} of {t['pairs']} "

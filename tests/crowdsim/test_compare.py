@@ -46,6 +46,7 @@ def test_compare_two_baselines(tmp_path: Path, capsys) -> None:
     md = (out / "compare.md").read_text()
     assert "| straight | 2 |" in md and "| social_force vs straight | success | 2 |" in md
     assert data["paired_tests"][0]["pairs"] == 2 and "exact McNemar p =" in table
+    assert "| success | Wilson |" in table  # the intervals are printed, not only in compare.md
     assert main(args) == 2  # never overwritten without --force
 
 
