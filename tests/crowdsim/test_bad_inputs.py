@@ -130,6 +130,12 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
         )), *FAST],  # fmt: skip
         "robots[0].goal [100, 1.5]: outside the walls of the crossing flow",
     ),
+    (
+        "walk --json under a file",
+        lambda t: ["walk", "--duration", "0.4", "--json", _file(t) + "/walk.json"],
+        "is a file, not a folder",
+    ),
+    ("walk --plot into a folder", lambda t: ["walk", "--plot", str(t)], "is a folder"),
     ("--out /dev/null", lambda t: ["run", *FAST, "--out", "/dev/null"], "is not a folder"),
     (
         "--out in a virtual file system (/proc)",
