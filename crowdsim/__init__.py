@@ -5,7 +5,15 @@ Digit is an agent of a PettingZoo parallel environment, driven by a learned soci
 planner, an OSQP step planner and an ALIP low level in MuJoCo.
 """
 
+from importlib.metadata import version
+from pathlib import Path
+
 from crowdsim.errors import CrowdsimError, DataFormatError, UserError
+from robot.numba_cache import drop_stale_caches
+
+# before any kernel loads: numba's caches do not see changes to the kernels they inline, nor
+# to Pymunk, whose Chipmunk structures the world kernels read
+drop_stale_caches(Path(__file__).parent, extra=(f"pymunk {version('pymunk')}",))
 
 __version__ = "0.1.0"
 
