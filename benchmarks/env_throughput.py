@@ -19,7 +19,7 @@ one or a worker, from /proc): the rate with a core per process, IPC and pickling
         [--seconds 6] [--repeats 3] [--procs 2] [--json OUT]
     python benchmarks/env_throughput.py --reward-terms 500   # reward scales, random actions
 
-Run it under the shared lock: ``flock /tmp/crowdsim-bench.lock python benchmarks/...``.
+Run it on an otherwise idle machine: the wall-clock figures are only as quiet as the cores.
 """
 
 from __future__ import annotations
