@@ -19,9 +19,9 @@ Example:
     >>> from robot.sim import default_model_path
     >>> from robot.wbc import TaskSpaceController
     >>> m = mujoco.MjModel.from_xml_path(str(default_model_path()))
-    >>> wbc = TaskSpaceController(m, actuated_dofs=np.arange(6, 18), torque_limit=np.full(12, 50.0))
+    >>> wbc = TaskSpaceController(m, actuated_dofs=np.arange(6, 20), torque_limit=np.full(14, 50.0))
     >>> wbc.nv
-    18
+    20
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # examples that need an optional dependency
 NEEDS = {"robot.mpc.reference": "casadi", "robot.mpc.qp_daqp": "daqp"}
 # known stale examples, each with its owner's issue: remove the entry with the fix
-STALE = {"robot.wbc": "wbc.nv is 20 since the arm joints (the envelope engineer's module)"}
+STALE: dict[str, str] = {}
 
 
 def _modules_with_examples() -> list[str]:
