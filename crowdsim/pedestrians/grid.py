@@ -77,6 +77,26 @@ def closest_on_segment(px: float, py: float, seg: np.ndarray):
 
 
 @numba.njit(cache=True)
+def planned_position_and_goal_velocity(
+    i: int, position, velocity, goal, speed, active, ahead: bool, dt: float, tolerance: float
+):
+    """Pedestrian i's position one substep ahead (if ``ahead``) and its goal-seeking velocity.
+
+    The desired speed tapers inside 1 m of the goal and is zero within ``tolerance`` of it;
+    both reactive models plan from these (crowdsim.pedestrians.social_force and .orca).
+    """
+    px, py = position[i, 0], position[i, 1]
+    if ahead and active[i]:
+        px = px + dt * velocity[i, 0]
+        py = py + dt * velocity[i, 1]
+    dx = goal[i, 0] - px
+    dy = goal[i, 1] - py
+    dist = math.sqrt(dx * dx + dy * dy)
+    scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
+    return px, py, dx * scale, dy * scale
+
+
+@numba.njit(cache=True)
 def _orient(ax, ay, bx, by, px, py):
     return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
 

@@ -43,7 +43,12 @@ from crowdsim.pedestrians.base import (
     PedestrianModel,
     Surroundings,
 )
-from crowdsim.pedestrians.grid import build_grid, cell_of, closest_on_segment
+from crowdsim.pedestrians.grid import (
+    build_grid,
+    cell_of,
+    closest_on_segment,
+    planned_position_and_goal_velocity,
+)
 
 
 @dataclass(frozen=True)
@@ -319,16 +324,10 @@ def _velocities(
     vmax = np.empty(n)
     sources = np.empty((n + m, 5))
     for i in range(n):
-        px, py = position[i, 0], position[i, 1]
-        if ahead and active[i]:
-            px = px + dt * velocity[i, 0]
-            py = py + dt * velocity[i, 1]
+        px, py, qx, qy = planned_position_and_goal_velocity(
+            i, position, velocity, goal, speed, active, ahead, dt, tolerance
+        )
         pos[i, 0], pos[i, 1] = px, py
-        dx = goal[i, 0] - px
-        dy = goal[i, 1] - py
-        dist = math.sqrt(dx * dx + dy * dy)
-        scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
-        qx, qy = dx * scale, dy * scale
         moving = 1.0 if math.sqrt(qx * qx + qy * qy) > 0 else 0.0
         pref[i, 0] = qx + (size[i] * moving) * math.cos(angle[i])
         pref[i, 1] = qy + (size[i] * moving) * math.sin(angle[i])

@@ -48,7 +48,12 @@ from crowdsim.pedestrians.base import (
     PedestrianModel,
     Surroundings,
 )
-from crowdsim.pedestrians.grid import build_grid, cell_of, closest_on_segment
+from crowdsim.pedestrians.grid import (
+    build_grid,
+    cell_of,
+    closest_on_segment,
+    planned_position_and_goal_velocity,
+)
 
 
 @dataclass(frozen=True)
@@ -204,16 +209,10 @@ def _velocities(position, velocity, goal, speed, active, agents, seg, ahead, dt,
     pref = np.empty((n, 2))
     sources = np.empty((n + m, 4))
     for i in range(n):
-        px, py = position[i, 0], position[i, 1]
-        if ahead and active[i]:
-            px = px + dt * velocity[i, 0]
-            py = py + dt * velocity[i, 1]
+        px, py, pref[i, 0], pref[i, 1] = planned_position_and_goal_velocity(
+            i, position, velocity, goal, speed, active, ahead, dt, tolerance
+        )
         pos[i, 0], pos[i, 1] = px, py
-        dx = goal[i, 0] - px
-        dy = goal[i, 1] - py
-        dist = math.sqrt(dx * dx + dy * dy)
-        scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
-        pref[i, 0], pref[i, 1] = dx * scale, dy * scale
         sources[i, 0], sources[i, 1] = px, py
         sources[i, 2], sources[i, 3] = velocity[i, 0], velocity[i, 1]
     for j in range(m):
