@@ -82,9 +82,8 @@ def _list() -> int:
 def run(args: argparse.Namespace) -> int:
     if args.list:
         return _list()
-    from tqdm import tqdm
-
     from crowdsim.bench import SHIPPED, run_bench
+    from crowdsim.commands._progress import EpisodeProgress
     from crowdsim.commands.sweep import parse_runtime_env
     from crowdsim.sweep import parse_seeds
 
@@ -95,39 +94,15 @@ def run(args: argparse.Namespace) -> int:
     workers = args.workers if (args.workers is not None or args.ray_address) else 1
     form = "quick" if args.quick else "full"
     out = Path(args.out) if args.out else Path("bench") / f"{form}-{time.strftime('%Y%m%d-%H%M%S')}"
-    bar = None
-    failed = 0
-
-    def on_start(total: int, done: int) -> None:
-        nonlocal bar
-        if done:
-            print(f"resuming {out}: {done} of {total} episodes already finished", file=sys.stderr)
-        bar = tqdm(total=total, initial=done, unit="episode", desc="bench", disable=args.quiet,
-                   file=sys.stderr, dynamic_ncols=True)  # fmt: skip
-
-    def on_row(row: dict) -> None:
-        nonlocal failed
-        failed += row.get("status") != "ok"
-        if bar is not None:
-            bar.update(1)
-            if failed:
-                bar.set_postfix(failed=failed)
-
-    try:
+    progress = EpisodeProgress("bench", out, quiet=args.quiet)
+    with progress.running():
         result = run_bench(
             planners, out, quick=args.quick, backend=args.backend, cases=args.cases,
             seeds=seeds, overrides=args.overrides, reference=args.reference, workers=workers,
             ray_address=args.ray_address, runtime_env=parse_runtime_env(args.ray_runtime_env),
-            on_start=on_start, on_row=on_row, command="crowdsim bench " + " ".join(sys.argv[2:]),
+            on_start=progress.on_start, on_row=progress.on_row,
+            command="crowdsim bench " + " ".join(sys.argv[2:]),
         )  # fmt: skip
-    except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
-        print(f"interrupted; finished episodes are in {out}; rerun the same command to resume",
-              file=sys.stderr)  # fmt: skip
-        raise
-    if bar is not None:
-        bar.close()
     print(f"{'planner':28s} robot episodes  success        at-fault contacts/episode")
     for name, s in result.summary.items():
         succ, fault = s.get("success"), s.get("collisions.at_fault")

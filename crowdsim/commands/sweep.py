@@ -91,8 +91,8 @@ def parse_runtime_env(text: str | None) -> dict | None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
-    from tqdm import tqdm
 
+    from crowdsim.commands._progress import EpisodeProgress
     from crowdsim.sweep import expand_tasks, parse_seeds, run_sweep, summarize
 
     if args.workers is not None and args.workers < 1:
@@ -115,28 +115,8 @@ def run(args: argparse.Namespace) -> int:
         "command": "crowdsim sweep " + " ".join(sys.argv[2:]),
     }
     console = Console(stderr=True)
-    bar = None
-    failed = 0
-
-    def on_start(total: int, done: int) -> None:
-        nonlocal bar
-        if done:
-            print(f"resuming {out}: {done} of {total} episodes already finished", file=sys.stderr)
-        bar = tqdm(
-            total=total, initial=done, unit="episode", desc="sweep", disable=args.quiet,
-            file=sys.stderr, dynamic_ncols=True,
-        )  # fmt: skip
-
-    def on_row(row: dict) -> None:
-        nonlocal failed
-        if row.get("status") != "ok":
-            failed += 1
-        if bar is not None:
-            bar.update(1)
-            if failed:
-                bar.set_postfix(failed=failed)
-
-    try:
+    progress = EpisodeProgress("sweep", out, quiet=args.quiet)
+    with progress.running():
         result = run_sweep(
             tasks,
             out,
@@ -145,19 +125,11 @@ def run(args: argparse.Namespace) -> int:
             ray_address=args.ray_address,
             runtime_env=runtime_env,
             retry_failed=args.retry_failed,
-            on_start=on_start,
-            on_row=on_row,
+            on_start=progress.on_start,
+            on_row=progress.on_row,
             manifest=manifest,
             title=f"Sweep: {', '.join(Path(p).stem for p in args.scenarios)}",
         )
-    except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
-        msg = f"interrupted; finished episodes are in {out}; rerun the same command to resume"
-        print(msg, file=sys.stderr)
-        raise
-    if bar is not None:
-        bar.close()
 
     table = Table(title=f"sweep: {result.total} episodes ({result.skipped} resumed)")
     for col in ("group", "episodes", "failed", "success (95% CI)", "robot at fault"):
