@@ -124,7 +124,7 @@ def robot_substitutes(sc: Scenario, tracks: Any, seed: int) -> list[int | None]:
     """Per robot of ``sc``: the pedestrian id it takes over (``crowd.dataset.substitute``
     resolved with ``seed``; a robot naming an id gets that one, the others with
     ``substitute: true`` the rest in order), or None."""
-    from crowdsim.scenario_substitutes import RandomSubstitutes
+    from crowdsim.scenario.substitutes import RandomSubstitutes
     from crowdsim.substitution import choose_pedestrian
 
     ds = sc.crowd.dataset

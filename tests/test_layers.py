@@ -35,7 +35,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
              "crowdsim.gymnasium_env", "crowdsim.crowdsim_v0",
              # the env renders (Gymnasium's render_mode) and the recorder writes playback
              "crowdsim.render")),
-    ("app", ("crowdsim.scenario", "crowdsim.scenario_keys", "crowdsim.scenario_substitutes",
+    ("app", ("crowdsim.scenario",
              "crowdsim.runner", "crowdsim.run_record",
              "crowdsim.replay_staging", "crowdsim.episode_outputs", "crowdsim.sweep",
              "crowdsim.plots", "crowdsim.bench")),

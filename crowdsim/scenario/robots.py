@@ -1,0 +1,117 @@
+"""The ``robots`` section of a scenario: start, goal or substitution, planner, MPC, backend.
+
+Example:
+    >>> r = RobotSpec(start=(0, 0), goal=(5, 0), planner={"name": "straight"})
+    >>> r.backend, r.planner.name, r.mpc.horizon
+    ('lip', 'straight', 8)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Annotated, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from crowdsim.scenario.base import Point, StrictModel
+from planners import PLANNERS
+
+BACKENDS = ("mujoco", "lip")  # the robot stacks crowdsim.runner builds
+DEFAULT_CHECKPOINT = "zara1_stl"  # the shipped STL planner a robot uses unless told otherwise
+
+
+def _finite(value: float, what: str = "value") -> float:
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be finite")
+    return value
+
+
+class PlannerSpec(StrictModel):
+    name: str = "cvae"  # a planner of planners.PLANNERS, or "package.module:Class"
+    checkpoint: str | None = None  # shipped name (e.g. zara1_stl) or a file path
+    samples: int = Field(default=1, ge=1, le=100)  # K; 1 = the deterministic z = 0 plan
+    select: Literal["first", "best_of_k"] = "first"
+    params: dict[str, float] = Field(default_factory=dict)  # planner-specific settings
+
+    @field_validator("name")
+    @classmethod
+    def _known_planner(cls, value: str) -> str:
+        return PLANNERS.check(value)
+
+    @model_validator(mode="after")
+    def _needs_checkpoint(self) -> PlannerSpec:
+        if self.name == "cvae" and self.checkpoint is None:
+            raise ValueError("planner 'cvae' needs 'checkpoint' (e.g. zara1_stl)")
+        if self.name != "cvae" and self.checkpoint is not None:
+            raise ValueError(f"planner {self.name!r} takes no 'checkpoint'")
+        return self
+
+
+class LimitOverrides(StrictModel):
+    """Per-robot bounds handed to the MPC (default: robot/limits.py, the one source)."""
+
+    v_sag_min: float | None = None
+    v_sag_max: float | None = Field(default=None, gt=0)
+    dth_max: float | None = Field(default=None, gt=0)
+    u_f_min: float | None = None
+    u_f_max: float | None = Field(default=None, gt=0)
+
+
+class MpcSpec(StrictModel):
+    # "sqp": the OSQP sequential QP to convergence; "rti": real-time iteration (one QP a step)
+    name: Literal["sqp", "rti"] = "sqp"
+    horizon: int = Field(default=8, ge=2, le=20)
+    gamma: float = Field(default=0.3, gt=0, le=1)
+    # the CBF covers every pedestrian predicted within cbf_range (m) of the reference path,
+    # at most `neighbours` of them, closest first (cbf_range 0: the `neighbours` closest);
+    # None: the robot stack's (crowdsim.robot_backends.CBF_ROWS / CBF_RANGE: 12, 3 m)
+    neighbours: int | None = Field(default=None, ge=0, le=20)
+    cbf_range: float | None = Field(default=None, ge=0)
+    yield_rule: bool = False  # crowdsim/yield_rule.py (off: no gain measured, docs/scenarios.md)
+    limits: LimitOverrides = Field(default_factory=LimitOverrides)
+    # MpcConfig's fields (robot/mpc/problem.py): numbers, flags, names and weight lists
+    params: dict[str, bool | int | float | str | list[float]] = Field(default_factory=dict)
+
+
+class RobotSpec(StrictModel):
+    id: str | None = None  # default digit_<index>
+    start: Point | None = None
+    goal: Point | None = None
+    # take start, start frame and goal from a substituted pedestrian (true: the next one of
+    # crowd.dataset.substitute; an id: that one of its list)
+    substitute: bool | Annotated[int, Field(ge=0)] = False
+    backend: str = "lip"  # one of BACKENDS
+    planner: PlannerSpec = Field(
+        default_factory=lambda: PlannerSpec(name="cvae", checkpoint=DEFAULT_CHECKPOINT)
+    )
+    mpc: MpcSpec = Field(default_factory=MpcSpec)
+    goal_tolerance: float = Field(default=0.5, gt=0)  # m
+
+    @field_validator("backend")
+    @classmethod
+    def _known_backend(cls, value: str) -> str:
+        if value not in BACKENDS:
+            raise ValueError(f"not a robot backend; allowed: {', '.join(BACKENDS)}")
+        return value
+
+    @field_validator("id")
+    @classmethod
+    def _id_chars(cls, value: str | None) -> str | None:
+        if value is not None and not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", value):
+            raise ValueError("robot id must be letters, digits and '_', starting with a letter")
+        return value
+
+    @model_validator(mode="after")
+    def _start_goal(self) -> RobotSpec:
+        if self.substitute is not False:
+            if self.start is not None or self.goal is not None:
+                raise ValueError(
+                    "a substituting robot takes no 'start'/'goal' (the data gives them)"
+                )
+        elif (self.start is None) != (self.goal is None):
+            raise ValueError("give both 'start' and 'goal' (or neither, to take a flow's)")
+        for p in (self.start, self.goal):
+            if p is not None:
+                _finite(p[0]), _finite(p[1])
+        return self
