@@ -14,8 +14,11 @@ Definitions (docs/scenarios.md repeats them):
   ``robot_hit_person`` when the robot moved into the person: its velocity along the contact
   normal (towards the person) exceeds ``FAULT_SPEED`` and is at least the person's speed
   along it towards the robot (the larger share of the closing relative normal velocity);
-  else ``person_hit_robot``. Touching a wall or obstacle is ``robot_hit_obstacle``; another
-  robot, ``robot_hit_robot`` (attributed as a person contact) or ``robot_hit_by_robot``
+  else ``person_hit_robot``. Touching a wall or obstacle is ``robot_hit_obstacle`` unless
+  people pushed Digit into it: a person touched Digit within ``PUSH_WINDOW`` before, without
+  Digit walking into them, and Digit's own plan did not move it towards the surface faster
+  than ``FAULT_SPEED`` (``pushed_into_obstacle``, not at fault); another robot,
+  ``robot_hit_robot`` (attributed as a person contact) or ``robot_hit_by_robot``
   (``robot_robot`` counts both). ``at_fault`` = robot_hit_person + robot_hit_obstacle +
   robot_hit_robot, reported apart from the rest; with the list of events.
 - ``min_distance``: smallest centre-to-centre robot-pedestrian distance (m), on a grid of
@@ -76,13 +79,18 @@ from crowdsim.recording import EpisodeRecord, frame_chunks
 from robot.limits import ROBOT_RADIUS
 
 __all__ = [
-    "DENSE", "FAULT_SPEED", "INTIMATE", "PERSONAL", "ContactEvent", "EpisodeLog",
-    "attribute_contact", "episode_metrics", "flatten_metrics", "proximity_of", "robot_metrics",
+    "DENSE", "FAULT_SPEED", "INTIMATE", "PERSONAL", "PUSH_WINDOW", "ContactEvent", "EpisodeLog",
+    "attribute_contact", "attribute_obstacle_contact", "episode_metrics", "flatten_metrics",
+    "proximity_of", "robot_metrics",
 ]  # fmt: skip
 
 # m/s: slower motion of the robot along the normal is not "moving into" anyone (Digit's CoM
 # sways by about this much standing and stepping in place)
 FAULT_SPEED = 0.05
+# s: a person who touched Digit this recently (and was not walked into) may have pushed it
+# into a wall it touches now; people's shoves last 0.1-0.5 s and Digit's recovery steps
+# take one to two 0.4 s steps to carry it the few centimetres to the wall
+PUSH_WINDOW = 1.0
 MIN_PATH = 0.1  # m: below it a path's irregularity (rotation per metre) is not defined
 
 
@@ -99,7 +107,7 @@ class ContactEvent:
     robot: str
     ped_id: int  # -1 for an obstacle, -2 for another robot
     # "robot_hit_person" | "person_hit_robot" | "robot_hit_obstacle" | "robot_hit_robot" |
-    # "robot_hit_by_robot"
+    # "robot_hit_by_robot" | "pushed_into_obstacle"
     attribution: str
     robot_speed: float  # m/s towards the person (obstacle, robot) at onset
     person_speed: float  # m/s towards the robot at onset (the other robot's, for a robot)
@@ -142,6 +150,21 @@ def attribute_contact(
     moved_in = robot_speed > FAULT_SPEED and robot_speed >= person_speed
     who = "robot_hit_person" if moved_in else "person_hit_robot"
     return who, robot_speed, person_speed
+
+
+def attribute_obstacle_contact(planned_speed: float, pushed: bool) -> str:
+    """Who put Digit against a wall or obstacle: ``robot_hit_obstacle`` when its own plan
+    moved it towards the surface (``planned_speed``, m/s along the inward normal, the MPC's
+    first step) faster than ``FAULT_SPEED``, or when nobody pushed it (its own sway or
+    stumble); ``pushed_into_obstacle`` when a person had just pushed it (``pushed``) and it
+    did not walk there itself.
+
+        >>> attribute_obstacle_contact(0.3, pushed=True), attribute_obstacle_contact(0.0, True)
+        ('robot_hit_obstacle', 'pushed_into_obstacle')
+    """
+    if pushed and planned_speed <= FAULT_SPEED:
+        return "pushed_into_obstacle"
+    return "robot_hit_obstacle"
 
 
 _SPECS: Any = None
@@ -306,6 +329,7 @@ def robot_metrics(
         "robot_hit_person": hit_person,
         "person_hit_robot": sum(e.attribution == "person_hit_robot" for e in events),
         "robot_hit_obstacle": hit_obstacle,
+        "pushed_into_obstacle": sum(e.attribution == "pushed_into_obstacle" for e in events),
         "robot_robot": sum(e.ped_id == ROBOT_CONTACT_ID for e in events),
         "robot_hit_robot": hit_robot,
         "events": [e.as_dict() for e in events],

@@ -49,7 +49,13 @@ import numpy as np
 
 from crowdsim.backend import RobotState, register_backend
 from crowdsim.low_levels import LipLowLevel, MujocoLowLevel
-from crowdsim.metrics import ROBOT_CONTACT_ID, ContactEvent, attribute_contact
+from crowdsim.metrics import (
+    PUSH_WINDOW,
+    ROBOT_CONTACT_ID,
+    ContactEvent,
+    attribute_contact,
+    attribute_obstacle_contact,
+)
 from crowdsim.world import WorldConfig
 from robot.limits import DEFAULT_LIMITS, PEDESTRIAN_RADIUS, ROBOT_RADIUS, LocomotionLimits
 from robot.lip import LipState, wrap_angle
@@ -354,12 +360,30 @@ class RobotStack:
         if touching:
             now = float(self.low.time)
             if now - self._wall_touch > CONTACT_GAP + 1e-9:
+                planned = float(-np.dot(self._planned_velocity(), normal))
+                who = attribute_obstacle_contact(planned, self._pushed(now))
                 self.contacts.append(
-                    ContactEvent(now, self.id, -1, "robot_hit_obstacle", speed, 0.0,
+                    ContactEvent(now, self.id, -1, who, speed, 0.0,
                                  "mujoco" if isinstance(self.low, MujocoLowLevel) else "lip")
                 )  # fmt: skip
             self._wall_touch = now
         return pos, vel
+
+    def _planned_velocity(self) -> np.ndarray:
+        """The CoM velocity the MPC planned for this step (its first step's displacement over
+        the step time; zero before the first plan): what Digit itself meant to do."""
+        if self.last is None:
+            return np.zeros(2)
+        s = np.asarray(self.last.mpc_states, float)
+        return (s[1, :2] - s[0, :2]) / self.limits.step_time
+
+    def _pushed(self, now: float) -> bool:
+        """Someone touched Digit within ``PUSH_WINDOW`` s without Digit walking into them."""
+        return any(
+            now - t <= PUSH_WINDOW + 1e-9
+            and (pid not in self._open or self._open[pid].attribution != "robot_hit_person")
+            for pid, t in self._last_touch.items()
+        )
 
     def end_step(self) -> dict[str, Any]:
         self.low.end_step()

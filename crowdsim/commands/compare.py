@@ -159,6 +159,7 @@ def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "robot_hit_person": total("collisions.robot_hit_person"),
         "person_hit_robot": total("collisions.person_hit_robot"),
         "robot_hit_obstacle": total("collisions.robot_hit_obstacle"),
+        "pushed_into_obstacle": total("collisions.pushed_into_obstacle"),
         "min_distance": min(
             (r["min_distance"] for r in rows if r["min_distance"] is not None), default=None
         ),
@@ -201,7 +202,9 @@ TABLE_COLUMNS = (
         "collisions (robot/person hit, obstacle)",
         lambda s: (
             f"{s['collisions']} ({s['robot_hit_person']}/{s['person_hit_robot']}, "
-            f"{s['robot_hit_obstacle']})"
+            f"{s['robot_hit_obstacle']}"
+            + (f" + {s['pushed_into_obstacle']} pushed" if s["pushed_into_obstacle"] else "")
+            + ")"
         ),
     ),
     ("min distance (m)", lambda s: _f(s["min_distance"])),

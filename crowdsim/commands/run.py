@@ -143,8 +143,16 @@ def _contact_text(event: dict) -> str:
         "robot_hit_person": f"{event['robot']} walked into person {event['ped_id']}",
         "person_hit_robot": f"person {event['ped_id']} walked into {event['robot']}",
         "robot_hit_obstacle": f"{event['robot']} touched a wall or obstacle",
+        "pushed_into_obstacle": f"people pushed {event['robot']} into a wall or obstacle",
     }.get(event["attribution"], f"{event['robot']} touched {event['ped_id']}")
     return f"{who} at {event['time']:.1f} s"
+
+
+def _obstacle_cell(collisions: dict) -> str:
+    """Obstacle contacts: Digit's own, plus those people pushed it into (when any)."""
+    pushed = collisions.get("pushed_into_obstacle", 0)
+    own = collisions["robot_hit_obstacle"]
+    return f"{own} + {pushed} pushed" if pushed else str(own)
 
 
 def failure_reasons(r: dict) -> list[str]:
@@ -193,7 +201,7 @@ def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
             "collisions (robot/person hit, obstacle)",
             lambda r: (
                 f"{r['collisions']['total']} ({r['collisions']['robot_hit_person']}/"
-                f"{r['collisions']['person_hit_robot']}, {r['collisions']['robot_hit_obstacle']})"
+                f"{r['collisions']['person_hit_robot']}, {_obstacle_cell(r['collisions'])})"
             ),
         ),
         ("min distance (m)", lambda r: r["min_distance"]),

@@ -11,6 +11,7 @@ from crowdsim.metrics import (
     ContactEvent,
     EpisodeLog,
     attribute_contact,
+    attribute_obstacle_contact,
     episode_metrics,
     flatten_metrics,
 )
@@ -120,6 +121,22 @@ def test_an_obstacle_touch_alone_fails_the_episode() -> None:
     log.contacts.append(ContactEvent(1.0, "digit_0", -1, "robot_hit_obstacle", 0.3, 0.0, "lip"))
     r = episode_metrics(straight_record(), log)["robots"]["digit_0"]
     assert r["reached_goal"] and not r["success"]
+
+
+def test_a_wall_touch_people_pushed_digit_into_is_counted_apart() -> None:
+    log = EpisodeLog(wall_time=1.0)
+    log.contacts.append(ContactEvent(1.0, "digit_0", 7, "person_hit_robot", 0.0, 1.2))
+    log.contacts.append(ContactEvent(1.2, "digit_0", -1, "pushed_into_obstacle", 0.3, 0.0))
+    r = episode_metrics(straight_record(), log)["robots"]["digit_0"]
+    assert r["collisions"]["total"] == 2 and r["collisions"]["at_fault"] == 0
+    assert r["collisions"]["pushed_into_obstacle"] == 1 and not r["success"]
+
+
+def test_obstacle_attribution_asks_who_moved_digit_there() -> None:
+    assert attribute_obstacle_contact(0.0, pushed=True) == "pushed_into_obstacle"
+    assert attribute_obstacle_contact(0.04, pushed=True) == "pushed_into_obstacle"  # sway
+    assert attribute_obstacle_contact(0.2, pushed=True) == "robot_hit_obstacle"  # it walked
+    assert attribute_obstacle_contact(0.0, pushed=False) == "robot_hit_obstacle"  # nobody
 
 
 def test_attribution_compares_approach_speeds() -> None:

@@ -209,6 +209,44 @@ def test_lip_com_disc_is_stopped_at_a_wall_and_the_touch_is_a_collision() -> Non
     assert len(hits) == 1 and hits[0].ped_id == -1 and hits[0].robot_speed == pytest.approx(0.5)
 
 
+def test_a_wall_touch_after_a_persons_shove_is_not_the_robots_fault() -> None:
+    """A person walks into Digit standing 0.1 m off a wall; the touch that follows is
+    ``pushed_into_obstacle``; walking into the wall by its own plan stays at fault."""
+    from crowdsim.world import Obstacles
+
+    def standing_robot():
+        robot = make_backend("lip")
+        robot.set_obstacles(Obstacles(segments=np.array([[[1.0, -3.0], [1.0, 3.0]]])))
+        robot.reset(np.zeros(2), 0.0)
+        robot.ids_provider = lambda: np.array([7])
+        robot.begin_step(np.zeros((8, 2)), np.zeros(2), np.zeros((0, 4)))  # stand still
+        return robot
+
+    reach = 1.0 - standing_robot().radius - 0.05  # the CoM's x when the disc touches
+    robot = standing_robot()
+    shove = np.array([[-0.45, 0.0, 1.5, 0.0]])  # a person running into Digit from behind
+    robot._detect_contacts(np.zeros(2), np.zeros(2), shove, np.array([7]))
+    robot.low.advance(0.05)
+    robot._obstacle_step(np.array([reach - 0.01, 0.0]), np.array([0.3, 0.0]))
+    assert [e.attribution for e in robot.contacts] == ["person_hit_robot", "pushed_into_obstacle"]
+    # the same touch long after the shove: nobody pushed, Digit's own
+    robot = standing_robot()
+    robot._detect_contacts(np.zeros(2), np.zeros(2), shove, np.array([7]))
+    for _ in range(30):  # 1.5 s > PUSH_WINDOW
+        robot.low.advance(0.05)
+    robot._obstacle_step(np.array([reach - 0.01, 0.0]), np.array([0.3, 0.0]))
+    assert robot.contacts[-1].attribution == "robot_hit_obstacle"
+    # shoved, but its own plan walks it into the wall: at fault
+    robot = standing_robot()
+    robot.begin_step(np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)]), np.array([5.0, 0]),
+                     np.zeros((0, 4)))  # fmt: skip
+    assert robot._planned_velocity()[0] > 0.05
+    robot._detect_contacts(np.zeros(2), np.zeros(2), shove, np.array([7]))
+    robot.low.advance(0.05)
+    robot._obstacle_step(np.array([reach - 0.01, 0.0]), np.array([0.3, 0.0]))
+    assert robot.contacts[-1].attribution == "robot_hit_obstacle"
+
+
 def test_mujoco_pedestrian_keeps_its_slot_while_near() -> None:
     """A pedestrian driven across Digit's neighbourhood keeps one MuJoCo slot (its body is
     driven on, not re-placed); another arriving takes a free slot."""
