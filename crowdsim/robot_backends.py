@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from crowdsim.backend import RobotState, register_backend
+from crowdsim.final_approach import approach_path
 from crowdsim.low_levels import LipLowLevel, MujocoLowLevel
 from crowdsim.metrics import (
     PUSH_WINDOW,
@@ -263,6 +264,9 @@ class RobotStack:
         # correction, 0.524 with this one, 0.516 with this and the LIP-equivalent velocity.
         anchor = self.low.position_velocity()[0]
         path = np.asarray(path_world, float).reshape(-1, 2) + ([state.x, state.y] - anchor)
+        # the last APPROACH_RADIUS to the goal straight (the planners wander near their goal)
+        path = approach_path(np.array([state.x, state.y]), path, self.goal,
+                             self.limits.step_time)  # fmt: skip
         t0 = time.perf_counter()
         try:
             res = self.mpc.solve(state, path, self.goal, peds)
