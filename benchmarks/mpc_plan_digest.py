@@ -23,7 +23,7 @@ import hashlib
 import numpy as np
 
 from benchmarks.mpc_solve import LOOPS, scene, straight_path
-from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
+from robot.limits import DEFAULT_LIMITS, ENVELOPE_NAMES, LocomotionLimits, envelope
 from robot.mpc import MpcConfig, MpcResult, StepPlanner, apply_first_step
 
 
@@ -67,13 +67,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", type=int, default=12)
     ap.add_argument("--steps", type=int, default=25)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--envelope", choices=("default", "published"), default="default")
+    ap.add_argument("--envelope", choices=("default", *ENVELOPE_NAMES), default="default")
     ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
     args = ap.parse_args(argv)
     loops = [x for x in args.loops.split(",") if x]
     if not loops or any(x not in LOOPS for x in loops):
         ap.error(f"--loops {args.loops!r}; allowed: {', '.join(LOOPS)}")
-    lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
+    lim = envelope(None if args.envelope == "default" else args.envelope)
     total = hashlib.sha256()
     for name in loops:
         hexd, statuses = loop_digest(name, args.scenes, args.steps, args.seed, lim)

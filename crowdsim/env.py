@@ -61,7 +61,7 @@ from crowdsim.rewards import RobotOutcome, pedestrian_reward, robot_reward
 from crowdsim.substitution import Substitution
 from crowdsim.world import World
 from planners.stl import LocomotionSpecs
-from robot.limits import DEFAULT_LIMITS
+from robot.limits import envelope
 
 ACTION_LIMIT = act.ACTION_LIMIT
 PED_SPEED_LIMIT = act.PED_SPEED_LIMIT
@@ -100,7 +100,7 @@ class CrowdEnv(ParallelEnv):
         self.config.validate()
         cfg = self.config
         self.render_mode = cfg.render_mode
-        self.limits = DEFAULT_LIMITS
+        self.limits = envelope(cfg.envelope)  # robot.limits: None is DEFAULT_LIMITS
         self._rng = np.random.default_rng(cfg.seed)
         self._routed: dict[int, np.ndarray] = {}
         self._scene = build_scene(cfg, np.random.default_rng(cfg.seed or 0))

@@ -27,7 +27,7 @@ from crowdsim.flows import FLOW_NAMES
 from crowdsim.pedestrians import MODEL_NAMES, REACTIVE_MODELS
 from crowdsim.world import PEDESTRIAN_PUSH_FORCE
 from robot.checks import check_bool, check_choice, check_int, check_number
-from robot.limits import DEFAULT_LIMITS, ROBOT_RADIUS
+from robot.limits import DEFAULT_LIMITS, ENVELOPE_NAMES, ROBOT_RADIUS
 
 SCENE_NAMES: tuple[str, ...] = (*FLOW_NAMES, "custom", *SCENES)
 RENDER_MODES: tuple[str | None, ...] = (None, "rgb_array", "human")
@@ -92,6 +92,9 @@ class EnvConfig:
     max_cycles: int | None = None  # PettingZoo's name for max_steps (give one of the two)
     flatten_observation: bool = False  # one float32 Box (crowdsim.obs_spec) instead of a Dict
     normalize_actions: bool = False  # actions in [-1, 1] scaled to the locomotion envelope
+    # the robots' envelope (robot.limits.envelope: published, measured, region; None:
+    # DEFAULT_LIMITS): the normalised actions' scale and the STL terms of infos and rewards
+    envelope: str | None = None
     flatten_action: bool = False  # robot actions as one (16,) Box (rows one after the other)
     reward_scale: str = "planner"  # "planner" (raw weights) or "bounded" (every step in [-1, 1])
     keep_agents: bool = False  # finished agents stay (masked, infos["active"] = 0) to the end
@@ -173,6 +176,8 @@ class EnvConfig:
         if not isinstance(self.model_params, dict) or not isinstance(self.backend_params, dict):
             raise UserError("model_params and backend_params must be mappings")
         check_choice("render_mode", self.render_mode, RENDER_MODES, error=UserError)
+        if self.envelope is not None:
+            check_choice("envelope", self.envelope, ENVELOPE_NAMES, error=UserError)
         if self.max_cycles is not None:
             check_int("max_cycles", self.max_cycles, low=1, error=UserError)
             if self.max_steps is not None and self.max_steps != self.max_cycles:

@@ -130,6 +130,9 @@ class EpisodeLog:
     goal_tolerance: dict[str, float] = field(default_factory=dict)
     robot_radius: dict[str, float] = field(default_factory=dict)
     mpc_status: dict[str, dict[str, int]] = field(default_factory=dict)
+    # each robot's envelope (robot.limits.LocomotionLimits) for its STL robustness; a robot
+    # not in it: DEFAULT_LIMITS
+    limits: dict[str, Any] = field(default_factory=dict)
 
 
 def attribute_contact(
@@ -167,10 +170,12 @@ def attribute_obstacle_contact(planned_speed: float, pushed: bool) -> str:
     return "robot_hit_obstacle"
 
 
-_SPECS: Any = None
+_SPECS: dict[Any, Any] = {}  # LocomotionLimits -> planners.stl.LocomotionSpecs
 
 
-def _stl(com: np.ndarray, heading: np.ndarray) -> tuple[float | None, float | None]:
+def _stl(
+    com: np.ndarray, heading: np.ndarray, limits: Any = None
+) -> tuple[float | None, float | None]:
     """Robustness of phi_vel and phi_dth (planners/stl.py) on the executed motion.
 
     Signals per step k -> k+1: the CoM displacement projected on the robot's measured heading
@@ -184,27 +189,34 @@ def _stl(com: np.ndarray, heading: np.ndarray) -> tuple[float | None, float | No
         return None, None
     import torch
 
-    global _SPECS
-    if _SPECS is None:
-        from planners.stl import LocomotionSpecs
-
-        _SPECS = LocomotionSpecs()  # the training specs, bounds from robot/limits.py
+    specs = _specs_of(limits)
     mid = 0.5 * (pts[1:] + pts[:-1])  # (T-1, 2): CoM averaged over frames k, k+1
     d = np.diff(mid, axis=0)  # displacement centred on frame k+1
     c, s = np.cos(th[1:-1]), np.sin(th[1:-1])
-    step = _SPECS.limits.step_time
+    step = specs.limits.step_time
     v_sag = (c * d[:, 0] + s * d[:, 1]) / step
     v_lat = (-s * d[:, 0] + c * d[:, 1]) / step
     dth = np.arctan2(np.sin(np.diff(th)), np.cos(np.diff(th)))
     vel = torch.as_tensor(np.stack([v_sag, v_lat], -1), dtype=torch.float32)
     turn_signal = dth[:, None]
-    if _SPECS.limits.is_region:
+    if specs.limits.is_region:
         # the region bounds a turn by the speed: the larger of the speeds at the turn's two
         # frames (the bound falls with speed: the stricter one)
         vp = np.r_[v_sag[:1], v_sag, v_sag[-1:]]
         turn_signal = np.stack([dth, np.maximum(vp[:-1], vp[1:])], -1)
     turn = torch.as_tensor(turn_signal, dtype=torch.float32)
-    return _always(_SPECS.phi_vel, vel), _always(_SPECS.phi_dth, turn)
+    return _always(specs.phi_vel, vel), _always(specs.phi_dth, turn)
+
+
+def _specs_of(limits: Any) -> Any:
+    """The STL specifications of an envelope (None: DEFAULT_LIMITS), built once each."""
+    from planners.stl import LocomotionSpecs
+    from robot.limits import DEFAULT_LIMITS
+
+    limits = DEFAULT_LIMITS if limits is None else limits
+    if limits not in _SPECS:
+        _SPECS[limits] = LocomotionSpecs(limits)  # the training specs of that envelope
+    return _SPECS[limits]
 
 
 STL_CHUNK = 128  # steps per robustness evaluation (stlcgpp's Always holds (T, T) values)
@@ -335,7 +347,8 @@ def robot_metrics(
         "events": [e.as_dict() for e in events],
     }
 
-    rho_vel, rho_dth = _stl(executed, np.asarray(track.heading, float)[:end])
+    heading = np.asarray(track.heading, float)[:end]
+    rho_vel, rho_dth = _stl(executed, heading, log.limits.get(rid))
 
     ade = fde = None
     if track.ground_truth is not None:

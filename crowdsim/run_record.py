@@ -95,6 +95,7 @@ class RunRecord:
         for i, rid in enumerate(rids):
             log.goal_tolerance[rid] = scenario.robots[i].goal_tolerance
             log.robot_radius[rid] = stacks[i].radius
+            log.limits[rid] = stacks[i].limits  # its STL robustness: the envelope it walked
             log.planner_ms[rid] = array("d")  # 8 bytes a step: medians need every value
             log.mpc_ms[rid] = array("d")
             log.mpc_status[rid] = {}

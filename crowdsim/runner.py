@@ -49,7 +49,7 @@ from crowdsim.scenario import (
     Segment,
     checkpoint_path,
 )
-from robot.limits import DEFAULT_LIMITS
+from robot.limits import DEFAULT_LIMITS, envelope
 
 log = logging.getLogger(__name__)
 
@@ -73,17 +73,24 @@ class EpisodeResult:
 # ------------------------------------------------------------------------------ planners
 
 
-def make_planner(spec: Any, base_dir: Path | None = None) -> Any:
-    """The planner a robot spec names (``plan(obs, samples, seed) -> (B, K, 8, 2)``)."""
+def make_planner(spec: Any, base_dir: Path | None = None, limits: Any = None) -> Any:
+    """The planner a robot spec names (``plan(obs, samples, seed) -> (B, K, 8, 2)``); a
+    planner with an envelope (a ``limits`` attribute: the CVAE's STL ranking, the baselines'
+    projection) gets ``limits`` (a LocomotionLimits; None: its default)."""
     import planners
 
     if spec.name == "cvae":
-        return planners.make_planner("cvae", checkpoint=checkpoint_path(spec, base_dir))
-    return planners.make_planner(spec.name, **spec.params)
+        planner = planners.make_planner("cvae", checkpoint=checkpoint_path(spec, base_dir))
+    else:
+        planner = planners.make_planner(spec.name, **spec.params)
+    if limits is not None and hasattr(planner, "limits"):
+        planner.limits = limits
+    return planner
 
 
-def _planner_key(spec: Any) -> str:
-    return json.dumps(spec.model_dump(), sort_keys=True)
+def _planner_key(robot: RobotSpec) -> str:
+    """One planner per planner spec and envelope (robots sharing both share it)."""
+    return json.dumps([robot.planner.model_dump(), robot.mpc.limits.model_dump()], sort_keys=True)
 
 
 # ------------------------------------------------------------------------------ the env
@@ -104,8 +111,12 @@ def _register_pool() -> None:
 
 
 def _limits_for(robot: RobotSpec):  # noqa: ANN202 - LocomotionLimits
-    changes = {k: v for k, v in robot.mpc.limits.model_dump().items() if v is not None}
-    return DEFAULT_LIMITS.with_updates(**changes) if changes else DEFAULT_LIMITS
+    """The robot's envelope: ``mpc.limits.envelope`` (robot.limits.envelope; default
+    DEFAULT_LIMITS) with the other ``mpc.limits`` keys over it."""
+    spec = robot.mpc.limits.model_dump()
+    base = envelope(spec.pop("envelope"))
+    changes = {k: v for k, v in spec.items() if v is not None}
+    return base.with_updates(**changes) if changes else base
 
 
 def _mpc_config(robot: RobotSpec):  # noqa: ANN202 - MpcConfig
@@ -251,6 +262,15 @@ def _check_inside_walls(i: int, points: dict[str, Any], walled: list) -> None:
             )
 
 
+def _common_envelope(sc: Scenario) -> str | None:
+    """The robots' ``mpc.limits.envelope`` (the env's STL terms take one envelope)."""
+    names = {r.mpc.limits.envelope for r in sc.robots}
+    if len(names) > 1:
+        shown = ", ".join(sorted(str(n) for n in names))
+        raise UserError(f"robots.*.mpc.limits.envelope: the robots must share one ({shown})")
+    return names.pop()
+
+
 def env_config(
     sc: Scenario,
     seed: int,
@@ -272,6 +292,7 @@ def env_config(
         "terminate_on_collision": False,
         "goal_radius": min(r.goal_tolerance for r in robots),
         "seed": seed,
+        "envelope": _common_envelope(sc),
     }
     ds = sc.crowd.dataset
     if ds is not None:
@@ -351,9 +372,9 @@ def run_episode(
     planners: dict[str, Any] = {}
     groups: dict[str, list[int]] = {}
     for i, r in enumerate(scenario.robots):
-        key = _planner_key(r.planner)
+        key = _planner_key(r)
         if key not in planners:
-            planners[key] = make_planner(r.planner, scenario.base_dir)
+            planners[key] = make_planner(r.planner, scenario.base_dir, _limits_for(r))
         groups.setdefault(key, []).append(i)
 
     stacks = [

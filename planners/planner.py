@@ -109,7 +109,8 @@ class CVAEPlanner:
 
     @property
     def specs(self) -> LocomotionSpecs:
-        if self._specs is None:
+        """The STL specifications of its envelope (rebuilt when ``limits`` is replaced)."""
+        if self._specs is None or self._specs.limits is not self.limits:
             self._specs = LocomotionSpecs(self.limits)
         return self._specs
 

@@ -159,6 +159,37 @@ REGION: LocomotionLimits | None = LocomotionLimits(
     ),
 )
 
+
+def envelopes() -> dict[str, LocomotionLimits]:
+    """The envelopes a scenario or a command may name (``mpc.limits.envelope``, ``--envelope``):
+    published, measured (the box) and region, those written so far."""
+    named = {"published": PUBLISHED, "measured": MEASURED, "region": REGION}
+    return {k: v for k, v in named.items() if v is not None}
+
+
+ENVELOPE_NAMES = ("published", "measured", "region")
+
+
+def envelope(name: str | None) -> LocomotionLimits:
+    """The envelope called ``name`` (None: ``DEFAULT_LIMITS``); ValueError naming the allowed
+    ones otherwise.
+
+        >>> envelope("region") is REGION, envelope(None) is DEFAULT_LIMITS
+        (True, True)
+    """
+    if name is None:
+        return DEFAULT_LIMITS
+    known = envelopes()
+    if name not in known:
+        raise ValueError(f"envelope {name!r}: must be one of {', '.join(known)}")
+    return known[name]
+
+
+def envelope_name(limits: LocomotionLimits) -> str | None:
+    """The name of ``limits`` if it is one of the named envelopes (else None)."""
+    return next((k for k, v in envelopes().items() if v == limits), None)
+
+
 # Not yet REGION: with it, Digit falls in MuJoCo in the 2 m corridor side-step test
 # (tests/crowdsim/test_robot_backends.py; docs/digit.md "Not yet the default").
 DEFAULT_LIMITS: LocomotionLimits = MEASURED if MEASURED is not None else PUBLISHED

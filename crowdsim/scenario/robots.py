@@ -49,8 +49,13 @@ class PlannerSpec(StrictModel):
 
 
 class LimitOverrides(StrictModel):
-    """Per-robot bounds handed to the MPC (default: robot/limits.py, the one source)."""
+    """Per-robot envelope of the MPC, the planner's STL ranking and the robot's STL metrics:
+    the named one of robot/limits.py (default: ``DEFAULT_LIMITS``), then any of the bounds
+    below over it."""
 
+    # published: the seed paper's box; measured: the project's measured box; region: the
+    # measured speed-dependent region (robot.limits.envelope)
+    envelope: Literal["published", "measured", "region"] | None = None
     v_sag_min: float | None = None
     v_sag_max: float | None = Field(default=None, gt=0)
     dth_max: float | None = Field(default=None, gt=0)

@@ -250,6 +250,42 @@ def test_mpc_and_limits_by_name_from_the_scenario() -> None:
     assert _limits_for(demo().robots[0]) == DEFAULT_LIMITS  # robot/limits.py otherwise
 
 
+@pytest.mark.parametrize("name", ["published", "measured", "region"])
+def test_an_envelope_by_name_reaches_the_mpc_planner_env_and_metrics(name: str) -> None:
+    """robots.N.mpc.limits.envelope names robot/limits.py's envelope: the MPC, the planner's
+    envelope, the env's STL terms and the robot's STL metrics all take it (the other
+    mpc.limits keys go over it)."""
+    from crowdsim.env import CrowdEnv
+    from crowdsim.metrics import _stl
+    from crowdsim.runner import _limits_for, env_config, make_planner
+    from robot.limits import envelope
+
+    sc = demo(f"robots.0.mpc.limits={{envelope: {name}}}")
+    lim = envelope(name)
+    assert _limits_for(sc.robots[0]) is lim
+    over = _limits_for(demo(f"robots.0.mpc.limits={{envelope: {name}, v_sag_max: 0.5}}").robots[0])
+    assert over.v_sag_max == 0.5 and over.dth_bound == lim.dth_bound
+    assert make_planner(sc.robots[0].planner, limits=lim).limits is lim
+    cfg = env_config(sc, 0, 4)
+    assert cfg["envelope"] == name
+    from crowdsim.env_config import EnvConfig
+
+    assert CrowdEnv(EnvConfig.from_kwargs(**cfg)).limits is lim
+    # a straight walk at 1.1 m/s breaks both boxes (0.675, 1.0) and keeps the region (1.3)
+    t = np.arange(12) * 0.4
+    com = np.column_stack([1.1 * t, np.zeros_like(t)])
+    rho_vel, _ = _stl(com, np.zeros_like(t), lim)
+    assert (rho_vel > 0) == (lim.v_sag_max > 1.1)
+
+
+def test_an_unknown_envelope_is_one_line_naming_the_choices() -> None:
+    from crowdsim.errors import UserError
+
+    with pytest.raises(UserError, match="published.*measured.*region") as err:
+        demo("robots.0.mpc.limits={envelope: fast}")
+    assert "\n" not in str(err.value).strip()
+
+
 def test_mpc_params_of_every_kind_reach_the_planner() -> None:
     """Whole numbers, flags, names and weight lists from the YAML arrive with their types
     (OSQP and the SQP loop take C ints: a 300 read as 300.0 used to end in a TypeError)."""
