@@ -11,8 +11,10 @@ the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the spar
 (states and inputs as variables, ``MpcConfig(qp_form="sparse")``, "sparse_*").
 
     python -m benchmarks.mpc_solve --json OUT [--scenes 12] [--steps 25] [--seed 0]
-                                   [--envelope default|published] [--loops sqp,binding,rti,sparse]
-                                   [--qp-solvers osqp,daqp] [--mpc KEY=VALUE ...]
+                                   [--envelope default|published|measured|region]
+                                   [--cbf default|stack] [--speed 0.7]
+                                   [--loops sqp,binding,rti,sparse] [--qp-solvers osqp,daqp]
+                                   [--mpc KEY=VALUE ...]
 
 Every loop runs once per QP back end of ``--qp-solvers`` (default: all of
 robot.mpc.qp.QP_BACKENDS), on the same scenes, each with IPOPT on its own problems in the
@@ -22,8 +24,18 @@ same run.
 is the quick check of the default SQP on another scene set.  ``--mpc KEY=VALUE`` (repeat)
 changes an ``MpcConfig`` setting of every loop, e.g. ``--mpc osqp_rho=0.1``.
 
-``--envelope`` picks the bounds: ``default`` = robot/limits.py's DEFAULT_LIMITS (the measured
-envelope once it is written), ``published`` = the published Digit figures (PUBLISHED).
+``--envelope`` picks the bounds: ``default`` = robot/limits.py's DEFAULT_LIMITS, or a named
+envelope (robot.limits.envelope): ``published`` (the published Digit figures), ``measured``
+(the measured box), ``region`` (the speed-dependent region: turn bound f and lateral bound g
+of the speed, the MPC's turn and lateral rows, IPOPT's g).  ``--cbf stack``: the robot stack's
+CBF (crowdsim.robot_backends.stack_mpc_config: a row for everyone predicted within 3 m of the
+reference path, at most 12) instead of MpcConfig's 3 closest.  ``--speed``: the mean speed of
+the straight-to-goal path (m/s).  The envelope and avoidance set is
+``--envelope region --cbf stack --speed 1.0`` (g falls from 0.3 to 0.075 m/s and f from 0.4
+to 0.26 rad between 0.6 and 1.0 m/s, so the rows bind).
+
+Every problem is built as the planner builds its own, with the lateral velocities already
+commanded (``StepPlanner.lateral``), so IPOPT solves the same program.
 
 Keys of OUT: ``rows``, one per loop and QP back end (``loop``, ``qp_solver`` and the keys
 below without prefix); ``median_ms_by_qp_solver`` / ``cpu_median_ms_by_qp_solver`` /
@@ -59,7 +71,7 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
-from robot.limits import DEFAULT_LIMITS, PUBLISHED, LocomotionLimits
+from robot.limits import DEFAULT_LIMITS, ENVELOPE_NAMES, LocomotionLimits, envelope
 from robot.lip import LipState
 from robot.mpc import MpcConfig, StepPlanner, apply_first_step, build_problem
 from robot.mpc.qp import QP_BACKENDS
@@ -92,12 +104,15 @@ def scene(seed: int) -> tuple[LipState, np.ndarray, np.ndarray]:
     return start, goal, np.array(peds)
 
 
-def straight_path(state: LipState, goal: np.ndarray, n: int) -> np.ndarray:
+def straight_path(
+    state: LipState, goal: np.ndarray, n: int, speed: float = MEAN_SPEED,
+    limits: LocomotionLimits = DEFAULT_LIMITS,
+) -> np.ndarray:  # fmt: skip
     """The straight-to-goal baseline planner: n waypoints at the mean speed (stopping there)."""
     pos = np.array([state.x, state.y])
     d = goal - pos
     dist = float(np.hypot(*d))
-    step = MEAN_SPEED * DEFAULT_LIMITS.step_time
+    step = speed * limits.step_time
     s = np.minimum(step * np.arange(1, n + 1), dist)
     return pos + (d / max(dist, 1e-9)) * s[:, None]
 
@@ -119,6 +134,7 @@ def run(
     ipopt: IpoptStepPlanner,
     desc: str,
     limits: LocomotionLimits = DEFAULT_LIMITS,
+    speed: float = MEAN_SPEED,
     **kw,
 ):
     cfg = MpcConfig.from_settings({"rti": rti, **kw})
@@ -130,8 +146,9 @@ def run(
         state, goal, peds = scene(seed + k)
         planner.reset()
         for _ in range(steps):
-            path = straight_path(state, goal, cfg.horizon)
-            prob = build_problem(state, path, goal, peds, cfg, limits)
+            path = straight_path(state, goal, cfg.horizon, speed, limits)
+            # the planner's own problem: with the lateral velocities it has commanded
+            prob = build_problem(state, path, goal, peds, cfg, limits, lateral=planner.lateral)
             init = planner.peek_initial_inputs(prob)
             c0 = time.thread_time()
             res = planner.solve(state, path, goal, peds)
@@ -155,7 +172,7 @@ def run(
                 rec["infeasible"] += 1
             state = apply_first_step(state, res, limits)
             peds = peds.copy()
-            peds[:, :2] += DEFAULT_LIMITS.step_time * peds[:, 2:4]
+            peds[:, :2] += limits.step_time * peds[:, 2:4]
             d = np.hypot(peds[:, 0] - state.x, peds[:, 1] - state.y)
             rec["h_min"] = min(rec["h_min"], float(np.min(d)) / cfg.radius - 1.0)
             bar.update()
@@ -204,7 +221,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", type=int, default=12)
     ap.add_argument("--steps", type=int, default=25)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--envelope", choices=("default", "published"), default="default")
+    ap.add_argument("--envelope", choices=("default", *ENVELOPE_NAMES), default="default")
+    ap.add_argument("--cbf", choices=("default", "stack"), default="default",
+                    help="stack: the robot stack's CBF (everyone within 3 m, <= 12)")  # fmt: skip
+    ap.add_argument("--speed", type=float, default=MEAN_SPEED,
+                    help="mean speed of the straight-to-goal path, m/s")  # fmt: skip
     ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
     ap.add_argument("--qp-solvers", default=",".join(QP_BACKENDS),
                     help="comma-separated QP back ends: " + ",".join(QP_BACKENDS))  # fmt: skip
@@ -228,7 +249,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.json is not None and args.json.exists():
         print(f"error: {args.json} exists; not overwriting", file=sys.stderr)
         return 2
-    lim = DEFAULT_LIMITS if args.envelope == "default" else PUBLISHED
+    if not 0.0 < args.speed <= 2.0:
+        print(f"error: --speed {args.speed}: must be in (0, 2] m/s", file=sys.stderr)
+        return 2
+    if args.cbf == "stack":
+        from crowdsim.robot_backends import CBF_RANGE, CBF_ROWS
+
+        settings = {"n_pedestrians": CBF_ROWS, "cbf_range": CBF_RANGE, **settings}
+    lim = envelope(None if args.envelope == "default" else args.envelope)
     ipopt = IpoptStepPlanner(MpcConfig.from_settings(settings), lim)
     common = (args.scenes, args.steps, args.seed)
     default = MpcConfig().qp_solver
@@ -237,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in loops:
         rti, kw, prefix = LOOPS[name]
         for solver in solvers:
-            rec = run(*common, rti, ipopt, f"{name} {solver}", lim,
+            rec = run(*common, rti, ipopt, f"{name} {solver}", lim, args.speed,
                       **{**settings, **kw, "qp_solver": solver})  # fmt: skip
             row = summarise(rec)
             out["rows"].append({"loop": name, "qp_solver": solver, **row})
@@ -252,6 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         }
     out["load_average"] = load
     out["envelope"] = lim.as_dict()
+    out["envelope_name"], out["cbf"], out["path_speed"] = args.envelope, args.cbf, args.speed
     out["command"] = "python -m benchmarks.mpc_solve " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
     keys += ("cpu_median_ms", "ipopt_cpu_median_ms", "mean_sqp_iterations")

@@ -34,6 +34,10 @@ from robot.mpc.layout import NU, NX
 from robot.mpc.problem import MpcProblem
 from robot.mpc.turn_rows import turn_planes
 
+# m/s over which the reference rounds the kinks of a region's lateral bound g (see
+# _lateral_bound)
+LATERAL_SMOOTHING = 1.0e-3
+
 
 @dataclass
 class IpoptSolution:
@@ -86,6 +90,7 @@ class IpoptStepPlanner:
         prev = s0
         states = [s0]
         e_prev = e0
+        g_lat = _lateral_bound(lim) if cfg.lateral else None
         for q in range(n):
             cur = S[:, q]
             u = U[:, q]
@@ -108,6 +113,11 @@ class IpoptStepPlanner:
                 g += [u[1] - b_i * cur[3], u[1] + b_i * cur[3]]
                 lbg += [-np.inf, -a_i]
                 ubg += [a_i, np.inf]
+            if g_lat is not None and q >= 1:  # |v_lat,q| <= g(kappa xdot_q), exactly
+                bound = g_lat(prev[3])
+                g += [u[2] - bound, u[2] + bound]
+                lbg += [-np.inf, 0.0]
+                ubg += [0.0, np.inf]
             e = cur - ref[:, q]
             cost += ca.sum1(w1 * e * e)
             eu = u - uref[:, q]
@@ -149,7 +159,7 @@ class IpoptStepPlanner:
         lbx[iS[:, 3]], ubx[iS[:, 3]] = lim.v_sag_min, lim.v_sag_max
         lbx[iU[:, 0]], ubx[iU[:, 0]] = lim.u_f_min, lim.u_f_max
         lbx[iU[:, 1]], ubx[iU[:, 1]] = -dth_max, dth_max
-        # |v_lat| <= v_lat_max (a region's g(v_sag) is not imposed here; its turn bound is)
+        # |v_lat| <= v_lat_max (and a region's g above)
         vl = lim.v_lat_max if cfg.lateral else 0.0
         lbx[iU[:, 2]], ubx[iU[:, 2]] = -vl, vl
         lbx[iE.ravel()] = 0.0
@@ -204,3 +214,42 @@ class IpoptStepPlanner:
             status=str(stats.get("return_status", "")),
             iterations=int(stats.get("iter_count", 0)),
         )
+
+
+def _lateral_bound(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
+    """A region's lateral bound as a CasADi function of the end-of-step velocity xdot_q:
+    g(kappa xdot_q) of robot/mpc/lateral.py (piecewise linear, flat beyond the end knots),
+    as ramps over its knots; None for a box.  The SQP's feasible set is g itself (its
+    projected rollout clips to g; each QP linearises g on the iterate's segment), so the
+    reference takes g, not a linearisation at some point.  g is not concave (flat, falling,
+    flat), so the program stays non-convex; its kinks are rounded over ``width`` m/s, from
+    outside: the rounded g is above g by at most |slope change| x width / 2 (1.1e-3 m/s for
+    REGION at the default width), so IPOPT's feasible set holds the SQP's and the cost gap
+    can only err against the SQP.  With the exact kinks (fmax) IPOPT ran into its iteration
+    cap on problems that sit at one; at width 1e-4, on 2 of 40 random region problems
+    (tests/robot/mpc/test_reference.py's kind), at 1e-3 on none."""
+    import casadi as ca
+
+    bound = lim.v_lat_bound
+    if bound is None:
+        return None
+    vmax = float(lim.v_lat_max)
+    v = np.asarray(bound.speeds, float)
+    b = np.clip(np.asarray(bound.values, float), 0.0, vmax)  # g's cap at v_lat_max, g >= 0
+    half = 0.5 * lim.omega * lim.step_time
+    kappa = math.tanh(half) / half
+    slopes = np.r_[0.0, np.diff(b) / np.diff(v), 0.0]  # before, between and after the knots
+
+    def g_of(xdot):
+        mean = kappa * xdot
+        out = float(b[0])
+        for i, knot in enumerate(v):
+            change = float(slopes[i + 1] - slopes[i])
+            if abs(change) > 1e-12:
+                x = mean - float(knot)
+                # below max(0, x) by 0 .. width / 2; raised by width / 2 where g bends up
+                ramp = 0.5 * (x + ca.sqrt(x * x + width * width)) - 0.5 * width
+                out = out + change * (ramp + (0.5 * width if change > 0.0 else 0.0))
+        return out
+
+    return g_of

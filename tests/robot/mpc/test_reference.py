@@ -1,0 +1,69 @@
+"""The CasADi + IPOPT reference on the region's program: the lateral bound g(kappa xdot_q) held
+exactly, and the SQP (both back ends) at IPOPT's cost on the same problems, lateral
+velocities already commanded included."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robot.limits import REGION
+from robot.lip import LipState
+from robot.mpc import MpcConfig, StepPlanner, build_problem
+from robot.mpc.lateral import KAPPA, lateral_array
+from robot.mpc.qp import QP_BACKENDS
+
+CFG = MpcConfig()
+
+
+def _instances(n: int, seed: int):
+    """Problems at speeds where the region's turn and lateral bounds fall (0.5-1.2 m/s), a
+    goal off the heading, one pedestrian near the path, lateral velocities in g."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        v = rng.uniform(0.5, 1.2)
+        state = LipState(0.0, 0.0, rng.uniform(-0.2, 0.2), v)
+        goal = np.array([rng.uniform(4.0, 7.0), rng.uniform(-2.5, 2.5)])
+        d = goal / np.hypot(*goal)
+        path = d * (v * REGION.step_time * np.arange(1, CFG.horizon + 1))[:, None]
+        peds = np.array([[rng.uniform(2.0, 3.5), rng.uniform(-1.0, 1.0), -0.3, 0.0]])
+        g = float(REGION.v_lat_limit(v))
+        lateral = (rng.uniform(-g, g), rng.uniform(-g, g))
+        yield build_problem(state, path, goal, peds, CFG, REGION, lateral=lateral)
+
+
+def test_ipopt_holds_the_lateral_bound_of_the_speed() -> None:
+    pytest.importorskip("casadi")
+    from robot.mpc.reference import LATERAL_SMOOTHING, IpoptStepPlanner
+
+    ipopt = IpoptStepPlanner(CFG, REGION)
+    for prob in _instances(6, seed=3):
+        ref = ipopt.solve(prob)
+        assert ref.success, ref.status
+        kappa = lateral_array(REGION)[KAPPA]
+        g = REGION.v_lat_limit(kappa * ref.states[1:-1, 3])
+        # (the reference rounds g's kinks from outside, by at most 2.25 x width / 2)
+        assert np.all(np.abs(ref.inputs[1:, 2]) <= g + 1.2 * LATERAL_SMOOTHING)
+        assert ref.inputs[0, 2] == pytest.approx(prob.lateral[1])
+
+
+@pytest.mark.parametrize("qp_solver", list(QP_BACKENDS))
+def test_sqp_matches_ipopt_on_region_problems(qp_solver: str) -> None:
+    """Both solvers find local optima of a non-convex program (either can be the better one
+    on a problem: measured -13% .. +4.5% on single instances), so the gaps are judged as a
+    set: the median near zero, most within 2%."""
+    pytest.importorskip("casadi")
+    from robot.mpc.reference import IpoptStepPlanner
+
+    ipopt = IpoptStepPlanner(CFG, REGION)
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver), REGION)
+    gaps = []
+    for prob in _instances(10, seed=5):
+        planner.reset()
+        res = planner.plan_problem(prob, prob.u_ref)
+        ref = ipopt.solve(prob, prob.u_ref)
+        assert ref.success, ref.status
+        assert res.max_slack <= CFG.slack_tol
+        gaps.append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
+    gaps = np.array(gaps)
+    assert abs(np.median(gaps)) <= 0.005 and np.sum(gaps > 0.02) <= 1, gaps
