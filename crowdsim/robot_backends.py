@@ -57,6 +57,7 @@ from crowdsim.metrics import (
     attribute_contact,
     attribute_obstacle_contact,
 )
+from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.world import WorldConfig
 from robot.limits import DEFAULT_LIMITS, PEDESTRIAN_RADIUS, ROBOT_RADIUS, LocomotionLimits
 from robot.lip import LipState, wrap_angle
@@ -127,6 +128,7 @@ class RobotStack:
         ped_radius: float = PEDESTRIAN_RADIUS,
         robot_id: str = "digit_0",
         yielding: bool = False,
+        prediction: str = "constant_velocity",
     ) -> None:
         from robot.mpc import StepPlanner
 
@@ -142,6 +144,16 @@ class RobotStack:
         self.radius = float(radius)
         self.ped_radius = float(ped_radius)
         self.yielding = bool(yielding)  # crowdsim.yield_rule after each plan (default off)
+        self.predictor = None  # crowdsim.prediction: None = constant velocity
+        if prediction not in PREDICTION_MODELS:
+            raise ValueError(f"prediction {prediction!r}: one of {', '.join(PREDICTION_MODELS)}")
+        if prediction != "constant_velocity":
+            from crowdsim.prediction import SocialForcePredictor
+
+            self.predictor = SocialForcePredictor(
+                limits.step_time, cfg.horizon, robot_radius=radius, ped_radius=ped_radius,
+                robot_repels=prediction == "social_force_avoiding",
+            )
         self.ids_provider: Callable[[], np.ndarray] | None = None
         self.contacts: list[ContactEvent] = []
         self._last_touch: dict[int, float] = {}
@@ -247,15 +259,7 @@ class RobotStack:
         """Plan with the MPC from the measured state; command the low level's next step."""
         self.goal = np.asarray(goal_world, float).reshape(2)
         state = self.low.lip_state()
-        peds = _as_peds(pedestrians)
-        if self._robots.shape[0]:  # other robots enter the barrier as pedestrians do
-            peds = np.concatenate([peds, self._robot_points(np.array([state.x, state.y]))])
-        if peds.shape[0]:
-            near = np.linalg.norm(peds[:, :2] - [state.x, state.y], axis=1) < SENSING_RADIUS
-            peds = peds[near]
-        if self._segments.shape[0]:
-            walls = self._obstacle_points(np.array([state.x, state.y]))
-            peds = np.concatenate([peds, walls]) if walls.shape[0] else peds
+        here = np.array([state.x, state.y])
         # The planner's waypoints are anchored at the robot's position (Digit's pelvis, which
         # drives the Pymunk proxy); the MPC tracks them with the CoM, which walks about 3 cm
         # ahead of the pelvis: the path moves with it, or every plan would start by holding
@@ -263,10 +267,22 @@ class RobotStack:
         # MuJoCo robot walked 0.451 m/s against the LIP backend's 0.516 with neither
         # correction, 0.524 with this one, 0.516 with this and the LIP-equivalent velocity.
         anchor = self.low.position_velocity()[0]
-        path = np.asarray(path_world, float).reshape(-1, 2) + ([state.x, state.y] - anchor)
+        path = np.asarray(path_world, float).reshape(-1, 2) + (here - anchor)
         # the last APPROACH_RADIUS to the goal straight (the planners wander near their goal)
-        path = approach_path(np.array([state.x, state.y]), path, self.goal,
-                             self.limits.step_time)  # fmt: skip
+        path = approach_path(here, path, self.goal, self.limits.step_time)
+        peds = _as_peds(pedestrians)
+        if peds.shape[0]:
+            peds = peds[np.linalg.norm(peds[:, :2] - here, axis=1) < SENSING_RADIUS]
+        if self.predictor is not None and peds.shape[0]:
+            ref = path[np.minimum(np.arange(self.mpc.config.horizon), len(path) - 1)]
+            peds = self.predictor.fitted(peds, here, ref, self._segments)
+        if self._robots.shape[0]:  # other robots enter the barrier as pedestrians do
+            others = self._robot_points(here)
+            others = others[np.linalg.norm(others[:, :2] - here, axis=1) < SENSING_RADIUS]
+            peds = np.concatenate([peds, others])
+        if self._segments.shape[0]:
+            walls = self._obstacle_points(here)
+            peds = np.concatenate([peds, walls]) if walls.shape[0] else peds
         t0 = time.perf_counter()
         try:
             res = self.mpc.solve(state, path, self.goal, peds)
@@ -535,12 +551,13 @@ def mpc_lip_backend(
     robot_id: str = "digit_0",
     ped_radius: float = PEDESTRIAN_RADIUS,
     yielding: bool = False,
+    prediction: str = "constant_velocity",
     **_: Any,
 ) -> RobotStack:
     """``lip``: planner path -> MPC -> LIP step map (the seed paper's Fig. 5b)."""
     lim, cfg = _limits_and_config(limits, mpc)
     return RobotStack(LipLowLevel(lim), cfg, lim, robot_id=robot_id, ped_radius=ped_radius,
-                      yielding=yielding)  # fmt: skip
+                      yielding=yielding, prediction=prediction)  # fmt: skip
 
 
 def mujoco_backend(
@@ -552,13 +569,14 @@ def mujoco_backend(
     qpos_rate: float = 50.0,
     n_slots: int = 16,
     yielding: bool = False,
+    prediction: str = "constant_velocity",
     **_: Any,
 ) -> RobotStack:
     """``mujoco``: planner path -> MPC -> Digit in MuJoCo (ALIP + full-body control)."""
     lim, cfg = _limits_and_config(limits, mpc)
     low = MujocoLowLevel(lim, seed=seed, n_slots=n_slots, qpos_rate=qpos_rate)
     return RobotStack(low, cfg, lim, robot_id=robot_id, ped_radius=ped_radius,
-                      yielding=yielding)  # fmt: skip
+                      yielding=yielding, prediction=prediction)  # fmt: skip
 
 
 # The env's registry (this module is its plugin): `lip` is the issue's planner -> MPC -> LIP

@@ -148,9 +148,11 @@ def _make_stack(robot: RobotSpec, rid: str, backend: str, seed: int, sc: Scenari
             seed=seed,
             qpos_rate=sc.render.qpos_rate,
             yielding=robot.mpc.yield_rule,
+            prediction=robot.mpc.prediction,
         )
     return rb.mpc_lip_backend(limits=limits, mpc=cfg, robot_id=rid, ped_radius=sc.crowd.radius,
-                              yielding=robot.mpc.yield_rule)  # fmt: skip
+                              yielding=robot.mpc.yield_rule,
+                              prediction=robot.mpc.prediction)  # fmt: skip
 
 
 def _obstacle_geometry(sc: Scenario) -> tuple[list, list]:

@@ -74,6 +74,12 @@ class MpcSpec(StrictModel):
     neighbours: int | None = Field(default=None, ge=0, le=20)
     cbf_range: float | None = Field(default=None, ge=0)
     yield_rule: bool = False  # crowdsim/yield_rule.py (off: no gain measured, docs/scenarios.md)
+    # the pedestrians' lines in the CBF: their measured velocity, or the line fitted to a
+    # social-force rollout in which people avoid each other and the walls (social_force) and
+    # also Digit (social_force_avoiding); crowdsim/prediction.py
+    prediction: Literal["constant_velocity", "social_force", "social_force_avoiding"] = (
+        "constant_velocity"
+    )
     limits: LimitOverrides = Field(default_factory=LimitOverrides)
     # MpcConfig's fields (robot/mpc/problem.py): numbers, flags, names and weight lists
     params: dict[str, bool | int | float | str | list[float]] = Field(default_factory=dict)
