@@ -48,6 +48,7 @@ from crowdsim.scenario import (
     Scenario,
     Segment,
     checkpoint_path,
+    scene_obstacles,
 )
 from robot.limits import DEFAULT_LIMITS, envelope
 
@@ -157,7 +158,7 @@ def _make_stack(robot: RobotSpec, rid: str, backend: str, seed: int, sc: Scenari
 
 def _obstacle_geometry(sc: Scenario) -> tuple[list, list]:
     walls, polygons = [], []
-    for ob in sc.obstacles:
+    for ob in scene_obstacles(sc):
         if isinstance(ob, Segment):
             pts = [list(p) for p in ob.points]
             walls += [[a, b] for a, b in zip(pts, pts[1:], strict=False)]

@@ -42,6 +42,7 @@ import pymunk.batch as pb
 from crowdsim import _world_step
 from crowdsim._chipmunk_native import NativeSpace
 from crowdsim.errors import UserError
+from crowdsim.obstacle_outline import outline_edges
 from crowdsim.pedestrians.base import (
     GOAL_TOLERANCE,
     Clock,
@@ -109,6 +110,12 @@ class Obstacles:
 
     segments: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
     polygons: tuple[np.ndarray, ...] = ()
+    # walls + the polygons' outline (computed once: convex pieces of one obstacle share edges)
+    _all: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        walls = np.asarray(self.segments, float).reshape(-1, 2, 2)
+        object.__setattr__(self, "_all", np.concatenate([walls, outline_edges(self.polygons)]))
 
     @staticmethod
     def box(xmin: float, ymin: float, xmax: float, ymax: float) -> Obstacles:
@@ -121,9 +128,9 @@ class Obstacles:
         return Obstacles(segments=segs, polygons=self.polygons)
 
     def all_segments(self) -> np.ndarray:
-        """Walls plus polygon edges: what the models are repelled by."""
-        edges = [np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in self.polygons]
-        return np.concatenate([self.segments.reshape(-1, 2, 2), *edges], axis=0)
+        """Walls plus polygon edges (less the edges touching polygons share: the outline of
+        their union, crowdsim/obstacle_outline.py): what the models are repelled by."""
+        return self._all.copy()
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """(n,) distance of each point to the nearest obstacle (negative inside a polygon)."""
@@ -137,9 +144,10 @@ class Obstacles:
             ((points[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1
         )
         d = np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
-        for poly in self.polygons:
-            d = np.where(_inside_convex(points, poly), -d, d)
-        return d
+        inside = np.zeros(points.shape[0], bool)
+        for poly in self.polygons:  # inside any (touching pieces both hold their shared edge)
+            inside |= _inside_convex(points, poly)
+        return np.where(inside, -d, d)
 
 
 def _inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:

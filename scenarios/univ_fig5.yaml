@@ -15,6 +15,7 @@ duration: 30.0
 crowd:
   dataset:
     scene: univ
+    geometry: false  # the paper's experiment had no scene geometry
     recording: students003
     substitute: random
     switch_radius: 2.0

@@ -15,6 +15,7 @@ duration: 30.0
 crowd:
   dataset:
     scene: zara1
+    geometry: false  # the paper's experiment had no scene geometry
     substitute: random
     switch_radius: 2.0
     switch_model: orca

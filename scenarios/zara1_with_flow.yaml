@@ -9,6 +9,7 @@ duration: 30.0
 crowd:
   dataset:
     scene: zara1
+    geometry: false  # its crossing flow's northbound stream starts inside ZARA1's obstacles
     substitute: auto
   reactive:
     model: social_force

@@ -14,7 +14,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # examples that need an optional dependency
-NEEDS = {"robot.mpc.reference": "casadi", "robot.mpc.qp_daqp": "daqp"}
+NEEDS = {"robot.mpc.reference": "casadi", "robot.mpc.qp_daqp": "daqp",
+         "crowdsim.data.measure_geometry": "shapely"}
 # known stale examples, each with its owner's issue: remove the entry with the fix
 STALE: dict[str, str] = {}
 

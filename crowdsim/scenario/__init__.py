@@ -53,6 +53,7 @@ from crowdsim.scenario.obstacles import (
     Segment,
     obstacle_polylines,
     point_blocked,
+    scene_obstacles,
 )
 from crowdsim.scenario.robots import (
     BACKENDS,
@@ -108,6 +109,7 @@ __all__ = [
     "obstacle_polylines",
     "point_blocked",
     "resolve_files",
+    "scene_obstacles",
     "short_repr",
     "validate_scenario",
 ]

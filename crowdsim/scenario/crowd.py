@@ -43,6 +43,9 @@ class DatasetCrowd(StrictModel):
     switch_radius: float | None = Field(default=None, gt=0)  # mixed: replay -> reactive
     switch_model: str = "social_force"  # a reactive model (crowdsim.pedestrians)
     switch_back: bool = False
+    # the scene's measured static obstacles (crowdsim/data/scene_geometry.py: eth, hotel,
+    # univ, zara1, zara2) become obstacles of the scenario; false: none
+    geometry: bool = True
 
     @field_validator("switch_model")
     @classmethod
@@ -69,7 +72,27 @@ class DatasetCrowd(StrictModel):
                 )
         elif self.recording is not None:
             raise ValueError("'recording' needs 'scene'")
+        if "geometry" in self.model_fields_set and self.geometry and not self.has_geometry:
+            from crowdsim.data.scene_geometry import GEOMETRY_SCENES
+
+            what = f"scene {self.scene!r}" if self.scene is not None else "'files'"
+            raise ValueError(
+                f"'geometry: true' needs a scene with a measured geometry, not {what}; "
+                f"allowed: {', '.join(GEOMETRY_SCENES)}, or 'geometry: false'"
+            )
         return self
+
+    @property
+    def has_geometry(self) -> bool:
+        """Whether the replayed scene ships a measured geometry (files never do)."""
+        from crowdsim.data.scene_geometry import has_geometry
+
+        return self.scene is not None and has_geometry(self.scene)
+
+    @property
+    def uses_geometry(self) -> bool:
+        """Whether the scene's measured obstacles join the scenario's own."""
+        return self.geometry and self.has_geometry
 
 
 class Flow(StrictModel):

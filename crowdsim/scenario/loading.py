@@ -26,25 +26,30 @@ from crowdsim.scenario.keys import (
     key_place,
     short_repr,
 )
-from crowdsim.scenario.obstacles import point_blocked
+from crowdsim.scenario.obstacles import point_blocked, scene_obstacles
 from crowdsim.scenario.schema import SCHEMA_VERSION, Scenario
 from robot.limits import ROBOT_RADIUS
 
 
 def check_geometry(sc: Scenario) -> None:
     """Starts and goals outside obstacles (a ``ValueError`` naming the key path)."""
+    obstacles = scene_obstacles(sc)
     for i, robot in enumerate(sc.robots):
         for key in ("start", "goal"):
             p = getattr(robot, key)
             if p is None:
                 continue
-            hit = point_blocked(p, sc.obstacles, ROBOT_RADIUS)
+            hit = point_blocked(p, obstacles, ROBOT_RADIUS)
             if hit >= 0:
+                which = f"obstacles[{hit}]"
+                if hit >= len(sc.obstacles):  # one of the scene's measured polygons
+                    scene = sc.crowd.dataset.scene
+                    which = (f"polygon {hit - len(sc.obstacles)} of the {scene} scene geometry "
+                             "(crowd.dataset.geometry)")  # fmt: skip
                 raise _GeometryError(
                     ("robots", i, key),
                     list(p),
-                    f"inside or within {ROBOT_RADIUS} m of obstacles[{hit}]; "
-                    "allowed: a point in free space",
+                    f"inside or within {ROBOT_RADIUS} m of {which}; allowed: a point in free space",
                 )
 
 

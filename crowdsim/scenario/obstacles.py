@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
+from crowdsim.data.scene_geometry import load_geometry
 from crowdsim.scenario.base import Point, StrictModel
 
 
@@ -94,3 +95,15 @@ def point_blocked(p: Point, obstacles: Sequence[Segment | Polygon | Box], cleara
         if any(_segment_distance(p, a, b) < clearance for a, b in edges):
             return i
     return -1
+
+
+def scene_obstacles(scenario: Any) -> list[Segment | Polygon | Box]:
+    """A :class:`~crowdsim.scenario.Scenario`'s obstacles: its own (``obstacles:``), then its
+    dataset scene's measured polygons (crowdsim/data/scene_geometry.py) unless
+    ``crowd.dataset.geometry: false``."""
+    own = list(scenario.obstacles)
+    ds = scenario.crowd.dataset
+    if ds is None or not ds.uses_geometry:
+        return own
+    return own + [Polygon(points=[tuple(p) for p in poly.tolist()])
+                  for poly in load_geometry(ds.scene).polygons]  # fmt: skip

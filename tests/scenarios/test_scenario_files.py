@@ -13,7 +13,8 @@ from crowdsim.scenario import builtin_scenario_path, load_scenario
 ROOT = Path(__file__).parents[2]
 FILES = sorted((ROOT / "scenarios").glob("*.yaml")) + [builtin_scenario_path("demo")]
 DATASET = {"zara1_substitution", "univ_substitution", "zara1_fig5", "univ_fig5", "mixed_zara1",
-           "zara1_two_robots", "zara1_four_robots", "zara1_with_flow"}  # fmt: skip
+           "zara1_two_robots", "zara1_four_robots", "zara1_with_flow",
+           "zara1_geometry"}  # fmt: skip
 MUJOCO_SHORT = "zara1_fig5"  # the one file run with its MuJoCo backend in CI
 
 
@@ -21,7 +22,8 @@ def test_the_issue_scenarios_are_shipped() -> None:
     names = {p.stem for p in FILES}
     needed = {"zara1_substitution", "univ_substitution", "crossing", "corridor", "circle_swap",
               "mixed_zara1", "two_robots", "demo", "zara1_fig5", "univ_fig5", "head_on",
-              "zara1_two_robots", "zara1_four_robots", "zara1_with_flow"}  # fmt: skip
+              "zara1_two_robots", "zara1_four_robots", "zara1_with_flow",
+           "zara1_geometry"}  # fmt: skip
     assert needed <= names
 
 
