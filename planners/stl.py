@@ -84,6 +84,36 @@ def path_signals(path: torch.Tensor, heading0: torch.Tensor, step_time: float) -
     )
 
 
+def shrunk_limits(limits: LocomotionLimits, fraction: float) -> LocomotionLimits:
+    """``limits`` with every bound of the specifications moved inwards by ``fraction`` of
+    itself: v_sag in [(1-F) v_min, (1-F) v_max], |v_lat| <= (1-F) g(v), |dth| < (1-F) f(v).
+
+    A hinge margin relative to each bound (``TrainConfig.stl_margin_per_bound``): a margin of
+    F x v_max on phi_vel's robustness would ask more than the whole of a region's lateral
+    bound where it is small (REGION: g = 0.075 m/s above 1 m/s, 5% of v_max = 0.065 m/s).
+
+        >>> from robot.limits import REGION
+        >>> s = shrunk_limits(REGION, 0.05)
+        >>> round(s.v_sag_max, 3), round(float(s.v_lat_limit(1.2)), 5)
+        (1.235, 0.07125)
+    """
+    keep = 1.0 - float(fraction)
+
+    def scaled(bound: SpeedBound | None) -> SpeedBound | None:
+        if bound is None:
+            return None
+        return SpeedBound(bound.speeds, tuple(keep * b for b in bound.values))
+
+    return limits.with_updates(
+        v_sag_min=keep * limits.v_sag_min,
+        v_sag_max=keep * limits.v_sag_max,
+        v_lat_max=keep * limits.v_lat_max,
+        dth_max=keep * limits.dth_max,
+        dth_bound=scaled(limits.dth_bound),
+        v_lat_bound=scaled(limits.v_lat_bound),
+    )
+
+
 def _component(index: int, name: str) -> Predicate:
     return Predicate(name, lambda s: s[..., index])
 

@@ -38,7 +38,7 @@ from crowdsim.errors import UserError
 from planners.cvae import CVAE, CVAEConfig
 from planners.data import rotate, take, window_tensors
 from planners.projection import project_paths
-from planners.stl import ROBUSTNESS_METHODS, LocomotionSpecs
+from planners.stl import ROBUSTNESS_METHODS, LocomotionSpecs, shrunk_limits
 from robot.checks import check_choice, check_int, check_number
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 
@@ -57,6 +57,9 @@ class TrainConfig:
     stl_prior_samples: int = 1  # also apply the STL losses to this many prior samples
     target: str = "raw"  # reconstruct the "raw" future or its envelope-"compliant" projection
     stl_margin: float = 0.0  # hinge margin of the STL losses, as a fraction of v_max / dth_max
+    # True: the margin is that fraction of each bound instead (v_sag, g(v) for v_lat, f(v) for
+    # dth; planners.stl.shrunk_limits): with a region, F x v_max is most of g at speed
+    stl_margin_per_bound: bool = False
     robustness: str = "exact"  # "exact" or "logsumexp"
     temperature: float = 20.0  # of the log-sum-exp min/max
     kl_weight: float = 0.02  # chosen on val minADE_20 (0.005 / 0.02 / 0.1 / 0.5 tried)
@@ -72,6 +75,10 @@ class TrainConfig:
     # share of training windows whose ego history is replaced by standing still (all ego_past
     # = 0) with the real heading and future kept: teaches "from rest, walk toward the goal"
     rest_augmentation: float = 0.0
+    # share of training windows whose ego history is slowed down (every past position scaled by
+    # s ~ U(0, 1) about the current one) with heading and future kept: a robot that lags (from
+    # rest, braking for someone) should plan the walk the scene asks for, not its own lag
+    lag_augmentation: float = 0.0
     val_samples: int = 20
     sample_sigma: float = 1.0
     seed: int = 0
@@ -86,6 +93,7 @@ class TrainConfig:
         for name in ("alpha_heading", "alpha_vel", "kl_weight", "lr", "stl_margin"):
             check_number(name, getattr(self, name), 0.0, error=UserError)
         check_number("rest_augmentation", self.rest_augmentation, 0.0, 1.0, error=UserError)
+        check_number("lag_augmentation", self.lag_augmentation, 0.0, 1.0, error=UserError)
 
     @property
     def model_config(self) -> CVAEConfig:
@@ -164,6 +172,27 @@ def rest_augment(
     return out, chosen
 
 
+def lag_augment(
+    batch: dict[str, torch.Tensor], probability: float, gen: torch.Generator
+) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+    """Slow down the ego history of a random share of windows.
+
+    Each window is chosen with ``probability`` (one draw from ``gen`` per window), then gets a
+    factor s ~ U(0, 1) (one more draw per window): its ``ego_past`` (relative to the current
+    position) becomes s times itself, the same path walked at s times the speed, while its
+    heading and future target stay. In closed loop the ego history is the robot's own, which
+    lags the crowd's pace after a start from rest or a stop for someone; a planner that only
+    continues its own past keeps that lag. Returns the new batch and the (B,) factors (1 where
+    not chosen).
+    """
+    b = batch["goal"].shape[0]
+    chosen = torch.rand(b, generator=gen) < probability
+    factor = torch.where(chosen, torch.rand(b, generator=gen), torch.ones(b))
+    out = dict(batch)
+    out["ego_past"] = batch["ego_past"] * factor[:, None, None]
+    return out, factor
+
+
 def reconstruction_losses(
     pred: torch.Tensor, future: torch.Tensor, scale: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -197,6 +226,14 @@ class Trainer:
                 target = project_paths(w.future, w.heading, limits)
                 data["future"] = torch.from_numpy(target.astype("float32"))
         self.specs = LocomotionSpecs(limits, config.robustness, config.temperature)
+        # per-bound margins: the specs of the shrunk envelope, hinge at 0
+        self.margin_specs = (
+            LocomotionSpecs(
+                shrunk_limits(limits, config.stl_margin), config.robustness, config.temperature
+            )
+            if config.stl_margin_per_bound
+            else None
+        )
         # validation always measures with the exact robustness
         self.eval_specs = LocomotionSpecs(limits, "exact")
 
@@ -230,10 +267,14 @@ class Trainer:
                 paths.append(model.decode(env, z_prior))
             paths_t = torch.stack(paths, 1)  # (B, 1 + P, 8, 2)
             heading = batch["heading"][:, None].expand(paths_t.shape[:2])
-            rho = self.specs.robustness(paths_t, heading)
-            # ReLU(m - rho): m > 0 keeps plans strictly inside the envelope, not on its edge
-            m_vel = c.stl_margin * self.limits.v_sag_max
-            m_dth = c.stl_margin * self.limits.dth_max
+            if self.margin_specs is not None:
+                rho = self.margin_specs.robustness(paths_t, heading)
+                m_vel = m_dth = 0.0
+            else:
+                rho = self.specs.robustness(paths_t, heading)
+                # ReLU(m - rho): m > 0 keeps plans strictly inside the envelope, not on its edge
+                m_vel = c.stl_margin * self.limits.v_sag_max
+                m_dth = c.stl_margin * self.limits.dth_max
             l_dth = torch.relu(m_dth - rho["heading"]).mean()
             l_vel = torch.relu(m_vel - rho["velocity"]).mean()
             loss = loss + alphas[0] * l_dth + alphas[1] * l_vel
@@ -294,6 +335,8 @@ class Trainer:
                     batch = rotate(batch, angle)
                 if c.rest_augmentation > 0:  # no draw when off: old runs stay bitwise the same
                     batch, _ = rest_augment(batch, c.rest_augmentation, gen)
+                if c.lag_augmentation > 0:  # after the rest draw: runs without it stay the same
+                    batch, _ = lag_augment(batch, c.lag_augmentation, gen)
                 loss = self.step_loss(model, batch, gen, alphas)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()

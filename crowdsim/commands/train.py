@@ -52,6 +52,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="hinge margin of the STL losses as a fraction of v_max and dth_max (default 0)",
     )
     parser.add_argument(
+        "--stl-margin-per-bound",
+        action="store_true",
+        help="the --stl-margin fraction of each bound (v_sag, the region's lateral and turn "
+        "bounds at the path's speed) instead of that fraction of v_max and dth_max",
+    )
+    parser.add_argument(
+        "--lag-augmentation",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="share of training windows whose ego history is slowed down by a factor drawn "
+        "from U(0, 1), heading and future kept (teaches catching up after a lag; default 0)",
+    )
+    parser.add_argument(
         "--rest-augmentation",
         type=float,
         default=0.0,
@@ -96,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
         "target": args.target,
         "stl_margin": args.stl_margin,
         "rest_augmentation": args.rest_augmentation,
+        "stl_margin_per_bound": args.stl_margin_per_bound,
+        "lag_augmentation": args.lag_augmentation,
     }
     if args.epochs is not None:
         changes["epochs"] = args.epochs

@@ -16,7 +16,9 @@ KEYS = {
 def trained(synthetic_data_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("ckpt") / "zara1_syn.pt"
     argv = ["train", "--holdout", "zara1", "--data", str(synthetic_data_dir), "--epochs", "2"]
-    assert main([*argv, "--rest-augmentation", "0.2", "--out", str(out)]) == 0
+    argv += ["--rest-augmentation", "0.2", "--lag-augmentation", "0.1"]
+    argv += ["--stl-margin", "0.05", "--stl-margin-per-bound"]
+    assert main([*argv, "--out", str(out)]) == 0
     return out
 
 
@@ -24,6 +26,8 @@ def test_train_then_evaluate_end_to_end(trained, synthetic_data_dir, tmp_path, c
     raw = torch.load(trained, weights_only=True)
     assert raw["train_config"]["holdout"] == "zara1" and raw["train_config"]["epochs"] == 2
     assert raw["train_config"]["rest_augmentation"] == 0.2  # stored like the other options
+    assert raw["train_config"]["lag_augmentation"] == 0.1
+    assert raw["train_config"]["stl_margin_per_bound"] is True
     assert raw["train_config"]["limits"]["dth_max"] > 0  # the envelope it was trained for
     out, plots = tmp_path / "m.json", tmp_path / "plots"
     argv = ["eval-planner", "--checkpoint", str(trained), "--holdout", "zara1"]

@@ -6,7 +6,7 @@ from crowdsim.errors import UserError
 from planners.cvae import CVAEConfig
 from planners.data import window_tensors
 from planners.planner import CVAEPlanner
-from planners.train import TrainConfig, kl_divergence, rest_augment, train
+from planners.train import TrainConfig, kl_divergence, lag_augment, rest_augment, train
 
 TINY_MODEL = CVAEConfig(
     ped_hidden=(16,), ego_hidden=(16,), traj_hidden=(16,), latent_hidden=(16,),
@@ -135,3 +135,66 @@ def test_rest_augmentation_in_training(tiny_windows):
     for bad in (-0.1, 1.5, float("nan")):
         with pytest.raises(UserError):
             tiny_config(rest_augmentation=bad)
+
+
+def test_lag_augmentation_slows_the_ego_history_only(tiny_windows):
+    batch = window_tensors(tiny_windows[0])
+    reps = {k: v.repeat((40,) + (1,) * (v.dim() - 1)) for k, v in batch.items()}
+    out, factor = lag_augment(reps, 0.25, torch.Generator().manual_seed(3))
+    chosen = factor < 1.0
+    assert abs(float(chosen.float().mean()) - 0.25) < 0.03
+    assert float(factor.min()) >= 0.0 and torch.all(factor[~chosen] == 1.0)
+    # the same path at s times the speed: every past position scaled about the current one
+    torch.testing.assert_close(out["ego_past"], reps["ego_past"] * factor[:, None, None])
+    assert torch.equal(out["ego_past"][~chosen], reps["ego_past"][~chosen])
+    moving = reps["ego_past"].abs().sum((1, 2)) > 0
+    slowed = out["ego_past"].abs().sum((1, 2)) < reps["ego_past"].abs().sum((1, 2))
+    assert bool((chosen & moving & slowed).any())
+    for key in ("heading", "future", "goal", "neighbours", "neighbour_mask"):
+        assert torch.equal(out[key], reps[key]), key
+    again = lag_augment(reps, 0.25, torch.Generator().manual_seed(3))[1]
+    assert torch.equal(again, factor)
+    assert torch.all(lag_augment(batch, 0.0, torch.Generator())[1] == 1.0)
+
+
+def test_lag_augmentation_in_training(tiny_windows):
+    train_w, val_w = tiny_windows
+    cfg = tiny_config(epochs=2, rest_augmentation=0.2, lag_augmentation=0.3)
+    a, b = train(cfg, train_w, val_w), train(cfg, train_w, val_w)
+    plain = train(cfg.with_updates(lag_augmentation=0.0), train_w, val_w)
+    for key, value in a.model.state_dict().items():
+        assert torch.equal(value, b.model.state_dict()[key]), key  # deterministic
+    assert not all(
+        torch.equal(v, plain.model.state_dict()[k]) for k, v in a.model.state_dict().items()
+    )
+    assert TrainConfig.from_dict(cfg.to_dict()).lag_augmentation == 0.3
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(UserError):
+            tiny_config(lag_augmentation=bad)
+
+
+def test_per_bound_margin_is_the_shrunk_region(tiny_windows):
+    """With a region, the per-bound margin asks |v_lat| <= 0.95 g(v) (a step 2% inside g has
+    no loss), where 5% of v_max on phi_vel's robustness asks more than g at speed."""
+    from planners.stl import LocomotionSpecs, shrunk_limits
+    from planners.train import Trainer
+    from robot.limits import REGION
+
+    train_w, val_w = tiny_windows
+    cfg = tiny_config(stl_margin=0.05, alpha_ramp_epochs=0)
+    per_bound = Trainer(cfg.with_updates(stl_margin_per_bound=True), train_w, val_w, REGION)
+    assert per_bound.margin_specs is not None
+    assert Trainer(cfg, train_w, val_w, REGION).margin_specs is None
+    # 1.2 m/s along +x, a sideways drift of 0.98 x g(1.2) = 0.0735 m/s in the 4th step
+    path = torch.zeros(1, 8, 2)
+    path[0, :, 0] = 0.48 * torch.arange(1, 9)
+    path[0, 3:, 1] = 0.98 * 0.075 * 0.4
+    heading = torch.zeros(1)
+    rho_full = LocomotionSpecs(REGION).robustness(path, heading)["velocity"]
+    rho_shrunk = per_bound.margin_specs.robustness(path, heading)["velocity"]
+    assert 0.0 < float(rho_full) < 0.05 * REGION.v_sag_max  # the absolute margin's hinge is on
+    assert float(rho_shrunk) < 0.0  # the shrunk lateral bound 0.07125 < 0.0735: a loss, small
+    assert float(-rho_shrunk) < 0.003
+    small = shrunk_limits(REGION, 0.05)
+    assert small.v_sag_max == pytest.approx(0.95 * 1.3)
+    assert float(small.dth_limit(1.2)) == pytest.approx(0.95 * float(REGION.dth_limit(1.2)))
