@@ -30,6 +30,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="no-STL model for the 'project afterwards' baseline (default: the checkpoint "
         "itself if it has no STL, else the shipped HOLDOUT_nostl weights)",
     )
+    parser.add_argument(
+        "--envelope",
+        default=None,
+        metavar="NAME",
+        help="the envelope of the specs, the compliant ground truth and the projection: "
+        "published, measured or region (default: robot/limits.py DEFAULT_LIMITS)",
+    )
     parser.add_argument("--data", default=None, help="ETH/UCY folder (default: CROWDSIM_DATA)")
     parser.add_argument("--json", default=None, metavar="OUT", help="write the metrics here")
     parser.add_argument("--plots", default=None, metavar="DIR", help="violin plots (Fig. 5a)")
@@ -55,9 +62,14 @@ def run(args: argparse.Namespace) -> int:
     from planners import WEIGHTS_DIR, load_planner
     from planners.data import windows_of_files
     from planners.evaluate import evaluate
+    from robot.limits import envelope
 
     if args.samples < 1:
         raise UserError(f"--samples must be >= 1, got {args.samples}")
+    try:
+        limits = envelope(args.envelope)
+    except ValueError as exc:
+        raise UserError(f"--envelope: {exc}") from None
     if args.json and Path(args.json).exists() and not args.force:
         raise UserError(f"{args.json} exists; pass --force to overwrite it")
     torch.set_num_threads(max(1, args.threads))
@@ -103,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
         nostl_planner=nostl,
         nostl_source=source,
         progress=bar.update,
+        limits=limits,
     )
     bar.close()
     report = {

@@ -74,6 +74,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "heading and future kept (teaches starting from rest; default 0)",
     )
     parser.add_argument(
+        "--envelope",
+        default=None,
+        metavar="NAME",
+        help="the envelope the STL losses and compliant targets use: published, measured or "
+        "region (default: robot/limits.py DEFAULT_LIMITS)",
+    )
+    parser.add_argument(
         "--seed", type=int, default=0, help="seed of initialisation and batches (default 0)"
     )
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
@@ -92,8 +99,12 @@ def run(args: argparse.Namespace) -> int:
     from planners.checkpoint import save_checkpoint
     from planners.data import load_split
     from planners.train import TrainConfig, Trainer
-    from robot.limits import DEFAULT_LIMITS
+    from robot.limits import envelope
 
+    try:
+        limits = envelope(args.envelope)
+    except ValueError as exc:
+        raise UserError(f"--envelope: {exc}") from None
     scene = scene_by_name(args.holdout)
     stl = not args.no_stl
     out = Path(args.out or f"{scene.name}_{'stl' if stl else 'nostl'}.pt")
@@ -122,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     data_dir = resolve_data_dir(args.data, source="--data")
     split = leave_one_out(scene.name, data_dir)
     windows = load_split(scene.name, data_dir)
-    trainer = Trainer(config, windows.train, windows.val, DEFAULT_LIMITS)
+    trainer = Trainer(config, windows.train, windows.val, limits)
     print(
         f"training on {len(windows.train)} windows, selecting on {len(windows.val)} val windows "
         f"(test scene {scene.name} unseen); {'STL' if stl else 'no STL'}, "
@@ -149,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
         "train_files": [p.name for p in split.train],
         "val_files": [p.name for p in split.val],
     }
-    train_config = {**config.to_dict(), "limits": DEFAULT_LIMITS.as_dict(), **split_files}
+    train_config = {**config.to_dict(), "limits": limits.as_dict(), **split_files}
     save_checkpoint(out, result.model, train_config, metrics, force=args.force)
     print(
         f"best epoch {metrics['best_epoch']}/{metrics['epochs_run']}: val minADE_"

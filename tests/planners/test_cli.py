@@ -79,3 +79,18 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys, tmp_path, monkey
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_train_and_eval_take_an_envelope_by_name(trained, synthetic_data_dir, tmp_path):
+    from robot.limits import REGION
+
+    out = tmp_path / "m.json"
+    argv = ["eval-planner", "--checkpoint", str(trained), "--holdout", "zara1", "--samples", "2"]
+    argv += ["--data", str(synthetic_data_dir), "--json", str(out), "--envelope", "region"]
+    assert main(argv) == 0
+    limits = json.loads(out.read_text())["limits"]
+    assert limits["v_sag_max"] == REGION.v_sag_max and limits["dth_bound"] is not None
+    bad = ["train", "--holdout", "zara1", "--data", str(synthetic_data_dir), "--epochs", "1"]
+    assert main([*bad, "--envelope", "fast", "--out", str(tmp_path / "x.pt")]) == 2
+    assert not (tmp_path / "x.pt").exists()
+    assert main([*argv[:-2], "--envelope", "fast", "--force"]) == 2
