@@ -24,7 +24,8 @@ Definitions (docs/scenarios.md repeats them):
 - ``min_distance``: smallest centre-to-centre robot-pedestrian distance (m), on a grid of
   ``DENSE`` samples per step (positions linearly interpolated between frames);
   ``min_clearance`` the same minus both radii (surface to surface); ``min_robot_distance``
-  the same to the other robots (``None`` with one robot).
+  the same to the other robots (``None`` with one robot); ``min_obstacle_clearance`` from the
+  robot's disc to the nearest wall or obstacle edge (``None`` without obstacles).
 - ``personal_space_intrusions``: Hall's proxemic zones on the clearance (surface distance):
   ``intimate`` < 0.45 m and ``personal`` < 1.2 m; for each, the number of entries and the
   time (s) spent inside.
@@ -386,6 +387,7 @@ def robot_metrics(
         "min_distance": near["min_distance"],
         "min_clearance": near["min_clearance"],
         "min_robot_distance": _min_robot_distance(rec, rid, end, dense),
+        "min_obstacle_clearance": _min_obstacle_clearance(rec, rid, end, dense),
         "personal_space_intrusions": near["personal_space_intrusions"],
         "falls": int(fell),
         "fall_time": fall_time,
@@ -428,6 +430,24 @@ def _min_robot_distance(rec: EpisodeRecord, rid: str, end: int, dense: int) -> f
         if np.isfinite(d).any():
             best = min(best, float(np.nanmin(d)))
     return best if math.isfinite(best) else None
+
+
+def _min_obstacle_clearance(rec: EpisodeRecord, rid: str, end: int, dense: int) -> float | None:
+    """Smallest distance (m) from the robot's disc to a wall or obstacle edge until its goal
+    or fall (negative: overlapping the line); None in a scene without obstacles."""
+    segs = np.asarray(rec.obstacles, float).reshape(-1, 2, 2)
+    com = _dense(np.asarray(rec.robots[rid].com, float)[:end], dense)
+    com = com[np.isfinite(com).all(axis=1)]
+    if segs.shape[0] == 0 or com.shape[0] == 0:
+        return None
+    a, ab = segs[None, :, 0], segs[None, :, 1] - segs[None, :, 0]
+    length2 = np.maximum((ab * ab).sum(-1), 1e-18)
+    best = math.inf
+    for chunk in np.array_split(com, max(1, com.shape[0] // 2048)):  # bounded memory
+        rel = chunk[:, None] - a
+        t = np.clip((rel * ab).sum(-1) / length2, 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(rel - t[..., None] * ab, axis=-1).min()))
+    return best - float(rec.robots[rid].radius)
 
 
 def episode_metrics(

@@ -49,6 +49,17 @@ def test_straight_walk_navigation_metrics() -> None:
     assert r["stl_robustness_velocity"] == pytest.approx(STRAIGHT_RHO_VEL, abs=1e-5)
     assert r["stl_robustness_heading"] == pytest.approx(LIM.dth_max, abs=1e-5)
     assert r["ade"] is None and r["fde"] is None
+    assert r["min_obstacle_clearance"] is None  # no obstacles
+
+
+def test_obstacle_clearance_is_the_closest_pass_of_the_disc() -> None:
+    """A wall 1 m beside the path and a box corner the walk passes 0.5 m from (x = 1.0)."""
+    rec = straight_record()
+    box = np.array([[1.0, -2.0], [1.5, -2.0], [1.5, -0.5], [1.0, -0.5]])
+    edges = np.stack([box, np.roll(box, -1, axis=0)], axis=1)
+    rec.obstacles = np.concatenate([[[[0.0, 1.0], [2.0, 1.0]]], edges])
+    r = episode_metrics(rec, EpisodeLog(wall_time=2.0))["robots"]["digit_0"]
+    assert r["min_obstacle_clearance"] == pytest.approx(0.5 - 0.3)
 
 
 def test_intrusion_zones_time_and_entries() -> None:

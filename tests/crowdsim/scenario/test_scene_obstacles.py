@@ -76,6 +76,7 @@ def test_both_backends_run_with_the_measured_obstacles(
     assert np.allclose(res.record.obstacles, expected)
     m = res.metrics["robots"]["digit_0"]
     assert m["collisions"]["robot_hit_obstacle"] == 0 and m["path_length"] > 0
+    assert 0.0 < m["min_obstacle_clearance"] < 10.0  # the metrics see them
 
 
 def test_reactive_pedestrians_walk_round_the_measured_obstacles_not_through() -> None:
