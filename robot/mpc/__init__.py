@@ -12,7 +12,8 @@ Modules, bottom up (each imports only those above it in this list):
 - ``kernels``: compiled rollout, objective, line search of the program.
 - ``problem``: :class:`MpcProblem` and :func:`build_problem` (references, pedestrians).
 - ``result``: :class:`MpcResult`, :func:`apply_first_step`, :func:`safe_stop_inputs`.
-- ``linearisation``: compiled pieces both QP forms share (CBF geometry, bounds).
+- ``linearisation``: compiled pieces both QP forms share (CBF geometry, bounds); ``clip``:
+  the condensed Hessian's eigenvalue clip (only the eigenpairs below the floor).
 - ``sparse`` / ``condensed`` (+ ``condensed_kernel``): the two QP forms.
 - ``sqp``: the SQP loop; ``restarts``: the restart rules; ``planner``: :class:`StepPlanner`.
 - ``reference``: CasADi + IPOPT on the same program (tests, benchmarks).

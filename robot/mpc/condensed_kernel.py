@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from robot.mpc.clip import clip_below
 from robot.mpc.lateral import DRIFT, drifts, write_lateral_rows
 from robot.mpc.linearisation import cbf_geometry, step_terms, write_bounds
 
@@ -75,9 +76,9 @@ def load_condensed(  # pragma: no cover - compiled
     sideways drift of robot/mpc/lateral.py).  P = the Hessian of the Lagrangian in the inputs
     (Gauss-Newton part of the tracking cost, the positions' second derivatives weighted by the
     residuals and by the CBF duals y, the CBF distances' curvature), made convex by eigenvalue
-    clipping; A's CBF rows are the chain-rule gradients; q the gradient.  Inputs are stage by
-    stage (u_f, u_dth, v_lat): column 3 i + 0, 1, 2.  ``dmat[m, i]`` = d dx_m / d u_f,i,
-    ``dxd[m, i]`` = d xdot_m / d u_f,i (constants).
+    clipping (robot/mpc/clip.py); A's CBF rows are the chain-rule gradients; q the gradient.
+    Inputs are stage by stage (u_f, u_dth, v_lat): column 3 i + 0, 1, 2.  ``dmat[m, i]`` =
+    d dx_m / d u_f,i, ``dxd[m, i]`` = d xdot_m / d u_f,i (constants).
 
     The QP's variables are not du but dw = (dxdot_(q+1), du_dth,q, dv_lat,q): du = T dw, T given
     column by column as its (at most two) non-zeros ``tidx``, ``tval``.  xdot grows as
@@ -218,10 +219,7 @@ def load_condensed(  # pragma: no cover - compiled
             for c2 in range(c1):
                 hm[c1, c2] = hm[c2, c1] = 0.5 * (hm[c1, c2] + hm[c2, c1])
         if not above_floor(hm, floor):
-            lam, vec = np.linalg.eigh(hm)
-            for e in range(nu):
-                lam[e] = max(lam[e], floor)
-            hm = (vec * lam) @ vec.T
+            hm = clip_below(hm, floor)  # only the eigenpairs below the floor (clip.py)
     # P in pattern order: upper triangle row by row, then the slack diagonal
     m = 0
     for c1 in range(nu):
