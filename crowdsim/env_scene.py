@@ -1,8 +1,9 @@
 """The environment's scene: the crowd world, robot starts and goals, and the episode length.
 
-:func:`build_scene` turns an :class:`~crowdsim.env_config.EnvConfig` into an
-:class:`EnvScene`: a synthetic flow, a ``custom`` scene, or a dataset recording with one
-pedestrian substituted by the robot. Bad scenes fail here with one line naming the item.
+:func:`scene_from_config` turns an :class:`~crowdsim.env_config.EnvConfig` into a
+:class:`~crowdsim.scene.Scene`: a synthetic flow, a ``custom`` scene, or a dataset recording
+with pedestrians substituted by robots; :func:`build_scene` wraps it in an :class:`EnvScene`
+with its first world. Bad scenes fail here with one line naming the item.
 :meth:`EnvScene.new_world` gives each episode a freshly built Pymunk space, so an episode
 depends on its reset seed only, never on the episodes before it (and a restored env can
 rebuild it exactly).
@@ -18,7 +19,6 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,10 +29,11 @@ from crowdsim.data.scenes import scene_by_name
 from crowdsim.env_config import EnvConfig
 from crowdsim.errors import UserError
 from crowdsim.flows import make_flow
-from crowdsim.pedestrians import REACTIVE_MODELS, CrowdState, PedestrianModel, make_model
+from crowdsim.pedestrians import REACTIVE_MODELS, CrowdState, make_model
 from crowdsim.pedestrians.base import PED_MASS, PED_SPEED
 from crowdsim.pedestrians.beside import FlowsBesideReplay
 from crowdsim.pedestrians.replay import ReplayModel
+from crowdsim.scene import RobotSlot, Scene
 from crowdsim.substitution import Substitution, choose_pedestrian, substitute_many
 from crowdsim.world import Obstacles, World, WorldConfig
 from robot.limits import PEDESTRIAN_RADIUS
@@ -40,30 +41,22 @@ from robot.limits import PEDESTRIAN_RADIUS
 DATASET_MARGIN = 10.0  # m: how far outside a recording's tracks a robot may start or go
 
 
-@dataclass
 class EnvScene:
-    """Everything an episode starts from (see the module docstring)."""
+    """A :class:`~crowdsim.scene.Scene` and the world of the current episode: the scene's
+    fields are read through (``scene.robot_start``, ``.replay``, ...)."""
 
-    world: World
-    bounds: tuple[float, float, float, float]
-    robot_start: np.ndarray  # (m, 2)
-    robot_goal: np.ndarray  # (m, 2)
-    robot_heading: np.ndarray  # (m,)
-    ped_agents: np.ndarray  # crowd indices of pedestrian agents
-    crowd: CrowdState  # the crowd the world was built with
-    model: PedestrianModel
-    obstacles: Obstacles
-    world_config: WorldConfig
-    substitution: Substitution | None = None  # the first substituting robot's
-    replay: ReplayModel | None = None
-    max_steps: int = 100
-    substitutions: list[Substitution | None] | None = None  # per robot (dataset scenes)
+    def __init__(self, scene: Scene, world: World | None = None) -> None:
+        self.scene = scene
+        self.world = world if world is not None else scene.new_world()
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "scene" or name.startswith("__"):  # unpickling, copying: no recursion
+            raise AttributeError(name)
+        return getattr(self.scene, name)
 
     def new_world(self) -> World:
         """A world as built at construction (fresh Pymunk space, same model object)."""
-        self.world = World(
-            self.crowd, self.model, self.obstacles, self.world.n_robots, self.world_config
-        )
+        self.world = self.scene.new_world()
         return self.world
 
 
@@ -79,7 +72,14 @@ def world_config(cfg: EnvConfig) -> WorldConfig:
 
 
 def build_scene(cfg: EnvConfig, rng: np.random.Generator) -> EnvScene:
-    """The scene of ``cfg``; synthetic flows draw their layout from ``rng``."""
+    """The scene of ``cfg`` with its first world; synthetic flows draw their layout from
+    ``rng``."""
+    return EnvScene(scene_from_config(cfg, rng))
+
+
+def scene_from_config(cfg: EnvConfig, rng: np.random.Generator) -> Scene:
+    """The :class:`~crowdsim.scene.Scene` of ``cfg``: a synthetic flow (its layout drawn from
+    ``rng``), a ``custom`` scene, or a dataset recording."""
     model_name = cfg.resolved_model()
     if cfg.is_dataset:
         return _dataset_scene(cfg, model_name)
@@ -93,17 +93,23 @@ def build_scene(cfg: EnvConfig, rng: np.random.Generator) -> EnvScene:
     check_scene(crowd, obstacles, bounds, starts, goals, cfg.robot_radius)
     model = make_model(model_name, **cfg.model_params)
     wcfg = world_config(cfg)
-    world = World(crowd, model, obstacles, cfg.n_robots, wcfg)
     d = goals - starts
     k = min(cfg.pedestrian_agents, crowd.n)
     if cfg.pedestrian_agents > crowd.n:
         raise UserError(
             f"pedestrian_agents={cfg.pedestrian_agents} but the scene has {crowd.n} pedestrians"
         )
-    return EnvScene(
-        world, bounds, starts, goals, np.arctan2(d[:, 1], d[:, 0]), np.arange(k),
-        crowd.copy(), model, obstacles, wcfg, max_steps=cfg.step_limit or 100,
+    return Scene(
+        crowd.copy(), model, obstacles, bounds, _slots(starts, goals, np.arctan2(d[:, 1], d[:, 0])),
+        wcfg, np.arange(k), max_steps=cfg.step_limit or 100,
     )  # fmt: skip
+
+
+def _slots(starts: np.ndarray, goals: np.ndarray, heading: np.ndarray,
+           subs: list[Substitution | None] | None = None) -> tuple[RobotSlot, ...]:  # fmt: skip
+    subs = subs or [None] * len(starts)
+    return tuple(RobotSlot(starts[r].copy(), goals[r].copy(), float(heading[r]), subs[r])
+                 for r in range(len(starts)))  # fmt: skip
 
 
 def _override_robots(cfg: EnvConfig, starts: np.ndarray, goals: np.ndarray) -> tuple:
@@ -120,7 +126,7 @@ def _override_robots(cfg: EnvConfig, starts: np.ndarray, goals: np.ndarray) -> t
     return out[0], out[1]
 
 
-def _dataset_scene(cfg: EnvConfig, model_name: str) -> EnvScene:
+def _dataset_scene(cfg: EnvConfig, model_name: str) -> Scene:
     scene = scene_by_name(cfg.scene)
     if cfg.recording >= len(scene.recordings):
         raise UserError(
@@ -168,7 +174,6 @@ def _dataset_scene(cfg: EnvConfig, model_name: str) -> EnvScene:
     lo, hi = np.minimum(lo - 2.0, ends.min(axis=0)), np.maximum(hi + 2.0, ends.max(axis=0))
     bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
     wcfg = world_config(cfg)
-    world = World(crowd, model, obstacles, cfg.n_robots, wcfg)
     remaining = replay.n_rows - 1 - start_row
     longest = max((len(sub.ground_truth) for sub in per_robot if sub is not None), default=0)
     max_steps = cfg.step_limit or max(1, min(2 * longest, remaining) if longest else remaining)
@@ -179,9 +184,9 @@ def _dataset_scene(cfg: EnvConfig, model_name: str) -> EnvScene:
     chosen = np.array([j for j in order if alive[j]][:k], dtype=np.int64)
     if chosen.size < k:
         raise UserError(f"pedestrian_agents={k} but only {chosen.size} pedestrians are present")
-    return EnvScene(
-        world, bounds, starts, goals, heading, np.sort(chosen), crowd.copy(), model,
-        obstacles, wcfg, first, replay, max_steps, per_robot,
+    return Scene(
+        crowd.copy(), model, obstacles, bounds, _slots(starts, goals, heading, per_robot), wcfg,
+        np.sort(chosen), max_steps, replay,
     )  # fmt: skip
 
 
