@@ -7,20 +7,26 @@ MPC step planner (robot/mpc/) and the locomotion metrics (crowdsim/metrics.py).
 (``crowdsim envelope --from-json docs/digit_envelope_box.json --write``: the largest safe box
 of the earlier product grid, x0.9, capped at the published bounds) and is ``DEFAULT_LIMITS``;
 ``REGION`` is the speed-dependent safe region, |dth| <= f(v_sag) and |v_lat| <= g(v_sag)
-(:class:`SpeedBound`, piecewise linear), written by ``crowdsim envelope --from-json
-docs/digit_envelope.json --write`` (robot/envelope.py: safe_region); the MPC keeps its turn
-bound as linear rows in (v, dth) (robot/mpc/turn_rows.py). The
+(:class:`SpeedBound`, piecewise linear), with bounds by speed on how much the heading change
+and the lateral speed may change from one step's command to the next (commands that change
+every step, as a re-planning MPC's do, fell where the same commands held did not), written by
+``crowdsim envelope --from-json docs/digit_envelope.json --write`` (robot/envelope.py:
+safe_region, with_change_bounds); the MPC keeps its turn bound as linear rows in (v, dth)
+(robot/mpc/turn_rows.py) and the change bounds as rows of their own (robot/mpc/rate_rows.py).
+The
 measured speeds are mean speeds over a step; the MPC bounds the end-of-step velocity with
 them, which at steady walking is 1.125 x the mean (conservative).
 
 Example:
     >>> from robot.limits import DEFAULT_LIMITS, PUBLISHED, REGION
     >>> DEFAULT_LIMITS.v_sag_max, PUBLISHED.v_sag_max, REGION.v_sag_max
-    (0.675, 1.0, 1.3)
+    (0.675, 1.0, 1.15)
     >>> float(REGION.dth_limit(1.0)), float(REGION.v_lat_limit(0.6))
     (0.2617, 0.3)
-    >>> REGION.contains(1.3, 0.0, 0.0), REGION.contains(1.3, 0.2617, 0.0)
+    >>> REGION.contains(1.15, 0.0, 0.0), REGION.contains(1.15, 0.2617, 0.0)
     (True, False)
+    >>> float(REGION.dth_change_limit(0.3)), float(REGION.dth_change_limit(1.0))
+    (0.3, 0.03)
 """
 
 from __future__ import annotations
@@ -85,6 +91,11 @@ class LocomotionLimits:
     # capped by dth_max / v_lat_max); None = the box of the scalar bounds.
     dth_bound: SpeedBound | None = None
     v_lat_bound: SpeedBound | None = None
+    # A region's bound on the change from one step's command to the next of the heading change
+    # (rad) and of the lateral speed (m/s), by the mean sagittal speed (the MPC's change rows,
+    # robot/mpc/rate_rows.py); None: no bound.
+    dth_change_bound: SpeedBound | None = None
+    v_lat_change_bound: SpeedBound | None = None
 
     @property
     def omega(self) -> float:
@@ -106,6 +117,19 @@ class LocomotionLimits:
         if self.v_lat_bound is None:
             return np.full_like(np.asarray(v_sag, float), self.v_lat_max)[()]
         return np.minimum(self.v_lat_bound(v_sag), self.v_lat_max)
+
+    def dth_change_limit(self, v_sag: float | np.ndarray) -> float | np.ndarray:
+        """Largest |change of the heading change| from one step to the next at mean speed
+        ``v_sag``, rad (inf: no bound)."""
+        if self.dth_change_bound is None:
+            return np.full_like(np.asarray(v_sag, float), np.inf)[()]
+        return self.dth_change_bound(v_sag)
+
+    def v_lat_change_limit(self, v_sag: float | np.ndarray) -> float | np.ndarray:
+        """Largest |change of the lateral speed| from one step to the next, m/s (inf: none)."""
+        if self.v_lat_change_bound is None:
+            return np.full_like(np.asarray(v_sag, float), np.inf)[()]
+        return self.v_lat_change_bound(v_sag)
 
     def contains(self, v_sag: float, dth: float, v_lat: float) -> bool:
         """Whether the command (mean speed, heading change, lateral speed) is in the region."""
@@ -140,14 +164,16 @@ MEASURED: LocomotionLimits | None = LocomotionLimits(
 # docs/digit_envelope.json (robot/envelope.py: safe_region); the STL specifications, the MPC and
 # the metrics take it when given it (LocomotionSpecs(REGION), StepPlanner(cfg, REGION), ...).
 REGION: LocomotionLimits | None = LocomotionLimits(
-    v_sag_max=1.3,
+    v_sag_max=1.15,
     v_lat_max=0.3,
     dth_max=0.4,
     com_offset_max=0.28,
     source=(
         "measured: crowdsim envelope, robot/model/digit.xml, 9 speeds x 9 (dth, v_lat) "
         "corners, held+stepped for 8 s; edges at the last safe grid value (x 1); v_sag "
-        "-0.15..1.3 m/s, backward capped at -0.1"
+        "-0.15..1.3 m/s, backward capped at -0.1; change per step by speed from "
+        "flipped+random trials at each speed's corner, candidates 0.3, 0.2, 0.13, 0.065, "
+        "0.03; top speed 1.15 m/s (above it a changing trial fell at every candidate rate)"
     ),
     dth_bound=SpeedBound(
         speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
@@ -156,6 +182,14 @@ REGION: LocomotionLimits | None = LocomotionLimits(
     v_lat_bound=SpeedBound(
         speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
         values=(0.3, 0.3, 0.3, 0.3, 0.3, 0.075, 0.075, 0.075),
+    ),
+    dth_change_bound=SpeedBound(
+        speeds=(-0.15, 0.0, 0.3, 0.31, 0.6, 0.61, 0.8, 0.81, 1.0, 1.14, 1.15, 1.16, 1.3),
+        values=(0.3, 0.3, 0.3, 0.13, 0.13, 0.065, 0.065, 0.03, 0.03, 0.03, 0.13, 0.0, 0.0),
+    ),
+    v_lat_change_bound=SpeedBound(
+        speeds=(-0.15, 0.0, 0.3, 0.31, 0.6, 0.61, 0.8, 0.81, 1.0, 1.14, 1.15, 1.16, 1.3),
+        values=(0.3, 0.3, 0.3, 0.13, 0.13, 0.065, 0.065, 0.03, 0.03, 0.03, 0.13, 0.0, 0.0),
     ),
 )
 

@@ -100,11 +100,14 @@ def random_commands(
     Each target (sagittal speed, heading change, lateral speed) is held 5-15 steps; the speed
     is ramped so that it changes at most ``dv`` per step (as a step planner would). Turn and
     lateral speed are drawn inside the region's bounds at the target speed, and every step's
-    are clipped to the bounds at its ramped speed (every command is inside the region).
+    are clipped to the bounds at its ramped speed (every command is inside the region) and,
+    for a region with change bounds, to within them of the step before (the smaller of the
+    bounds at both speeds, as the MPC's rows: robot/mpc/rate_rows.py).
     """
     out = np.zeros((n_steps, 3))
     vc, k = 0.0, 0
     target = np.zeros(3)
+    prev = np.zeros(3)
     while k < n_steps:
         v = rng.uniform(limits.v_sag_min, limits.v_sag_max) * margin
         # the turn and lateral bounds of the region at that speed (the box: dth_max, v_lat_max)
@@ -121,7 +124,12 @@ def random_commands(
                 break
             vc += float(np.clip(target[0] - vc, -dv, dv))
             d_lim, l_lim = float(limits.dth_limit(vc)), float(limits.v_lat_limit(vc))
-            out[k] = (vc, np.clip(target[1], -d_lim, d_lim), np.clip(target[2], -l_lim, l_lim))
+            r = np.array([min(limits.dth_change_limit(vc), limits.dth_change_limit(prev[0])),
+                          min(limits.v_lat_change_limit(vc), limits.v_lat_change_limit(prev[0]))],
+                         float)  # fmt: skip
+            turn = np.clip(target[1:], prev[1:] - r, prev[1:] + r)
+            out[k] = (vc, np.clip(turn[0], -d_lim, d_lim), np.clip(turn[1], -l_lim, l_lim))
+            prev = out[k].copy()
             k += 1
     return out
 

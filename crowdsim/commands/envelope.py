@@ -31,14 +31,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, default=None, help="write rows + trials here")
     parser.add_argument("--plot", type=Path, default=None, help="write the envelope figure")
     parser.add_argument("--write", action="store_true", help="write MEASURED in robot/limits.py")
-    parser.add_argument("--seeds", type=int, default=2, help="seeds per cell (default 2)")
+    parser.add_argument(
+        "--seeds", type=int, default=4,
+        help="seeds per corner, shared out over the modes in turn (default 4: one per mode)",
+    )  # fmt: skip
     parser.add_argument("--duration", type=float, default=8.0, help="test command time, s")
     parser.add_argument("--workers", type=int, default=1, help="parallel processes")
     parser.add_argument("--quick", action="store_true", help="tiny grid (smoke test)")
     parser.add_argument("--from-json", type=Path, default=None, help="reuse an earlier --json")
     parser.add_argument(
         "--validate", type=int, default=0,
-        help="N trials at the region's edge on seeds never used for measuring (1000 on)",
+        help="N trials at the region's edge (seeds 1000 on) and N of commands changing every "
+        "step inside it (seeds 2000 on, robot/changing_commands.py), seeds never measured on",
+    )  # fmt: skip
+    parser.add_argument(
+        "--validate-duration", type=float, default=20.0,
+        help="length of each changing-command validation trial, s (default 20)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--changes", action="store_true",
+        help="with --from-json: run the trials of commands changing every step on its region "
+        "(a fresh run always does)",
     )  # fmt: skip
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
     parser.add_argument(
@@ -55,17 +68,24 @@ def run(args: argparse.Namespace) -> int:
         QUICK_GRID,
         REGION_GRID,
         EnvelopeGrid,
+        change_cells,
         measure,
+        measure_changes,
         safe_box,
         safe_limits,
         safe_region,
         validate,
+        with_change_bounds,
         write_limits,
     )
     from robot.limits import PUBLISHED
 
-    if args.seeds < 1 or args.workers < 1 or not args.duration > 0 or args.validate < 0:
-        raise UserError("--seeds, --workers and --duration must be positive, --validate >= 0")
+    if (args.seeds < 1 or args.workers < 1 or not args.duration > 0 or args.validate < 0
+            or not args.validate_duration > 0):  # fmt: skip
+        raise UserError(
+            "--seeds, --workers, --duration and --validate-duration must be positive, "
+            "--validate >= 0"
+        )
     check_output_file(args.json, args.force, "--json")
     check_output_file(args.plot, args.force, "--plot")
     if args.from_json is not None:
@@ -75,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
                                    for k, v in saved["grid"].items()})  # fmt: skip
             rows, trials = saved["rows"], saved["trials"]
             validation = saved.get("validation", [])
+            changing = saved.get("validation_changing", [])
+            changes = saved.get("changes", [])
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UserError(f"--from-json {args.from_json}: not an envelope file ({exc})") from exc
     else:
@@ -84,10 +106,20 @@ def run(args: argparse.Namespace) -> int:
         n = len(grid.cells())
         with tqdm(total=n, desc="envelope trials", unit="trial") as bar:
             rows, trials = measure(grid, workers=args.workers, progress=lambda _r: bar.update(1))
-        validation = []
+        validation, changing, changes = [], [], []
     cap = None if args.uncapped else PUBLISHED
     if grid.corners is not None:
         box = limits = safe_region(rows, grid, cap=cap)
+        if args.changes and args.from_json is not None:
+            changes = []
+            if grid.change_rates is None:
+                grid = replace(grid, change_rates=REGION_GRID.change_rates)
+        if limits is not None and grid.change_rates is not None and not changes:
+            n = len(change_cells(limits, grid))
+            with tqdm(total=n, desc="changing-command trials", unit="trial") as bar:
+                changes = measure_changes(limits, grid, args.workers, lambda _r: bar.update(1))
+        if limits is not None and changes:
+            box = limits = with_change_bounds(limits, changes, grid)
     else:
         box = safe_box(rows, grid)
         limits = safe_limits(rows, grid, cap=cap)
@@ -105,7 +137,9 @@ def run(args: argparse.Namespace) -> int:
                 f"{name}: v_sag {lim.v_sag_min:+.3f}..{lim.v_sag_max:+.3f} m/s, "
                 f"|dth| <= {lim.dth_max:.4f} rad/step, |v_lat| <= {lim.v_lat_max:.3f} m/s"
             )
-        for name, bound in (("|dth| <=", limits.dth_bound), ("|v_lat| <=", limits.v_lat_bound)):
+        for name, bound in (("|dth| <=", limits.dth_bound), ("|v_lat| <=", limits.v_lat_bound),
+                            ("|change of dth| per step <=", limits.dth_change_bound),
+                            ("|change of v_lat| per step <=", limits.v_lat_change_bound)):
             if bound is not None:
                 knots = ", ".join(
                     f"{b:g} at {v:g}" for v, b in zip(bound.speeds, bound.values, strict=True)
@@ -116,6 +150,21 @@ def run(args: argparse.Namespace) -> int:
             validation = validate(
                 limits, args.validate, grid.duration, args.workers, lambda _r: bar.update(1)
             )
+    if args.validate and limits is not None:
+        from robot.changing_commands import validate_changing
+
+        with tqdm(total=args.validate, desc="changing-command trials", unit="trial") as bar:
+            changing = validate_changing(limits, args.validate, args.validate_duration,
+                                         args.workers, lambda _r: bar.update(1))  # fmt: skip
+    if changing:
+        falls = [t for t in changing if t["fell"]]
+        print(
+            f"validation: {len(falls)} falls in {len(changing)} trials of commands changing every "
+            f"step (seeds {changing[0]['seed']}..{changing[-1]['seed']}); largest joint speed / "
+            f"limit {max(t['max_joint_speed_ratio'] for t in changing):.2f}"
+        )
+        for t in falls:
+            print(f"  fell: seed {t['seed']} at {t['fall_time']:.1f} s ({t['fall_reason']})")
     if validation:
         falls = [t for t in validation if t["fell"]]
         worst = max(t["max_joint_speed_ratio"] for t in validation)
@@ -133,6 +182,8 @@ def run(args: argparse.Namespace) -> int:
             "trials": trials,
             "limits": None if limits is None else limits.as_dict(),
             "validation": validation,
+            "changes": changes,
+            "validation_changing": changing,
         }
         args.json.write_text(json.dumps(out, indent=1))
         print(f"wrote {args.json}", file=sys.stderr)

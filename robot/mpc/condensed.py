@@ -40,6 +40,7 @@ from robot.mpc.layout import NU, CondensedLayout, as_block, csc_positions, with_
 from robot.mpc.linearisation import relax_missed_bounds
 from robot.mpc.problem import KernelArrays, kernel_limits
 from robot.mpc.qp import QP_INF, QpBackend, QpBuffers, QpSolution, make_qp_backend
+from robot.mpc.rate_rows import N_RATE_ROWS, has_rate_rows, rate_row_entries, write_rate_bounds
 from robot.mpc.turn_rows import turn_planes, turn_row_entries, write_turn_bounds
 
 
@@ -97,8 +98,10 @@ class CondensedQp(QpBuffers):
         self.config = config
         # a region's coupled speed-turn bound: rows of their own (robot/mpc/turn_rows.py)
         self.turn_planes, _top = turn_planes(limits)
+        # a region's change bounds: rows of their own (robot/mpc/rate_rows.py)
+        self.n_rate = N_RATE_ROWS if has_rate_rows(limits) else 0
         self.layout = lay = CondensedLayout(
-            config.horizon, config.n_pedestrians, len(self.turn_planes)
+            config.horizon, config.n_pedestrians, len(self.turn_planes), self.n_rate
         )
         n, k = lay.horizon, lay.n_pedestrians
         u_var, e_var = lay.input_vars, lay.slack_vars
@@ -155,6 +158,9 @@ class CondensedQp(QpBuffers):
             var_c += [u_var[q - 1, 0], u_var[q - 1, 0]]
         tr, tc, tv = turn_row_entries(self.turn_planes, lay.turn_rows, u_var[:, 0], u_var[:, 1])
         ar, ac, av = ar + tr, ac + tc, av + tv
+        if self.n_rate:
+            rr, rc, rv = rate_row_entries(lay.rate_rows, u_var[:, 1], u_var[:, 2])
+            ar, ac, av = ar + rr, ac + rc, av + rv
         rows, cols = np.array(ar + var_r, dtype=int), np.array(ac + var_c, dtype=int)
         self.A, pos = csc_positions(rows, cols, (lay.n_rows, lay.n_vars))
         self.a_var_pos = pos[len(ar) : len(ar) + n_cbf]
@@ -174,6 +180,7 @@ class CondensedQp(QpBuffers):
         self._linear_rows = np.r_[lay.velocity_rows, lay.input_rows.ravel(), lay.com_rows,
                                   lay.lateral_rows.ravel()]  # fmt: skip
         self._turn_rows = np.ascontiguousarray(lay.turn_rows)
+        self._rate_rows = np.ascontiguousarray(lay.rate_rows)
         self._relax = False  # relax_missed_bounds, for an exact back end
 
     def load(
@@ -198,6 +205,8 @@ class CondensedQp(QpBuffers):
         )  # fmt: skip
         if self.turn_planes.size:
             write_turn_bounds(s, u, self.turn_planes, self._turn_rows, self.lo, self.hi)
+        if self.n_rate:
+            write_rate_bounds(s, u, arrays.lateral, self._rate_rows, self.lo, self.hi)
         if self._relax:
             relax_missed_bounds(self.lo, self.hi, self._linear_rows)
 

@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from robot.mpc.lateral import DRIFT, E0, project_lateral
+from robot.mpc.rate_rows import change_limits, last_turn
 
 
 @njit(cache=True)
@@ -47,6 +48,7 @@ def project_rollout(s0, u_in, lims, coef4, lat, u_out, s_out):  # pragma: no cov
     y = s0[1]
     e_prev = lat[E0]
     h = lat[DRIFT]
+    th_prev = last_turn(lat)  # a region's change bounds (rate_rows.py)
     for i in range(4):
         s_out[0, i] = s0[i]
     for q in range(n):
@@ -59,8 +61,15 @@ def project_rollout(s0, u_in, lims, coef4, lat, u_out, s_out):  # pragma: no cov
             lo, hi = max(lo, clo), min(hi, chi)
         uf = min(max(u_in[q, 0], lo), hi)
         dth_max = turn_limit(lims, c * xdot + d * uf)
-        dth = min(max(u_in[q, 1], -dth_max), dth_max)
-        vl = project_lateral(lat, q, xdot, u_in[q, 2])
+        r_dth, r_lat = change_limits(lat, xdot, c * xdot + d * uf)
+        # the change bound first, the region's turn bound last (it wins where they clash)
+        dth = min(max(u_in[q, 1], th_prev - r_dth), th_prev + r_dth)
+        dth = min(max(dth, -dth_max), dth_max)
+        th_prev = dth
+        vl = u_in[q, 2]
+        if q >= 1:
+            vl = min(max(vl, e_prev - r_lat), e_prev + r_lat)
+        vl = project_lateral(lat, q, xdot, vl)
         u_out[q, 0] = uf
         u_out[q, 1] = dth
         u_out[q, 2] = vl

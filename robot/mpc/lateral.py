@@ -24,7 +24,8 @@ takes the segment of g at the iterate's speed as two linear rows (+-v_lat - g' k
 the bound exactly.
 
 The per-problem array ``lat`` the compiled kernels take: (e_0, e_1, v_lat_max, kappa, h, n,
-speeds (n), values (n)) with n = 0 for a box.
+speeds (n), values (n)) with n = 0 for a box, then the change bounds' data (u_dth,(-1),
+dth_step_max, v_lat_step_max; robot/mpc/rate_rows.py).
 
 Example:
     >>> import numpy as np
@@ -48,10 +49,17 @@ E0, E1, VMAX, KAPPA, DRIFT, NKNOTS = range(6)
 
 
 def lateral_array(
-    limits: LocomotionLimits, e0: float = 0.0, e1: float = 0.0, enabled: bool = True
+    limits: LocomotionLimits,
+    e0: float = 0.0,
+    e1: float = 0.0,
+    enabled: bool = True,
+    turn: float = 0.0,
 ) -> np.ndarray:
     """The kernels' lateral data of one problem (see the module docstring); ``enabled=False``:
-    no lateral motion (v_lat_max 0, e_0 = e_1 = 0)."""
+    no lateral motion (v_lat_max 0, e_0 = e_1 = 0).  Its tail holds the region's change
+    bounds and ``turn``, the heading change commanded last (robot/mpc/rate_rows.py)."""
+    from robot.mpc.rate_rows import rate_tail
+
     half = 0.5 * limits.omega * limits.step_time
     g = limits.v_lat_bound if enabled else None
     knots = [] if g is None else [len(g.speeds), *g.speeds, *g.values]
@@ -59,7 +67,7 @@ def lateral_array(
     vmax = float(limits.v_lat_max) if enabled else 0.0
     return np.array(
         [*head, vmax, math.tanh(half) / half, math.tanh(half) / limits.omega,
-         *(knots or [0])]
+         *(knots or [0]), *rate_tail(limits, turn)]
     )  # fmt: skip
 
 

@@ -7,7 +7,8 @@ variables du (3N) and slacks (kN); rows: the shared ones only.  Shared rows, in 
 bounds (N), input bounds (3N: u_f, u_dth, v_lat per stage), slack bounds (kN), CoM offset
 (N), CBF (kN), lateral speed against the envelope's g(v_sag) (2N, robot/mpc/lateral.py), then
 a region's coupled speed-turn rows (2m per stage for its m half-planes; robot/mpc/turn_rows.py;
-none for a box).  A new kind of row goes into :func:`_shared_rows` (both forms) and the kernels
+none for a box), then a region's change rows (2 per stage, robot/mpc/rate_rows.py; none for a
+box).  A new kind of row goes into :func:`_shared_rows` (both forms) and the kernels
 that write its values
 (robot/mpc/linearisation.py's ``write_bounds``, the forms' A patterns).
 
@@ -29,7 +30,7 @@ NU = 3  # input (u_f, u_dth, v_lat)
 class _RowBlocks:
     """The rows both QP forms share, from ``start`` (index arrays shaped (N, per stage))."""
 
-    def _shared_rows(self, start: int, n_turn_planes: int = 0) -> None:
+    def _shared_rows(self, start: int, n_turn_planes: int = 0, n_rate: int = 0) -> None:
         n, k = self.horizon, self.n_pedestrians
         r = start
         self.velocity_rows = np.arange(r, r + n)
@@ -46,12 +47,15 @@ class _RowBlocks:
         r += 2 * n
         m2 = 2 * n_turn_planes
         self.turn_rows = np.arange(r, r + m2 * n).reshape(n, m2)
-        self.n_rows = r + m2 * n
+        r += m2 * n
+        self.rate_rows = np.arange(r, r + n_rate * n).reshape(n, n_rate)
+        self.n_rows = r + n_rate * n
 
     def row_blocks(self) -> tuple[np.ndarray, ...]:
         """Every block of rows, each indexed by stage first."""
         return (self.dynamics_rows, self.velocity_rows, self.input_rows, self.slack_rows,
-                self.com_rows, self.cbf_rows, self.lateral_rows, self.turn_rows)  # fmt: skip
+                self.com_rows, self.cbf_rows, self.lateral_rows, self.turn_rows,
+                self.rate_rows)  # fmt: skip
 
     def shifted_rows(self) -> np.ndarray:
         """For each row, the row of the next stage in its block (the last stage keeps its
@@ -66,7 +70,9 @@ class _RowBlocks:
 class SparseLayout(_RowBlocks):
     """Variables dS_1..dS_N (4N), du_0..du_(N-1) (3N), slacks (kN); dynamics rows first."""
 
-    def __init__(self, horizon: int, n_pedestrians: int, n_turn_planes: int = 0) -> None:
+    def __init__(
+        self, horizon: int, n_pedestrians: int, n_turn_planes: int = 0, n_rate: int = 0
+    ) -> None:
         n, k = horizon, n_pedestrians
         self.horizon, self.n_pedestrians = n, k
         self.state_vars = np.arange(NX * n).reshape(n, NX)  # row q-1 <-> S_q
@@ -74,21 +80,23 @@ class SparseLayout(_RowBlocks):
         self.slack_vars = (NX + NU) * n + np.arange(k * n).reshape(n, k)
         self.n_vars = (NX + NU + k) * n
         self.dynamics_rows = np.arange(NX * n).reshape(n, NX)
-        self._shared_rows(start=NX * n, n_turn_planes=n_turn_planes)
+        self._shared_rows(start=NX * n, n_turn_planes=n_turn_planes, n_rate=n_rate)
 
 
 class CondensedLayout(_RowBlocks):
     """Variables du_0..du_(N-1) (3N), slacks (kN); no dynamics rows (the states are
     functions of the inputs)."""
 
-    def __init__(self, horizon: int, n_pedestrians: int, n_turn_planes: int = 0) -> None:
+    def __init__(
+        self, horizon: int, n_pedestrians: int, n_turn_planes: int = 0, n_rate: int = 0
+    ) -> None:
         n, k = horizon, n_pedestrians
         self.horizon, self.n_pedestrians = n, k
         self.input_vars = np.arange(NU * n).reshape(n, NU)
         self.slack_vars = NU * n + np.arange(k * n).reshape(n, k)
         self.n_vars = (NU + k) * n
         self.dynamics_rows = np.zeros((n, 0), dtype=int)
-        self._shared_rows(start=0, n_turn_planes=n_turn_planes)
+        self._shared_rows(start=0, n_turn_planes=n_turn_planes, n_rate=n_rate)
 
 
 def csc_positions(

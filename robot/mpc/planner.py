@@ -83,6 +83,8 @@ class StepPlanner:
         self.sqp.reset()
         # (e_0, e_1): the lateral drift velocities already commanded (robot.mpc.lateral)
         self.lateral: tuple[float, float] = (0.0, 0.0)
+        # the heading change commanded last (a region's change rows: robot/mpc/rate_rows.py)
+        self.turn = 0.0
 
     def solve(
         self,
@@ -97,7 +99,7 @@ class StepPlanner:
         try:
             prob = build_problem(
                 state, path_world, goal_world, pedestrians, self.config, self.limits,
-                lateral=self.lateral,
+                lateral=self.lateral, turn=self.turn,
             )  # fmt: skip
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
@@ -114,8 +116,10 @@ class StepPlanner:
         return res
 
     def remember(self, res: MpcResult) -> None:
-        """Take ``res``'s first two lateral inputs as commanded (the walker walks them)."""
+        """Take ``res``'s first two lateral inputs and its first heading change as commanded
+        (the walker walks them)."""
         self.lateral = (float(res.u_lat[0]), float(res.u_lat[1]))
+        self.turn = float(res.u_dth[0])
 
     def plan_problem(self, prob: MpcProblem, inputs0: np.ndarray | None = None) -> MpcResult:
         """Solve a prepared :class:`MpcProblem` (benchmarks and tests); ``inputs0`` (N, 2)

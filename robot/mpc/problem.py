@@ -153,13 +153,15 @@ def build_problem(
     config: MpcConfig,
     limits: LocomotionLimits = DEFAULT_LIMITS,
     lateral: tuple[float, float] = (0.0, 0.0),
+    turn: float = 0.0,
 ) -> MpcProblem:
     """The planning problem of one walking step.
 
     ``path_world`` (M, 2) are the planner's waypoints at t + qT (q = 1..M; padded or cut to N),
     ``goal_world`` (2,), ``pedestrians`` (n, 4) rows ``[x, y, vx, vy]`` (or (n, 2), at rest);
     rows with non-finite entries are ignored.  ``lateral`` = (e_0, e_1): the lateral drift
-    velocities at the start and end of this step, both already commanded (robot.mpc.lateral).
+    velocities at the start and end of this step, both already commanded (robot.mpc.lateral);
+    ``turn``: the heading change commanded last (a region's change rows, rate_rows.py).
     """
     n = config.horizon
     coef = _coefficients(limits)
@@ -208,16 +210,17 @@ def build_problem(
         coef=coef,
         limits=limits,
         ped_index=order[:n_chosen].astype(int),
-        lateral=_lateral(limits, config, lateral),
+        lateral=_lateral(limits, config, lateral, turn),
         r_lat=float(config.lateral_weight),
     )
 
 
 def _lateral(
-    limits: LocomotionLimits, config: MpcConfig, lateral: tuple[float, float]
+    limits: LocomotionLimits, config: MpcConfig, lateral: tuple[float, float], turn: float
 ) -> np.ndarray:
     e0, e1 = (float(v) if math.isfinite(float(v)) else 0.0 for v in lateral)
-    return lateral_array(limits, e0, e1, enabled=bool(config.lateral))
+    turn = float(turn) if math.isfinite(float(turn)) else 0.0
+    return lateral_array(limits, e0, e1, enabled=bool(config.lateral), turn=turn)
 
 
 @lru_cache(maxsize=16)

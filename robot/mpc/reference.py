@@ -32,6 +32,7 @@ from robot.lip import step_coefficients
 from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, NX
 from robot.mpc.problem import MpcProblem
+from robot.mpc.rate_rows import last_turn
 from robot.mpc.turn_rows import turn_planes
 
 # m/s over which the reference rounds the kinks of a region's lateral bound g (see
@@ -80,6 +81,7 @@ class IpoptStepPlanner:
         peds = ca.SX.sym("peds", 2 * k, n + 1)
         active = ca.SX.sym("active", k) if k else ca.SX(0, 1)
         e0 = ca.SX.sym("e0")  # lateral drift velocity at the start of step 0 (robot.mpc.lateral)
+        turn = ca.SX.sym("turn")  # the heading change commanded last (robot/mpc/rate_rows.py)
         drift = math.tanh(0.5 * lim.omega * lim.step_time) / lim.omega
         w1 = np.asarray(cfg.running_weights, dtype=float)
         w2 = np.asarray(cfg.terminal_weights, dtype=float)
@@ -91,6 +93,8 @@ class IpoptStepPlanner:
         states = [s0]
         e_prev = e0
         g_lat = _lateral_bound(lim) if cfg.lateral else None
+        changes = _change_bounds(lim)
+        dth_prev, lat_prev = turn, None
         for q in range(n):
             cur = S[:, q]
             u = U[:, q]
@@ -118,6 +122,17 @@ class IpoptStepPlanner:
                 g += [u[2] - bound, u[2] + bound]
                 lbg += [-np.inf, 0.0]
                 ubg += [0.0, np.inf]
+            if changes is not None:  # a region's change rows, at both ends of the step
+                for xdot in (prev[3], cur[3]):
+                    for value, before, r_of in ((u[1], dth_prev, changes[0]),
+                                                (u[2], lat_prev, changes[1])):  # fmt: skip
+                        if before is None or r_of is None:  # v_lat,0 is fixed
+                            continue
+                        bound = r_of(xdot)
+                        g += [value - before - bound, value - before + bound]
+                        lbg += [-np.inf, 0.0]
+                        ubg += [0.0, np.inf]
+            dth_prev, lat_prev = u[1], u[2]
             e = cur - ref[:, q]
             cost += ca.sum1(w1 * e * e)
             eu = u - uref[:, q]
@@ -140,7 +155,7 @@ class IpoptStepPlanner:
                 ubg.append(np.inf)
                 cost += cfg.slack_l1 * E[j, q] + 0.5 * cfg.slack_l2 * E[j, q] ** 2
         x = ca.vertcat(ca.vec(S), ca.vec(U), ca.vec(E))
-        p = ca.vertcat(s0, ca.vec(ref), target, ca.vec(uref), ca.vec(peds), active, e0)
+        p = ca.vertcat(s0, ca.vec(ref), target, ca.vec(uref), ca.vec(peds), active, e0, turn)
         nlp = {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}
         opts = {
             "print_time": False,
@@ -191,6 +206,7 @@ class IpoptStepPlanner:
                 prob.peds.reshape(n + 1, 2 * k).ravel(),
                 prob.active,
                 prob.lateral[:1],
+                [last_turn(prob.lateral)],
             ]
         )
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
@@ -214,6 +230,44 @@ class IpoptStepPlanner:
             status=str(stats.get("return_status", "")),
             iterations=int(stats.get("iter_count", 0)),
         )
+
+
+def _change_bounds(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
+    """A region's change bounds (robot/mpc/rate_rows.py) as CasADi functions of an
+    end-of-step velocity, (r_dth, r_lat) at the mean speed kappa xdot, their kinks rounded
+    from outside as :func:`_lateral_bound`'s; None for limits without them (a missing one:
+    None in the pair)."""
+    if lim.dth_change_bound is None and lim.v_lat_change_bound is None:
+        return None
+    half = 0.5 * lim.omega * lim.step_time
+    kappa = math.tanh(half) / half
+    out = []
+    for b in (lim.dth_change_bound, lim.v_lat_change_bound):
+        knots = None if b is None else (np.asarray(b.speeds, float), np.asarray(b.values, float))
+        out.append(None if knots is None else _ramps(*knots, kappa, width))
+    return tuple(out)
+
+
+def _ramps(v: np.ndarray, b: np.ndarray, kappa: float, width: float):
+    """The piecewise-linear b through knots v (flat beyond them) of the mean speed kappa
+    xdot, as a CasADi expression of xdot: a ramp per kink, rounded over ``width`` from
+    outside (above b by at most |slope change| x width / 2)."""
+    import casadi as ca
+
+    slopes = np.r_[0.0, np.diff(b) / np.diff(v), 0.0]  # before, between and after the knots
+
+    def of(xdot):
+        mean = kappa * xdot
+        out = float(b[0])
+        for i, knot in enumerate(v):
+            change = float(slopes[i + 1] - slopes[i])
+            if abs(change) > 1e-12:
+                x = mean - float(knot)
+                ramp = 0.5 * (x + ca.sqrt(x * x + width * width)) - 0.5 * width
+                out = out + change * (ramp + (0.5 * width if change > 0.0 else 0.0))
+        return out
+
+    return of
 
 
 def _lateral_bound(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):

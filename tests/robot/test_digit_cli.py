@@ -194,3 +194,64 @@ def test_speed_bound_refuses_bad_knots() -> None:
         SpeedBound(speeds=(0.0, 1.0), values=(0.3, -0.1))
     with pytest.raises(ValueError, match="as many"):
         SpeedBound(speeds=(0.0, 1.0), values=(0.3,))
+
+
+def test_changing_modes_change_every_step_inside_the_box_and_the_bound() -> None:
+    """flipped alternates between the corner and its mirror as far as the change bound lets
+    it; random walks the box within the bound; both start from the same steady walking."""
+    import numpy as np
+
+    from robot.envelope import BASELINE_STEPS, trial_commands
+
+    flip = trial_commands(1.0, 0.2617, 0.075, "flipped", 4.0, (0.13, 0.13))[BASELINE_STEPS:]
+    assert np.allclose(np.abs(np.diff(flip[:, 1])), 0.13)  # 0.2617 <-> 0.1317: the bound
+    assert np.allclose(flip[:, 2], [0.075, -0.055] * 5)  # 0.075 - 0.13
+    free = trial_commands(1.0, 0.2617, 0.075, "flipped", 4.0)[BASELINE_STEPS:]
+    assert np.allclose(free[:, 1], [0.2617, -0.2617] * 5)  # no bound: a sign flip per step
+    rand = trial_commands(0.6, 0.4, 0.3, "random", 8.0, (0.1, 0.05), seed=3)[BASELINE_STEPS:]
+    assert np.all(np.abs(rand[:, 1]) <= 0.4) and np.all(np.abs(rand[:, 2]) <= 0.3)
+    assert np.all(np.abs(np.diff(rand[1:, 1:], axis=0)) <= np.array([0.1, 0.05]) + 1e-12)
+    assert len({round(x, 6) for x in rand[:, 1]}) >= 10  # it changes nearly every step
+    again = trial_commands(0.6, 0.4, 0.3, "random", 8.0, (0.1, 0.05), seed=3)
+    assert np.array_equal(again[BASELINE_STEPS:], rand)  # seeded
+    with pytest.raises(ValueError, match="mode 'wobbly'"):
+        trial_commands(0.6, 0.4, 0.3, "wobbly", 8.0)
+
+
+def test_change_bounds_take_each_speeds_largest_rate_that_held(tmp_path: Path) -> None:
+    """Per speed the largest candidate rate whose changing trials, and every smaller one's,
+    held (0 where none did); written with the region into a copy of robot/limits.py and read
+    back the same."""
+    from dataclasses import replace
+
+    from robot.envelope import change_bounds, change_cells, with_change_bounds
+    from robot.limits import REGION
+
+    grid = replace(REGION_GRID, change_rates=(0.3, 0.13, 0.065))
+    cells = change_cells(REGION, grid)
+    assert {c[0] for c in cells} == set(REGION.dth_bound.speeds)  # every knot speed
+    assert all((c[1], c[2]) == (REGION.dth_limit(c[0]), REGION.v_lat_limit(c[0])) for c in cells)
+
+    def fell(v: float, rate: float) -> bool:
+        return (v >= 0.6 and rate > 0.13) or (v >= 1.0 and rate > 0.065) or v >= 1.3
+
+    changes = [{"v_sag": c[0], "rate": c[5], "mode": c[3], "fell": fell(c[0], c[5])}
+               for c in cells]  # fmt: skip
+    dth, lat = change_bounds(changes, grid)
+    assert dth == lat and dth(0.3) == 0.3 and dth(0.6) == 0.13 and dth(1.15) == 0.065
+    assert dth(0.45) == 0.13 and dth(0.31) == 0.13  # between: the smaller neighbour
+    assert dth(1.3) == 0.0  # no candidate held there: the region stops below
+    assert with_change_bounds(REGION, changes, grid).v_sag_max == 1.15
+    region = with_change_bounds(REGION, changes, grid)
+    assert region.dth_change_limit(0.8) == pytest.approx(0.13)
+    copy = tmp_path / "limits_copy.py"
+    copy.write_text((Path(__file__).parents[2] / "robot" / "limits.py").read_text())
+    write_limits(region, copy)
+    spec = importlib.util.spec_from_file_location("limits_copy2", copy)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["limits_copy2"] = module
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        del sys.modules["limits_copy2"]
+    assert module.REGION.as_dict() == region.as_dict()

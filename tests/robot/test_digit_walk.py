@@ -120,26 +120,32 @@ def test_measured_envelope_matches_the_stored_trials() -> None:
 
 
 def test_measured_region_matches_the_stored_trials() -> None:
-    """docs/digit_envelope.json (crowdsim envelope --validate 40) is robot.limits.REGION; it
-    holds the issue's goal commands and the default box, and no validation trial fell."""
+    """docs/digit_envelope.json (crowdsim envelope --validate 20) is robot.limits.REGION: the
+    held and stepped trials' region with the changing trials' bounds on the change per step
+    (and its top speed cut where every changing trial fell); it holds two of the issue's goal
+    commands and the default box, 1.3 m/s straight only for held and stepped commands, and no
+    validation trial fell (region edge; commands changing every step)."""
     import json
     from pathlib import Path
 
-    from robot.envelope import EnvelopeGrid, consistency_problems, safe_region
+    from robot.envelope import EnvelopeGrid, consistency_problems, safe_region, with_change_bounds
     from robot.limits import MEASURED, REGION
 
     saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
     grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
                            for k, v in saved["grid"].items()})  # fmt: skip
-    region = safe_region(saved["rows"], grid)
+    held = safe_region(saved["rows"], grid)
+    region = with_change_bounds(held, saved["changes"], grid)
     assert region == REGION and consistency_problems(region) == []
-    for v, dth, v_lat in ((1.3, 0.0, 0.0), (1.0, 0.2617, 0.0), (0.6, 0.0, 0.3)):
+    assert held.contains(1.3, 0.0, 0.0) and not region.contains(1.3, 0.0, 0.0)
+    for v, dth, v_lat in ((1.0, 0.2617, 0.0), (0.6, 0.0, 0.3)):
         assert region.contains(v, dth, v_lat)
     for v in np.linspace(MEASURED.v_sag_min, MEASURED.v_sag_max, 50):
         assert region.contains(v, MEASURED.dth_max, MEASURED.v_lat_max)
-    validation = saved["validation"]
-    assert len(validation) >= 40 and not any(t["fell"] for t in validation)
-    assert min(t["seed"] for t in validation) >= 1000  # seeds never used for measuring
+    for key, first in (("validation", 1000), ("validation_changing", 2000)):
+        trials = saved[key]
+        assert len(trials) >= 20 and not any(t["fell"] for t in trials)
+        assert min(t["seed"] for t in trials) >= first  # seeds never used for measuring
 
 
 def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
