@@ -48,9 +48,9 @@ from pettingzoo import ParallelEnv
 
 from crowdsim import actions as act
 from crowdsim.backend import RobotBackend, make_backend
-from crowdsim.data.history import History
-from crowdsim.data.windows import FUTURE_LEN, PAST_LEN
+from crowdsim.data.windows import FUTURE_LEN
 from crowdsim.env_config import EnvConfig
+from crowdsim.env_history import start_history, write_history
 from crowdsim.env_infos import full_info, outcome_info
 from crowdsim.env_scene import EnvScene, build_scene
 from crowdsim.errors import UserError
@@ -58,6 +58,7 @@ from crowdsim.flows import make_flow
 from crowdsim.lockstep import advance
 from crowdsim.obs_spec import OBSERVATION_SPEC
 from crowdsim.rewards import RobotOutcome, pedestrian_reward, robot_reward
+from crowdsim.scene import Scene
 from crowdsim.substitution import Substitution
 from crowdsim.world import World
 from planners.stl import LocomotionSpecs
@@ -95,15 +96,23 @@ class CrowdEnv(ParallelEnv):
         "is_parallelizable": True,
     }
 
-    def __init__(self, config: EnvConfig | None = None) -> None:
+    def __init__(self, config: EnvConfig | None = None, scene: Scene | None = None) -> None:
+        """``scene``: a :class:`~crowdsim.scene.Scene` to run instead of ``config``'s own
+        (the config still gives backends, observations, rewards; its n_robots must match)."""
         self.config = config or EnvConfig()
         self.config.validate()
         cfg = self.config
+        if scene is not None and scene.n_robots != cfg.n_robots:
+            raise UserError(f"scene has {scene.n_robots} robot slot(s) but n_robots={cfg.n_robots}")
+        self._given_scene = scene  # kept as given: a pickled env rebuilds from it
         self.render_mode = cfg.render_mode
         self.limits = envelope(cfg.envelope)  # robot.limits: None is DEFAULT_LIMITS
         self._rng = np.random.default_rng(cfg.seed)
         self._routed: dict[int, np.ndarray] = {}
-        self._scene = build_scene(cfg, np.random.default_rng(cfg.seed or 0))
+        if scene is None:
+            self._scene = build_scene(cfg, np.random.default_rng(cfg.seed or 0))
+        else:  # the episodes run on a copy (its model's state changes as they go)
+            self._scene = EnvScene(copy.deepcopy(scene))
         robots = [f"digit_{i}" for i in range(cfg.n_robots)]
         crowd_ids = self._scene.world.crowd.ids
         peds = [f"ped_{int(crowd_ids[j])}" for j in self._scene.ped_agents]
@@ -159,8 +168,8 @@ class CrowdEnv(ParallelEnv):
         scene = self._scene
         world = scene.new_world()
         crowd = None
-        if not cfg.is_dataset and cfg.scene != "custom":
-            crowd = make_flow(cfg.scene, cfg.n_pedestrians, self._rng, cfg.n_robots).crowd
+        if scene.redraw is not None:  # a synthetic flow: new people every episode
+            crowd = make_flow(*scene.redraw, self._rng, cfg.n_robots).crowd
         world.reset(self._rng, robot_positions=scene.robot_start, crowd=crowd)
         self._robot_state = np.zeros((cfg.n_robots, ROBOT_STATE))
         for r, backend in enumerate(self._backends):
@@ -176,16 +185,7 @@ class CrowdEnv(ParallelEnv):
         self._ped_alive = np.ones(len(self._ped_names), bool)
         self._robot_ended = np.zeros(cfg.n_robots, bool)  # terminated (not truncated)
         self._errors: dict[int, list[float]] = {r: [] for r in range(cfg.n_robots)}
-        self._history = History(world.crowd.n + cfg.n_robots)
-        if scene.replay is not None:
-            self._prefill_history(scene)
-        self._write_history(world, push=False)
-        # robots have stood still at their start for the last 3.2 s, or walked their
-        # substituted pedestrian's observed past
-        self._history.fill(slice(world.crowd.n, None), scene.robot_start)
-        for r, sub in enumerate(scene.substitutions or []):
-            if sub is not None and sub.past.shape[0]:
-                self._history.fill_past(world.crowd.n + r, sub.past)
+        self._history = start_history(scene.scene, world, self._robot_state[:, :2])
         self._ped_goal = world.crowd.goal[scene.ped_agents].copy()
         obs = {a: self._observe(a) for a in self.agents}
         infos = {a: self._reset_info(a) for a in self.agents}
@@ -197,25 +197,6 @@ class CrowdEnv(ParallelEnv):
         elif self._renderer is not None:
             self._renderer.reset(self)
         return obs, infos
-
-    def _prefill_history(self, scene: EnvScene) -> None:
-        rep = scene.replay
-        for back in range(PAST_LEN - 1, 0, -1):
-            row = rep.start_row - back
-            if row < 0:
-                continue
-            present = (rep.first <= row) & (row <= rep.last)
-            # slots 0..6 = rows start-7 .. start-1; 7 = now
-            self._history.set_frame(PAST_LEN - 1 - back, np.nan_to_num(rep.positions[row]), present)
-
-    def _write_history(self, world: World, push: bool) -> None:
-        crowd = world.crowd
-        positions = np.concatenate([crowd.position, self._robot_state[:, :2]])
-        present = np.concatenate([crowd.active, np.ones(self.config.n_robots, bool)])
-        if push:
-            self._history.push(positions, present)
-        else:
-            self._history.write_now(positions, present)
 
     def _entity(self, agent: str) -> int:
         if agent in self._robot_index:
@@ -316,7 +297,7 @@ class CrowdEnv(ParallelEnv):
         backend_info = advance(world, self._backends, self._robot_state, self._alive, paths, goals)
         self._routed = {}  # the robots moved: their routes change
         self._steps += 1
-        self._write_history(world, push=True)
+        write_history(self._history, world, self._robot_state[:, :2], push=True)
         return self._finish_step(
             world, flags, stl, dist_before, ped_dist_before, backend_info
         )
@@ -498,12 +479,13 @@ class CrowdEnv(ParallelEnv):
     def __getstate__(self) -> dict[str, Any]:
         return {
             "config": self.config,
+            "scene": self._given_scene,
             "tape": copy.deepcopy(self._tape),
             "rng_state": copy.deepcopy(self._rng.bit_generator.state),
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(state["config"])
+        self.__init__(state["config"], state.get("scene"))
         tape: _Tape | None = state["tape"]
         if tape is None:
             # Never reset: a seeded env is copied exactly; an unseeded one stays unseeded, so

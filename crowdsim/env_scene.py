@@ -102,6 +102,7 @@ def scene_from_config(cfg: EnvConfig, rng: np.random.Generator) -> Scene:
     return Scene(
         crowd.copy(), model, obstacles, bounds, _slots(starts, goals, np.arctan2(d[:, 1], d[:, 0])),
         wcfg, np.arange(k), max_steps=cfg.step_limit or 100,
+        redraw=None if cfg.scene == "custom" else (cfg.scene, cfg.n_pedestrians),
     )  # fmt: skip
 
 

@@ -56,6 +56,9 @@ class Scene:
     ped_agents: np.ndarray  # crowd indices of the pedestrians that are env agents
     max_steps: int = 100
     replay: ReplayModel | None = None  # the recording a dataset scene replays
+    # a synthetic flow (name, count) whose people are drawn anew at every reset from the
+    # env's generator (crowdsim.flows.make_flow); None: every episode starts from ``crowd``
+    redraw: tuple[str, int] | None = None
 
     @property
     def n_robots(self) -> int:

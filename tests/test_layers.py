@@ -29,7 +29,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
              "crowdsim.low_levels", "crowdsim.aggregate", "crowdsim.env", "crowdsim.yield_rule",
              "crowdsim.final_approach", "crowdsim.prediction", "crowdsim.prediction_models",
              "crowdsim.env_config", "crowdsim.env_scene", "crowdsim.env_infos",
-             "crowdsim.substitution", "crowdsim.scene",
+             "crowdsim.substitution", "crowdsim.scene", "crowdsim.env_history",
              "crowdsim.metrics", "crowdsim.recording", "crowdsim.recorder", "crowdsim.rewards",
              "crowdsim.proximity", "crowdsim.episode_stream",
              "crowdsim.actions", "crowdsim.lockstep", "crowdsim.obs_spec", "crowdsim.outcome",

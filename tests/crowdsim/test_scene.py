@@ -71,3 +71,44 @@ def test_the_env_steps_the_same_from_the_same_config() -> None:
         return out
 
     assert all(np.array_equal(a, b) for a, b in zip(rollout(), rollout(), strict=True))
+
+
+def _rollout(env, steps: int = 4) -> list[np.ndarray]:
+    obs, _ = env.reset(seed=1)
+    out = []
+    for _ in range(steps):
+        obs, *_ = env.step({a: np.full((8, 2), 0.3, np.float32) for a in env.agents})
+        out += [obs[a][k] for a in sorted(obs) for k in ("ego_past", "neighbours")]
+    return out
+
+
+def test_an_env_given_the_scene_of_its_config_steps_as_the_config_alone() -> None:
+    from crowdsim.env import CrowdEnv
+
+    for kwargs in ({"scene": "crossing", "n_pedestrians": 6},
+                   {"scene": "custom", "custom": CUSTOM, "n_robots": 2}):  # fmt: skip
+        cfg = EnvConfig.from_kwargs(backend="lip_direct", **kwargs)
+        cfg.validate()
+        scene = scene_from_config(cfg, np.random.default_rng(cfg.seed or 0))
+        a, b = _rollout(CrowdEnv(cfg)), _rollout(CrowdEnv(cfg, scene=scene))
+        assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_a_hand_built_scene_runs_pickles_and_must_match_n_robots() -> None:
+    from crowdsim.env import CrowdEnv
+    from crowdsim.errors import UserError
+
+    scene = _scene()  # two robot slots, one pedestrian
+    cfg = EnvConfig.from_kwargs(backend="lip_direct", n_robots=2)
+    env = CrowdEnv(cfg, scene=scene)
+    env.reset(seed=2)
+    env.step({a: np.full((8, 2), 0.3, np.float32) for a in env.agents})
+    clone = pickle.loads(pickle.dumps(env))  # rebuilt from the scene as given, replayed
+    assert np.array_equal(clone.robot_states, env.robot_states)
+    assert clone.world.crowd.n == 1
+    try:
+        CrowdEnv(EnvConfig.from_kwargs(backend="lip_direct"), scene=scene)
+    except UserError as exc:
+        assert str(exc) == "scene has 2 robot slot(s) but n_robots=1"
+    else:
+        raise AssertionError("a scene of 2 robots ran with n_robots=1")
