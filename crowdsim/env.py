@@ -111,8 +111,10 @@ class CrowdEnv(ParallelEnv):
         self._routed: dict[int, np.ndarray] = {}
         if scene is None:
             self._scene = build_scene(cfg, np.random.default_rng(cfg.seed or 0))
-        else:  # the episodes run on a copy (its model's state changes as they go)
-            self._scene = EnvScene(copy.deepcopy(scene))
+        else:  # the episodes run on a copy (its model's state changes as they go); the
+            # backends are the caller's own (a runner reads its stacks)
+            memo = {id(s.backend): s.backend for s in scene.robots if s.backend is not None}
+            self._scene = EnvScene(copy.deepcopy(scene, memo))
         robots = [f"digit_{i}" for i in range(cfg.n_robots)]
         crowd_ids = self._scene.world.crowd.ids
         peds = [f"ped_{int(crowd_ids[j])}" for j in self._scene.ped_agents]
@@ -123,8 +125,10 @@ class CrowdEnv(ParallelEnv):
         self._robot_index = {name: r for r, name in enumerate(robots)}
         self._ped_index = {name: p for p, name in enumerate(peds)}
         self._backends: list[RobotBackend] = [
-            make_backend(cfg.backend, **cfg.backend_params) for _ in robots
-        ]
+            slot.backend if slot.backend is not None
+            else make_backend(cfg.backend, **cfg.backend_params)
+            for slot in self._scene.robots
+        ]  # fmt: skip
         for backend in self._backends:  # optional: backends whose bodies meet the walls
             if hasattr(backend, "set_obstacles"):
                 backend.set_obstacles(self._scene.world.obstacles)

@@ -1,8 +1,9 @@
 """One episode end to end: scenario -> PettingZoo env + robot stacks -> record -> metrics.
 
-:func:`run_episode` builds the environment (:func:`crowdsim.env.parallel_env`) from a
-:class:`~crowdsim.scenario.Scenario`, gives every robot its stack (planner path -> MPC -> LIP
-step map or Digit in MuJoCo, :mod:`crowdsim.robot_backends`), and steps it: each 0.4 s the
+:func:`run_episode` gives every robot of a :class:`~crowdsim.scenario.Scenario` its stack
+(planner path -> MPC -> LIP step map or Digit in MuJoCo, :mod:`crowdsim.robot_backends`),
+builds the scene with them in its robot slots (:class:`~crowdsim.scene.Scene`), runs it in
+:class:`crowdsim.env.CrowdEnv` and steps it: each 0.4 s the
 robots' social planners (batched per planner) turn the env observations into 8-waypoint paths,
 the env walks them in lock-step with the Pymunk substeps, and the recorder keeps every frame.
 At the end the :class:`~crowdsim.recording.EpisodeRecord` and the metrics
@@ -56,7 +57,6 @@ log = logging.getLogger(__name__)
 
 STEP_TIME = DEFAULT_LIMITS.step_time
 OBS_KEYS = PLANNER_KEYS  # the planner input part of the env observation
-_POOL_BACKEND = "crowdsim_runner_pool"
 
 
 @dataclass
@@ -95,20 +95,6 @@ def _planner_key(robot: RobotSpec) -> str:
 
 
 # ------------------------------------------------------------------------------ the env
-
-
-def _register_pool() -> None:
-    """A backend "name" whose factory hands out stacks built by the runner, one per robot
-    (the env builds one backend per robot, in robot order, from one name)."""
-
-    def factory(pool: list, **_: Any) -> rb.RobotStack:
-        if not pool:
-            raise UserError("internal: more robots than prepared robot stacks")
-        return pool.pop(0)
-
-    from crowdsim.backend import register_backend
-
-    register_backend(_POOL_BACKEND, factory)
 
 
 def _limits_for(robot: RobotSpec):  # noqa: ANN202 - LocomotionLimits
@@ -356,7 +342,9 @@ def run_episode(
     ``incomplete_reason`` in metrics.json; an interruption or exception is raised again
     after that (``UserError``: nothing is written).
     """
-    from crowdsim.env import parallel_env
+    from crowdsim.env import CrowdEnv
+    from crowdsim.env_config import EnvConfig
+    from crowdsim.env_scene import scene_from_config
 
     seed = scenario.seed if seed is None else int(seed)
     if seed < 0:
@@ -383,14 +371,16 @@ def run_episode(
     stacks = [
         _make_stack(r, rids[i], backends[i], seed, scenario) for i, r in enumerate(scenario.robots)
     ]
-    _register_pool()
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="crowdsim-replay-") as staging:
         try:
             replay = replay_setup(scenario, seed, Path(staging)) if scenario.crowd.dataset else None
             cfg = env_config(scenario, seed, n_steps, Path(staging), replay)
-            env = parallel_env(**cfg, backend=_POOL_BACKEND, backend_params={"pool": list(stacks)})
+            env_cfg = EnvConfig.from_kwargs(**cfg)
+            env_cfg.validate()
+            scene = scene_from_config(env_cfg, np.random.default_rng(env_cfg.seed or 0))
+            env = CrowdEnv(env_cfg, scene=scene.with_backends(stacks))
         except UserError as exc:  # name the user's file, not the staging copy
             raise named_by_source(exc, scenario, staging) from None
     obs, _ = env.reset(seed=seed)

@@ -23,10 +23,11 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from crowdsim.backend import RobotBackend
 from crowdsim.pedestrians import CrowdState, PedestrianModel
 from crowdsim.pedestrians.replay import ReplayModel
 from crowdsim.substitution import Substitution
@@ -41,6 +42,9 @@ class RobotSlot:
     goal: np.ndarray  # (2,) m
     heading: float  # rad at the start
     substitution: Substitution | None = None
+    # the robot's stack (planner -> MPC -> low level), built by whoever made the scene; None:
+    # the env builds one from its config's backend name
+    backend: RobotBackend | None = None
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,13 @@ class Scene:
     def substitution(self) -> Substitution | None:
         """The first substituting robot's substitution (it sets the replay's start)."""
         return next((s.substitution for s in self.robots if s.substitution is not None), None)
+
+    def with_backends(self, backends: list[RobotBackend]) -> Scene:
+        """This scene with one given backend per robot slot, in order."""
+        if len(backends) != self.n_robots:
+            raise ValueError(f"{len(backends)} backends for {self.n_robots} robot slots")
+        slots = tuple(replace(s, backend=b) for s, b in zip(self.robots, backends, strict=True))
+        return replace(self, robots=slots)
 
     def new_world(self) -> World:
         """A fresh Pymunk world of this scene (the same model object)."""
