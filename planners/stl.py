@@ -90,12 +90,12 @@ def shrunk_limits(limits: LocomotionLimits, fraction: float) -> LocomotionLimits
 
     A hinge margin relative to each bound (``TrainConfig.stl_margin_per_bound``): a margin of
     F x v_max on phi_vel's robustness would ask more than the whole of a region's lateral
-    bound where it is small (REGION: g = 0.075 m/s above 1 m/s, 5% of v_max = 0.065 m/s).
+    bound where it is small (REGION: g = 0.075 m/s above 1 m/s, 5% of v_max = 0.0575 m/s).
 
         >>> from robot.limits import REGION
         >>> s = shrunk_limits(REGION, 0.05)
-        >>> round(s.v_sag_max, 3), round(float(s.v_lat_limit(1.2)), 5)
-        (1.235, 0.07125)
+        >>> round(s.v_sag_max, 4), round(float(s.v_lat_limit(1.05)), 5)
+        (1.0925, 0.07125)
     """
     keep = 1.0 - float(fraction)
 

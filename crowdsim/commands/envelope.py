@@ -68,16 +68,14 @@ def run(args: argparse.Namespace) -> int:
         QUICK_GRID,
         REGION_GRID,
         EnvelopeGrid,
-        change_cells,
         measure,
-        measure_changes,
         safe_box,
         safe_limits,
         safe_region,
         validate,
-        with_change_bounds,
         write_limits,
     )
+    from robot.envelope_changes import change_cells, measure_changes, with_change_bounds
     from robot.limits import PUBLISHED
 
     if (args.seeds < 1 or args.workers < 1 or not args.duration > 0 or args.validate < 0

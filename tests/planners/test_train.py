@@ -185,9 +185,9 @@ def test_per_bound_margin_is_the_shrunk_region(tiny_windows):
     per_bound = Trainer(cfg.with_updates(stl_margin_per_bound=True), train_w, val_w, REGION)
     assert per_bound.margin_specs is not None
     assert Trainer(cfg, train_w, val_w, REGION).margin_specs is None
-    # 1.2 m/s along +x, a sideways drift of 0.98 x g(1.2) = 0.0735 m/s in the 4th step
+    # 1.05 m/s along +x, a sideways drift of 0.98 x g(1.05) = 0.0735 m/s in the 4th step
     path = torch.zeros(1, 8, 2)
-    path[0, :, 0] = 0.48 * torch.arange(1, 9)
+    path[0, :, 0] = 0.42 * torch.arange(1, 9)
     path[0, 3:, 1] = 0.98 * 0.075 * 0.4
     heading = torch.zeros(1)
     rho_full = LocomotionSpecs(REGION).robustness(path, heading)["velocity"]
@@ -196,5 +196,5 @@ def test_per_bound_margin_is_the_shrunk_region(tiny_windows):
     assert float(rho_shrunk) < 0.0  # the shrunk lateral bound 0.07125 < 0.0735: a loss, small
     assert float(-rho_shrunk) < 0.003
     small = shrunk_limits(REGION, 0.05)
-    assert small.v_sag_max == pytest.approx(0.95 * 1.3)
-    assert float(small.dth_limit(1.2)) == pytest.approx(0.95 * float(REGION.dth_limit(1.2)))
+    assert small.v_sag_max == pytest.approx(0.95 * REGION.v_sag_max)
+    assert float(small.dth_limit(1.05)) == pytest.approx(0.95 * float(REGION.dth_limit(1.05)))

@@ -224,7 +224,7 @@ def test_change_bounds_take_each_speeds_largest_rate_that_held(tmp_path: Path) -
     back the same."""
     from dataclasses import replace
 
-    from robot.envelope import change_bounds, change_cells, with_change_bounds
+    from robot.envelope_changes import change_bounds, change_cells, with_change_bounds
     from robot.limits import REGION
 
     grid = replace(REGION_GRID, change_rates=(0.3, 0.13, 0.065))

@@ -128,7 +128,8 @@ def test_measured_region_matches_the_stored_trials() -> None:
     import json
     from pathlib import Path
 
-    from robot.envelope import EnvelopeGrid, consistency_problems, safe_region, with_change_bounds
+    from robot.envelope import EnvelopeGrid, consistency_problems, safe_region
+    from robot.envelope_changes import with_change_bounds
     from robot.limits import MEASURED, REGION
 
     saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
