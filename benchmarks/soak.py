@@ -7,9 +7,10 @@ social-force pedestrians side by side (30 m apart, no walls), so the episode run
 duration. (The shipped CVAE planner, given a goal kilometres away, outside what it was trained
 on, drifts sideways at 0.1 m/s instead.) The child's resident memory (``/proc/PID/statm``) is
 sampled every ``--interval`` seconds of wall-clock; its peak is the kernel's high-water mark
-(``ru_maxrss`` from ``wait4`` of that child). Reported per configuration: the RSS after the
-first minute of wall-clock (imports, compiled kernels and the first simulated minutes are in
-by then), the peak and their ratio,
+(``ru_maxrss`` from ``wait4`` of that child). A 2 s run of the same scene goes first, not
+measured, so that numba's caches are filled (``--no-warm-up`` skips it). Reported per
+configuration: the RSS after the first minute of wall-clock (imports, compiled kernels and
+the first simulated minutes are in by then), the peak and their ratio,
 the wall time, and what the run left (metrics.json ``complete``, steps, episode.npz and
 playback.html sizes, the playback's thinning note).
 
@@ -74,14 +75,30 @@ def _rss_mb(pid: int) -> float | None:
         return None
 
 
-def soak(peds: int, duration: float, work: Path, interval: float) -> dict:
+def _command(scenario: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "crowdsim.cli", "run", str(scenario), "--out", str(out),
+            "--force", "--quiet"]  # fmt: skip
+
+
+def _warm_up(peds: int, work: Path, env: dict) -> None:
+    """A 2 s run of the same scene first (not measured): numba's caches are dropped when the
+    sources change, and a run that compiles its kernels holds ~100 MB more from its first
+    minute on, which would flatter the ratio."""
+    scenario = work / f"warm_{peds}.yaml"
+    scenario.write_text(scenario_yaml(peds, 2.0))
+    subprocess.run(_command(scenario, work / f"warm_{peds}"), cwd=ROOT, env=env, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+
+
+def soak(peds: int, duration: float, work: Path, interval: float, warm: bool = True) -> dict:
     """One configuration in a child process; see the module docstring."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    if warm:
+        _warm_up(peds, work, env)
     scenario = work / f"soak_{peds}.yaml"
     scenario.write_text(scenario_yaml(peds, duration))
     out = work / f"soak_{peds}_{duration:g}"
-    cmd = [sys.executable, "-m", "crowdsim.cli", "run", str(scenario), "--out", str(out),
-           "--force", "--quiet"]  # fmt: skip
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    cmd = _command(scenario, out)
     log = (work / f"soak_{peds}_{duration:g}.log").open("w")
     t0 = time.monotonic()
     child = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
@@ -135,12 +152,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--interval", type=float, default=1.0, help="s between RSS samples")
     ap.add_argument("--work", default=None, help="folder for scenarios and outputs (default: tmp)")
     ap.add_argument("--json", default=None, help="write the rows here")
+    ap.add_argument(
+        "--no-warm-up",
+        action="store_true",
+        help="measure without the 2 s run that fills numba's caches first",
+    )
     args = ap.parse_args(argv)
     work = Path(args.work or tempfile.mkdtemp(prefix="crowdsim-soak-"))
     work.mkdir(parents=True, exist_ok=True)
     rows = []
     for peds in (int(p) for p in args.peds.split(",")):
-        row = soak(peds, args.duration, work, args.interval)
+        row = soak(peds, args.duration, work, args.interval, warm=not args.no_warm_up)
         rows.append(row)
         brief = {k: v for k, v in row.items() if k != "samples"}
         print(json.dumps(brief), flush=True)

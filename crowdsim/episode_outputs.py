@@ -6,6 +6,8 @@ writes; a file that cannot be written leaves a note instead of stopping the othe
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +29,7 @@ def write_outputs(result: EpisodeResult, out_dir: Path) -> list[Path]:
     """
     from crowdsim.plots import write_episode_plots
 
+    release_memory()
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = out_dir / "metrics.json"
     _write_metrics(result, metrics_path)
@@ -41,6 +44,8 @@ def write_outputs(result: EpisodeResult, out_dir: Path) -> list[Path]:
         except Exception as exc:  # noqa: BLE001 - one output failing must not lose the others
             result.notes.append(f"{name} not written: {type(exc).__name__}: {exc}")
             return
+        finally:
+            release_memory()
         written.extend(out if isinstance(out, list) else [out])
 
     def scenario_copy() -> Path:
@@ -63,6 +68,21 @@ def write_outputs(result: EpisodeResult, out_dir: Path) -> list[Path]:
     if result.notes != result.metrics.get("notes"):
         _write_metrics(result, metrics_path)
     return written
+
+
+def release_memory() -> None:
+    """Give what the last output freed back to the system before the next one is made.
+
+    Figures hold reference cycles (freed at the next collection, not when closed) and glibc
+    keeps freed heap pages: without this each output's peak stacked on what the ones before
+    it had held (a 9000 s run's figures and playback: +146 MB over the stepping's RSS; with
+    it, +94 MB, measured on that run's record, docs/reliability.md).
+    """
+    gc.collect()
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (AttributeError, OSError):  # not glibc: nothing to trim
+        pass
 
 
 def _write_metrics(result: EpisodeResult, path: Path) -> None:

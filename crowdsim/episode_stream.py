@@ -11,6 +11,10 @@ per-frame arrays map the files (read on use, passes over them in
 :func:`crowdsim.recording.frame_chunks` pieces), and ``record.save`` copies them into
 ``episode.npz`` in pieces too.
 
+Series that do not follow the env frames (a MuJoCo robot's playback states, at their own
+rate) are appended with :meth:`EpisodeWriter.append` to files of their own, which the frame
+count ignores.
+
 Example:
     >>> import tempfile, pathlib
     >>> w = EpisodeWriter(0.4, ped_ids=[7], robot_ids=["digit_0"],
@@ -99,6 +103,8 @@ class EpisodeWriter:
     """An episode record written frame by frame (see the module docstring).
 
     ``folder`` (created) gets the stream's files; without one the frames stay in memory.
+    ``series`` maps a robot's :class:`~crowdsim.recording.RobotTrack` field written at its own
+    rate (``"robot/ID/qpos"``) to its row shape (float64), filled by :meth:`append`.
     """
 
     def __init__(
@@ -107,6 +113,7 @@ class EpisodeWriter:
         ped_ids: Sequence[int],
         robot_ids: Sequence[str],
         folder: Path | None = None,
+        series: dict[str, tuple[int, ...]] | None = None,
     ) -> None:
         self.dt = float(dt)
         self.ped_ids = np.asarray(ped_ids, dtype=np.int64)
@@ -120,21 +127,25 @@ class EpisodeWriter:
         for rid in self.robot_ids:
             for name, shape in ROBOT_FIELDS.items():
                 self.layout[f"robot/{rid}/{name}"] = (np.dtype(np.float64), shape)
+        self.series: dict[str, tuple[int, ...]] = {k: tuple(v) for k, v in (series or {}).items()}
         if self.folder is not None:
             self.folder.mkdir(parents=True, exist_ok=True)
+            files = {
+                self._file_name(k): {"dtype": d.str, "frame_shape": list(s)}
+                for k, (d, s) in self.layout.items()
+            }
+            for k, shape in self.series.items():  # rows at their own rate, not frames
+                files[self._file_name(k)] = {"dtype": "<f8", "row_shape": list(shape)}
             header = {
                 "dt": self.dt,
                 "ped_ids": self.ped_ids.tolist(),
                 "robot_ids": self.robot_ids,
-                "files": {
-                    self._file_name(k): {"dtype": d.str, "frame_shape": list(s)}
-                    for k, (d, s) in self.layout.items()
-                },
+                "files": files,
             }
             (self.folder / "header.json").write_text(json.dumps(header, indent=1) + "\n")
         self._sinks = {
             key: _Sink(self.folder / self._file_name(key) if self.folder else None)
-            for key in self.layout
+            for key in [*self.layout, *self.series]
         }
         self.frame = Frame(
             ped_positions=np.full((p, 2), np.nan),
@@ -178,6 +189,11 @@ class EpisodeWriter:
             for sink in self._sinks.values():
                 sink.flush()
 
+    def append(self, key: str, rows: np.ndarray) -> None:
+        """Append rows (each of the shape given in ``series``) to series ``key``."""
+        rows = np.ascontiguousarray(rows, np.float64).reshape((-1, *self.series[key]))
+        self._sinks[key].write(rows.tobytes())
+
     def frames(self) -> int:
         """Whole frames written (the fewest any array holds; an array with empty frames, such
         as the positions of a scene without people, holds no bytes and does not count)."""
@@ -207,6 +223,11 @@ class EpisodeWriter:
             )
             for rid in self.robot_ids
         }
+        for key, shape in self.series.items():
+            _, rid, name = key.split("/")
+            row = int(np.prod(shape, dtype=np.int64)) * 8
+            rows = self._sinks[key].size // row if row else 0
+            setattr(robots[rid], name, self._read(key, rows, (np.dtype(np.float64), shape)))
         p = self.ped_ids.shape[0]
         return EpisodeRecord(
             dt=self.dt,
@@ -219,8 +240,8 @@ class EpisodeWriter:
             robots=robots,
         )
 
-    def _read(self, key: str, n: int) -> np.ndarray:
-        dtype, shape = self.layout[key]
+    def _read(self, key: str, n: int, layout: tuple | None = None) -> np.ndarray:
+        dtype, shape = layout or self.layout[key]
         sink = self._sinks[key]
         count = n * int(np.prod(shape, dtype=np.int64))
         if n == 0 or count == 0:

@@ -187,6 +187,18 @@ class MujocoLowLevel:
         self._step_start = (sim.time, sim.com_position()[:2].copy())
         self._step_mean_speed: float | None = None
 
+    def take_qpos(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times (n,), states (n, nq)) recorded since the last call, and forgets them: a
+        caller that streams them to disk keeps this memory from growing with the episode
+        (``qpos_times``/``qpos`` then hold only what was recorded since)."""
+        times = np.asarray(self.qpos_times, float)
+        if self.qpos:
+            states = np.asarray(self.qpos, float)
+        else:
+            states = np.zeros((0, np.shape(self.sim.qpos)[0]))
+        self.qpos_times, self.qpos = [], []
+        return times, states
+
     def lip_state(self) -> LipState:
         """The MPC's LIP state at this step boundary.  Its velocity is the LIP end-of-step
         velocity of the step just walked, from that step's mean sagittal speed (the same

@@ -43,7 +43,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from crowdsim.metrics import INTIMATE, PERSONAL  # noqa: E402
 from crowdsim.outcome import outcome_line, title_fields  # noqa: E402
-from crowdsim.recording import EpisodeRecord, RobotTrack, frames  # noqa: E402
+from crowdsim.recording import EpisodeRecord, RobotTrack, frames, take_frames  # noqa: E402
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits  # noqa: E402
 
 GT_COLOUR = "magenta"  # the paper's colour of the substituted pedestrian's ground truth
@@ -52,8 +52,10 @@ COMPARE_COLOURS = ("tab:green", "tab:red", "tab:blue", "tab:orange", "tab:purple
 CONTACT_COLOUR = "red"
 ENVELOPE_LABEL = "Digit's envelope (robot/limits.py)"
 MAX_TRACK_POINTS = 1000  # points per pedestrian track drawn (a longer run's are thinned)
+MAX_CURVE_POINTS = 4000  # a longer distance curve is drawn as its minimum over bins
 CLEARANCE_FRAMES = 50  # frames resampled at a time for the nearest-person distance
 TICK_EVERY = 5.0  # s between time ticks along a path of 20 s or more (2 s, 1 s if shorter)
+MAX_TICKS = 60  # at most; a longer path's are 10, 20, 50, 100... s apart (9000 s: 1800 labels)
 
 
 class Marks:
@@ -119,7 +121,8 @@ def _draw_scene(ax: plt.Axes, rec: EpisodeRecord, peds: bool = True) -> None:
         positions = rec.ped_positions
         if rec.n_frames > MAX_TRACK_POINTS:  # a long run: the tracks thinned for drawing
             every = -(-rec.n_frames // MAX_TRACK_POINTS)
-            positions = positions[np.r_[np.arange(0, rec.n_frames, every), rec.n_frames - 1]]
+            keep = np.r_[np.arange(0, rec.n_frames, every), rec.n_frames - 1]
+            positions = take_frames(positions, keep)
         positions = np.asarray(positions, float)
         seen = np.isfinite(positions[:, :, 0]).any(axis=0)
         if seen.any():  # one line, NaN between tracks: one artist, not one per person
@@ -136,6 +139,10 @@ def _time_ticks(ax: plt.Axes, times: np.ndarray, com: np.ndarray, colour: str, e
     """Small dots every TICK_EVERY s along the path, each labelled with its time."""
     span = end - times[0]
     step = TICK_EVERY if span >= 4 * TICK_EVERY else 2.0 if span >= 4.0 else 1.0
+    for factor in (2.0, 4.0, 10.0, 20.0, 40.0, 100.0, 200.0, 400.0, 1000.0, 2000.0, 4000.0):
+        if span <= MAX_TICKS * step:
+            break
+        step = TICK_EVERY * factor
     ticks = np.arange(times[0] + step, end + 1e-9, step)
     for t in ticks:
         p = _interp_xy(times, com, t)
@@ -309,6 +316,21 @@ def nearest_clearance(
     return fine, nearest
 
 
+def _lower_envelope(t: np.ndarray, d: np.ndarray, points: int = MAX_CURVE_POINTS) -> tuple:
+    """A long curve drawn as its minimum over bins of consecutive samples (at most about
+    ``points`` of them): every close pass stays visible, the line no longer holds 225,000
+    points for a 9000 s run. A shorter curve is returned as it is."""
+    every = -(-d.shape[0] // points)
+    if every <= 1:
+        return t, d
+    n = d.shape[0] // every * every
+    bins = d[:n].reshape(-1, every)
+    pick = np.arange(0, n, every) + np.argmin(bins, axis=1)
+    pick = np.r_[pick, np.arange(n, d.shape[0])[np.argmin(d[n:])] if n < d.shape[0] else []]
+    pick = pick.astype(np.int64)
+    return t[pick], d[pick]
+
+
 def summary_figure(rec: EpisodeRecord, limits: LocomotionLimits = DEFAULT_LIMITS) -> Figure:
     """The figure of :func:`plot_summary` (not saved)."""
     fig = plt.figure(figsize=(13.0, 6.2), dpi=100)
@@ -329,7 +351,7 @@ def summary_figure(rec: EpisodeRecord, limits: LocomotionLimits = DEFAULT_LIMITS
             cmd = np.asarray(track.commands)[:, 0]
             _step(ax_v, times, cmd, color=colour, lw=1.0, alpha=0.6, gid=f"cmd:{rid}",
                   label=f"{rid}: commanded speed")  # fmt: skip
-        t, clearance = nearest_clearance(rec, rid)
+        t, clearance = _lower_envelope(*nearest_clearance(rec, rid))
         _plot(ax_d, t, np.where(np.isfinite(clearance), clearance, np.nan), color=colour,
               lw=1.6, gid=f"dist:{rid}", label=f"{rid}: to the nearest person")  # fmt: skip
         for ax in (ax_v, ax_d):

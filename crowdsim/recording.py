@@ -198,6 +198,25 @@ def frames(array: np.ndarray, start: int, stop: int) -> np.ndarray:
     return data.reshape((stop - start,) + array.shape[1:])
 
 
+def take_frames(array: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``array[index]`` in memory for sorted frame indices (a long record's thinned frames).
+
+    A file-backed array is read piece by piece with plain file reads: indexing the map would
+    fault in whole runs of pages around each frame taken (the kernel maps and reads ahead
+    around a fault), which for 1 frame in 20 of a 9000 s record made its whole 180 MB resident.
+    """
+    index = np.asarray(index, dtype=np.int64)
+    if not _is_file_backed(array):
+        return np.asarray(array[index])
+    out = np.empty((index.shape[0],) + array.shape[1:], array.dtype)
+    done = 0
+    for start, chunk in frame_chunks(array):
+        stop = int(np.searchsorted(index, start + chunk.shape[0]))
+        out[done:stop] = chunk[index[done:stop] - start]
+        done = stop
+    return out
+
+
 def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     """``np.savez_compressed`` (same file, same arrays), copying file-backed arrays in chunks."""
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:

@@ -84,7 +84,16 @@ class RunRecord:
         self.stacks = stacks
         self.rids = rids
         self.dataset = scenario.crowd.dataset is not None
-        self.writer = EpisodeWriter(step_time, world.crowd.ids.tolist(), rids, folder)
+        # MuJoCo robots' playback states (50 Hz) go to the stream as they come
+        self._dense = {rid: stacks[i].low for i, rid in enumerate(rids)
+                       if isinstance(stacks[i].low, MujocoLowLevel)}  # fmt: skip
+        series = {}
+        for rid, low in self._dense.items():
+            series[f"robot/{rid}/qpos_times"] = ()
+            series[f"robot/{rid}/qpos"] = (int(np.shape(low.sim.qpos)[0]),)
+        self.writer = EpisodeWriter(step_time, world.crowd.ids.tolist(), rids, folder, series)
+        self.step_states: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._drain_states()
         self.ped_radius = np.asarray(world.crowd.radius, float).copy()
         self.obstacles = _segments(world)
         self.goals = {rid: np.asarray(goals[i], float).copy() for i, rid in enumerate(rids)}
@@ -123,6 +132,19 @@ class RunRecord:
         return rec
 
     # ------------------------------------------------------------------ while stepping
+
+    def _drain_states(self) -> None:
+        """Stream the MuJoCo states recorded since the last call; ``step_states`` keeps them
+        (with the one before, where the step started) for the live viewer."""
+        for rid, low in self._dense.items():
+            times, states = low.take_qpos()
+            self.writer.append(f"robot/{rid}/qpos_times", times)
+            self.writer.append(f"robot/{rid}/qpos", states)
+            last = self.step_states.get(rid)
+            if last is not None and last[0].shape[0]:
+                times = np.r_[last[0][-1:], times]
+                states = np.concatenate([last[1][-1:], states])
+            self.step_states[rid] = (times, states)
 
     def frame(self) -> None:
         """The positions of the frame the env is at (after reset or a step)."""
@@ -170,6 +192,7 @@ class RunRecord:
                 status[last.status] = status.get(last.status, 0) + 1
         for i, rid in enumerate(self.rids):
             self.proximity.note_fall(rid, self.stacks[i].low.fall_time)
+        self._drain_states()
         if self.live is not None and self.writer.committed < self.live.n_frames:
             row = self.writer.committed
             for rid, track in self.live.robots.items():
@@ -189,7 +212,8 @@ class RunRecord:
         w = self.writer
         if w.committed < self.frames:  # the last frame's positions are in: it counts
             w.commit()
-        rec = w.record()
+        self._drain_states()
+        rec = w.record()  # with the MuJoCo states (qpos_times, qpos) of the stream
         n = rec.n_frames
         k = n - 1
         log = self.log
@@ -212,9 +236,6 @@ class RunRecord:
             track.footsteps = fs[fs[:, 0] <= k * step_time + 1e-9]
             if low.fall_time is not None:
                 log.fall_time[rid] = float(low.fall_time)
-            if isinstance(low, MujocoLowLevel):
-                track.qpos_times = np.asarray(low.qpos_times, float)
-                track.qpos = np.asarray(low.qpos, float)
             log.contacts += stack.contacts
             if stack.errors:
                 notes.append(

@@ -35,7 +35,6 @@ import numpy as np
 from crowdsim import robot_backends as rb
 from crowdsim.episode_outputs import write_outputs
 from crowdsim.errors import UserError
-from crowdsim.low_levels import MujocoLowLevel
 from crowdsim.obs_spec import PLANNER_KEYS
 from crowdsim.recording import EpisodeRecord
 from crowdsim.replay_staging import ReplaySetup, named_by_source, replay_setup
@@ -458,7 +457,7 @@ def run_episode(
             k += 1
             run.frame()
             if viewer is not None:
-                viewer.update(k, _step_states(stacks, rids, (k - 1) * STEP_TIME))
+                viewer.update(k, run.step_states)
             if bar is not None:
                 bar.update(1)
     except UserError:
@@ -498,17 +497,6 @@ def run_episode(
     if error is not None:
         raise error
     return result
-
-
-def _step_states(stacks: list, rids: list[str], t0: float) -> dict:
-    out = {}
-    for i, rid in enumerate(rids):
-        low = stacks[i].low
-        if isinstance(low, MujocoLowLevel):
-            t = np.asarray(low.qpos_times)
-            keep = t >= t0 - 1e-9
-            out[rid] = (t[keep], np.asarray(low.qpos)[keep])
-    return out
 
 
 def _progress(enabled: bool, total: int, name: str):  # noqa: ANN202 - tqdm or None

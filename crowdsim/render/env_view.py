@@ -109,7 +109,7 @@ class HumanView:
     def __init__(self, env: Any) -> None:
         from crowdsim.recorder import EpisodeRecorder
 
-        self.recorder = EpisodeRecorder(env)
+        self.recorder = EpisodeRecorder(env, live=True)
         self.viewer = None
         self._shown = -1
         self.recorder.start()

@@ -9,7 +9,7 @@ then the env frames (:func:`write_playback`): a long run's page is thinned, neve
 
 Example:
     >>> import tempfile, pathlib
-    >>> from crowdsim.recording import EpisodeRecord
+    >>> from crowdsim.recording import EpisodeRecord, take_frames
     >>> rec = EpisodeRecord.empty(dt=0.4, n_steps=5, ped_ids=[1], robot_ids=[])
     >>> rec.ped_positions[:, 0, 0] = range(6)
     >>> out = write_playback(rec, pathlib.Path(tempfile.mkdtemp()) / "playback.html")
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import umsgpack
 
-from crowdsim.recording import EpisodeRecord
+from crowdsim.recording import EpisodeRecord, take_frames
 from crowdsim.render.scene import ROOT, Scene, Track, build_scene
 from crowdsim.render.story import episode_story, title_fields
 
@@ -216,17 +216,17 @@ def decimated_in_time(record: EpisodeRecord, every: int) -> EpisodeRecord:
     for rid, track in record.robots.items():
         values = dict(vars(track))
         for name in ("com", "heading", "planner_path", "mpc_footsteps", "commands"):
-            values[name] = np.asarray(values[name])[keep]
+            values[name] = take_frames(values[name], keep)
         if track.ground_truth is not None:
-            values["ground_truth"] = np.asarray(track.ground_truth)[keep]
+            values["ground_truth"] = take_frames(track.ground_truth, keep)
         values["footsteps"] = np.asarray(track.footsteps).reshape(-1, 3)[::every]
         robots[rid] = type(track)(**values)
     return replace(
         record,
         dt=record.dt * every,
         times=record.times[keep],
-        ped_kind=record.ped_kind[keep],
-        ped_positions=record.ped_positions[keep],
+        ped_kind=take_frames(record.ped_kind, keep),
+        ped_positions=take_frames(record.ped_positions, keep),
         robots=robots,
     )
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import meshcat.geometry as mg
 import numpy as np
 
-from crowdsim.recording import PED_KIND_NAMES, EpisodeRecord, RobotTrack
+from crowdsim.recording import PED_KIND_NAMES, EpisodeRecord, RobotTrack, take_frames
 from crowdsim.render.mjcf_geoms import Y_TO_Z, RobotModel
 from robot.limits import PEDESTRIAN_RADIUS
 
@@ -413,7 +413,7 @@ def add_robot_body(
     if have_qpos:
         qtimes = np.asarray(track.qpos_times, dtype=float)
         keep = sample_indices(qtimes, fps)
-        poses = robot.body_poses(np.asarray(track.qpos)[keep])
+        poses = robot.body_poses(take_frames(track.qpos, keep))  # a stream's: file reads
         for b in robot.geom_bodies:
             bpath = f"{path}/digit/{robot.body_names[b]}"
             scene.animate(bpath, Track("position", qtimes[keep], poses[:, b, :3]))

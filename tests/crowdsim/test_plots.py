@@ -110,3 +110,26 @@ def test_no_contact_no_fall_no_entry():
     rec.robots["digit_0"].fell = False
     texts = check_every_mark_explained(plots.trajectory_figure(rec))
     assert "fall" not in texts and "contact with a person" not in texts
+
+
+def test_a_long_distance_curve_keeps_every_close_pass():
+    """A 9000 s run's 225,000 distance samples are drawn as their minimum over bins."""
+    t = np.arange(225_001) * 0.04
+    d = 2.0 + np.sin(t / 7.0)
+    d[[5, 123_456, 225_000]] = [-0.1, 0.05, 0.2]  # contacts and close passes, one at the end
+    tt, dd = plots._lower_envelope(t, d)
+    assert dd.shape[0] <= plots.MAX_CURVE_POINTS + 1
+    for i in (5, 123_456, 225_000):
+        assert t[i] in tt and dd[tt == t[i]][0] == d[i]
+    short = np.arange(100.0)
+    assert plots._lower_envelope(short, short)[1] is short
+
+
+def test_a_long_path_gets_fewer_time_ticks():
+    rec = EpisodeRecord.empty(dt=0.4, n_steps=22_500, ped_ids=[], robot_ids=["digit_0"])
+    rec.robots["digit_0"].com[:] = np.c_[0.1 * rec.times, np.zeros(rec.n_frames)]
+    fig, ax = plt.subplots()
+    plots._time_ticks(ax, rec.times, rec.robots["digit_0"].com, "k", float(rec.times[-1]))
+    labels = [t.get_text() for t in ax.texts]
+    plt.close(fig)
+    assert len(labels) <= plots.MAX_TICKS and labels[0] == "200 s"
