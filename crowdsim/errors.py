@@ -28,3 +28,29 @@ class CheckpointError(UserError):
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM, unwinding like Ctrl-C (the CLI raises it; a run names it in metrics.json)."""
+
+
+def interrupt_behind(exc: BaseException) -> BaseException | None:
+    """The Ctrl-C / SIGTERM that an ordinary exception stands for, if any.
+
+    A signal whose Python handler runs while compiled code (a numba kernel) is on the stack
+    reaches the caller as ``SystemError: ... returned a result with an exception set``, with the
+    handler's KeyboardInterrupt as its cause. Code that catches ``Exception`` to keep going must
+    re-raise that, or the user's Ctrl-C (or a scheduler's SIGTERM) is silently swallowed.
+
+    >>> try:
+    ...     raise SystemError("returned a result with an exception set") from KeyboardInterrupt()
+    ... except SystemError as exc:
+    ...     type(interrupt_behind(exc)).__name__
+    'KeyboardInterrupt'
+    >>> interrupt_behind(ValueError("plain")) is None
+    True
+    """
+    seen: set[int] = set()
+    link: BaseException | None = exc
+    while link is not None and id(link) not in seen:
+        if isinstance(link, KeyboardInterrupt):
+            return link
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
+    return None

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from crowdsim.backend import RobotState, register_backend
+from crowdsim.errors import interrupt_behind
 from crowdsim.final_approach import approach_path
 from crowdsim.low_levels import LipLowLevel, MujocoLowLevel
 from crowdsim.metrics import (
@@ -288,6 +289,8 @@ class RobotStack:
             res = self.mpc.solve(state, path, self.goal, peds)
         except Exception as exc:  # noqa: BLE001 - the MPC promises never to raise; if it
             # does, the robot stops safely (as on a solver failure) and the episode goes on
+            if (interrupt := interrupt_behind(exc)) is not None:
+                raise interrupt from None  # a signal that arrived inside a numba kernel
             res = self._safe_stop(state)
             res.status = "error"
             first_line = (str(exc).strip().splitlines() or [""])[0][:200]

@@ -175,6 +175,27 @@ def test_an_mpc_exception_makes_a_safe_stop_not_a_crash() -> None:
     assert abs(robot.low.state.xdot) < abs(v_before)  # decelerating
 
 
+def test_a_signal_inside_the_mpc_is_not_swallowed_as_an_mpc_error() -> None:
+    """A SIGTERM/Ctrl-C whose handler ran inside a numba kernel surfaces as a SystemError
+    caused by the handler's exception; the safe-stop net must let the interrupt through."""
+    from crowdsim.errors import Terminated
+
+    robot = make_backend("lip")
+    robot.reset(np.zeros(2), 0.0)
+    walk(robot, 1)
+
+    def interrupted(*args, **kwargs):
+        try:
+            raise Terminated
+        except Terminated as cause:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from cause
+
+    robot.mpc.solve = interrupted
+    with pytest.raises(Terminated):
+        walk(robot, 1)
+    assert robot.errors == []
+
+
 def test_lip_stack_stops_short_of_a_wall_its_path_runs_into() -> None:
     """The planner's path runs through a wall 1 m ahead: the MPC's wall rows stop Digit
     before it (no contact); had it got there, the LIP CoM disc would stop at the surface."""
