@@ -9,6 +9,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from robot.checks import check_bool, check_choice, check_int, check_number, fail
 from robot.limits import PEDESTRIAN_RADIUS, ROBOT_RADIUS
 from robot.mpc.qp import QP_BACKENDS
 
@@ -124,75 +125,62 @@ class MpcConfig:
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()})
 
     def __post_init__(self) -> None:
-        def bad(key: str, allowed: str) -> None:
-            raise ValueError(f"MpcConfig.{key} = {getattr(self, key)!r}; allowed: {allowed}")
+        """Every value checked by robot/checks.py (``MpcConfig.KEY VALUE: must be WHAT``)."""
+
+        def key(name: str) -> str:
+            return f"MpcConfig.{name}"
 
         # settings read from YAML or JSON can arrive as 10.0 for 10: whole numbers become ints
         # (OSQP and range() take C ints), anything else is refused with its key
-        for key in _INT_FIELDS:
-            value = getattr(self, key)
-            whole = isinstance(value, (int, float, np.number)) and float(value).is_integer()
-            if isinstance(value, bool) or not whole:
-                bad(key, "an integer")
-            object.__setattr__(self, key, int(value))
+        lows = {"horizon": 2, "n_pedestrians": 0, "max_iter": 1, "restart_iter": 1,
+                "osqp_max_iter": 1, "osqp_scaling": 0}  # fmt: skip
+        for name in _INT_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, (float, np.floating)) and float(value).is_integer():
+                value = int(value)
+            object.__setattr__(self, name, int(check_int(key(name), value, lows.get(name))))
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.type == "bool" and not isinstance(value, (bool, np.bool_)):
-                bad(f.name, "true or false")
-            if f.type in ("float", "float | None") and not (
-                (value is None and f.type == "float | None")
-                or (isinstance(value, (int, float, np.number)) and not isinstance(value, bool))
-            ):
-                bad(f.name, "a number")
-
-        if self.horizon < 2:
-            bad("horizon", "an integer >= 2")
-        if self.n_pedestrians < 0:
-            bad("n_pedestrians", "an integer >= 0")
-        if not 0.0 < self.gamma <= 1.0:
-            bad("gamma", "0 < gamma <= 1")
-        for key, size in (("running_weights", 4), ("terminal_weights", 4), ("input_weights", 2)):
-            w = tuple(getattr(self, key))
-            if len(w) != size or min(w) < 0.0:
-                bad(key, f"{size} non-negative numbers")
-        if self.cbf_range < 0.0:
-            bad("cbf_range", "a range >= 0 m (0: the n_pedestrians closest, however far)")
-        if self.radius <= 0.0:
-            bad("cbf_radius", "a positive radius (or None: pedestrian + robot radius)")
-        if self.qp_form not in ("condensed", "sparse"):
-            bad("qp_form", "condensed, sparse")
+            if f.type == "bool":
+                check_bool(key(f.name), value)
+            elif f.type == "float" or (f.type == "float | None" and value is not None):
+                check_number(key(f.name), value)
+        check_number(key("gamma"), self.gamma, 0.0, 1.0, low_open=True)
+        for name, size in (("running_weights", 4), ("terminal_weights", 4), ("input_weights", 2)):
+            w = tuple(getattr(self, name))
+            if len(w) != size or not all(_is_weight(v) for v in w):
+                fail(key(name), w, f"{size} finite numbers >= 0")
+        check_number(key("cbf_range"), self.cbf_range, 0.0, unit="m (0: the n_pedestrians closest)")
+        if self.cbf_radius is not None:
+            check_number(key("cbf_radius"), self.cbf_radius, 0.0, low_open=True, unit="m")
+        check_number(key("pedestrian_radius + robot_radius"), self.radius, 0.0, low_open=True)
+        check_choice(key("qp_form"), self.qp_form, ("condensed", "sparse"))
         if self.lateral is None:
             object.__setattr__(self, "lateral", self.qp_form == "condensed")
-        if not isinstance(self.lateral, (bool, np.bool_)):
-            bad("lateral", "true, false or null")
+        check_bool(key("lateral"), self.lateral)
         if self.qp_form == "sparse" and self.lateral:
-            bad("qp_form", "condensed with lateral=True (the sparse form has no lateral input: "
-                "set lateral=False)")
-        if self.lateral_weight < 0.0:
-            bad("lateral_weight", "a non-negative number")
-        if self.qp_solver not in QP_BACKENDS:
-            bad("qp_solver", ", ".join(QP_BACKENDS))
-        if self.restarts not in ("never", "slack", "active", "binding"):
-            bad("restarts", "never, slack, active, binding")
-        if self.osqp_scaling < 0:
-            bad("osqp_scaling", "an integer >= 0 (Ruiz passes)")
-        if self.max_iter < 1 or self.restart_iter < 1 or self.osqp_max_iter < 1:
-            bad("max_iter", "iteration limits >= 1")
-        if self.slack_retry_penalty < 1.0:
-            bad("slack_retry_penalty", "a factor >= 1 (1: no retry)")
-        if self.restart_jump <= 1.0:
-            bad("restart_jump", "a factor > 1")
-        if not 0.0 <= self.restart_bearing <= 1.0:
-            bad("restart_bearing", "a |sin(bearing)| in [0, 1]")
-        if self.restart_side_turn < 0.0:
-            bad("restart_side_turn", "a fraction >= 0")
-        if self.tol_taken < 0.0 or self.taken_match < 0.0:
-            bad("tol_taken", "tol_taken >= 0 (0: off) and taken_match >= 0")
-        if self.slack_l1 <= 0.0 or self.slack_l2 < 0.0 or self.goal_reach < 0.0:
-            bad("slack_l1", "slack_l1 > 0, slack_l2 >= 0, goal_reach >= 0")
+            fail(key("lateral"), True, "false with qp_form sparse (it has no lateral input)")
+        check_number(key("lateral_weight"), self.lateral_weight, 0.0)
+        check_choice(key("qp_solver"), self.qp_solver, QP_BACKENDS)
+        check_choice(key("restarts"), self.restarts, ("never", "slack", "active", "binding"))
+        check_number(key("slack_retry_penalty"), self.slack_retry_penalty, 1.0)
+        check_number(key("restart_jump"), self.restart_jump, 1.0, low_open=True)
+        check_number(key("restart_bearing"), self.restart_bearing, 0.0, 1.0)
+        for name in ("restart_side_turn", "tol_taken", "taken_match", "slack_l2", "goal_reach"):
+            check_number(key(name), getattr(self, name), 0.0)
+        check_number(key("slack_l1"), self.slack_l1, 0.0, low_open=True)
 
     @property
     def radius(self) -> float:
         if self.cbf_radius is not None:
             return float(self.cbf_radius)
         return float(self.pedestrian_radius + self.robot_radius)
+
+
+def _is_weight(value: object) -> bool:
+    return (
+        isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, (bool, np.bool_))
+        and bool(np.isfinite(value))
+        and value >= 0
+    )

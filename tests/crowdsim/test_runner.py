@@ -104,7 +104,7 @@ def test_two_robots_each_get_a_stack() -> None:
 BAD = {
     "unknown key": ("robots.0.speed=2", "robots[0].speed: unknown key"),
     "wrong type": ("duration=soon", "duration: got 'soon'"),
-    "bad mpc setting": ("", "mpc.params: MpcConfig.max_iter = 2.5; allowed: an integer"),
+    "bad mpc setting": ("", "mpc.params: MpcConfig.max_iter 2.5: must be an integer >= 1"),
     "goal inside an obstacle": (
         "obstacles=[{kind: box, center: [10.5, 10.5], size: [2, 2]}]",
         "robots[0].goal",
