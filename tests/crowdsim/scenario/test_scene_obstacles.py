@@ -77,6 +77,11 @@ def test_both_backends_run_with_the_measured_obstacles(
     m = res.metrics["robots"]["digit_0"]
     assert m["collisions"]["robot_hit_obstacle"] == 0 and m["path_length"] > 0
     assert 0.0 < m["min_obstacle_clearance"] < 10.0  # the metrics see them
+    from crowdsim.render.scene import build_scene  # the playback draws every outline edge
+
+    paths = build_scene(res.record, robot_fps=None).object_paths()
+    drawn = [p for p in paths if "/obstacles/" in p]
+    assert len(drawn) == expected.shape[0]
 
 
 def test_reactive_pedestrians_walk_round_the_measured_obstacles_not_through() -> None:
