@@ -55,8 +55,9 @@ def test_a_changed_callee_module_reaches_its_cached_caller(tmp_path: Path, where
     (pkg / "caller.py").write_text(textwrap.dedent(CALLER))
     (pkg / "callee.py").write_text(textwrap.dedent(CALLEE.format(1)))
     assert _call(tmp_path, cache_dir) == "2"
-    cached = (pkg / "__pycache__") if cache_dir is None else next(cache_dir.iterdir())
-    assert any(p.suffix == ".nbi" for p in cached.iterdir())
+    # NUMBA_CACHE_DIR holds the package's mirrored tree and the stamps' folders beside it
+    cached = (pkg / "__pycache__") if cache_dir is None else cache_dir
+    assert any(p.suffix == ".nbi" for p in cached.rglob("*"))
     (pkg / "callee.py").write_text(textwrap.dedent(CALLEE.format(10)))
     assert _call(tmp_path, cache_dir) == "11"  # numba alone would load the caller's stale code: 2
 
