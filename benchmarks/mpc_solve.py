@@ -148,7 +148,10 @@ def run(
         for _ in range(steps):
             path = straight_path(state, goal, cfg.horizon, speed, limits)
             # the planner's own problem: with the lateral velocities it has commanded
-            prob = build_problem(state, path, goal, peds, cfg, limits, lateral=planner.lateral)
+            prob = build_problem(
+                state, path, goal, peds, cfg, limits, lateral=planner.lateral,
+                turn=planner.turn, sagittal=planner.sagittal,
+            )
             init = planner.peek_initial_inputs(prob)
             c0 = time.thread_time()
             res = planner.solve(state, path, goal, peds)

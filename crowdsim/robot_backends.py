@@ -328,15 +328,20 @@ class RobotStack:
         (robot.mpc.safe_stop_inputs); the planner takes its lateral inputs as walked."""
         from robot.mpc import MpcResult, safe_stop_inputs
         from robot.mpc.lateral import lateral_array, lateral_rollout
+        from robot.mpc.sagittal_lag import lagged_safe_stop, sagittal_command
 
         n = self.mpc.config.horizon
         e0, e1 = self.mpc.lateral
         u = safe_stop_inputs(state.xdot, n, self.limits, lateral=e1)
-        lat = lateral_array(self.limits, e0, e1)
+        lag = None
+        if self.mpc.config.sagittal_lag:  # xdot_1 is already commanded (none yet: the speed)
+            lag = state.xdot if self.mpc.sagittal is None else self.mpc.sagittal
+        lat = lateral_array(self.limits, e0, e1, sagittal=lag)
+        u = lagged_safe_stop(u, state.xdot, lat, self.limits)
         states = lateral_rollout(state.as_array(), u, lat, self.limits)
         res = MpcResult(
             u_f=u[:, 0], u_dth=u[:, 1], u_lat=u[:, 2], states=states,
-            v_sag_cmd=float(states[1, 3]), dth_cmd=0.0, v_lat_cmd=0.0, status="safe_stop",
+            v_sag_cmd=sagittal_command(states, lat), dth_cmd=0.0, v_lat_cmd=0.0, status="safe_stop",
             iterations=0, qp_iterations=0, solve_time=0.0, min_h=float("inf"),
             cost=float("nan"), max_slack=0.0, lateral_start=e0,
         )  # fmt: skip

@@ -15,6 +15,7 @@ from numba import njit
 from robot.mpc.clip import clip_below
 from robot.mpc.lateral import DRIFT, drifts, write_lateral_rows
 from robot.mpc.linearisation import cbf_geometry, step_terms, write_bounds
+from robot.mpc.sagittal_lag import write_lag_rows
 
 
 @njit(cache=True)
@@ -248,6 +249,7 @@ def load_condensed(  # pragma: no cover - compiled
                 m += 1
     write_bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 0, lo, hi)
     write_lateral_rows(s, u, lat, r_input0, r_lat0, lat_pos, ax, lo, hi)
+    write_lag_rows(lat, u.shape[0], active.shape[0], r_input0, lo, hi)
 
 
 @njit(cache=True)

@@ -43,6 +43,11 @@ class MpcConfig:
     # towards a path off its heading where turning costs 10% less (tests/robot/mpc's IPOPT
     # instances: OSQP ended at the turn, DAQP and IPOPT at the crab walk); at 10 neither
     lateral_weight: float = 10.0
+    # the low level reaches a commanded end-of-step speed one step late (MuJoCo Digit's ALIP
+    # walker; robot/mpc/sagittal_lag.py): xdot_1 is fixed at the command already sent and the
+    # command sent is xdot_2.  Off by default on both stacks: on MuJoCo it halves the planned-
+    # vs-walked speed error but the demo's 18 seeds got worse (16/18 -> 13/18; docs/mpc.md)
+    sagittal_lag: bool = False
     gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
     pedestrian_radius: float = PEDESTRIAN_RADIUS  # m (robot.limits)
     robot_radius: float = ROBOT_RADIUS  # m (robot.limits)

@@ -20,6 +20,7 @@ from numba import njit
 
 from robot.mpc.lateral import DRIFT, E0, project_lateral
 from robot.mpc.rate_rows import change_limits, last_turn
+from robot.mpc.sagittal_lag import fixed_foot, lagged
 
 
 @njit(cache=True)
@@ -60,6 +61,8 @@ def project_rollout(s0, u_in, lims, coef4, lat, u_out, s_out):  # pragma: no cov
         if max(lo, clo) <= min(hi, chi):
             lo, hi = max(lo, clo), min(hi, chi)
         uf = min(max(u_in[q, 0], lo), hi)
+        if q == 0 and lagged(lat):  # xdot_1 is already commanded (sagittal_lag.py)
+            uf = fixed_foot(lat, xdot, lims, coef4)
         dth_max = turn_limit(lims, c * xdot + d * uf)
         r_dth, r_lat = change_limits(lat, xdot, c * xdot + d * uf)
         # the change bound first, the region's turn bound last (it wins where they clash)

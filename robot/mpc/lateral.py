@@ -25,7 +25,8 @@ the bound exactly.
 
 The per-problem array ``lat`` the compiled kernels take: (e_0, e_1, v_lat_max, kappa, h, n,
 speeds (n), values (n)) with n = 0 for a box, then the change bounds' data (u_dth,(-1),
-dth_step_max, v_lat_step_max; robot/mpc/rate_rows.py).
+dth_step_max, v_lat_step_max; robot/mpc/rate_rows.py), last the sagittal lag's (flag, xdot_1;
+robot/mpc/sagittal_lag.py).
 
 Example:
     >>> import numpy as np
@@ -54,11 +55,15 @@ def lateral_array(
     e1: float = 0.0,
     enabled: bool = True,
     turn: float = 0.0,
+    sagittal: float | None = None,
 ) -> np.ndarray:
     """The kernels' lateral data of one problem (see the module docstring); ``enabled=False``:
     no lateral motion (v_lat_max 0, e_0 = e_1 = 0).  Its tail holds the region's change
-    bounds and ``turn``, the heading change commanded last (robot/mpc/rate_rows.py)."""
+    bounds and ``turn``, the heading change commanded last (robot/mpc/rate_rows.py), then
+    the sagittal lag's (flag, xdot_1): ``sagittal`` is the end-of-step speed already
+    commanded for this step, None without the lag (robot/mpc/sagittal_lag.py)."""
     from robot.mpc.rate_rows import rate_tail
+    from robot.mpc.sagittal_lag import lag_tail
 
     half = 0.5 * limits.omega * limits.step_time
     g = limits.v_lat_bound if enabled else None
@@ -67,7 +72,7 @@ def lateral_array(
     vmax = float(limits.v_lat_max) if enabled else 0.0
     return np.array(
         [*head, vmax, math.tanh(half) / half, math.tanh(half) / limits.omega,
-         *(knots or [0]), *rate_tail(limits, turn)]
+         *(knots or [0]), *rate_tail(limits, turn), *lag_tail(sagittal)]
     )  # fmt: skip
 
 

@@ -6,7 +6,10 @@ heading change ``u_dth`` and lateral velocity ``u_lat`` (the program: :mod:`robo
 docs/mpc.md).  The low level walks the first step with the commanded end-of-step sagittal
 velocity ``v_sag_cmd``, heading change ``dth_cmd`` and lateral velocity ``v_lat_cmd``.  The
 lateral command sets the drift one step later (:mod:`robot.mpc.lateral`), so the planner keeps
-the last two it gave (:attr:`StepPlanner.lateral`) and assumes they are walked.  The solve is
+the last two it gave (:attr:`StepPlanner.lateral`) and assumes they are walked.  With
+``MpcConfig(sagittal_lag=True)`` (MuJoCo Digit, :mod:`robot.mpc.sagittal_lag`) the sagittal
+command lags alike: ``v_sag_cmd`` is xdot_2 and xdot_1 is :attr:`StepPlanner.sagittal`, the
+command sent last.  The solve is
 the sequential QP of :mod:`robot.mpc.sqp`, with the
 restart rules of :mod:`robot.mpc.restarts`; ``MpcConfig(rti=True)``: one QP per call
 (real-time iteration).  If the QP solver fails the result is a safe-stop plan (decelerate
@@ -85,6 +88,9 @@ class StepPlanner:
         self.lateral: tuple[float, float] = (0.0, 0.0)
         # the heading change commanded last (a region's change rows: robot/mpc/rate_rows.py)
         self.turn = 0.0
+        # the end-of-step speed commanded last, walked one step late with config.sagittal_lag
+        # (robot/mpc/sagittal_lag.py); None: nothing sent since the reset
+        self.sagittal: float | None = None
 
     def solve(
         self,
@@ -99,7 +105,7 @@ class StepPlanner:
         try:
             prob = build_problem(
                 state, path_world, goal_world, pedestrians, self.config, self.limits,
-                lateral=self.lateral, turn=self.turn,
+                lateral=self.lateral, turn=self.turn, sagittal=self.sagittal,
             )  # fmt: skip
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
@@ -110,16 +116,17 @@ class StepPlanner:
             budget = None if (self.config.rti or not cold) else 2 * self.config.max_iter
             res = self.restarts.apply(prob, self.sqp.solve(prob, max_iter=budget), fresh=fresh)
         except (FloatingPointError, ValueError, np.linalg.LinAlgError, ArithmeticError):
-            res = self.sqp.safe_stop(state, None, lateral=self.lateral)
+            res = self.sqp.safe_stop(state, None, lateral=self.lateral, sagittal=self.sagittal)
         res.solve_time = time.perf_counter() - t0
         self.remember(res)
         return res
 
     def remember(self, res: MpcResult) -> None:
         """Take ``res``'s first two lateral inputs and its first heading change as commanded
-        (the walker walks them)."""
+        (the walker walks them), and its sagittal command."""
         self.lateral = (float(res.u_lat[0]), float(res.u_lat[1]))
         self.turn = float(res.u_dth[0])
+        self.sagittal = float(res.v_sag_cmd)
 
     def plan_problem(self, prob: MpcProblem, inputs0: np.ndarray | None = None) -> MpcResult:
         """Solve a prepared :class:`MpcProblem` (benchmarks and tests); ``inputs0`` (N, 2)

@@ -154,6 +154,7 @@ def build_problem(
     limits: LocomotionLimits = DEFAULT_LIMITS,
     lateral: tuple[float, float] = (0.0, 0.0),
     turn: float = 0.0,
+    sagittal: float | None = None,
 ) -> MpcProblem:
     """The planning problem of one walking step.
 
@@ -161,7 +162,9 @@ def build_problem(
     ``goal_world`` (2,), ``pedestrians`` (n, 4) rows ``[x, y, vx, vy]`` (or (n, 2), at rest);
     rows with non-finite entries are ignored.  ``lateral`` = (e_0, e_1): the lateral drift
     velocities at the start and end of this step, both already commanded (robot.mpc.lateral);
-    ``turn``: the heading change commanded last (a region's change rows, rate_rows.py).
+    ``turn``: the heading change commanded last (a region's change rows, rate_rows.py);
+    ``sagittal``: with ``config.sagittal_lag``, the end-of-step speed already commanded for
+    this step (None: the state's own speed, as after a reset; robot/mpc/sagittal_lag.py).
     """
     n = config.horizon
     coef = _coefficients(limits)
@@ -210,17 +213,32 @@ def build_problem(
         coef=coef,
         limits=limits,
         ped_index=order[:n_chosen].astype(int),
-        lateral=_lateral(limits, config, lateral, turn),
+        lateral=_lateral(limits, config, lateral, turn, _sagittal(config, sagittal, s0)),
         r_lat=float(config.lateral_weight),
     )
 
 
 def _lateral(
-    limits: LocomotionLimits, config: MpcConfig, lateral: tuple[float, float], turn: float
+    limits: LocomotionLimits,
+    config: MpcConfig,
+    lateral: tuple[float, float],
+    turn: float,
+    sagittal: float | None = None,
 ) -> np.ndarray:
     e0, e1 = (float(v) if math.isfinite(float(v)) else 0.0 for v in lateral)
     turn = float(turn) if math.isfinite(float(turn)) else 0.0
-    return lateral_array(limits, e0, e1, enabled=bool(config.lateral), turn=turn)
+    return lateral_array(
+        limits, e0, e1, enabled=bool(config.lateral), turn=turn, sagittal=sagittal
+    )
+
+
+def _sagittal(config: MpcConfig, sagittal: float | None, s0: np.ndarray) -> float | None:
+    """xdot_1 already commanded with the lag (none sent yet: the state's speed), else None."""
+    if not config.sagittal_lag:
+        return None
+    if sagittal is None or not math.isfinite(float(sagittal)):
+        return float(s0[3])
+    return float(sagittal)
 
 
 @lru_cache(maxsize=16)

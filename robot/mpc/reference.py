@@ -33,6 +33,7 @@ from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, NX
 from robot.mpc.problem import MpcProblem
 from robot.mpc.rate_rows import last_turn
+from robot.mpc.sagittal_lag import fix_first_foot, lagged
 from robot.mpc.turn_rows import turn_planes
 
 # m/s over which the reference rounds the kinks of a region's lateral bound g (see
@@ -183,14 +184,15 @@ class IpoptStepPlanner:
 
     def solve(self, prob: MpcProblem, inputs0: np.ndarray | None = None) -> IpoptSolution:
         """Solve ``prob`` from the rollout of ``inputs0`` (default: the reference inputs; (N, 2)
-        inputs get no lateral motion).  The first lateral input is fixed at ``prob``'s e_1."""
+        inputs get no lateral motion).  The first lateral input is fixed at ``prob``'s e_1, and
+        with the sagittal lag the first foot placement (robot/mpc/sagittal_lag.py)."""
         from robot.mpc.lateral import lateral_rollout
 
         n, k = self._n, self._k
         u0 = prob.u_ref if inputs0 is None else np.asarray(inputs0, dtype=float)
         if u0.shape[1] == 2:
             u0 = np.column_stack([u0, np.zeros(n)])
-        u0 = u0.copy()
+        u0 = fix_first_foot(u0, float(prob.s0[3]), prob.lateral, self.limits)
         u0[0, 2] = prob.lateral[1]
         s_init = lateral_rollout(prob.s0, u0, prob.lateral, self.limits)
         x0 = np.zeros(self._lbx.shape[0])
@@ -211,8 +213,14 @@ class IpoptStepPlanner:
         )
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[self._iU[0, 2]] = ubx[self._iU[0, 2]] = prob.lateral[1]
+        lbg, ubg = self._lbg, self._ubg
+        if lagged(prob.lateral):  # u_f,0 fixed by xdot_1 already commanded (sagittal_lag.py)
+            lbx[self._iU[0, 0]] = ubx[self._iU[0, 0]] = u0[0, 0]
+            lbx[self._iS[0, 3]], ubx[self._iS[0, 3]] = -np.inf, np.inf
+            lbg, ubg = lbg.copy(), ubg.copy()
+            lbg[NX], ubg[NX] = -np.inf, np.inf  # step 0's CoM offset: only u_f,0 moves it
         t0 = time.perf_counter()
-        out = self._solver(x0=x0, p=pvec, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
+        out = self._solver(x0=x0, p=pvec, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
         stats = self._solver.stats()
         x = np.asarray(out["x"]).ravel()

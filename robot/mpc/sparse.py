@@ -36,6 +36,7 @@ from robot.mpc.linearisation import cbf_geometry, relax_missed_bounds, step_term
 from robot.mpc.problem import KernelArrays, kernel_limits
 from robot.mpc.qp import QP_INF, QpBackend, QpBuffers, QpSolution, make_qp_backend
 from robot.mpc.rate_rows import N_RATE_ROWS, has_rate_rows, rate_row_entries, write_rate_bounds
+from robot.mpc.sagittal_lag import write_lag_rows
 from robot.mpc.turn_rows import turn_planes, turn_row_entries, write_turn_bounds
 
 
@@ -391,3 +392,4 @@ def load_sparse(  # pragma: no cover - compiled
 
     write_bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 4 * n, lo, hi)
     write_lateral_rows(s, u, lat, r_input0, r_lat0, lat_pos, ax, lo, hi)
+    write_lag_rows(lat, u.shape[0], active.shape[0], r_input0, lo, hi)

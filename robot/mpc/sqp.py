@@ -38,6 +38,7 @@ from robot.mpc.lateral import lateral_array, lateral_rollout
 from robot.mpc.layout import NU, NX
 from robot.mpc.problem import MpcProblem, build_problem, kernel_limits
 from robot.mpc.result import MpcResult, safe_stop_inputs
+from robot.mpc.sagittal_lag import lagged_safe_stop
 from robot.mpc.sparse import SparseQp
 
 # (inputs (N, 3), the QP duals that go with them or None): where an SQP starts from
@@ -284,7 +285,8 @@ class SequentialQp:
             u_dth=u[:, 1].copy(),
             u_lat=u[:, 2].copy(),
             states=states,
-            v_sag_cmd=float(s[1, 3]),
+            # with the sagittal lag (sagittal_lag.py) the low level is sent xdot_2
+            v_sag_cmd=float(s[2 if self.config.sagittal_lag else 1, 3]),
             dth_cmd=float(u[0, 1]),
             v_lat_cmd=float(u[1, 2]),
             status=status,
@@ -301,6 +303,7 @@ class SequentialQp:
     def safe_stop(
         self, state: LipState, prob: MpcProblem | None, iters: int = 0, qp_iters: int = 0,
         notify: bool = True, lateral: tuple[float, float] = (0.0, 0.0),
+        sagittal: float | None = None,
     ) -> MpcResult:  # fmt: skip
         """Decelerate within bounds, no heading change, no lateral motion beyond what is
         already commanded (``prob``'s, else ``lateral``); never NaN.  Calls ``on_failure``
@@ -310,8 +313,14 @@ class SequentialQp:
         if prob is not None:
             lat = prob.lateral
         else:
-            lat = lateral_array(self.limits, *lateral, enabled=self.config.lateral)
+            lag = sagittal if self.config.sagittal_lag else None
+            if self.config.sagittal_lag and lag is None:
+                lag = float(s0[3])
+            lat = lateral_array(
+                self.limits, *lateral, enabled=self.config.lateral, sagittal=lag
+            )
         u = safe_stop_inputs(s0[3], self.horizon, self.limits, lateral=float(lat[1]))
+        u = lagged_safe_stop(u, float(s0[3]), lat, self.limits)  # a lagging xdot_1
         s = lateral_rollout(s0, u, lat, self.limits)
         if notify:
             self.on_failure()

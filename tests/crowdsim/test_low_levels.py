@@ -45,3 +45,38 @@ def test_the_lip_low_level_has_the_commanded_speed_at_the_next_touchdown() -> No
         low.advance(DEFAULT_LIMITS.step_time / 8)
     low.end_step()
     assert low.lip_state().xdot == expected
+
+
+def planned_speed_errors(low, sagittal_lag: bool, steps: int = 16) -> list[float]:
+    """|xdot walked - xdot_1 planned| at each touchdown of a straight walk whose path speed
+    changes every 4 steps (0.6, 0.2, 0.675, 0.1 m/s), the robot stack on ``low``."""
+    from crowdsim.robot_backends import RobotStack
+    from robot.mpc import MpcConfig
+
+    robot = RobotStack(low, MpcConfig(sagittal_lag=sagittal_lag))
+    robot.reset(np.zeros(2), 0.0)
+    speeds, x_path, planned, errors = (0.6, 0.2, 0.675, 0.1), 0.0, None, []
+    for i in range(steps):
+        if planned is not None:
+            errors.append(abs(robot.low.lip_state().xdot - planned))
+        v = np.array([speeds[(i + q) // 4 % 4] for q in range(1, 9)])
+        path = np.column_stack([x_path + 0.4 * np.cumsum(v), np.zeros(8)])
+        x_path += 0.4 * v[0]
+        robot.begin_step(path, np.array([x_path + 30.0, 0.0]), np.zeros((0, 4)))
+        planned = float(robot.last.mpc_states[1, 3])
+        for _ in range(8):
+            robot.advance(DEFAULT_LIMITS.step_time / 8, np.zeros((0, 4)))
+        robot.end_step()
+    return errors
+
+
+def test_the_lag_model_brings_the_planned_speed_closer_to_what_mujoco_digit_walks() -> None:
+    """MpcConfig(sagittal_lag=True) (robot/mpc/sagittal_lag.py, an option, off by default):
+    MuJoCo Digit walks the planned end-of-step speed closer than with the paper's model (at 25
+    steps: median 0.100 -> 0.044 m/s, benchmarks/lateral_tracking.py); the LIP stack keeps the
+    paper's model and walks its plan exactly."""
+    assert max(planned_speed_errors(LipLowLevel(DEFAULT_LIMITS), False)) < 1e-9
+    lagged = planned_speed_errors(MujocoLowLevel(DEFAULT_LIMITS, seed=0), True)
+    plain = planned_speed_errors(MujocoLowLevel(DEFAULT_LIMITS, seed=0), False)
+    assert np.median(lagged) < 0.7 * np.median(plain)
+    assert np.percentile(lagged, 90) < np.percentile(plain, 90)
