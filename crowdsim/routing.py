@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import weakref
 
 import numpy as np
 
@@ -58,6 +59,13 @@ def _segment_distance(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndar
     u = np.where(ok, cross(a - pp, r) / np.where(ok, den, 1.0), -1.0)
     crossing = ok & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
     return np.where(crossing, 0.0, dist)
+
+
+def _visible(p: np.ndarray, q: np.ndarray, c: float, segs: np.ndarray, polys: tuple) -> bool:
+    """Whether the line pq keeps clearance ``c`` from every segment and crosses no polygon."""
+    if float(_segment_distance(p, q, segs).min()) < c:
+        return False
+    return not _inside_any(0.5 * (p + q), polys)
 
 
 def _inside_any(point: np.ndarray, polygons: tuple[np.ndarray, ...]) -> bool:
@@ -150,19 +158,12 @@ def route(
     first, last = own(start), own(goal)
 
     def visible(p: np.ndarray, q: np.ndarray, c: float) -> bool:
-        if float(_segment_distance(p, q, segs).min()) < c:
-            return False
-        return not _inside_any(0.5 * (p + q), polys)
+        return _visible(p, q, c, segs, polys)
 
     if visible(start, goal, min(first, last)):
         return [start, goal.copy()]
-    corners = _corner_nodes(obstacles, clearance)
-    keep = [
-        c
-        for c in corners
-        if float(_segment_distance(c, c, segs).min()) >= clearance and not _inside_any(c, polys)
-    ]
-    nodes = [start, goal, *keep]
+    graph = _corner_graph(obstacles, clearance, segs, polys)
+    nodes = [start, goal, *graph.corners]
     n = len(nodes)
     best = [math.inf] * n
     prev = [-1] * n
@@ -177,8 +178,14 @@ def route(
         for j in range(1, n):
             if j == i:
                 continue
-            c = min(first if i == 0 else clearance, last if j == 1 else clearance)
-            if not visible(nodes[i], nodes[j], c):
+            if i >= 2 and j >= 2:  # corner to corner: static, memoised per scene
+                if not graph.sees(i - 2, j - 2):
+                    continue
+            elif not visible(
+                nodes[i],
+                nodes[j],
+                min(first if i == 0 else clearance, last if j == 1 else clearance),
+            ):
                 continue
             nd = d + float(np.linalg.norm(nodes[j] - nodes[i]))
             if nd < best[j]:
@@ -190,3 +197,39 @@ def route(
     while prev[chain[-1]] != 0:
         chain.append(prev[chain[-1]])
     return [start] + [np.asarray(nodes[j], float).copy() for j in reversed(chain)]
+
+
+class _CornerGraph:
+    """A scene's routing corners kept at one clearance, and a memo of which corner sees which.
+
+    Both depend on the obstacles only, so a scene pays for them once, not at every step of
+    every robot (ZARA1's measured geometry has 60 corners: 3600 visibility tests a route)."""
+
+    def __init__(self, obstacles, clearance: float, segs: np.ndarray, polys: tuple) -> None:  # noqa: ANN001
+        self.clearance, self.segs, self.polys = clearance, segs, polys
+        self.corners = [
+            c
+            for c in _corner_nodes(obstacles, clearance)
+            if float(_segment_distance(c, c, segs).min()) >= clearance and not _inside_any(c, polys)
+        ]
+        self._seen: dict[tuple[int, int], bool] = {}
+
+    def sees(self, a: int, b: int) -> bool:
+        """Whether corner a sees corner b (the line from a to b, as the route walks it)."""
+        key = (a, b)
+        if key not in self._seen:
+            p, q = self.corners[a], self.corners[b]
+            self._seen[key] = _visible(p, q, self.clearance, self.segs, self.polys)
+        return self._seen[key]
+
+
+_GRAPHS: dict[tuple[int, float], _CornerGraph] = {}
+
+
+def _corner_graph(obstacles, clearance: float, segs: np.ndarray, polys) -> _CornerGraph:  # noqa: ANN001
+    key = (id(obstacles), float(clearance))
+    graph = _GRAPHS.get(key)
+    if graph is None:
+        graph = _GRAPHS[key] = _CornerGraph(obstacles, clearance, segs, polys)
+        weakref.finalize(obstacles, _GRAPHS.pop, key, None)  # an id is reused after collection
+    return graph
