@@ -117,8 +117,9 @@ class _RobotProximity:
         self.reached: int | None = None  # first frame within the goal tolerance
         self.fall_time: float | None = None
         self.dt = dt
-        self.folded = _Run()  # steps 0 .. n_folded - 1
-        self.n_folded = 0
+        # (the fold of steps 0 .. n - 1, n) in one attribute: a signal's handler (Ctrl-C,
+        # SIGTERM) runs between bytecodes, and the run's metrics are still computed after it
+        self._folded: tuple[_Run, int] = (_Run(), 0)
         self.steps: dict[int, _Run] = {}  # pending step k (frames k, k + 1)
         self.ends: dict[int, _Run] = {}  # the grid's last sample if frame f were the last
         self.prev: tuple[np.ndarray, np.ndarray] | None = None
@@ -162,9 +163,20 @@ class _RobotProximity:
     def _fold(self) -> None:
         bound = self.end_lower_bound()
         while self.n_folded + 2 <= bound and self.n_folded in self.steps:
-            self.folded = self.folded.then(self.steps.pop(self.n_folded))
-            self.ends.pop(self.n_folded, None)
-            self.n_folded += 1
+            k = self.n_folded
+            self._folded = (self.folded.then(self.steps[k]), k + 1)  # one store, then drop
+            self.steps.pop(k, None)
+            self.ends.pop(k, None)
+
+    @property
+    def folded(self) -> _Run:
+        """The steps folded so far, as one run."""
+        return self._folded[0]
+
+    @property
+    def n_folded(self) -> int:
+        """How many steps :attr:`folded` holds."""
+        return self._folded[1]
 
     def result(self, end: int) -> _Run:
         """The samples of a path of ``end`` frames (every step before the last frame)."""
