@@ -43,8 +43,10 @@ LOOP_MARK = "crowd_profile.py"  # frames of the timed loop (see _timed_loop)
 # (py-spy cannot unwind numba's frames reliably, so Chipmunk's functions called from the world
 # kernel are not told apart by their frames: ``--n`` times the Pymunk step alone instead)
 STAGES = [
-    ("fluctuation draws (numpy Generator)", ("standard_normal",)),
-    ("world kernel (Pymunk step, bodies in/out, walls, contacts)", ("advance_bodies",)),
+    ("fluctuation draws (numpy Generator)", ("standard_normal", "kernel_inputs")),
+    # the fused substep (social force, ORCA): model, Pymunk step and contacts in one call
+    ("world kernel (Pymunk step, bodies in/out, walls, contacts)",
+     ("advance_bodies", "substep_social_force", "substep_orca")),
     ("model kernel (neighbour grid + forces)", ("velocities_ahead", "velocities (")),
     ("robot contacts, leave at goal", ("_check_robot_contacts", "leave_at_goal")),
     ("observation (env)", ("_observe", "observation", "gather_neighbours", "_push_history")),
@@ -120,6 +122,7 @@ def shares(n: int, substeps: int = 40) -> tuple[float, float]:
     t_grid = best(lambda: build_grid(sources, crowd.active, 2.0))
     t_all = best(lambda: world.model.velocities_ahead(crowd, agents, world._segments4, 0.05, out))
     kernel, step = [], []
+    fused = world._fused  # the fused substep (model included) or None
     advance = _world_step.advance_bodies
     for _ in range(7):
         twin = copy.deepcopy(world.space)  # the same bodies and contacts, stepped alone
@@ -127,10 +130,15 @@ def shares(n: int, substeps: int = 40) -> tuple[float, float]:
         t0 = time.perf_counter()
         twin.step(0.05)
         step.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        _world_step.advance_bodies = _timed(advance, kernel)
+        if fused is not None:
+            world._fused = _timed(fused, kernel)
+        else:
+            _world_step.advance_bodies = _timed(advance, kernel)
         world.substep(np.zeros((0, 4)))
+        world._fused = fused
         _world_step.advance_bodies = advance
+    if fused is not None:  # the kernel holds the model too: the Pymunk share of all of it
+        return t_grid / t_all * (t_all / min(kernel)), min(step) / min(kernel)
     return t_grid / t_all, min(step) / min(kernel)
 
 

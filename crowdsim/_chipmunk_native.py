@@ -73,7 +73,9 @@ def _pointer_intrinsic(numba_type, llvm_type):
 
 f64_pointer = _pointer_intrinsic(types.float64, ir.DoubleType())
 uintp_pointer = _pointer_intrinsic(types.uintp, ir.IntType(64))
+i64_pointer = _pointer_intrinsic(types.int64, ir.IntType(64))
 i32_pointer = _pointer_intrinsic(types.int32, ir.IntType(32))
+bool_pointer = _pointer_intrinsic(types.boolean, ir.IntType(8))  # numpy's bool: one byte
 
 
 def _address(cdata) -> int:

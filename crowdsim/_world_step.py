@@ -15,8 +15,17 @@ import math
 import numba
 import numpy as np
 
-from crowdsim._chipmunk_native import arbiter_bodies, step_space
+from crowdsim._chipmunk_native import (
+    arbiter_bodies,
+    bool_pointer,
+    f64_pointer,
+    i64_pointer,
+    step_space,
+    uintp_pointer,
+)
 from crowdsim.pedestrians.grid import uncross_walls
+from crowdsim.pedestrians.orca import plan_velocities as orca_velocities
+from crowdsim.pedestrians.social_force import plan_velocities as social_force_velocities
 
 _CODE_ROBOT = -1
 _CODE_STATIC = -2
@@ -223,3 +232,175 @@ def segment_clearance(points, segments4):
             dy = points[i, 1] - (ay + t * aby)
             out[i] = min(out[i], math.sqrt(dx * dx + dy * dy))
     return out
+
+
+# --- the fused substep: model, Pymunk step and robot contacts in one compiled call --------
+# Unboxing each array argument of a numba call costs about 60 ns, and the three calls of a
+# substep (model, bodies, robot contacts) took over 50: at N = 10 that was most of the
+# substep. The world's own arrays (buffers that live as long as the world) are therefore read
+# through one table of data pointers and shapes (KernelTable); only the crowd's arrays, the
+# robot states and the model's per-substep draws are passed.
+TABLE_SLOTS = (
+    # (name, dtype, ndim) in table order; the kernels index the table by these positions
+    ("addresses", np.uint64, 1), ("set_values", np.float64, 1), ("got", np.float64, 2),
+    ("before", np.float64, 2), ("rows_ped", np.int64, 1), ("ped_index", np.int64, 1),
+    ("rows_robot", np.int64, 1), ("robot_index", np.int64, 1), ("park", np.float64, 2),
+    ("segments4", np.float64, 2), ("lookup_ids", np.uintp, 1), ("lookup_code", np.int64, 1),
+    ("pairs", np.int64, 2), ("walls", np.int64, 1), ("rows_disc", np.int64, 1),
+    ("disc_state", np.float64, 2), ("command", np.float64, 2), ("no_kinematic", np.bool_, 1),
+    ("agents", np.float64, 2), ("hits", np.int64, 2), ("controlled", np.bool_, 1),
+    ("commanded", np.float64, 2), ("wall_gap", np.float64, 1), ("counts", np.int64, 1),
+    ("scalars", np.float64, 1),
+)
+(_ADDR, _VALUES, _GOT, _BEFORE, _ROWS_PED, _PED_INDEX, _ROWS_ROBOT, _ROBOT_INDEX, _PARK, _SEG,
+ _LOOKUP_IDS, _LOOKUP_CODE, _PAIRS, _WALLS, _ROWS_DISC, _DISC, _COMMAND, _NO_KIN, _AGENTS, _HITS,
+ _CONTROLLED, _COMMANDED, _WALL_GAP, _COUNTS, _SCALARS) = range(len(TABLE_SLOTS))  # fmt: skip
+# the ``scalars`` slot: settings of the world (floats; flags 0 or 1)
+SCALARS = ("dt", "wall_radius", "max_force", "robot_radius", "goal_tolerance", "robots_visible",
+           "leave_at_goal", "any_controlled", "robot_wall_check")  # fmt: skip
+(_S_DT, _S_WALL_RADIUS, _S_MAX_FORCE, _S_ROBOT_RADIUS, _S_TOLERANCE, _S_VISIBLE, _S_LEAVE,
+ _S_CONTROLLED, _S_WALL_CHECK) = range(len(SCALARS))  # fmt: skip
+# the ``counts`` slot after a fused substep
+COUNTS = ("nan_events", "wall_corrections", "pairs", "walls", "robot_hits", "robot_walls")
+
+
+class KernelTable:
+    """Data pointers and shapes of the arrays named in ``TABLE_SLOTS``, for the fused kernels.
+
+    The table holds references to the arrays, so the pointers stay valid while it lives; the
+    owner must build a new table whenever it replaces one of the arrays (the kernels read
+    whatever memory the pointers name). Dtypes, dimensions and contiguity are checked here,
+    because a kernel cannot check them.
+    """
+
+    def __init__(self, arrays: dict[str, np.ndarray]) -> None:
+        rows = []
+        for name, dtype, ndim in TABLE_SLOTS:
+            a = arrays[name]
+            if a.dtype != dtype or a.ndim != ndim or not a.flags.c_contiguous:
+                raise TypeError(f"KernelTable {name}: {a.dtype} {a.shape} is not C {dtype} {ndim}d")
+            rows.append((a.ctypes.data, a.shape[0], a.shape[1] if ndim == 2 else 1))
+        self.arrays = tuple(arrays[name] for name, _, _ in TABLE_SLOTS)  # keeps them alive
+        self.table = np.array(rows, dtype=np.uint64)
+
+
+@numba.njit(cache=True)
+def _f1(tab, k):
+    return numba.carray(f64_pointer(tab[k, 0]), int(tab[k, 1]))
+
+
+@numba.njit(cache=True)
+def _f2(tab, k):
+    return numba.carray(f64_pointer(tab[k, 0]), (int(tab[k, 1]), int(tab[k, 2])))
+
+
+@numba.njit(cache=True)
+def _i1(tab, k):
+    return numba.carray(i64_pointer(tab[k, 0]), int(tab[k, 1]))
+
+
+@numba.njit(cache=True)
+def _i2(tab, k):
+    return numba.carray(i64_pointer(tab[k, 0]), (int(tab[k, 1]), int(tab[k, 2])))
+
+
+@numba.njit(cache=True)
+def _u1(tab, k):
+    return numba.carray(uintp_pointer(tab[k, 0]), int(tab[k, 1]))
+
+
+@numba.njit(cache=True)
+def _b1(tab, k):
+    return numba.carray(bool_pointer(tab[k, 0]), int(tab[k, 1]))
+
+
+@numba.njit(cache=True)
+def _visible_agents(tab, robot_next):
+    """The robots the models see: [x, y, vx, vy, radius] at their next pose, or none."""
+    agents = _f2(tab, _AGENTS)
+    if _f1(tab, _SCALARS)[_S_VISIBLE] == 0.0:
+        return agents[:0]
+    for r in range(agents.shape[0]):
+        for c in range(4):
+            agents[r, c] = robot_next[r, c]
+    return agents[:]
+
+
+@numba.njit(cache=True)
+def _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot_now, robot_next,
+                 min_clearance):  # fmt: skip
+    """External commands over the model's, the Pymunk step (:func:`advance_bodies`), leaving
+    at the goal, the geometric robot contacts: what ``World.substep``'s fast path did between
+    and after its kernel calls, in the same order. Counts into the ``counts`` slot; returns
+    their sum (0: nothing to record)."""
+    s = _f1(tab, _SCALARS)
+    command = _f2(tab, _COMMAND)
+    if s[_S_CONTROLLED] != 0.0:
+        controlled = _b1(tab, _CONTROLLED)
+        commanded = _f2(tab, _COMMANDED)
+        for i in range(controlled.size):
+            if controlled[i]:
+                command[i, 0] = commanded[i, 0]
+                command[i, 1] = commanded[i, 1]
+    no_kinematic = _b1(tab, _NO_KIN)
+    seg = _f2(tab, _SEG)
+    wall_radius = s[_S_WALL_RADIUS]
+    robot_radius = s[_S_ROBOT_RADIUS]
+    nan, fixes, n_pairs, n_walls = advance_bodies(
+        _u1(tab, _ADDR), _f1(tab, _VALUES), _f2(tab, _GOT), _f2(tab, _BEFORE),
+        _i1(tab, _ROWS_PED), _i1(tab, _PED_INDEX), _i1(tab, _ROWS_ROBOT), _i1(tab, _ROBOT_INDEX),
+        _f2(tab, _PARK), position, velocity, mass, radius, ids, active,
+        command, no_kinematic, active, position,
+        robot_now, robot_next, seg, wall_radius, s[_S_DT], s[_S_MAX_FORCE], robot_radius,
+        _u1(tab, _LOOKUP_IDS), _i1(tab, _LOOKUP_CODE),
+        _i2(tab, _PAIRS), _i1(tab, _WALLS), _i1(tab, _ROWS_DISC), _f2(tab, _DISC),
+    )  # fmt: skip
+    if s[_S_LEAVE] != 0.0:
+        leave_at_goal(position, goal, active, no_kinematic, s[_S_TOLERANCE])
+    n_hits = 0
+    n_robot_walls = 0
+    if robot_next.shape[0]:
+        n_hits = robot_contacts(robot_next, robot_radius, position, radius, active,
+                                min_clearance, _i2(tab, _HITS))  # fmt: skip
+        if s[_S_WALL_CHECK] != 0.0:  # walls only (with polygons the world checks in numpy)
+            gap = _f1(tab, _WALL_GAP)
+            clearance = segment_clearance(robot_next, seg)
+            for r in range(robot_next.shape[0]):
+                gap[r] = clearance[r] - robot_radius - wall_radius
+                if gap[r] < 0.0:
+                    n_robot_walls += 1
+    counts = _i1(tab, _COUNTS)
+    counts[0] = nan
+    counts[1] = fixes
+    counts[2] = n_pairs
+    counts[3] = n_walls
+    counts[4] = n_hits
+    counts[5] = n_robot_walls
+    return nan + fixes + n_pairs + n_walls + n_hits + n_robot_walls
+
+
+@numba.njit(cache=True)
+def substep_social_force(tab, position, velocity, goal, speed, mass, radius, ids, active,
+                         robot_now, robot_next, min_clearance, noise, k):  # fmt: skip
+    """One substep of a social-force crowd (``SocialForce.kernel_inputs``: noise, k)."""
+    agents = _visible_agents(tab, robot_next)
+    social_force_velocities(position, velocity, goal, speed, active, agents, _f2(tab, _SEG),
+                            True, _f1(tab, _SCALARS)[_S_DT], noise, k,
+                            _f2(tab, _COMMAND))  # fmt: skip
+    return _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot_now,
+                        robot_next, min_clearance)  # fmt: skip
+
+
+@numba.njit(cache=True)
+def substep_orca(tab, position, velocity, goal, speed, mass, radius, ids, active,
+                 robot_now, robot_next, min_clearance, draws, k, stats):  # fmt: skip
+    """One substep of an ORCA crowd (``Orca.kernel_inputs``: draws, k, stats)."""
+    agents = _visible_agents(tab, robot_next)
+    orca_velocities(position, velocity, radius, goal, speed, active, active, agents,
+                    _f2(tab, _SEG), True, _f1(tab, _SCALARS)[_S_DT], draws, k,
+                    _f2(tab, _COMMAND), stats)  # fmt: skip
+    return _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot_now,
+                        robot_next, min_clearance)  # fmt: skip
+
+
+FUSED = {"social_force": substep_social_force, "orca": substep_orca}

@@ -252,6 +252,16 @@ class World:
         self._hits = np.zeros((max(self.n_robots * n, 1), 2), np.int64)
         self._agents = np.zeros((self.n_robots, 5))
         self._agents[:, 4] = cfg.robot_radius
+        self._wall_gap = np.zeros(self.n_robots)  # robots' wall clearance less their radius
+        self._counts = np.zeros(len(_world_step.COUNTS), np.int64)
+        settings = {
+            "dt": cfg.substep, "wall_radius": cfg.wall_radius, "max_force": cfg.max_drive_force,
+            "robot_radius": cfg.robot_radius, "goal_tolerance": GOAL_TOLERANCE,
+            "robots_visible": cfg.robots_visible, "leave_at_goal": cfg.leave_at_goal,
+            "any_controlled": False, "robot_wall_check": not self.obstacles.polygons,
+        }  # fmt: skip
+        self._scalars = np.array([float(settings[k]) for k in _world_step.SCALARS])
+        self._table: _world_step.KernelTable | None = None  # rebuilt when an array is replaced
 
     def _refresh_order(self) -> None:
         """Rows of the batch buffers in Pymunk's body iteration order."""
@@ -279,6 +289,7 @@ class World:
             self._native = NativeSpace.create(self.space, ids.size)
         self._got = np.zeros((ids.size, 4))
         self._order_dirty = False
+        self._table = None
 
     def _sync_body_properties(self) -> None:
         """Per-pedestrian radius and mass of a new episode's crowd (a loop at reset only)."""
@@ -303,12 +314,32 @@ class World:
 
     def _update_path(self) -> None:
         """A model that plans from arrays alone and never holds pedestrians kinematic (social
-        force, ORCA) takes the fast path: the same results without a CrowdState copy."""
+        force, ORCA) takes the fast path: the same results without a CrowdState copy; with a
+        fused kernel (``fused_kernel``) the whole substep is one compiled call."""
         self._reactive = (
             hasattr(self.model, "velocities_ahead")
             and type(self.model).sync is PedestrianModel.sync
             and not self._kinematic.any()
         )
+        kernel = getattr(self.model, "fused_kernel", None)
+        self._fused = _world_step.FUSED.get(kernel) if self._reactive else None
+
+    def _bind(self) -> _world_step.KernelTable:
+        """The table of the world's arrays the fused kernels read (see KernelTable)."""
+        self._table = _world_step.KernelTable({
+            "addresses": self._native.addresses, "set_values": self._native.set_values,
+            "got": self._got, "before": self._before, "rows_ped": self._rows_ped,
+            "ped_index": self._rows_ped_index, "rows_robot": self._rows_robot,
+            "robot_index": self._rows_robot_index, "park": self._park,
+            "segments4": self._segments4, "lookup_ids": self._lookup_ids,
+            "lookup_code": self._lookup_code, "pairs": self._pairs, "walls": self._walls,
+            "rows_disc": self._rows_disc, "disc_state": self._disc_state,
+            "command": self._velocity, "no_kinematic": self._no_kinematic,
+            "agents": self._agents, "hits": self._hits, "controlled": self.controlled,
+            "commanded": self._commanded, "wall_gap": self._wall_gap, "counts": self._counts,
+            "scalars": self._scalars,
+        })  # fmt: skip
+        return self._table
 
     # --- public API ---------------------------------------------------------------------
     @property
@@ -352,6 +383,8 @@ class World:
         self.controlled = np.zeros(self.crowd.n, bool)
         self._commanded = np.zeros((self.crowd.n, 2))
         self._any_controlled = False
+        self._scalars[_world_step.SCALARS.index("any_controlled")] = 0.0
+        self._table = None
         self.nan_events = 0
         self.model.reset(self.crowd, rng)
         self.model.sync(self.crowd, self.clock)
@@ -365,6 +398,7 @@ class World:
         self.controlled[index] = True
         self._commanded[index] = velocity
         self._any_controlled = bool(index.size)
+        self._scalars[_world_step.SCALARS.index("any_controlled")] = float(self._any_controlled)
 
     def begin_step(self) -> None:
         """Clear the per-step contact record (the env calls this before each step)."""
@@ -376,7 +410,10 @@ class World:
         The proxy moves from its current position to the new one during the substep (its
         Pymunk velocity is the displacement over dt), so pedestrians feel it in lock-step.
         """
-        robot_next = np.asarray(robot_next, float).reshape(self.n_robots, 4)
+        robot_next = np.ascontiguousarray(robot_next, float).reshape(self.n_robots, 4)
+        if self._fused is not None:
+            self._fused_substep(robot_next)
+            return
         # A reactive pedestrian's command takes effect one substep from now (see below), when
         # every body will be where its current velocity takes it: the model plans from there.
         if self._reactive:
@@ -407,6 +444,53 @@ class World:
             _world_step.leave_at_goal(crowd.position, crowd.goal, crowd.active, kinematic,
                                       GOAL_TOLERANCE)  # fmt: skip
         self._check_robot_contacts()
+
+    def _fused_substep(self, robot_next: np.ndarray) -> None:
+        """:meth:`substep`'s fast path as one compiled call (``_world_step.FUSED``): the
+        model's velocities, external commands, the Pymunk step, leaving at the goal and the
+        robot contacts, in the order the Python path runs them (bitwise the same, tested)."""
+        if self._order_dirty:
+            self._refresh_order()
+        table = self._table or self._bind()
+        crowd = self.crowd
+        if self._fused(
+            table.table, crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.mass,
+            crowd.radius, crowd.ids, crowd.active, self.robot_state, robot_next,
+            self.contacts.min_clearance, *self.model.kernel_inputs(crowd.n),
+        ):  # fmt: skip
+            self._record_counts(robot_next)
+        self.robot_state = robot_next.copy()
+        self._tick += 1
+        if self.n_robots and self.obstacles.polygons:
+            self._robot_wall_contacts(self.obstacles.clearance(self.robot_state[:, :2]))
+
+    def _record_counts(self, robot_next: np.ndarray) -> None:
+        """What a fused substep counted: NaN commands, wall corrections, contact lists."""
+        nan, fixes, n_pairs, n_walls, n_hits, n_robot_walls = self._counts.tolist()
+        self.nan_events += nan
+        self.contacts.wall_corrections += fixes
+        self._keep_contacts(n_pairs, n_walls)
+        for r, j in self._hits[:n_hits].tolist():
+            self.contacts.robot_ped.add((r, int(self.crowd.ids[j])))
+        if n_robot_walls:
+            for r in np.flatnonzero(self._wall_gap < 0.0):
+                self.contacts.robot_wall.add(int(r))
+
+    def _keep_contacts(self, n_pairs: int, n_walls: int) -> None:
+        """Store a substep's contact lists (listed again into larger buffers if they did not
+        fit: the arbiters stay until the next step)."""
+        crowd = self.crowd
+        if n_pairs > self._pairs.shape[0] or n_walls > self._walls.size:
+            self._pairs = np.zeros((2 * n_pairs, 2), np.int64)
+            self._walls = np.zeros(2 * n_walls, np.int64)
+            self._table = None
+            _world_step.list_contacts(self._native.addresses, crowd.ids, crowd.active,
+                                      self._lookup_ids, self._lookup_code, self._pairs,
+                                      self._walls)  # fmt: skip
+        if n_pairs:
+            self.contacts._pair_chunks.append(self._pairs[:n_pairs].copy())
+        if n_walls:
+            self.contacts._wall_chunks.append(self._walls[:n_walls].copy())
 
     def _agents_at(self, robots: np.ndarray) -> np.ndarray:
         """(m, 5) [x, y, vx, vy, radius] of the robots the models see (none if invisible)."""
@@ -452,16 +536,7 @@ class World:
         )  # fmt: skip
         self.nan_events += nan
         self.contacts.wall_corrections += fixes
-        if n_pairs > self._pairs.shape[0] or n_walls > self._walls.size:
-            self._pairs = np.zeros((2 * n_pairs, 2), np.int64)
-            self._walls = np.zeros(2 * n_walls, np.int64)
-            _world_step.list_contacts(self._native.addresses, crowd.ids, crowd.active,
-                                      self._lookup_ids, self._lookup_code, self._pairs,
-                                      self._walls)  # fmt: skip
-        if n_pairs:
-            self.contacts._pair_chunks.append(self._pairs[:n_pairs].copy())
-        if n_walls:
-            self.contacts._wall_chunks.append(self._walls[:n_walls].copy())
+        self._keep_contacts(n_pairs, n_walls)
 
     def _check_robot_contacts(self) -> None:
         """Geometric robot contacts (kinematic bodies do not collide in Pymunk)."""
@@ -478,7 +553,10 @@ class World:
             clearance = self.obstacles.clearance(self.robot_state[:, :2])
         else:
             clearance = _world_step.segment_clearance(self.robot_state, self._segments4)
-        wall = clearance - rr - self.config.wall_radius
+        self._robot_wall_contacts(clearance)
+
+    def _robot_wall_contacts(self, clearance: np.ndarray) -> None:
+        wall = clearance - self.config.robot_radius - self.config.wall_radius
         for r in np.flatnonzero(wall < 0.0):
             self.contacts.robot_wall.add(int(r))
 

@@ -309,14 +309,20 @@ def _orca(
 
 
 @numba.njit(cache=True)
-def _velocities(
-    position, velocity, radius, goal, speed, active, responsive, agents, seg, ahead, dt,
-    angle, size, vmax_factor, tau, tau_o, ndist, kmax, margin, tolerance,
+def plan_velocities(
+    position, velocity, radius, goal, speed, active, responsive, agents, seg, ahead, dt, draws,
+    k, out, stats,
 ):  # fmt: skip
-    """ORCA velocities (n, 2) and the fall-back statistics; with ``ahead`` planned from where
-    every present pedestrian is after dt at its current velocity (the world's lock-step).
-    ``size`` * (cos, sin)(``angle``) is the jitter of the preferred velocity. The same
-    arithmetic, in the same order, as ``preferred_velocity`` and the numpy glue did before."""
+    """ORCA velocities into ``out`` (n, 2) and the fall-back statistics into ``stats`` (2,);
+    with ``ahead`` planned from where every present pedestrian is after dt at its current
+    velocity (the world's lock-step). ``draws`` (2, n) uniform [0, 1) draws make the jitter of
+    the preferred velocity, size * (cos, sin)(angle) with angle = -pi + 2 pi draws[0] and
+    size = perturbation * draws[1]: numpy's ``uniform(-pi, pi)`` and ``uniform(0, 1)``
+    arithmetic (low + (high - low) u), so one draw of 2n numbers gives those two calls' values
+    bit for bit. ``k`` the parameters packed by ``Orca._kernel_params``. The same arithmetic,
+    in the same order, as ``preferred_velocity`` and the numpy glue did before."""
+    vmax_factor, tau, tau_o, ndist = k[0], k[1], k[2], k[3]
+    kmax, margin, tolerance, perturbation = int(k[4]), k[5], k[6], k[7]
     n = position.shape[0]
     m = agents.shape[0]
     pos = np.empty((n, 2))
@@ -328,9 +334,14 @@ def _velocities(
             i, position, velocity, goal, speed, active, ahead, dt, tolerance
         )
         pos[i, 0], pos[i, 1] = px, py
+        angle = 0.0
+        size = 0.0
+        if perturbation > 0:
+            angle = -math.pi + (math.pi - -math.pi) * draws[0, i]
+            size = perturbation * (0.0 + 1.0 * draws[1, i])
         moving = 1.0 if math.sqrt(qx * qx + qy * qy) > 0 else 0.0
-        pref[i, 0] = qx + (size[i] * moving) * math.cos(angle[i])
-        pref[i, 1] = qy + (size[i] * moving) * math.sin(angle[i])
+        pref[i, 0] = qx + (size * moving) * math.cos(angle)
+        pref[i, 1] = qy + (size * moving) * math.sin(angle)
         vmax[i] = vmax_factor * speed[i]
         sources[i, 0], sources[i, 1] = px, py
         sources[i, 2], sources[i, 3] = velocity[i, 0], velocity[i, 1]
@@ -338,7 +349,7 @@ def _velocities(
     for j in range(m):
         for c in range(5):
             sources[n + j, c] = agents[j, c]
-    out, stats = _orca(
+    v, st = _orca(
         pos, velocity, radius, pref, vmax, active, responsive, sources, seg, tau, tau_o, ndist,
         kmax, dt, margin,
     )  # fmt: skip
@@ -346,19 +357,35 @@ def _velocities(
         if not active[i]:
             out[i, 0] = 0.0
             out[i, 1] = 0.0
-    return out, stats
+        else:
+            out[i, 0] = v[i, 0]
+            out[i, 1] = v[i, 1]
+    stats[0] = st[0]
+    stats[1] = st[1]
 
 
 class Orca(PedestrianModel):
     """ORCA pedestrians (see the module docstring)."""
 
     name = "orca"
+    fused_kernel = "orca"  # the world's one-call substep (crowdsim._world_step.FUSED)
 
     def __init__(self, params: OrcaParams | dict | None = None) -> None:
         self.params = params if isinstance(params, OrcaParams) else OrcaParams.from_dict(params)
         self._rng = np.random.default_rng(0)
-        self.last_fallbacks = 0  # pedestrians that needed the infeasible-LP fall-back
-        self.last_violation = 0.0  # m/s, their largest remaining constraint violation
+        self._draws = np.zeros((2, 0))  # reused buffer of the jitter draws
+        self._stats = np.zeros(2)  # [fall-backs, largest violation] of the last call
+        self._packed: tuple[OrcaParams, np.ndarray] | None = None
+
+    @property
+    def last_fallbacks(self) -> int:
+        """Pedestrians that needed the infeasible-LP fall-back in the last call."""
+        return int(self._stats[0])
+
+    @property
+    def last_violation(self) -> float:
+        """m/s, their largest remaining constraint violation."""
+        return float(self._stats[1])
 
     def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
         self._rng = rng
@@ -372,7 +399,9 @@ class Orca(PedestrianModel):
     ) -> np.ndarray:
         """(n, 2) ORCA velocities; ``responsive`` marks pedestrians that share the avoidance."""
         segments4 = np.ascontiguousarray(surroundings.segments.reshape(-1, 4))
-        return self._velocities(crowd, surroundings.agents, segments4, dt, False, responsive)
+        out = np.empty((crowd.n, 2))
+        self._velocities(crowd, surroundings.agents, segments4, dt, False, responsive, out)
+        return out
 
     def velocities_ahead(
         self, crowd: CrowdState, agents: np.ndarray, segments4: np.ndarray, dt: float,
@@ -380,25 +409,37 @@ class Orca(PedestrianModel):
     ) -> None:  # fmt: skip
         """:meth:`velocities` planned from where every present pedestrian is after dt (the
         world's lock-step), into ``out``: the world's fast path, no CrowdState copy."""
-        out[:] = self._velocities(crowd, agents, segments4, dt, True, None)
+        self._velocities(crowd, agents, segments4, dt, True, None, out)
 
-    def _velocities(self, crowd, agents, segments4, dt, ahead, responsive) -> np.ndarray:
+    def _kernel_params(self) -> np.ndarray:
+        """The parameters as one array for the kernel (rebuilt if ``params`` is replaced)."""
         p = self.params
+        if self._packed is None or self._packed[0] is not p:
+            packed = np.array([
+                p.vmax_factor, p.time_horizon, p.obstacle_horizon, p.neighbour_dist,
+                int(p.max_neighbours), p.safety_margin, GOAL_TOLERANCE, p.perturbation,
+            ], dtype=np.float64)  # fmt: skip
+            self._packed = (p, packed)
+        return self._packed[1]
+
+    def kernel_inputs(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This substep's jitter draws (2, n), the packed parameters and the statistics array:
+        what :func:`plan_velocities` takes besides the crowd (the world's fused substep calls
+        it once per substep, as :meth:`velocities` does)."""
+        if self._draws.shape[1] != n:
+            self._draws = np.zeros((2, n))
+        if self.params.perturbation > 0:
+            self._rng.random(out=self._draws)  # angles, then sizes (see plan_velocities)
+        return self._draws, self._kernel_params(), self._stats
+
+    def _velocities(self, crowd, agents, segments4, dt, ahead, responsive, out) -> None:
         responsive = crowd.active if responsive is None else responsive
-        if p.perturbation > 0:
-            angle = self._rng.uniform(-np.pi, np.pi, crowd.n)
-            size = p.perturbation * self._rng.uniform(0.0, 1.0, crowd.n)
-        else:
-            size = angle = np.zeros(crowd.n)
-        v, stats = _velocities(
+        draws, k, stats = self.kernel_inputs(crowd.n)
+        plan_velocities(
             crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
             responsive, np.ascontiguousarray(agents, dtype=np.float64), segments4, ahead, dt,
-            angle, size, p.vmax_factor, p.time_horizon, p.obstacle_horizon,
-            p.neighbour_dist, int(p.max_neighbours), p.safety_margin, GOAL_TOLERANCE,
+            draws, k, out, stats,
         )  # fmt: skip
-        self.last_fallbacks = int(stats[0])
-        self.last_violation = float(stats[1])
-        return v
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
         return Drive.reactive(crowd, self.velocities(crowd, surroundings, clock.dt))

@@ -191,7 +191,7 @@ def sources_of(crowd: CrowdState, surroundings: Surroundings) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _velocities(position, velocity, goal, speed, active, agents, seg, ahead, dt, noise, k, out):
+def plan_velocities(position, velocity, goal, speed, active, agents, seg, ahead, dt, noise, k, out):
     """Velocities after one explicit step of dt into ``out`` (n, 2), zero when absent.
 
     With ``ahead`` the model plans from where every present pedestrian is after dt at its
@@ -241,6 +241,7 @@ class SocialForce(PedestrianModel):
     """Helbing & Molnar social force with obstacle repulsion (see the module docstring)."""
 
     name = "social_force"
+    fused_kernel = "social_force"  # the world's one-call substep (crowdsim._world_step.FUSED)
 
     def __init__(self, params: SocialForceParams | dict | None = None) -> None:
         self.params = (
@@ -280,15 +281,21 @@ class SocialForce(PedestrianModel):
             self._packed = (p, packed)
         return self._packed[1]
 
-    def _velocities(self, crowd, agents, segments4, dt, ahead, out) -> None:
-        p = self.params
-        if self._noise.shape[0] != crowd.n:
-            self._noise = np.zeros((crowd.n, 2))
-        if p.fluctuation > 0:
+    def kernel_inputs(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """This substep's fluctuation draws (n, 2) and the packed parameters: what
+        :func:`plan_velocities` takes besides the crowd (the world's fused substep calls it
+        once per substep, as :meth:`velocities` does)."""
+        if self._noise.shape[0] != n:
+            self._noise = np.zeros((n, 2))
+        if self.params.fluctuation > 0:
             self._rng.standard_normal(out=self._noise)
-        _velocities(
+        return self._noise, self._kernel_params()
+
+    def _velocities(self, crowd, agents, segments4, dt, ahead, out) -> None:
+        noise, k = self.kernel_inputs(crowd.n)
+        plan_velocities(
             crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.active, agents,
-            segments4, ahead, dt, self._noise, self._kernel_params(), out,
+            segments4, ahead, dt, noise, k, out,
         )  # fmt: skip
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -77,3 +79,22 @@ def test_bad_parameters_are_user_errors() -> None:
         Orca({"time_horizn": 1.0})
     with pytest.raises(UserError, match="positive"):
         Orca({"time_horizon": -1.0})
+
+
+def test_jitter_from_one_draw_is_numpys_two_uniform_draws_bitwise() -> None:
+    # Pedestrians 10 m apart, no walls, slow enough to stay inside the speed disc: ORCA
+    # returns the jittered preferred velocity itself, so its bits show the jitter's.
+    n = 400
+    start = np.stack([10.0 * np.arange(n), np.zeros(n)], 1)
+    crowd = CrowdState.create(start, start + [[30.0, 7.0]], speed=1.0)
+    model = Orca({"perturbation": 0.05})
+    model.reset(crowd, np.random.default_rng(11))
+    got = model.velocities(crowd, Surroundings.empty(), 0.05)
+    rng = np.random.default_rng(11)  # the two calls the jitter was drawn with before
+    angle = rng.uniform(-np.pi, np.pi, n)
+    size = 0.05 * rng.uniform(0.0, 1.0, n)
+    dist = math.sqrt(30.0 * 30.0 + 7.0 * 7.0)
+    scale = 1.0 * min(1.0, dist) / max(dist, 1e-9)
+    want = [[30.0 * scale + (s * 1.0) * math.cos(a), 7.0 * scale + (s * 1.0) * math.sin(a)]
+            for a, s in zip(angle.tolist(), size.tolist(), strict=True)]  # fmt: skip
+    assert got.tobytes() == np.array(want).tobytes()

@@ -8,6 +8,7 @@ import pymunk
 import pymunk.batch as pb
 import pytest
 
+from crowdsim import _world_step
 from crowdsim._chipmunk_native import NativeSpace, step_space
 from crowdsim.pedestrians import CrowdState, Orca, SocialForce
 from crowdsim.pedestrians.base import Clock, Drive, PedestrianModel, Surroundings
@@ -36,11 +37,16 @@ def _crowd(n: int, seed: int) -> CrowdState:
     return CrowdState.create(start, goal, speed=rng.uniform(1.0, 1.6, n))
 
 
-def _trajectory(model: PedestrianModel, n: int, seed: int, controlled: bool) -> list[np.ndarray]:
+def _trajectory(
+    model: PedestrianModel, n: int, seed: int, controlled: bool, polygon: bool = False
+) -> list[np.ndarray]:
     side = 2.0 + 0.52 * int(np.ceil(np.sqrt(n)))
+    obstacles = Obstacles.box(0, 0, side, side)
+    if polygon:  # the robot walks past it (robot-wall contacts through Obstacles.clearance)
+        box = np.array([[1.2, 0.6], [2.2, 0.6], [2.2, 1.1], [1.2, 1.1]]) + [side / 2 - 1.7, 0.0]
+        obstacles = Obstacles(segments=obstacles.segments, polygons=(box,))
     world = World(
-        _crowd(n, seed), model, Obstacles.box(0, 0, side, side), n_robots=1,
-        config=WorldConfig(leave_at_goal=True),
+        _crowd(n, seed), model, obstacles, n_robots=1, config=WorldConfig(leave_at_goal=True),
     )  # fmt: skip
     world.reset(np.random.default_rng(seed), robot_positions=np.array([[side / 2, -0.0]]))
     out = []
@@ -57,20 +63,23 @@ def _trajectory(model: PedestrianModel, n: int, seed: int, controlled: bool) -> 
         c = world.contacts
         out += [np.array(sorted(c.ped_ped)), np.array(sorted(c.ped_wall))]
         out += [np.array(sorted(c.robot_ped)), c.min_clearance.copy()]
+        out += [np.array(sorted(c.robot_wall), np.int64)]
         out += [np.array([c.wall_corrections, world.nan_events, world.clock.tick])]
     return out
 
 
 @pytest.mark.parametrize("make", [SocialForce, Orca])
-@pytest.mark.parametrize("controlled", [False, True])
-def test_fast_path_equals_the_general_path_bitwise(make, controlled) -> None:
-    fast = _trajectory(make(), 30, 4, controlled)
-    general = _trajectory(ThroughDrive(make()), 30, 4, controlled)
+@pytest.mark.parametrize(("controlled", "polygon"), [(False, False), (True, False), (True, True)])
+def test_fast_path_equals_the_general_path_bitwise(make, controlled, polygon) -> None:
+    fast = _trajectory(make(), 30, 4, controlled, polygon)
+    general = _trajectory(ThroughDrive(make()), 30, 4, controlled, polygon)
     assert len(fast) == len(general)
     for a, b in zip(fast, general, strict=True):
         assert a.tobytes() == b.tobytes()
-    block = 3 * WorldConfig().substeps + 5  # per env step: states, then the contact record
+    block = 3 * WorldConfig().substeps + 6  # per env step: states, then the contact record
     assert sum(fast[i].size for i in range(3 * WorldConfig().substeps, len(fast), block)) > 0
+    if polygon:  # the robot crossed the box: its wall contacts were compared too
+        assert sum(fast[i].size for i in range(block - 1, len(fast), block)) > 0
 
 
 def test_fast_path_is_taken_for_reactive_models_only() -> None:
@@ -79,6 +88,19 @@ def test_fast_path_is_taken_for_reactive_models_only() -> None:
         world = World(crowd, model, Obstacles.box(0, 0, 5, 5), n_robots=0)
         world.reset(np.random.default_rng(0))
         assert world._reactive is fast
+        assert (world._fused is not None) is fast  # one compiled call per substep
+
+
+def test_kernel_table_refuses_arrays_the_kernels_would_misread() -> None:
+    world = World(_crowd(4, 0), SocialForce(), Obstacles.box(0, 0, 5, 5), n_robots=1)
+    world.reset(np.random.default_rng(0), robot_positions=np.array([[2.5, 2.5]]))
+    world.substep(np.array([[2.5, 2.5, 0.0, 0.0]]))
+    arrays = dict(zip([s[0] for s in _world_step.TABLE_SLOTS], world._table.arrays, strict=True))
+    _world_step.KernelTable(arrays)  # the world's own arrays pass
+    for name, bad in (("got", world._got.astype(np.float32)), ("before", world._before.T),
+                      ("walls", world._walls[:, None])):  # fmt: skip
+        with pytest.raises(TypeError, match=name):
+            _world_step.KernelTable({**arrays, name: bad})
 
 
 def _space(n: int) -> pymunk.Space:
