@@ -258,10 +258,10 @@ def _change_bounds(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
 
 def _ramps(v: np.ndarray, b: np.ndarray, kappa: float, width: float):
     """The piecewise-linear b through knots v (flat beyond them) of the mean speed kappa
-    xdot, as a CasADi expression of xdot: a ramp per kink, rounded over ``width`` from
-    outside (above b by at most |slope change| x width / 2)."""
-    import casadi as ca
-
+    xdot, as a CasADi expression of xdot: one term per kink, change x max(0, mean - knot),
+    with max(0, x) rounded over ``width`` from outside and only near the kink (see
+    :func:`_kink`): the rounded b is above b by at most |slope change| x width / 2 within a
+    few widths of a kink and equal to it (to width^2 / distance) away from the kinks."""
     slopes = np.r_[0.0, np.diff(b) / np.diff(v), 0.0]  # before, between and after the knots
 
     def of(xdot):
@@ -270,12 +270,25 @@ def _ramps(v: np.ndarray, b: np.ndarray, kappa: float, width: float):
         for i, knot in enumerate(v):
             change = float(slopes[i + 1] - slopes[i])
             if abs(change) > 1e-12:
-                x = mean - float(knot)
-                ramp = 0.5 * (x + ca.sqrt(x * x + width * width)) - 0.5 * width
-                out = out + change * (ramp + (0.5 * width if change > 0.0 else 0.0))
+                out = out + change * _kink(mean - float(knot), width, above=change > 0.0)
         return out
 
     return of
+
+
+def _kink(x, width: float, above: bool):
+    """max(0, x) rounded over ``width``: from above (>= max(0, x), for a kink that bends the
+    bound up) or from below (<= max(0, x), for one that bends it down), so that the rounded
+    bound is never below the bound; either differs from max(0, x) by at most width / 2 and
+    by O(width^2 / |x|) away from the kink.  (The earlier rounding from below,
+    smooth-max - width / 2, stayed width / 2 below max(0, x) for every x beyond the kink, so
+    each downward kink raised the whole bound beyond it: REGION's change bound, whose steps
+    fall 0.17 within 0.01 m/s, came out 0.055 instead of 0.03 rad at its top speeds.)"""
+    import casadi as ca
+
+    r = ca.sqrt(x * x + width * width)
+    smooth = 0.5 * (x + r)  # >= max(0, x), by width / 2 at x = 0, -> max(0, x) away
+    return smooth if above else smooth - 0.5 * width * width / r
 
 
 def _lateral_bound(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
@@ -290,8 +303,6 @@ def _lateral_bound(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
     can only err against the SQP.  With the exact kinks (fmax) IPOPT ran into its iteration
     cap on problems that sit at one; at width 1e-4, on 2 of 40 random region problems
     (tests/robot/mpc/test_reference.py's kind), at 1e-3 on none."""
-    import casadi as ca
-
     bound = lim.v_lat_bound
     if bound is None:
         return None
@@ -299,19 +310,4 @@ def _lateral_bound(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
     v = np.asarray(bound.speeds, float)
     b = np.clip(np.asarray(bound.values, float), 0.0, vmax)  # g's cap at v_lat_max, g >= 0
     half = 0.5 * lim.omega * lim.step_time
-    kappa = math.tanh(half) / half
-    slopes = np.r_[0.0, np.diff(b) / np.diff(v), 0.0]  # before, between and after the knots
-
-    def g_of(xdot):
-        mean = kappa * xdot
-        out = float(b[0])
-        for i, knot in enumerate(v):
-            change = float(slopes[i + 1] - slopes[i])
-            if abs(change) > 1e-12:
-                x = mean - float(knot)
-                # below max(0, x) by 0 .. width / 2; raised by width / 2 where g bends up
-                ramp = 0.5 * (x + ca.sqrt(x * x + width * width)) - 0.5 * width
-                out = out + change * (ramp + (0.5 * width if change > 0.0 else 0.0))
-        return out
-
-    return g_of
+    return _ramps(v, b, math.tanh(half) / half, width)

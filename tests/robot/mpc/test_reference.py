@@ -54,6 +54,33 @@ def test_ipopt_holds_the_lateral_bound_of_the_speed() -> None:
         assert ref.inputs[0, 2] == pytest.approx(prob.lateral[1])
 
 
+def test_rounded_bounds_lie_above_the_bounds_and_only_near_their_kinks() -> None:
+    """The reference's rounded change and lateral bounds (REGION's, as IPOPT imposes them):
+    never below the bound, above it by at most |slope change| x width / 2 near a kink, and
+    the bound itself away from the kinks.  The earlier rounding raised everything beyond each
+    downward kink: REGION's heading-change bound was 0.055 rad at 1 m/s (bound 0.03)."""
+    ca = pytest.importorskip("casadi")
+    from robot.mpc.reference import LATERAL_SMOOTHING, _change_bounds, _lateral_bound
+
+    kappa = lateral_array(MEASURED_REGION)[KAPPA]
+    x = ca.SX.sym("x")
+    r_dth, r_lat = _change_bounds(MEASURED_REGION)
+    rounded = ca.Function("b", [x], [r_dth(x), r_lat(x), _lateral_bound(MEASURED_REGION)(x)])
+    xdot = np.linspace(-0.2, 1.6, 3601)
+    got = np.array([np.array(rounded(v)).ravel() for v in xdot])
+    mean = kappa * xdot
+    exact = np.column_stack([MEASURED_REGION.dth_change_limit(mean),
+                             MEASURED_REGION.v_lat_change_limit(mean),
+                             MEASURED_REGION.v_lat_limit(mean)])  # fmt: skip
+    assert np.all(got >= exact - 1e-12)
+    knots = np.asarray(MEASURED_REGION.dth_change_bound.speeds)
+    near = np.min(np.abs(mean[:, None] - knots[None, :]), axis=1) < 20 * LATERAL_SMOOTHING
+    slopes = np.diff(MEASURED_REGION.dth_change_bound.values) / np.diff(knots)
+    assert np.all(got[:, :2] - exact[:, :2] <= np.abs(slopes).max() * LATERAL_SMOOTHING)
+    assert np.all(got[~near, :2] - exact[~near, :2] < 1e-3)
+    assert got[np.argmin(np.abs(xdot - 1.0)), 0] == pytest.approx(0.03, abs=1e-3)
+
+
 @pytest.mark.parametrize("qp_solver", list(QP_BACKENDS))
 def test_sqp_matches_ipopt_on_region_problems(qp_solver: str) -> None:
     """Both solvers find local optima of a non-convex program (either can be the better one
