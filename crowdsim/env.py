@@ -43,7 +43,6 @@ from typing import Any
 
 import gymnasium
 import numpy as np
-import torch
 from pettingzoo import ParallelEnv
 
 from crowdsim import actions as act
@@ -53,6 +52,7 @@ from crowdsim.env_config import EnvConfig
 from crowdsim.env_history import start_history, write_history
 from crowdsim.env_infos import full_info, outcome_info
 from crowdsim.env_scene import EnvScene, build_scene
+from crowdsim.env_stl import stl_violations
 from crowdsim.errors import UserError
 from crowdsim.flows import make_flow
 from crowdsim.lockstep import advance
@@ -61,7 +61,6 @@ from crowdsim.rewards import RobotOutcome, pedestrian_reward, robot_reward
 from crowdsim.scene import Scene
 from crowdsim.substitution import Substitution
 from crowdsim.world import World
-from planners.stl import LocomotionSpecs
 from robot.limits import envelope
 
 ACTION_LIMIT = act.ACTION_LIMIT
@@ -137,7 +136,6 @@ class CrowdEnv(ParallelEnv):
         self._ped_action = act.pedestrian_action_space(cfg.normalize_actions)
         n_state = cfg.n_robots * ROBOT_STATE + self._scene.world.crowd.n * PED_STATE
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), np.float32)
-        self._specs = LocomotionSpecs(self.limits)
         self._max_progress = act.max_step_progress(self.limits)
         self._tape: _Tape | None = None
         self._details: dict[str, dict[str, Any]] = {}
@@ -237,16 +235,11 @@ class CrowdEnv(ParallelEnv):
         return action.reshape(FUTURE_LEN, 2)
 
     def _stl_violations(self, paths: np.ndarray, live: np.ndarray) -> np.ndarray:
-        """(m, 2) ReLU(-rho) of phi_vel, phi_dth of each live robot's commanded path, by
-        planners.stl (the planner's own specification code)."""
+        """(m, 2) ReLU(-rho) of phi_vel, phi_dth of each live robot's commanded path
+        (planners.stl's specifications, bit for bit: crowdsim.env_stl)."""
         out = np.zeros((paths.shape[0], 2))
         if live.any():
-            with torch.no_grad():
-                rho = self._specs.margins(
-                    torch.from_numpy(paths[live]), torch.from_numpy(self._robot_state[live, 2])
-                )
-            out[live, 0] = np.maximum(-rho["velocity"].numpy(), 0.0)
-            out[live, 1] = np.maximum(-rho["heading"].numpy(), 0.0)
+            out[live] = stl_violations(paths[live], self._robot_state[live, 2], self.limits)
         return out
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
