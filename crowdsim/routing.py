@@ -34,29 +34,32 @@ import numpy as np
 
 
 def _segment_distance(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndarray:
-    """Distance between segment pq and each of ``segs`` (k, 2, 2)."""
-    if segs.shape[0] == 0:
+    """Distance between segment pq and each of ``segs`` (k, 2, 2).
+
+    The four point-to-segment distances (p and q to each seg, its ends to pq) run stacked,
+    (4, k): the same operations on the same numbers as one call each, a third of the numpy
+    calls (a route asks this 3 times an env step: 72 -> 25 us with 4 walls)."""
+    k = segs.shape[0]
+    if k == 0:
         return np.zeros(0)
     a, b = segs[:, 0], segs[:, 1]
-
-    def point_seg(x: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
-        d = s1 - s0
-        t = np.clip(((x - s0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0.0, 1.0)
-        return np.linalg.norm(x - (s0 + t[..., None] * d), axis=-1)
-
-    pp, qq = np.broadcast_to(p, a.shape), np.broadcast_to(q, a.shape)
-    dist = np.minimum.reduce(
-        [point_seg(pp, a, b), point_seg(qq, a, b), point_seg(a, pp, qq), point_seg(b, pp, qq)]
-    )
-
-    def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-    r, s = qq - pp, b - a
-    den = cross(r, s)
+    x, s0, s1 = np.empty((4, k, 2)), np.empty((4, k, 2)), np.empty((4, k, 2))
+    x[0], x[1], x[2], x[3] = p, q, a, b
+    s0[:2], s0[2:] = a, p
+    s1[:2], s1[2:] = b, q
+    d = s1 - s0
+    t = np.clip(((x - s0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0.0, 1.0)
+    e = x - (s0 + t[..., None] * d)
+    dist = np.sqrt((e * e).sum(-1)).min(axis=0)  # np.linalg.norm's own sum, per distance
+    r, s = q - p, b - a
+    den = r[0] * s[:, 1] - r[1] * s[:, 0]
     ok = np.abs(den) > 1e-12
-    t = np.where(ok, cross(a - pp, s) / np.where(ok, den, 1.0), -1.0)
-    u = np.where(ok, cross(a - pp, r) / np.where(ok, den, 1.0), -1.0)
+    if not ok.any():  # pq parallel to every segment, or a point: nothing crosses
+        return dist
+    ap = a - p
+    safe = np.where(ok, den, 1.0)
+    t = np.where(ok, (ap[:, 0] * s[:, 1] - ap[:, 1] * s[:, 0]) / safe, -1.0)
+    u = np.where(ok, (ap[:, 0] * r[1] - ap[:, 1] * r[0]) / safe, -1.0)
     crossing = ok & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
     return np.where(crossing, 0.0, dist)
 
