@@ -48,9 +48,12 @@ def _segment_distance(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndar
     s0[:2], s0[2:] = a, p
     s1[:2], s1[2:] = b, q
     d = s1 - s0
-    t = np.clip(((x - s0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0.0, 1.0)
+    w, dd = (x - s0) * d, d * d  # sums of two terms: any order gives the same number
+    t = (w[..., 0] + w[..., 1]) / np.maximum(dd[..., 0] + dd[..., 1], 1e-18)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)  # np.clip's values, without its wrapper
     e = x - (s0 + t[..., None] * d)
-    dist = np.sqrt((e * e).sum(-1)).min(axis=0)  # np.linalg.norm's own sum, per distance
+    e *= e
+    dist = np.minimum.reduce(np.sqrt(e[..., 0] + e[..., 1]), axis=0)  # np.linalg.norm's sum
     r, s = q - p, b - a
     den = r[0] * s[:, 1] - r[1] * s[:, 0]
     ok = np.abs(den) > 1e-12
