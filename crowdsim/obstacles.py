@@ -24,10 +24,12 @@ class Obstacles:
     polygons: tuple[np.ndarray, ...] = ()
     # walls + the polygons' outline (computed once: convex pieces of one obstacle share edges)
     _all: np.ndarray = field(init=False, repr=False, compare=False)
+    _padded: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         walls = np.asarray(self.segments, float).reshape(-1, 2, 2)
         object.__setattr__(self, "_all", np.concatenate([walls, outline_edges(self.polygons)]))
+        object.__setattr__(self, "_padded", padded_polygons(self.polygons))
 
     @staticmethod
     def box(xmin: float, ymin: float, xmax: float, ymax: float) -> Obstacles:
@@ -56,14 +58,23 @@ class Obstacles:
             ((points[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1
         )
         d = np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
-        inside = np.zeros(points.shape[0], bool)
-        for poly in self.polygons:  # inside any (touching pieces both hold their shared edge)
-            inside |= _inside_convex(points, poly)
-        return np.where(inside, -d, d)
+        # inside any polygon (touching pieces both hold their shared edge)
+        return np.where(inside_polygons(points, *self._padded), -d, d)
 
 
-def _inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    edges = np.roll(poly, -1, axis=0) - poly
-    rel = points[:, None, :] - poly[None]
-    cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
-    return (cross >= 0).all(axis=1) | (cross <= 0).all(axis=1)
+def padded_polygons(polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The convex polygons' vertices and edges (p, v, 2), padded to one length by repeating
+    a last vertex: a zero edge, whose cross product is 0, on both sides of every point."""
+    polys = [np.asarray(p, float).reshape(-1, 2) for p in polygons]
+    width = max((len(p) for p in polys), default=0)
+    vertices = np.array([np.concatenate([p, p[-1:].repeat(width - len(p), 0)]) for p in polys])
+    vertices = vertices.reshape(len(polys), width, 2)
+    return vertices, np.roll(vertices, -1, axis=1) - vertices
+
+
+def inside_polygons(points: np.ndarray, vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """(n,) whether each point lies inside (or on an edge of) any of the convex polygons of
+    :func:`padded_polygons`: on one side of all of its edges."""
+    rel = points[:, None, None, :] - vertices[None]  # (n, polygons, vertices, 2)
+    cross = edges[None, ..., 0] * rel[..., 1] - edges[None, ..., 1] * rel[..., 0]
+    return ((cross >= 0).all(axis=2) | (cross <= 0).all(axis=2)).any(axis=1)

@@ -32,56 +32,52 @@ import weakref
 
 import numpy as np
 
+from crowdsim.obstacles import inside_polygons, padded_polygons
 
-def _segment_distance(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndarray:
-    """Distance between segment pq and each of ``segs`` (k, 2, 2).
+
+def _segment_distances(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndarray:
+    """(m, k) distance between each segment p[i] q[i] (p, q: (m, 2)) and each of ``segs``
+    (k, 2, 2): every element the arithmetic of one segment at a time.
 
     The four point-to-segment distances (p and q to each seg, its ends to pq) run stacked,
-    (4, k): the same operations on the same numbers as one call each, a third of the numpy
-    calls (a route asks this 3 times an env step: 72 -> 25 us with 4 walls)."""
-    k = segs.shape[0]
+    (4, m, k); sums of two terms are written out (either order gives the same number) and
+    so are np.clip's and np.linalg.norm's (the same operations)."""
+    m, k = p.shape[0], segs.shape[0]
     if k == 0:
-        return np.zeros(0)
+        return np.zeros((m, 0))
     a, b = segs[:, 0], segs[:, 1]
-    x, s0, s1 = np.empty((4, k, 2)), np.empty((4, k, 2)), np.empty((4, k, 2))
-    x[0], x[1], x[2], x[3] = p, q, a, b
-    s0[:2], s0[2:] = a, p
-    s1[:2], s1[2:] = b, q
+    pk, qk = p[:, None], q[:, None]  # (m, 1, 2) against every segment
+    x, s0, s1 = np.empty((4, m, k, 2)), np.empty((4, m, k, 2)), np.empty((4, m, k, 2))
+    x[0], x[1], x[2], x[3] = pk, qk, a, b
+    s0[:2], s0[2:] = a, pk
+    s1[:2], s1[2:] = b, qk
     d = s1 - s0
-    w, dd = (x - s0) * d, d * d  # sums of two terms: any order gives the same number
+    w, dd = (x - s0) * d, d * d
     t = (w[..., 0] + w[..., 1]) / np.maximum(dd[..., 0] + dd[..., 1], 1e-18)
-    t = np.minimum(np.maximum(t, 0.0), 1.0)  # np.clip's values, without its wrapper
+    t = np.minimum(np.maximum(t, 0.0), 1.0)
     e = x - (s0 + t[..., None] * d)
     e *= e
-    dist = np.minimum.reduce(np.sqrt(e[..., 0] + e[..., 1]), axis=0)  # np.linalg.norm's sum
-    r, s = q - p, b - a
-    den = r[0] * s[:, 1] - r[1] * s[:, 0]
+    dist = np.minimum.reduce(np.sqrt(e[..., 0] + e[..., 1]), axis=0)
+    r, s = q - p, b - a  # (m, 2), (k, 2)
+    den = r[:, None, 0] * s[:, 1] - r[:, None, 1] * s[:, 0]
     ok = np.abs(den) > 1e-12
-    if not ok.any():  # pq parallel to every segment, or a point: nothing crosses
+    if not ok.any():  # every line parallel to every segment, or points: nothing crosses
         return dist
-    ap = a - p
+    ap = a - pk
     safe = np.where(ok, den, 1.0)
-    t = np.where(ok, (ap[:, 0] * s[:, 1] - ap[:, 1] * s[:, 0]) / safe, -1.0)
-    u = np.where(ok, (ap[:, 0] * r[1] - ap[:, 1] * r[0]) / safe, -1.0)
+    t = np.where(ok, (ap[..., 0] * s[:, 1] - ap[..., 1] * s[:, 0]) / safe, -1.0)
+    u = np.where(ok, (ap[..., 0] * r[:, None, 1] - ap[..., 1] * r[:, None, 0]) / safe, -1.0)
     crossing = ok & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
     return np.where(crossing, 0.0, dist)
 
 
-def _visible(p: np.ndarray, q: np.ndarray, c: float, segs: np.ndarray, polys: tuple) -> bool:
-    """Whether the line pq keeps clearance ``c`` from every segment and crosses no polygon."""
-    if float(_segment_distance(p, q, segs).min()) < c:
-        return False
-    return not _inside_any(0.5 * (p + q), polys)
-
-
-def _inside_any(point: np.ndarray, polygons: tuple[np.ndarray, ...]) -> bool:
-    for poly in polygons:
-        edges = np.roll(poly, -1, axis=0) - poly
-        rel = point - poly
-        c = edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0]
-        if (c >= 0).all() or (c <= 0).all():
-            return True
-    return False
+def _visible(
+    p: np.ndarray, q: np.ndarray, c: np.ndarray | float, segs: np.ndarray, polys: tuple
+) -> np.ndarray:
+    """(m,) whether each line p[i] q[i] keeps clearance ``c`` (or c[i]) from every segment
+    and crosses no polygon (its midpoint is outside all of them; ``polys``: padded_polygons)."""
+    clear = _segment_distances(p, q, segs).min(axis=1, initial=np.inf) >= c
+    return clear & ~inside_polygons(0.5 * (p + q), *polys)
 
 
 def _corner_nodes(obstacles, clearance: float) -> np.ndarray:  # noqa: ANN001 - Obstacles
@@ -156,21 +152,22 @@ def route(
     segs = np.asarray(obstacles.all_segments(), float).reshape(-1, 2, 2)
     if segs.shape[0] == 0:
         return [start, goal.copy()]
-    polys = tuple(np.asarray(p, float) for p in obstacles.polygons)
-
-    def own(p: np.ndarray) -> float:  # the clearance a line from/to p may keep there
-        return min(clearance, max(float(_segment_distance(p, p, segs).min()) - 1e-3, 0.0))
-
-    first, last = own(start), own(goal)
-
-    def visible(p: np.ndarray, q: np.ndarray, c: float) -> bool:
-        return _visible(p, q, c, segs, polys)
-
-    if visible(start, goal, min(first, last)):
+    graph = _corner_graph(obstacles, clearance, segs)
+    # the clearance a line from/to start (goal) may keep there: as close as it already is
+    ends = np.stack([start, goal])
+    first, last = (
+        min(clearance, max(float(d) - 1e-3, 0.0))
+        for d in _segment_distances(ends, ends, segs).min(axis=1)
+    )
+    nodes = np.concatenate([ends, graph.corners])  # start, goal, corners
+    n = nodes.shape[0]
+    # start to the goal and to every corner, as one batch (the goal's clearance on its line)
+    reach = np.full(n - 1, first)
+    reach[0] = min(first, last)
+    from_start = _visible(np.broadcast_to(start, (n - 1, 2)), nodes[1:], reach, segs, graph.polys)
+    if from_start[0]:
         return [start, goal.copy()]
-    graph = _corner_graph(obstacles, clearance, segs, polys)
-    nodes = [start, goal, *graph.corners]
-    n = len(nodes)
+    to_goal = graph.to_goal(goal, last)
     best = [math.inf] * n
     prev = [-1] * n
     best[0] = 0.0
@@ -181,19 +178,18 @@ def route(
             continue
         if i == 1:
             break
-        for j in range(1, n):
-            if j == i:
-                continue
-            if i >= 2 and j >= 2:  # corner to corner: static, memoised per scene
-                if not graph.sees(i - 2, j - 2):
-                    continue
-            elif not visible(
-                nodes[i],
-                nodes[j],
-                min(first if i == 0 else clearance, last if j == 1 else clearance),
-            ):
-                continue
-            nd = d + float(np.linalg.norm(nodes[j] - nodes[i]))
+        # the lines out of node i as (node, length), the goal first, then in node order
+        if i == 0:
+            lines = [
+                (j, float(np.linalg.norm(nodes[j] - start)))
+                for j in (np.flatnonzero(from_start) + 1).tolist()
+            ]
+        else:
+            lines = graph.lines(i - 2)
+            if to_goal[i - 2]:
+                lines = [(1, float(np.linalg.norm(goal - nodes[i]))), *lines]
+        for j, length in lines:
+            nd = d + length
             if nd < best[j]:
                 best[j], prev[j] = nd, i
                 heapq.heappush(heap, (nd, j))
@@ -202,40 +198,65 @@ def route(
     chain = [1]
     while prev[chain[-1]] != 0:
         chain.append(prev[chain[-1]])
-    return [start] + [np.asarray(nodes[j], float).copy() for j in reversed(chain)]
+    return [start] + [nodes[j].copy() for j in reversed(chain)]
 
 
 class _CornerGraph:
-    """A scene's routing corners kept at one clearance, and a memo of which corner sees which.
+    """A scene's routing corners kept at one clearance, and memos of which corner sees which
+    (with the lengths of those lines) and which corners see a goal.
 
-    Both depend on the obstacles only, so a scene pays for them once, not at every step of
-    every robot (ZARA1's measured geometry has 60 corners: 3600 visibility tests a route)."""
+    They depend on the obstacles (and a robot's goal) only, so a scene pays for them once, not
+    at every step of every robot (ZARA1's measured geometry has 60 corners: 3600 visibility
+    tests a route)."""
 
-    def __init__(self, obstacles, clearance: float, segs: np.ndarray, polys: tuple) -> None:  # noqa: ANN001
-        self.clearance, self.segs, self.polys = clearance, segs, polys
-        self.corners = [
-            c
-            for c in _corner_nodes(obstacles, clearance)
-            if float(_segment_distance(c, c, segs).min()) >= clearance and not _inside_any(c, polys)
-        ]
-        self._seen: dict[tuple[int, int], bool] = {}
+    GOALS = 64  # goals remembered (a run's robots keep theirs); the oldest is dropped first
 
-    def sees(self, a: int, b: int) -> bool:
-        """Whether corner a sees corner b (the line from a to b, as the route walks it)."""
-        key = (a, b)
-        if key not in self._seen:
-            p, q = self.corners[a], self.corners[b]
-            self._seen[key] = _visible(p, q, self.clearance, self.segs, self.polys)
-        return self._seen[key]
+    def __init__(self, obstacles, clearance: float, segs: np.ndarray) -> None:  # noqa: ANN001
+        self.clearance, self.segs = clearance, segs
+        self.polys = padded_polygons(obstacles.polygons)
+        nodes = _corner_nodes(obstacles, clearance)
+        keep = _segment_distances(nodes, nodes, segs).min(axis=1, initial=np.inf) >= clearance
+        keep &= ~inside_polygons(nodes, *self.polys)
+        self.corners = nodes[keep]
+        self._rows: dict[int, list[tuple[int, float]]] = {}
+        self._goals: dict[tuple[bytes, float], np.ndarray] = {}
+
+    def lines(self, a: int) -> list[tuple[int, float]]:
+        """The corners corner a sees, as (node index: corner + 2, line length), in order."""
+        row = self._rows.get(a)
+        if row is None:
+            c = self.corners
+            seen = _visible(
+                np.broadcast_to(c[a], c.shape), c, self.clearance, self.segs, self.polys
+            )
+            seen[a] = False
+            row = self._rows[a] = [
+                (b + 2, float(np.linalg.norm(c[b] - c[a]))) for b in np.flatnonzero(seen).tolist()
+            ]
+        return row
+
+    def to_goal(self, goal: np.ndarray, last: float) -> np.ndarray:
+        """(corners,) whether each corner sees ``goal`` at clearance ``last`` near it."""
+        key = (goal.tobytes(), last)
+        seen = self._goals.get(key)
+        if seen is None:
+            if len(self._goals) >= self.GOALS:
+                self._goals.pop(next(iter(self._goals)))
+            c = self.corners
+            reach = min(self.clearance, last)
+            seen = self._goals[key] = _visible(
+                c, np.broadcast_to(goal, c.shape), reach, self.segs, self.polys
+            )
+        return seen
 
 
 _GRAPHS: dict[tuple[int, float], _CornerGraph] = {}
 
 
-def _corner_graph(obstacles, clearance: float, segs: np.ndarray, polys) -> _CornerGraph:  # noqa: ANN001
+def _corner_graph(obstacles, clearance: float, segs: np.ndarray) -> _CornerGraph:  # noqa: ANN001
     key = (id(obstacles), float(clearance))
     graph = _GRAPHS.get(key)
     if graph is None:
-        graph = _GRAPHS[key] = _CornerGraph(obstacles, clearance, segs, polys)
+        graph = _GRAPHS[key] = _CornerGraph(obstacles, clearance, segs)
         weakref.finalize(obstacles, _GRAPHS.pop, key, None)  # an id is reused after collection
     return graph
