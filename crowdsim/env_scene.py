@@ -18,7 +18,6 @@ Example:
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -31,14 +30,10 @@ from crowdsim.errors import UserError
 from crowdsim.flows import make_flow
 from crowdsim.pedestrians import REACTIVE_MODELS, CrowdState, make_model
 from crowdsim.pedestrians.base import PED_MASS, PED_SPEED
-from crowdsim.pedestrians.beside import FlowsBesideReplay
-from crowdsim.pedestrians.replay import ReplayModel
-from crowdsim.scene import RobotSlot, Scene
-from crowdsim.substitution import Substitution, choose_pedestrian, substitute_many
+from crowdsim.scene import Scene
+from crowdsim.scene_builders import crowd_scene, replay_scene, robot_slots
 from crowdsim.world import Obstacles, World, WorldConfig
 from robot.limits import PEDESTRIAN_RADIUS
-
-DATASET_MARGIN = 10.0  # m: how far outside a recording's tracks a robot may start or go
 
 
 class EnvScene:
@@ -79,7 +74,8 @@ def build_scene(cfg: EnvConfig, rng: np.random.Generator) -> EnvScene:
 
 def scene_from_config(cfg: EnvConfig, rng: np.random.Generator) -> Scene:
     """The :class:`~crowdsim.scene.Scene` of ``cfg``: a synthetic flow (its layout drawn from
-    ``rng``), a ``custom`` scene, or a dataset recording."""
+    ``rng``), a ``custom`` scene, or a dataset recording (built with
+    :mod:`crowdsim.scene_builders`)."""
     model_name = cfg.resolved_model()
     if cfg.is_dataset:
         return _dataset_scene(cfg, model_name)
@@ -90,27 +86,12 @@ def scene_from_config(cfg: EnvConfig, rng: np.random.Generator) -> Scene:
         crowd, obstacles, bounds = flow.crowd, flow.obstacles, flow.bounds
         starts, goals = flow.robot_start, flow.robot_goal
     starts, goals = _override_robots(cfg, starts, goals)
-    check_scene(crowd, obstacles, bounds, starts, goals, cfg.robot_radius)
-    model = make_model(model_name, **cfg.model_params)
-    wcfg = world_config(cfg)
-    d = goals - starts
-    k = min(cfg.pedestrian_agents, crowd.n)
-    if cfg.pedestrian_agents > crowd.n:
-        raise UserError(
-            f"pedestrian_agents={cfg.pedestrian_agents} but the scene has {crowd.n} pedestrians"
-        )
-    return Scene(
-        crowd.copy(), model, obstacles, bounds, _slots(starts, goals, np.arctan2(d[:, 1], d[:, 0])),
-        wcfg, np.arange(k), max_steps=cfg.step_limit or 100,
+    return crowd_scene(
+        crowd, robot_slots(starts, goals), model=model_name, model_params=cfg.model_params,
+        obstacles=obstacles, bounds=bounds, world=world_config(cfg),
+        pedestrian_agents=cfg.pedestrian_agents, max_steps=cfg.step_limit or 100,
         redraw=None if cfg.scene == "custom" else (cfg.scene, cfg.n_pedestrians),
     )  # fmt: skip
-
-
-def _slots(starts: np.ndarray, goals: np.ndarray, heading: np.ndarray,
-           subs: list[Substitution | None] | None = None) -> tuple[RobotSlot, ...]:  # fmt: skip
-    subs = subs or [None] * len(starts)
-    return tuple(RobotSlot(starts[r].copy(), goals[r].copy(), float(heading[r]), subs[r])
-                 for r in range(len(starts)))  # fmt: skip
 
 
 def _override_robots(cfg: EnvConfig, starts: np.ndarray, goals: np.ndarray) -> tuple:
@@ -136,64 +117,19 @@ def _dataset_scene(cfg: EnvConfig, model_name: str) -> Scene:
         )
     root = resolve_data_dir(cfg.data_dir)
     tracks = read_tracks(root / "all_data" / f"{scene.recordings[cfg.recording].value}.txt")
-    wanted = [
-        choose_pedestrian(tracks) if p == "auto" else p for p in cfg.robot_substitutes()
-    ]
-    ids = [p for p in wanted if p is not None]
-    subs = iter(substitute_many(tracks, ids, cfg.observed_frames) if ids else [])
-    per_robot = [None if p is None else next(subs) for p in wanted]
-    first = next((sub for sub in per_robot if sub is not None), None)
-    # a robot that substitutes nobody removes nobody; without any, the replay starts at once
-    start_row = first.start_row if first is not None else 0
-    replay = ReplayModel(first.remaining if first is not None else tracks, start_row=start_row)
-    if model_name in ("replay", "mixed"):
-        model = make_model(model_name, replay=replay, **cfg.model_params)
-    else:  # a reactive model on a dataset scene: everybody reactive from the first frame
-        params = {"reactive": model_name, "switch_radius": float("inf"),
-                  "reactive_params": cfg.model_params}  # fmt: skip
-        model = make_model("mixed", replay=replay, **params)
-    flow = _beside_replay(cfg.beside_replay, tracks)
-    if flow is not None:  # reactive people beside the recorded ones
-        flow_crowd, reactive = flow
-        model = FlowsBesideReplay(model, reactive, n_replay=replay.ids.size)
-        crowd = model.initial_crowd(flow_crowd)
-    else:
-        crowd = replay.initial_crowd()
-    pts = tracks.positions[tracks.present]
-    if flow is not None:  # the world holds the flow's people too
-        pts = np.concatenate([pts, flow[0].position, flow[0].goal])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    starts, goals, heading = _dataset_robots(cfg, per_robot)
-    obstacles = _dataset_obstacles(cfg.obstacles)
-    # a robot may enter the recorded place from up to DATASET_MARGIN outside it
-    reach = (*(lo - DATASET_MARGIN), *(hi + DATASET_MARGIN))
-    check_scene(None, obstacles, tuple(map(float, reach)), starts, goals, cfg.robot_radius)
-    if flow is not None:
-        check_scene(flow[0], obstacles, tuple(map(float, reach)), starts, goals,
-                    cfg.robot_radius)  # fmt: skip
-    ends = np.concatenate([starts, goals])
-    lo, hi = np.minimum(lo - 2.0, ends.min(axis=0)), np.maximum(hi + 2.0, ends.max(axis=0))
-    bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-    wcfg = world_config(cfg)
-    remaining = replay.n_rows - 1 - start_row
-    longest = max((len(sub.ground_truth) for sub in per_robot if sub is not None), default=0)
-    max_steps = cfg.step_limit or max(1, min(2 * longest, remaining) if longest else remaining)
-    k = cfg.pedestrian_agents
-    present = replay.first <= start_row
-    alive = present & (replay.last > start_row)
-    order = np.lexsort((replay.ids, -(replay.last - start_row)))
-    chosen = np.array([j for j in order if alive[j]][:k], dtype=np.int64)
-    if chosen.size < k:
-        raise UserError(f"pedestrian_agents={k} but only {chosen.size} pedestrians are present")
-    return Scene(
-        crowd.copy(), model, obstacles, bounds, _slots(starts, goals, heading, per_robot), wcfg,
-        np.sort(chosen), max_steps, replay,
+    return replay_scene(
+        tracks, cfg.robot_substitutes(), starts=cfg.robot_starts, goals=cfg.robot_goals,
+        observed_frames=cfg.observed_frames, model=model_name, model_params=cfg.model_params,
+        obstacles=_dataset_obstacles(cfg.obstacles), beside=_beside_replay(cfg.beside_replay),
+        world=world_config(cfg), pedestrian_agents=cfg.pedestrian_agents,
+        max_steps=cfg.step_limit,
     )  # fmt: skip
 
 
-def _beside_replay(spec: dict[str, Any] | None, tracks: Any) -> tuple | None:
+def _beside_replay(spec: dict[str, Any] | None) -> tuple | None:
     """(their CrowdState, the reactive model) of ``beside_replay={pedestrians, model,
-    params}``; ids follow the recording's largest."""
+    params}`` (:func:`~crowdsim.scene_builders.replay_scene` numbers them after the
+    recording's ids)."""
     if not spec or not spec.get("pedestrians"):
         return None
     unknown = sorted(set(spec) - {"pedestrians", "model", "params"})
@@ -203,8 +139,6 @@ def _beside_replay(spec: dict[str, Any] | None, tracks: Any) -> tuple | None:
         )
     custom = {"pedestrians": spec["pedestrians"], "bounds": [-1e9, -1e9, 1e9, 1e9]}
     crowd, *_ = custom_scene(custom, 0)
-    first = int(tracks.ids.max()) + 1 if tracks.ids.size else 0
-    crowd.ids[:] = first + np.arange(crowd.n)
     name = spec.get("model", "social_force")
     if name not in REACTIVE_MODELS:
         raise UserError(f"beside_replay: model {name!r}; allowed: {REACTIVE_MODELS.allowed()}")
@@ -226,37 +160,6 @@ def _dataset_obstacles(spec: dict[str, Any] | None) -> Obstacles:
     if not (np.isfinite(walls).all() and all(np.isfinite(p).all() for p in polygons)):
         raise UserError("obstacles: every coordinate must be finite")
     return Obstacles(walls, polygons)
-
-
-def _dataset_robots(cfg: EnvConfig, subs: list[Substitution | None]) -> tuple:
-    """Starts, goals and headings of a dataset scene's robots: a substituting robot's from its
-    pedestrian (heading along its first recorded step), another's from robot_starts/goals
-    (heading towards the goal); robot_starts/goals entries override either."""
-    starts, goals, heading = np.zeros((cfg.n_robots, 2)), np.zeros((cfg.n_robots, 2)), []
-    for key, out in (("robot_starts", starts), ("robot_goals", goals)):
-        given = getattr(cfg, key)
-        if given is not None and len(given) != cfg.n_robots:
-            raise UserError(f"{key} must list {cfg.n_robots} [x, y] pairs (or None), got {given!r}")
-        for r, sub in enumerate(subs):
-            value = given[r] if given is not None else None
-            if value is None:
-                if sub is None:
-                    raise UserError(
-                        f"robot {r} substitutes nobody: give its {key[:-1]} ({key}[{r}])"
-                    )
-                value = sub.start if key == "robot_starts" else sub.goal
-            arr = np.asarray(value, float)
-            if arr.shape != (2,) or not np.isfinite(arr).all():
-                raise UserError(f"{key}[{r}] must be a finite [x, y] pair, got {value!r}")
-            out[r] = arr
-    for r, sub in enumerate(subs):
-        if sub is not None:
-            gt = sub.ground_truth
-            d = gt[min(1, len(gt) - 1)] - gt[0]
-        else:
-            d = goals[r] - starts[r]
-        heading.append(math.atan2(d[1], d[0]))
-    return starts, goals, np.array(heading)
 
 
 def custom_scene(custom: dict[str, Any], n_robots: int) -> tuple:
@@ -291,58 +194,3 @@ def custom_scene(custom: dict[str, Any], n_robots: int) -> tuple:
             raise UserError(f"custom scene: every pedestrian {name} must be a positive number")
     crowd = CrowdState.create(start, goal, radius=radius, mass=mass, speed=speed)
     return crowd, Obstacles(walls, polygons), bounds, r_start, r_goal
-
-
-def check_scene(
-    crowd: CrowdState | None,
-    obstacles: Obstacles,
-    bounds: tuple[float, float, float, float],
-    starts: np.ndarray,
-    goals: np.ndarray,
-    robot_radius: float,
-) -> None:
-    """Bad scenes fail at construction with one line naming the offending item."""
-
-    def outside(p: np.ndarray) -> np.ndarray:
-        return (
-            (p[:, 0] < bounds[0])
-            | (p[:, 0] > bounds[2])
-            | (p[:, 1] < bounds[1])
-            | (p[:, 1] > bounds[3])
-        )
-
-    for what, pts in (("robot start", starts), ("robot goal", goals)):
-        if not np.isfinite(pts).all():
-            raise UserError(f"{what} must be finite")
-        bad = np.flatnonzero(outside(pts))
-        if bad.size:
-            raise UserError(
-                f"{what} {bad[0]} at {pts[bad[0]].tolist()} is outside the world {list(bounds)}"
-            )
-        clear = obstacles.clearance(pts) - robot_radius
-        bad = np.flatnonzero(clear < 0)
-        if bad.size:
-            raise UserError(f"{what} {bad[0]} at {pts[bad[0]].tolist()} is inside an obstacle")
-    if crowd is None:
-        return
-    if not (np.isfinite(crowd.position).all() and np.isfinite(crowd.goal).all()):
-        raise UserError("pedestrian starts and goals must be finite")
-    for what, pts in (("start", crowd.position), ("goal", crowd.goal)):
-        bad = np.flatnonzero(outside(pts))
-        if bad.size:
-            raise UserError(
-                f"pedestrian {bad[0]} {what} {pts[bad[0]].tolist()} is outside the world "
-                f"{list(bounds)}"
-            )
-    inside = np.flatnonzero(obstacles.clearance(crowd.position) < crowd.radius)
-    if inside.size:
-        raise UserError(
-            f"pedestrian {inside[0]} spawned inside an obstacle at "
-            f"{crowd.position[inside[0]].tolist()}"
-        )
-    gap = np.linalg.norm(crowd.position[:, None] - crowd.position[None], axis=-1)
-    gap += np.eye(crowd.n) * 1e9
-    overlap = gap < (crowd.radius[:, None] + crowd.radius[None])
-    if overlap.any():
-        i, j = np.argwhere(overlap)[0]
-        raise UserError(f"pedestrians {i} and {j} overlap at their starts")
