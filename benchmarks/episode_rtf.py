@@ -85,17 +85,18 @@ def digit_alone(duration: float) -> dict:
 
 
 def lip_direct(sc, duration: float) -> dict:
-    import tempfile
+    from dataclasses import replace
 
     import numpy as np
 
-    from crowdsim.env import parallel_env
-    from crowdsim.runner import OBS_KEYS, env_config, make_planner
+    from crowdsim.env import CrowdEnv
+    from crowdsim.runner import OBS_KEYS, make_planner
+    from crowdsim.scenario_scene import scenario_env_config, scenario_scene
 
     n = int(math.ceil(duration / 0.4))
     planner = make_planner(sc.robots[0].planner, sc.base_dir)
-    with tempfile.TemporaryDirectory() as staging:  # the observed-start replay is staged
-        env = parallel_env(**env_config(sc, 0, n, Path(staging)), backend="lip_direct")
+    cfg = replace(scenario_env_config(sc, 0, n), backend="lip_direct")
+    env = CrowdEnv(cfg, scene=scenario_scene(sc, 0, n))
     obs, _ = env.reset(seed=0)
     steps = 0
     t0 = time.perf_counter()

@@ -37,19 +37,15 @@ from crowdsim.episode_outputs import write_outputs
 from crowdsim.errors import UserError
 from crowdsim.obs_spec import PLANNER_KEYS
 from crowdsim.recording import EpisodeRecord
-from crowdsim.replay_staging import ReplaySetup, named_by_source, replay_setup
 from crowdsim.run_record import STREAM_DIR, RunRecord, stop_reason
 from crowdsim.scenario import (
     BACKENDS,
     MAX_DURATION,
-    Box,
-    Polygon,
     RobotSpec,
     Scenario,
-    Segment,
     checkpoint_path,
-    scene_obstacles,
 )
+from crowdsim.scenario_scene import scenario_env_config, scenario_scene
 from robot.limits import DEFAULT_LIMITS, envelope
 
 log = logging.getLogger(__name__)
@@ -141,181 +137,6 @@ def _make_stack(robot: RobotSpec, rid: str, backend: str, seed: int, sc: Scenari
                               prediction=robot.mpc.prediction)  # fmt: skip
 
 
-def _obstacle_geometry(sc: Scenario) -> tuple[list, list]:
-    walls, polygons = [], []
-    for ob in scene_obstacles(sc):
-        if isinstance(ob, Segment):
-            pts = [list(p) for p in ob.points]
-            walls += [[a, b] for a, b in zip(pts, pts[1:], strict=False)]
-        elif isinstance(ob, Polygon):
-            polygons.append([list(p) for p in ob.points])
-        elif isinstance(ob, Box):
-            polygons.append([list(p) for p in ob.corners()])
-    return walls, polygons
-
-
-def _synthetic_custom(sc: Scenario, seed: int) -> dict[str, Any]:
-    """The env's ``custom`` scene: the scenario's flows (seeded), obstacles and robots."""
-    from crowdsim.flows import make_flow
-
-    rng = np.random.default_rng(seed)
-    peds: list[dict[str, Any]] = []
-    walls, polygons = _obstacle_geometry(sc)
-    flow_starts: list[np.ndarray] = []
-    flow_goals: list[np.ndarray] = []
-    boxes = []
-    flows = sc.crowd.reactive.flows if sc.crowd.reactive else []
-    n_free = sum(1 for r in sc.robots if r.start is None)
-    for i, fl in enumerate(flows):
-        flow = make_flow(fl.kind, fl.count, rng, n_robots=n_free if i == 0 else 0)
-        off = np.asarray(fl.offset, float)
-        c = flow.crowd
-        for j in range(c.n):
-            peds.append(
-                {
-                    "start": (c.position[j] + off).tolist(),
-                    "goal": (c.goal[j] + off).tolist(),
-                    "speed": float(c.speed[j]),
-                    "radius": sc.crowd.radius,
-                    "mass": sc.crowd.mass,
-                }
-            )
-        if fl.walls:
-            walls += (flow.obstacles.segments + off).tolist()
-        if i == 0:
-            flow_starts, flow_goals = list(flow.robot_start + off), list(flow.robot_goal + off)
-        b = flow.bounds
-        boxes.append([b[0] + off[0], b[1] + off[1], b[2] + off[0], b[3] + off[1]])
-    walled = [(fl.kind, b) for fl, b in zip(flows, boxes, strict=True) if fl.walls]
-    robots = []
-    for i, r in enumerate(sc.robots):
-        if r.start is not None:
-            _check_inside_walls(i, {"start": r.start, "goal": r.goal}, walled)
-            robots.append({"start": list(r.start), "goal": list(r.goal)})
-        else:
-            robots.append(
-                {"start": flow_starts.pop(0).tolist(), "goal": flow_goals.pop(0).tolist()}
-            )
-    pts = [p for rob in robots for p in (rob["start"], rob["goal"])]
-    pts += [p for w in walls for p in w] + [p for poly in polygons for p in poly]
-    pts += [p["start"] for p in peds] + [p["goal"] for p in peds]
-    arr = np.asarray(pts, float).reshape(-1, 2)
-    lo, hi = arr.min(axis=0) - 2.0, arr.max(axis=0) + 2.0
-    for b in boxes:
-        lo = np.minimum(lo, [b[0], b[1]])
-        hi = np.maximum(hi, [b[2], b[3]])
-    return {
-        "pedestrians": peds,
-        "walls": walls,
-        "polygons": polygons,
-        "bounds": [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])],
-        "robots": robots,
-    }
-
-
-def _flows_beside_replay(sc: Scenario, seed: int) -> tuple[list, list]:
-    """The pedestrians (seeded) and walls of a dataset scene's ``crowd.reactive.flows``."""
-    from crowdsim.flows import make_flow
-
-    rng = np.random.default_rng(seed)
-    peds: list[dict[str, Any]] = []
-    walls: list = []
-    for fl in sc.crowd.reactive.flows:
-        flow = make_flow(fl.kind, fl.count, rng, n_robots=0)
-        off = np.asarray(fl.offset, float)
-        c = flow.crowd
-        peds += [
-            {"start": (c.position[j] + off).tolist(), "goal": (c.goal[j] + off).tolist(),
-             "speed": float(c.speed[j]), "radius": sc.crowd.radius, "mass": sc.crowd.mass}
-            for j in range(c.n)
-        ]  # fmt: skip
-        if fl.walls:
-            walls += (flow.obstacles.segments + off).tolist()
-    return peds, walls
-
-
-def _check_inside_walls(i: int, points: dict[str, Any], walled: list) -> None:
-    """A robot's start and goal lie inside a walled flow's box (else the goal is unreachable
-    and the run ends as a silent failure). No walled flow: no constraint."""
-    if not walled:
-        return
-    for key, point in points.items():
-        x, y = float(point[0]), float(point[1])
-        if not any(b[0] < x < b[2] and b[1] < y < b[3] for _, b in walled):
-            kind, b = walled[0]
-            raise UserError(
-                f"robots[{i}].{key} [{x:g}, {y:g}]: outside the walls of the {kind} flow "
-                f"(x in ({b[0]:g}, {b[2]:g}), y in ({b[1]:g}, {b[3]:g})); the robot could not "
-                f"get there (or set walls: false on the flow)"
-            )
-
-
-def _common_envelope(sc: Scenario) -> str | None:
-    """The robots' ``mpc.limits.envelope`` (the env's STL terms take one envelope)."""
-    names = {r.mpc.limits.envelope for r in sc.robots}
-    if len(names) > 1:
-        shown = ", ".join(sorted(str(n) for n in names))
-        raise UserError(f"robots.*.mpc.limits.envelope: the robots must share one ({shown})")
-    return names.pop()
-
-
-def env_config(
-    sc: Scenario,
-    seed: int,
-    n_steps: int,
-    staging: Path | None = None,
-    replay: ReplaySetup | None = None,
-) -> dict[str, Any]:
-    """Keyword arguments of :func:`crowdsim.env.parallel_env` for a scenario (no backend).
-
-    ``staging`` is a scratch folder, needed when a dataset file, split or start frame other
-    than a registered scene's whole recording is replayed.
-    """
-    robots = sc.robots
-    cfg: dict[str, Any] = {
-        "n_robots": len(robots),
-        "max_steps": n_steps,
-        "substep": sc.world.substep,
-        "push_force": sc.crowd.push_force,
-        "terminate_on_collision": False,
-        "goal_radius": min(r.goal_tolerance for r in robots),
-        "seed": seed,
-        "envelope": _common_envelope(sc),
-    }
-    ds = sc.crowd.dataset
-    if ds is not None:
-        cfg.update((replay or replay_setup(sc, seed, staging)).env)
-        if ds.switch_radius is not None:
-            cfg["pedestrian_model"] = "mixed"
-            cfg["model_params"] = {
-                "switch_radius": ds.switch_radius,
-                "switch_back": ds.switch_back,
-                "reactive": ds.switch_model,
-            }
-        else:
-            cfg["pedestrian_model"] = "replay"
-        walls, polygons = _obstacle_geometry(sc)
-        reactive = sc.crowd.reactive
-        if reactive is not None and reactive.flows:  # reactive people beside the replay
-            peds, flow_walls = _flows_beside_replay(sc, seed)
-            walls += flow_walls
-            cfg["beside_replay"] = {"pedestrians": peds, "model": reactive.model,
-                                    "params": dict(reactive.params)}  # fmt: skip
-        if walls or polygons:
-            cfg["obstacles"] = {"walls": walls, "polygons": polygons}
-        # a robot substituting nobody walks from its start to its goal (removing nobody)
-        cfg["robot_starts"] = [None if r.start is None else list(r.start) for r in robots]
-        cfg["robot_goals"] = [None if r.goal is None else list(r.goal) for r in robots]
-        return cfg
-    cfg["scene"] = "custom"
-    cfg["custom"] = _synthetic_custom(sc, seed)
-    reactive = sc.crowd.reactive
-    cfg["pedestrian_model"] = reactive.model if reactive else "social_force"
-    cfg["model_params"] = dict(reactive.params) if reactive else {}
-    cfg["robots_visible"] = reactive.see_robots if reactive else True
-    return cfg
-
-
 # ------------------------------------------------------------------------------ the episode
 
 
@@ -342,8 +163,6 @@ def run_episode(
     after that (``UserError``: nothing is written).
     """
     from crowdsim.env import CrowdEnv
-    from crowdsim.env_config import EnvConfig
-    from crowdsim.env_scene import scene_from_config
 
     seed = scenario.seed if seed is None else int(seed)
     if seed < 0:
@@ -370,18 +189,8 @@ def run_episode(
     stacks = [
         _make_stack(r, rids[i], backends[i], seed, scenario) for i, r in enumerate(scenario.robots)
     ]
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="crowdsim-replay-") as staging:
-        try:
-            replay = replay_setup(scenario, seed, Path(staging)) if scenario.crowd.dataset else None
-            cfg = env_config(scenario, seed, n_steps, Path(staging), replay)
-            env_cfg = EnvConfig.from_kwargs(**cfg)
-            env_cfg.validate()
-            scene = scene_from_config(env_cfg, np.random.default_rng(env_cfg.seed or 0))
-            env = CrowdEnv(env_cfg, scene=scene.with_backends(stacks))
-        except UserError as exc:  # name the user's file, not the staging copy
-            raise named_by_source(exc, scenario, staging) from None
+    scene = scenario_scene(scenario, seed, n_steps).with_backends(stacks)
+    env = CrowdEnv(scenario_env_config(scenario, seed, n_steps), scene=scene)
     obs, _ = env.reset(seed=seed)
     world = env.world
     for s in stacks:

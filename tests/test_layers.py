@@ -40,7 +40,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
              "crowdsim.render")),
     ("app", ("crowdsim.scenario",
              "crowdsim.runner", "crowdsim.run_record",
-             "crowdsim.replay_staging", "crowdsim.episode_outputs", "crowdsim.sweep",
+             "crowdsim.scenario_tracks", "crowdsim.scenario_scene", "crowdsim.episode_outputs",
+             "crowdsim.sweep",
              "crowdsim.plots", "crowdsim.bench")),
     ("cli", ("crowdsim.commands", "crowdsim.cli")),
 ]  # fmt: skip

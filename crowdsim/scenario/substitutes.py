@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 class RandomSubstitutes(BaseModel):
     """``substitute: {random: N}``: N pedestrians drawn with the episode seed that can be
-    taken over together (crowdsim.replay_staging.random_substitutes)."""
+    taken over together (crowdsim.scenario_tracks.random_substitutes)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)  # as every scenario section
     random: int = Field(ge=1, le=16)

@@ -202,12 +202,12 @@ def expand_tasks(
 
 def every_substitute(spec: Any) -> list[int]:
     """The pedestrian ids ``crowd.dataset.substitute: all`` stands for (the tracks of
-    :func:`crowdsim.replay_staging.substitute_candidates`, after ``start_frame``); [] when the
+    :func:`crowdsim.scenario_tracks.substitute_candidates`, after ``start_frame``); [] when the
     scenario does not say ``all``."""
     ds = getattr(getattr(spec, "crowd", None), "dataset", None)
     if ds is None or ds.substitute != "all":
         return []
-    from crowdsim.replay_staging import source_tracks, substitute_candidates
+    from crowdsim.scenario_tracks import source_tracks, substitute_candidates
 
     tracks = source_tracks(spec)
     ids = substitute_candidates(tracks).tolist()

@@ -57,20 +57,18 @@ def test_two_robots_take_over_the_pedestrians_they_name(tmp_path: Path) -> None:
 def test_robots_start_together_at_the_latest_observed_start(tmp_path: Path) -> None:
     """Pedestrian 4 enters at frame 100: its 8 observed frames end at 170, where pedestrian
     1 (recorded since frame 0) is taken over too, with the 7 frames before as its past."""
-    import crowdsim.runner as runner
-    from crowdsim.env import parallel_env
+    from dataclasses import replace
+
+    from crowdsim.env import CrowdEnv
+    from crowdsim.scenario_scene import scenario_env_config, scenario_scene
 
     sc = load_scenario(_scenario(tmp_path, "[1, 4]", [ROBOT % "true", ROBOT % "true"]))
     res = run_episode(sc)
     assert res.record.robots["digit_0"].com[0] == pytest.approx([6.8, 0.0])
     assert res.record.robots["digit_1"].com[0] == pytest.approx([6.8, -3.0])
     # the observation of each robot holds its pedestrian's past
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as staging:
-        cfg = runner.env_config(sc, 0, 5, Path(staging))
-        env = parallel_env(**cfg, backend="lip_direct")
-        obs, _ = env.reset(seed=0)
+    cfg = replace(scenario_env_config(sc, 0, 5), backend="lip_direct")
+    obs, _ = CrowdEnv(cfg, scene=scenario_scene(sc, 0, 5)).reset(seed=0)
     walked = np.arange(-7, 1)[:, None] * np.array([0.4, 0.0])
     for rid in ("digit_0", "digit_1"):
         assert obs[rid]["ego_past"] == pytest.approx(walked, abs=1e-6)
@@ -98,7 +96,7 @@ def test_a_robot_substituting_nobody_removes_nobody(tmp_path: Path) -> None:
 
 def test_random_n_draws_co_recorded_pedestrians_with_the_seed(tmp_path: Path) -> None:
     from crowdsim.data.reader import read_tracks
-    from crowdsim.replay_staging import random_substitutes
+    from crowdsim.scenario_tracks import random_substitutes
 
     # long walks: 30 frames, 12 m (the draw keeps tracks of 8 s and 6 m)
     lines = [f"{10 * k}\t{pid}.0\t{0.4 * k:.2f}\t{3.0 * pid:.2f}"

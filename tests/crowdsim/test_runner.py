@@ -222,7 +222,7 @@ def test_dataset_scene_rejects_what_the_env_cannot_replay(tmp_path: Path) -> Non
 
 
 def test_random_substitute_is_seeded_and_keeps_clear_starts(tmp_path: Path) -> None:
-    from crowdsim.replay_staging import random_substitute
+    from crowdsim.scenario_tracks import random_substitute
 
     lines = []
     for k in range(30):
@@ -257,7 +257,8 @@ def test_an_envelope_by_name_reaches_the_mpc_planner_env_and_metrics(name: str) 
     mpc.limits keys go over it)."""
     from crowdsim.env import CrowdEnv
     from crowdsim.metrics import _stl
-    from crowdsim.runner import _limits_for, env_config, make_planner
+    from crowdsim.runner import _limits_for, make_planner
+    from crowdsim.scenario_scene import scenario_env_config
     from robot.limits import envelope
 
     sc = demo(f"robots.0.mpc.limits={{envelope: {name}}}")
@@ -266,11 +267,9 @@ def test_an_envelope_by_name_reaches_the_mpc_planner_env_and_metrics(name: str) 
     over = _limits_for(demo(f"robots.0.mpc.limits={{envelope: {name}, v_sag_max: 0.5}}").robots[0])
     assert over.v_sag_max == 0.5 and over.dth_bound == lim.dth_bound
     assert make_planner(sc.robots[0].planner, limits=lim).limits is lim
-    cfg = env_config(sc, 0, 4)
-    assert cfg["envelope"] == name
-    from crowdsim.env_config import EnvConfig
-
-    assert CrowdEnv(EnvConfig.from_kwargs(**cfg)).limits is lim
+    cfg = scenario_env_config(sc, 0, 4)
+    assert cfg.envelope == name
+    assert CrowdEnv(cfg).limits is lim
     # a straight walk at 1.1 m/s breaks both boxes (0.675, 1.0) and keeps the region (1.3)
     t = np.arange(12) * 0.4
     com = np.column_stack([1.1 * t, np.zeros_like(t)])

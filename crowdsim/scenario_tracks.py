@@ -1,8 +1,11 @@
-"""A scenario's dataset crowd as the env replays it: the recording staged, the substitute chosen.
+"""A scenario's dataset recording in memory, and the pedestrians its robots take over.
 
-The env replays a registered scene's all_data file; other files, splits or start frames are
-staged here as such a file in a private folder
-(issue 18's ``Scene`` object, which hands the env in-memory tracks, would remove the staging).
+:func:`source_tracks` reads the file a scenario replays (a registered scene's recording, or
+``crowd.dataset.files`` / ``split``) once, cut at ``start_frame`` in memory
+(:meth:`~crowdsim.data.reader.Tracks.since`); :func:`robot_substitutes` resolves
+``crowd.dataset.substitute`` (an id, a list, ``auto``, ``random``, ``{random: n}``) into one
+pedestrian id (or None) per robot. :func:`crowdsim.scenario_scene.scenario_scene` builds the
+episode's :class:`~crowdsim.scene.Scene` from them.
 
 Example:
     >>> from crowdsim.scenario import validate_scenario
@@ -16,25 +19,15 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from crowdsim.errors import DataFormatError, UserError
+from crowdsim.errors import UserError
 from crowdsim.scenario import Scenario
 
-_STAGE_SCENE, _STAGE_RECORDING = "eth", "biwi_eth"
 OBSERVED_FRAMES = 8  # PAST_LEN: the substituted pedestrian's history handed to the robot
-
-
-@dataclass
-class ReplaySetup:
-    """How the env replays a scenario's dataset crowd."""
-
-    env: dict[str, Any]  # scene, recording, substitute (one entry per robot), data_dir, ...
-    substitutes: list[int | None]  # per robot: the pedestrian id it takes over, or None
 
 
 def _source_file(sc: Scenario) -> Path:
@@ -58,66 +51,21 @@ def _source_file(sc: Scenario) -> Path:
 
 
 def source_tracks(sc: Scenario):  # noqa: ANN201 - crowdsim.data.reader.Tracks
-    """The tracks a scenario's robots may take over: its recording from ``start_frame``."""
+    """The tracks a scenario replays and its robots may take over: its recording from
+    ``start_frame`` (a malformed file fails naming ``file:line``)."""
     from crowdsim.data.reader import read_tracks
 
     ds = sc.crowd.dataset
     source = _source_file(sc)
+    tracks = read_tracks(source)
     if ds is None or ds.start_frame is None:
-        return read_tracks(source)
-    lines = [ln for ln in source.read_text().splitlines() if ln.split()]
-    lines = [ln for ln in lines if float(ln.split()[0]) >= ds.start_frame]
-    if not lines:
+        return tracks
+    try:
+        return tracks.since(ds.start_frame)
+    except ValueError:
         raise UserError(
             f"crowd.dataset.start_frame {ds.start_frame} is after the last frame of {source}"
-        )
-    return _tracks_of_lines(lines, source)
-
-
-def replay_setup(sc: Scenario, seed: int, staging: Path | None) -> ReplaySetup:
-    """Stage the replayed recording for the env and choose the substituted pedestrians.
-
-    With ``crowd.dataset.observed`` (default) a robot takes over its pedestrian after the
-    pedestrian's first 8 frames (3.2 s), with them as its observed past, as in the planner's
-    training windows (the env's ``observed_frames``); several robots start together at the
-    latest such frame (:func:`crowdsim.substitution.substitute_many`).
-    """
-    from crowdsim.data.reader import read_tracks
-    from crowdsim.data.scenes import SCENES
-
-    ds = sc.crowd.dataset
-    assert ds is not None
-    source = _source_file(sc)
-    tracks = read_tracks(source)  # a malformed file fails here, naming file:line
-    staged = ds.files is not None or ds.split != "all_data" or ds.start_frame is not None
-    lines: list[str] = []
-    if staged:
-        lines = [ln for ln in source.read_text().splitlines() if ln.split()]
-    if ds.start_frame is not None:
-        lines = [ln for ln in lines if float(ln.split()[0]) >= ds.start_frame]
-        if not lines:
-            raise UserError(
-                f"crowd.dataset.start_frame {ds.start_frame} is after the last frame of {source}"
-            )
-        tracks = _tracks_of_lines(lines, source)  # choose among what is left
-    substitutes = robot_substitutes(sc, tracks, seed)
-    common = {
-        "substitute": substitutes,
-        "observed_frames": OBSERVED_FRAMES if ds.observed else 1,
-    }
-    if not staged:
-        scene = SCENES[ds.scene.lower()]
-        names = [r.value for r in scene.recordings]
-        recording = names.index(ds.recording) if ds.recording else 0
-        env = {"scene": scene.name, "recording": recording, "data_dir": str(source.parents[1])}
-        return ReplaySetup({**env, **common}, substitutes)
-    if staging is None:
-        raise UserError("internal: replaying a staged file needs a staging folder")
-    folder = staging / "all_data"
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / f"{_STAGE_RECORDING}.txt").write_text("\n".join(lines) + "\n")
-    env = {"scene": _STAGE_SCENE, "recording": 0, "data_dir": str(staging)}
-    return ReplaySetup({**env, **common}, substitutes)
+        ) from None
 
 
 def robot_substitutes(sc: Scenario, tracks: Any, seed: int) -> list[int | None]:
@@ -153,37 +101,6 @@ def robot_substitutes(sc: Scenario, tracks: Any, seed: int) -> list[int | None]:
     for i in robots:
         out[i] = named[i] if i in named else next(rest)
     return out
-
-
-def _tracks_of_lines(lines: list[str], source: Path):  # noqa: ANN202 - Tracks
-    import tempfile
-
-    from crowdsim.data.reader import read_tracks
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / source.name
-        path.write_text("\n".join(lines) + "\n")
-        try:
-            tracks = read_tracks(path)
-        except DataFormatError as exc:  # name the user's file, not this scratch copy
-            raise DataFormatError(str(source), None, f"{exc.problem} (after start_frame)") from None
-    return tracks
-
-
-def named_by_source(exc: UserError, sc: Scenario, staging: str) -> UserError:
-    """``exc`` with the runner's staging copy of the recording replaced by the user's file.
-
-    The staged copy holds the user's lines minus the frames cut by ``start_frame`` and the
-    substitute's observed past, so a line number of the copy is not one of the user's file.
-    """
-    text = str(exc)
-    if staging not in text or sc.crowd.dataset is None:
-        return exc
-    source = str(_source_file(sc))
-    if isinstance(exc, DataFormatError) and staging in exc.path:
-        return DataFormatError(source, None, f"{exc.problem} (in the frames replayed)")
-    staged = str(Path(staging) / "all_data" / f"{_STAGE_RECORDING}.txt")
-    return UserError(text.replace(staged, source).replace(staging, str(Path(source).parent)))
 
 
 RANDOM_MIN_FRAMES = 20  # 8 s of track
