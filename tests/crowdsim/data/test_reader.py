@@ -77,3 +77,48 @@ def test_frame_gaps_and_grid_sizes_are_bounded_before_allocating(tmp_path):
     wide.write_text("\n".join(rows) + "\n")
     with pytest.raises(DataFormatError, match="frame x pedestrian cells"):
         read_tracks(wide)
+
+
+ROWS = "0 1 0.0 0.0\n0 2 1.0 1.0\n10 1 0.4 0.0\n10 2 1.4 1.0\n20 2 1.8 1.0\n40 3 5.0 5.0\n"
+
+
+def _same(a, b) -> bool:
+    return (np.array_equal(a.frames, b.frames) and np.array_equal(a.ids, b.ids)
+            and np.array_equal(a.positions, b.positions, equal_nan=True))  # fmt: skip
+
+
+def test_rows_in_memory_give_the_grid_of_the_same_lines_in_a_file(tmp_path):
+    from crowdsim.data.reader import tracks_from_rows
+
+    rows = np.array([[float(v) for v in ln.split()] for ln in ROWS.splitlines()])
+    assert _same(tracks_from_rows(rows), read_tracks(write(tmp_path, ROWS)))
+    assert tracks_from_rows(rows, source="mine").source == "mine"
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        ([[0, 1, 0.0, np.nan]], "tracks:1: non-finite value"),
+        ([[0, 1, 0, 0], [5, 1, 0, 0]], "tracks:2: frame is not a multiple of 10"),
+        ([[0, 1.5, 0, 0]], "tracks:1: frame and id must be whole numbers"),
+        ([[0, 1, 0, 0], [10, 1, 0, 0], [0, 1, 1, 1]], "tracks:3: duplicate (frame, id)"),
+        ([[0, 1, 0]], "tracks: expected (n, 4) rows 'frame id x y', got shape (1, 3)"),
+    ],
+)
+def test_bad_rows_in_memory_name_the_row(rows, message):
+    from crowdsim.data.reader import tracks_from_rows
+
+    with pytest.raises(DataFormatError) as err:
+        tracks_from_rows(np.array(rows, float))
+    assert str(err.value) == message
+
+
+def test_since_cuts_as_if_the_earlier_lines_were_not_in_the_file(tmp_path):
+    tracks = read_tracks(write(tmp_path, ROWS))
+    for frame, kept in ((10, 4), (15, 2), (21, 1), (40, 1)):
+        later = "".join(ln + "\n" for ln in ROWS.splitlines() if float(ln.split()[0]) >= frame)
+        assert len(later.splitlines()) == kept
+        (tmp_path / "later.txt").write_text(later)
+        assert _same(tracks.since(frame), read_tracks(tmp_path / "later.txt"))
+    with pytest.raises(ValueError, match="no observation at or after frame 50"):
+        tracks.since(50)
