@@ -182,6 +182,8 @@ class CondensedQp(QpBuffers):
         self._turn_rows = np.ascontiguousarray(lay.turn_rows)
         self._rate_rows = np.ascontiguousarray(lay.rate_rows)
         self._relax = False  # relax_missed_bounds, for an exact back end
+        # the Lagrangian's Hessian in w before the clip, of the QP loaded last
+        self.h_raw = np.zeros((nu, nu))
 
     def load(
         self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray, y: np.ndarray | None,
@@ -201,7 +203,7 @@ class CondensedQp(QpBuffers):
             self.p_pos, self.a_var_pos,
             int(lay.cbf_rows[0, 0]) if lay.n_pedestrians else lay.n_rows,
             int(lay.input_rows[0, 0]), int(lay.lateral_rows[0, 0]), self.a_lat_pos,
-            self.p_values, self.a_values, self.q, self.lo, self.hi,
+            self.p_values, self.a_values, self.q, self.lo, self.hi, self.h_raw,
         )  # fmt: skip
         if self.turn_planes.size:
             write_turn_bounds(s, u, self.turn_planes, self._turn_rows, self.lo, self.hi)

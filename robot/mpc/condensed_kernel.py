@@ -68,7 +68,7 @@ def above_floor(m, floor):  # pragma: no cover - compiled
 def load_condensed(  # pragma: no cover - compiled
     s, u, y, use_y, soft, prob_ref, prob_target, prob_uref, w, peds, active, cbf, lat,
     lims, coef4, margin, soft_below, floor, dmat, dxd, tidx, tval, slack_l2, p_pos, a_pos, r_cbf0,
-    r_input0, r_lat0, lat_pos, px, ax, qv, lo, hi,
+    r_input0, r_lat0, lat_pos, px, ax, qv, lo, hi, h_raw,
 ):  # fmt: skip
     """The condensed delta QP (variables du (3N), slacks (kN)) at the rollout (s, u).
 
@@ -219,6 +219,10 @@ def load_condensed(  # pragma: no cover - compiled
         for c1 in range(nu):
             for c2 in range(c1):
                 hm[c1, c2] = hm[c2, c1] = 0.5 * (hm[c1, c2] + hm[c2, c1])
+    for c1 in range(nu):  # the Lagrangian's Hessian before the clip (robot/mpc/curvature.py)
+        for c2 in range(nu):
+            h_raw[c1, c2] = hm[c1, c2]
+    if use_y:
         if not above_floor(hm, floor):
             hm = clip_below(hm, floor)  # only the eigenpairs below the floor (clip.py)
     # P in pattern order: upper triangle row by row, then the slack diagonal

@@ -16,7 +16,7 @@ from robot.mpc.qp import QP_BACKENDS
 _INT_FIELDS = (
     "horizon", "n_pedestrians", "max_iter", "restart_every", "restart_iter",
     "line_search_steps", "osqp_max_iter", "osqp_check_termination",
-    "osqp_adaptive_rho_interval", "osqp_scaling",
+    "osqp_adaptive_rho_interval", "osqp_scaling", "curvature_escapes",
 )  # fmt: skip
 
 
@@ -87,6 +87,10 @@ class MpcConfig:
     # tol_taken (relative) and that gained it within taken_match (relative); 0: off
     tol_taken: float = 1.0e-2
     taken_match: float = 0.1
+    # exact back ends: at a stopping point with negative curvature on the active rows, leave
+    # along it (robot/mpc/curvature.py) at most this many times per solve; 0: off
+    curvature_escapes: int = 2
+    curvature_step: float = 0.25  # the first trial's largest change of a QP variable
     line_search_steps: int = 8
     armijo: float = 1.0e-4
     hessian_floor: float = 1.0e-6  # eigenvalue floor of the per-stage Hessian blocks
@@ -138,7 +142,7 @@ class MpcConfig:
         # settings read from YAML or JSON can arrive as 10.0 for 10: whole numbers become ints
         # (OSQP and range() take C ints), anything else is refused with its key
         lows = {"horizon": 2, "n_pedestrians": 0, "max_iter": 1, "restart_iter": 1,
-                "osqp_max_iter": 1, "osqp_scaling": 0}  # fmt: skip
+                "osqp_max_iter": 1, "osqp_scaling": 0, "curvature_escapes": 0}  # fmt: skip
         for name in _INT_FIELDS:
             value = getattr(self, name)
             if isinstance(value, (float, np.floating)) and float(value).is_integer():
@@ -174,6 +178,7 @@ class MpcConfig:
         for name in ("restart_side_turn", "tol_taken", "taken_match", "slack_l2", "goal_reach"):
             check_number(key(name), getattr(self, name), 0.0)
         check_number(key("slack_l1"), self.slack_l1, 0.0, low_open=True)
+        check_number(key("curvature_step"), self.curvature_step, 0.0, low_open=True)
 
     @property
     def radius(self) -> float:

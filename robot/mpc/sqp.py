@@ -33,6 +33,7 @@ from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState, rollout, steady_step_length, step_coefficients, wrap_angle
 from robot.mpc.condensed import CondensedQp
 from robot.mpc.config import MpcConfig
+from robot.mpc.curvature import negative_curvature, row_entries
 from robot.mpc.kernels import best_start, line_search, min_h, objective, project_rollout
 from robot.mpc.lateral import lateral_array, lateral_rollout
 from robot.mpc.layout import NU, NX
@@ -71,6 +72,11 @@ class SequentialQp:
         self.qp: CondensedQp | SparseQp = form(config, limits)
         self.on_failure = on_failure if on_failure is not None else self.reset
         self.warm: Start = (None, None)  # the last plan's inputs and duals
+        # A's entries by (row, column), for the check at a stopping point (curvature.py)
+        a = self.qp.A
+        cols = np.repeat(np.arange(a.shape[1]), np.diff(a.indptr))
+        self._a_by_row = row_entries(a.indices, cols, a.shape[0])
+        self._cbf_rows = self.qp.layout.cbf_rows.ravel()
 
     def reset(self) -> None:
         """Drop the warm start and set the QP solver up afresh, on a representative
@@ -176,80 +182,94 @@ class SequentialQp:
         # answers are precise already
         exact = bool(getattr(qp.backend, "exact", False))
         precise = exact
-        for _ in range(max_iter):
-            for _attempt in range(2):
-                qp.load(arrays, s_bar, u_bar, y, soft)
-                if precise and not exact:
-                    qp.set_precise(True)
-                sol = qp.solve(y)
-                if precise and not exact:
-                    qp.set_precise(False)
-                qp_iters += sol.iterations
-                dz = sol.x
-                finite = math.isfinite(float(np.add.reduce(dz)))  # NaN / inf propagate
-                if soft or (sol.usable and finite):
-                    break
-                # the hard rows are infeasible: every CBF row gets a slack
-                soft, y = True, None
-            iters += 1
-            if not sol.usable or not finite:
-                if iters == 1:
-                    return self.safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters,
-                                          notify=not candidate)  # fmt: skip
-                break
-            y = sol.y
-            du = qp.input_step(dz)
-            slope = float(qp.q @ dz)
-            violated = bool(g_bar.min(initial=np.inf) < -cfg.slack_tol)
-            if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
-                if violated and not soft:
-                    soft, y = True, None  # stuck with violated rows: slacks on every row
-                    continue
-                converged = True  # (almost) no descent left: a KKT point of the program
-                break
-            u_try, s_try, g_try = np.empty_like(u_bar), np.empty_like(s_bar), np.empty_like(g_bar)
-            alpha, m_try = line_search(
-                prob.s0, u_bar, np.ascontiguousarray(du), merit, slope, cfg.armijo,
-                cfg.line_search_steps, self.bounds, self.coef4, *arrays,
-                u_try, s_try, g_try,
-            )  # fmt: skip
-            accepted = alpha > 0.0
-            if not accepted:
-                if violated and not soft:
+        escapes = 0  # steps along negative curvature taken (leave_saddle)
+        while True:
+            for _ in range(max_iter - iters):
+                for _attempt in range(2):
+                    qp.load(arrays, s_bar, u_bar, y, soft)
+                    if precise and not exact:
+                        qp.set_precise(True)
+                    sol = qp.solve(y)
+                    if precise and not exact:
+                        qp.set_precise(False)
+                    qp_iters += sol.iterations
+                    dz = sol.x
+                    finite = math.isfinite(float(np.add.reduce(dz)))  # NaN / inf propagate
+                    if soft or (sol.usable and finite):
+                        break
+                    # the hard rows are infeasible: every CBF row gets a slack
                     soft, y = True, None
-                    continue
-                if not precise:
-                    # no descent along a direction that predicted some: the QP's answer was
-                    # too coarse; the same point's QP is solved once more, precisely
-                    precise = True
-                    continue
-                converged = True
-                break
-            step = float(np.max(np.abs(u_try - u_bar)))
-            gain = merit - m_try
-            u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
-            if step < cfg.tol:
-                converged = True
-                break
-            scale = 1.0 + abs(merit)
-            if exact and alpha == 1.0 and cfg.tol_taken > 0.0 and (
-                soft or g_bar.min(initial=np.inf) >= -cfg.slack_tol
-            ):
-                # an exact QP's objective is the model's predicted change: a full step that
-                # predicted little and gained what it predicted ends near a KKT point (the
-                # confirming QP would predict less still), so that QP is skipped
-                predicted = -sol.objective
-                if predicted < cfg.tol_taken * scale and (
-                    abs(gain - predicted) <= cfg.taken_match * predicted
+                iters += 1
+                if not sol.usable or not finite:
+                    if iters == 1:
+                        return self.safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters,
+                                              notify=not candidate)  # fmt: skip
+                    break
+                y = sol.y
+                du = qp.input_step(dz)
+                slope = float(qp.q @ dz)
+                violated = bool(g_bar.min(initial=np.inf) < -cfg.slack_tol)
+                if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
+                    if violated and not soft:
+                        soft, y = True, None  # stuck with violated rows: slacks on every row
+                        continue
+                    converged = True  # (almost) no descent left: a KKT point of the program
+                    break
+                u_try, s_try = np.empty_like(u_bar), np.empty_like(s_bar)
+                g_try = np.empty_like(g_bar)
+                alpha, m_try = line_search(
+                    prob.s0, u_bar, np.ascontiguousarray(du), merit, slope, cfg.armijo,
+                    cfg.line_search_steps, self.bounds, self.coef4, *arrays,
+                    u_try, s_try, g_try,
+                )  # fmt: skip
+                accepted = alpha > 0.0
+                if not accepted:
+                    if violated and not soft:
+                        soft, y = True, None
+                        continue
+                    if not precise:
+                        # no descent along a direction that predicted some: the QP's answer was
+                        # too coarse; the same point's QP is solved once more, precisely
+                        precise = True
+                        continue
+                    converged = True
+                    break
+                step = float(np.max(np.abs(u_try - u_bar)))
+                gain = merit - m_try
+                u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
+                if step < cfg.tol:
+                    converged = True
+                    break
+                scale = 1.0 + abs(merit)
+                if exact and alpha == 1.0 and cfg.tol_taken > 0.0 and (
+                    soft or g_bar.min(initial=np.inf) >= -cfg.slack_tol
                 ):
-                    converged = True
-                    break
-            # a full step that gained (almost) nothing: after it the next QP's predicted
-            # decrease would be smaller still, so that QP is skipped
-            if alpha == 1.0 and gain < cfg.tol_gain * scale:
-                if g_bar.min(initial=np.inf) >= -cfg.slack_tol or soft:
-                    converged = True
-                    break
+                    # an exact QP's objective is the model's predicted change: a full step that
+                    # predicted little and gained what it predicted ends near a KKT point (the
+                    # confirming QP would predict less still), so that QP is skipped
+                    predicted = -sol.objective
+                    if predicted < cfg.tol_taken * scale and (
+                        abs(gain - predicted) <= cfg.taken_match * predicted
+                    ):
+                        converged = True
+                        break
+                # a full step that gained (almost) nothing: after it the next QP's predicted
+                # decrease would be smaller still, so that QP is skipped
+                if alpha == 1.0 and gain < cfg.tol_gain * scale:
+                    if g_bar.min(initial=np.inf) >= -cfg.slack_tol or soft:
+                        converged = True
+                        break
+            # a stopping point of an exact back end: a KKT point, or a saddle whose negative
+            # curvature along the active rows the clipped QPs do not see (curvature.py)
+            if not (converged and exact and escapes < cfg.curvature_escapes and iters < max_iter
+                    and y is not None):  # fmt: skip
+                break
+            found = self.leave_saddle(prob, s_bar, u_bar, merit, y, soft)
+            if found is None:
+                break
+            u_bar, s_bar, merit, g_bar = found
+            escapes += 1
+            converged = False
         self.warm = (u_bar, y)
         max_slack = float(np.max(np.maximum(0.0, -g_bar))) if self.n_pedestrians else 0.0
         if max_slack > cfg.slack_tol:
@@ -259,6 +279,47 @@ class SequentialQp:
         res = self.result(prob, s_bar, u_bar, status, iters, qp_iters, merit, max_slack)
         res.cbf_values = g_bar
         return res
+
+    def leave_saddle(
+        self, prob: MpcProblem, s_bar: np.ndarray, u_bar: np.ndarray, merit: float,
+        y: np.ndarray, soft: bool,
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray] | None:  # fmt: skip
+        """At a stopping point (s_bar, u_bar) with the last QP's duals ``y``: a point of lower
+        merit along the most negative curvature of the Lagrangian there on the rows active in
+        that QP (robot/mpc/curvature.py), both ways, by the line search; None when there is
+        no such curvature (a local minimum) or it gains less than ``tol_gain``."""
+        cfg, qp = self.config, self.qp
+        h = getattr(qp, "h_raw", None)
+        if h is None:  # (the sparse form keeps no Hessian before its clip)
+            return None
+        if not np.any(y[self._cbf_rows]):
+            return None  # no CBF row binds: the saddles come from the CBF's curvature
+        d = np.zeros(h.shape[0])
+        # first on the last QP's Hessian (at the point before the last step: a few us), then,
+        # where that curves down, on the Hessian here with these duals
+        for reload in (False, True):
+            if reload:
+                qp.load(prob.kernel_arrays, s_bar, u_bar, y, soft)
+            lam = negative_curvature(h, qp.a_values, *self._a_by_row, y, cfg.condensed_floor,
+                                     d)  # fmt: skip
+            if lam == 0.0:
+                return None
+        d *= cfg.curvature_step / max(float(np.max(np.abs(d))), 1e-12)
+        du = qp.input_step(d)
+        best = None
+        for sign in (1.0, -1.0):
+            u_try, s_try = np.empty_like(u_bar), np.empty((self.horizon + 1, NX))
+            g_try = np.empty((self.horizon, self.n_pedestrians))
+            alpha, m_try = line_search(
+                prob.s0, u_bar, np.ascontiguousarray(sign * du), merit, 0.5 * lam * float(d @ d),
+                cfg.armijo, cfg.line_search_steps, self.bounds, self.coef4, *prob.kernel_arrays,
+                u_try, s_try, g_try,
+            )  # fmt: skip
+            if alpha > 0.0 and (best is None or m_try < best[2]):
+                best = (u_try, s_try, m_try, g_try)
+        if best is None or merit - best[2] < cfg.tol_gain * (1.0 + abs(merit)):
+            return None
+        return best
 
     # ------------------------------------------------------------------ results
     def result(
