@@ -97,7 +97,12 @@ def _limits_for(robot: RobotSpec):  # noqa: ANN202 - LocomotionLimits
     DEFAULT_LIMITS) with the other ``mpc.limits`` keys over it."""
     spec = robot.mpc.limits.model_dump()
     base = envelope(spec.pop("envelope"))
+    rates = spec.pop("change_bounds")
     changes = {k: v for k, v in spec.items() if v is not None}
+    if rates is not None:  # another envelope's change bounds over this one
+        other = envelope(rates)
+        changes.update(dth_change_bound=other.dth_change_bound,
+                       v_lat_change_bound=other.v_lat_change_bound)  # fmt: skip
     return base.with_updates(**changes) if changes else base
 
 

@@ -61,6 +61,11 @@ class LimitOverrides(StrictModel):
     dth_max: float | None = Field(default=None, gt=0)
     u_f_min: float | None = None
     u_f_max: float | None = Field(default=None, gt=0)
+    # the bounds on the change of the turn and lateral commands from one step to the next of
+    # the envelope named here (region: measured with commands flipping every step at the
+    # region's corners, robot/envelope_changes.py) over this one; the MPC keeps them as rows
+    # (robot/mpc/rate_rows.py), always or, with mpc.params.change_rows: slack, only in CBF slack
+    change_bounds: Literal["region"] | None = None
 
 
 class MpcSpec(StrictModel):

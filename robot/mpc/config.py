@@ -48,6 +48,11 @@ class MpcConfig:
     # command sent is xdot_2.  Off by default on both stacks: on MuJoCo it halves the planned-
     # vs-walked speed error but the demo's 18 seeds got worse (16/18 -> 13/18; docs/mpc.md)
     sagittal_lag: bool = False
+    # when the limits' change bounds (robot/mpc/rate_rows.py) hold: "always"; "slack": only in
+    # a step whose plan without them needs CBF slack (that step is re-planned with them), so
+    # that the inputs do not reverse at their bounds from step to step while someone is
+    # inside the barrier's disc (docs/scenarios.md, issue 14 fourth round)
+    change_rows: str = "always"
     gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
     pedestrian_radius: float = PEDESTRIAN_RADIUS  # m (robot.limits)
     robot_radius: float = ROBOT_RADIUS  # m (robot.limits)
@@ -171,6 +176,7 @@ class MpcConfig:
             fail(key("lateral"), True, "false with qp_form sparse (it has no lateral input)")
         check_number(key("lateral_weight"), self.lateral_weight, 0.0)
         check_choice(key("qp_solver"), self.qp_solver, QP_BACKENDS)
+        check_choice(key("change_rows"), self.change_rows, ("always", "slack"))
         check_choice(key("restarts"), self.restarts, ("never", "slack", "active", "binding"))
         check_number(key("slack_retry_penalty"), self.slack_retry_penalty, 1.0)
         check_number(key("restart_jump"), self.restart_jump, 1.0, low_open=True)

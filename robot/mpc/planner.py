@@ -9,7 +9,9 @@ lateral command sets the drift one step later (:mod:`robot.mpc.lateral`), so the
 the last two it gave (:attr:`StepPlanner.lateral`) and assumes they are walked.  With
 ``MpcConfig(sagittal_lag=True)`` (MuJoCo Digit, :mod:`robot.mpc.sagittal_lag`) the sagittal
 command lags alike: ``v_sag_cmd`` is xdot_2 and xdot_1 is :attr:`StepPlanner.sagittal`, the
-command sent last.  The solve is
+command sent last.  With ``MpcConfig(change_rows="slack")`` the limits' change bounds
+(:mod:`robot.mpc.rate_rows`) hold only in a step whose plan without them needs CBF slack: that
+step is re-planned with them.  The solve is
 the sequential QP of :mod:`robot.mpc.sqp`, with the
 restart rules of :mod:`robot.mpc.restarts`; ``MpcConfig(rti=True)``: one QP per call
 (real-time iteration).  If the QP solver fails the result is a safe-stop plan (decelerate
@@ -39,6 +41,7 @@ Example:
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -46,6 +49,7 @@ from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState
 from robot.mpc.config import MpcConfig
 from robot.mpc.problem import MpcProblem, build_problem, project_inputs
+from robot.mpc.rate_rows import has_rate_rows
 from robot.mpc.restarts import Restarts
 from robot.mpc.result import MpcResult
 from robot.mpc.sqp import SequentialQp
@@ -77,6 +81,11 @@ class StepPlanner:
         # a failed QP drops everything learnt: warm start, restart memory, solver state
         self.sqp = SequentialQp(self.config, limits, on_failure=self.reset)
         self.restarts = Restarts(self.config, self.sqp)
+        # the limits of each step's first plan: without the change bounds where they hold only
+        # in slack (MpcConfig.change_rows; the rows stay in the layout, their bounds free)
+        self._first_limits = limits
+        if self.config.change_rows == "slack" and has_rate_rows(limits):
+            self._first_limits = replace(limits, dth_change_bound=None, v_lat_change_bound=None)
         self.reset()
 
     def reset(self) -> None:
@@ -103,10 +112,14 @@ class StepPlanner:
         among ``pedestrians`` (n, 4) = [x, y, vx, vy] in the world frame."""
         t0 = time.perf_counter()
         try:
-            prob = build_problem(
-                state, path_world, goal_world, pedestrians, self.config, self.limits,
-                lateral=self.lateral, turn=self.turn, sagittal=self.sagittal,
-            )  # fmt: skip
+
+            def problem(limits: LocomotionLimits) -> MpcProblem:
+                return build_problem(
+                    state, path_world, goal_world, pedestrians, self.config, limits,
+                    lateral=self.lateral, turn=self.turn, sagittal=self.sagittal,
+                )  # fmt: skip
+
+            prob = problem(self._first_limits)
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
             cold = self.sqp.cold
@@ -115,6 +128,10 @@ class StepPlanner:
             # previous plan to start near
             budget = None if (self.config.rti or not cold) else 2 * self.config.max_iter
             res = self.restarts.apply(prob, self.sqp.solve(prob, max_iter=budget), fresh=fresh)
+            if res.status == "slack" and self._first_limits is not self.limits:
+                # change_rows "slack": re-planned from that plan with the change bounds
+                prob = problem(self.limits)
+                res = self.restarts.apply(prob, self.sqp.solve(prob), fresh=True)
         except (FloatingPointError, ValueError, np.linalg.LinAlgError, ArithmeticError):
             res = self.sqp.safe_stop(state, None, lateral=self.lateral, sagittal=self.sagittal)
         res.solve_time = time.perf_counter() - t0

@@ -277,6 +277,25 @@ def test_an_envelope_by_name_reaches_the_mpc_planner_env_and_metrics(name: str) 
     assert (rho_vel > 0) == (lim.v_sag_max > 1.1)
 
 
+def test_change_bounds_of_another_envelope_go_over_the_box() -> None:
+    """robots.N.mpc.limits.change_bounds: region gives the envelope the region's bounds on the
+    change of turn and lateral commands per step (the box's other bounds stay), which the
+    MPC keeps as rows; mpc.params.change_rows: slack holds them only in CBF slack."""
+    from crowdsim.runner import _limits_for, _make_stack, _mpc_config
+    from robot.limits import DEFAULT_LIMITS, REGION
+
+    sc = demo(
+        "robots.0.mpc.limits={change_bounds: region}", "robots.0.mpc.params={change_rows: slack}"
+    )
+    lim = _limits_for(sc.robots[0])
+    assert lim.dth_change_bound == REGION.dth_change_bound
+    assert lim.v_lat_change_bound == REGION.v_lat_change_bound
+    assert lim.v_sag_max == DEFAULT_LIMITS.v_sag_max and lim.dth_bound is None
+    assert _mpc_config(sc.robots[0]).change_rows == "slack"
+    stack = _make_stack(sc.robots[0], "digit_0", "lip", 0, sc)
+    assert stack.mpc.limits.dth_change_bound == REGION.dth_change_bound
+
+
 def test_an_unknown_envelope_is_one_line_naming_the_choices() -> None:
     from crowdsim.errors import UserError
 
