@@ -166,6 +166,29 @@ class EpisodeWriter:
         """Robot ``rid``'s part of the frame being filled."""
         return self.frame.robots[rid]
 
+    def copy_positions_to(self, record: EpisodeRecord | None, row: int) -> None:
+        """Copy the frame's positions (pedestrians and their kinds, the robots' CoM and
+        heading) into row ``row`` of an in-memory ``record`` (a live view's); nothing when
+        there is no record or the row is past its end."""
+        if record is None or row >= record.n_frames:
+            return
+        record.ped_positions[row] = self.frame.ped_positions
+        record.ped_kind[row] = self.frame.ped_kind
+        for rid, track in record.robots.items():
+            part = self.robot(rid)
+            track.com[row], track.heading[row] = part.com, part.heading
+
+    def copy_step_to(self, record: EpisodeRecord | None, row: int) -> None:
+        """Copy the frame's step (the robots' planner path, MPC plan and commands) into row
+        ``row`` of an in-memory ``record``, as :meth:`copy_positions_to`."""
+        if record is None or row >= record.n_frames:
+            return
+        for rid, track in record.robots.items():
+            part = self.robot(rid)
+            track.planner_path[row] = part.planner_path
+            track.mpc_footsteps[row] = part.mpc_footsteps
+            track.commands[row] = part.commands
+
     def _arrays(self) -> dict[str, np.ndarray]:
         out = {"ped_positions": self.frame.ped_positions, "ped_kind": self.frame.ped_kind}
         for rid, part in self.frame.robots.items():

@@ -123,13 +123,7 @@ class EpisodeRecorder:
             if last is not None and report:
                 plan = np.asarray(last.mpc_footsteps, float).reshape(-1, 2)[:PLAN_LEN]
                 part.mpc_footsteps[: plan.shape[0]] = plan
-        if self.record is not None:
-            k = self.frames - 1
-            for rid, track in self.record.robots.items():
-                part = w.robot(rid)
-                track.planner_path[k] = part.planner_path
-                track.commands[k] = part.commands
-                track.mpc_footsteps[k] = part.mpc_footsteps
+        w.copy_step_to(self.record, self.frames - 1)
         w.commit()
         self._drain_states()
         self._frame()
@@ -157,12 +151,7 @@ class EpisodeRecorder:
             com = getattr(env.backends[i], "com", None)
             w.robot(rid).com[:] = com() if callable(com) else states[i, :2]
             w.robot(rid).heading[()] = states[i, 2]
-        if self.record is not None and self.frames < self.record.n_frames:
-            k = self.frames
-            self.record.ped_positions[k] = w.frame.ped_positions
-            self.record.ped_kind[k] = w.frame.ped_kind
-            for rid, track in self.record.robots.items():
-                track.com[k], track.heading[k] = w.robot(rid).com, w.robot(rid).heading
+        w.copy_positions_to(self.record, self.frames)
         self.frames += 1
 
     def finish(self) -> tuple[EpisodeRecord, dict[str, Any]]:

@@ -159,12 +159,7 @@ class RunRecord:
         self.proximity.add_frame(
             w.frame.ped_positions, {rid: w.robot(rid).com for rid in self.rids}
         )
-        if self.live is not None and self.frames < self.live.n_frames:
-            row = self.frames
-            self.live.ped_positions[row] = w.frame.ped_positions
-            self.live.ped_kind[row] = w.frame.ped_kind
-            for rid, track in self.live.robots.items():
-                track.com[row], track.heading[row] = w.robot(rid).com, w.robot(rid).heading
+        w.copy_positions_to(self.live, self.frames)
         self.frames += 1
 
     def com(self, rid: str) -> np.ndarray:
@@ -193,13 +188,7 @@ class RunRecord:
         for i, rid in enumerate(self.rids):
             self.proximity.note_fall(rid, self.stacks[i].low.fall_time)
         self._drain_states()
-        if self.live is not None and self.writer.committed < self.live.n_frames:
-            row = self.writer.committed
-            for rid, track in self.live.robots.items():
-                part = self.writer.robot(rid)
-                track.planner_path[row] = part.planner_path
-                track.mpc_footsteps[row] = part.mpc_footsteps
-                track.commands[row] = part.commands
+        self.writer.copy_step_to(self.live, self.writer.committed)
         self.writer.commit()
 
     # ------------------------------------------------------------------ at the end

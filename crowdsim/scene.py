@@ -5,9 +5,11 @@ pedestrians at t = 0 and the model that moves them (reactive, replayed, or mixed
 in-memory recording), the static obstacles, the bounds, the world's physics settings, and one
 :class:`RobotSlot` per robot (start, goal, heading, the dataset pedestrian it substitutes).
 :meth:`Scene.new_world` builds a fresh Pymunk world from it for each episode (the
-``reset_world`` half), so an episode depends on its reset seed only.
-``crowdsim.env_scene.scene_from_config`` builds one from an
-:class:`~crowdsim.env_config.EnvConfig`.
+``reset_world`` half), so an episode depends on its reset seed only. Build one with
+:mod:`crowdsim.scene_builders` (``crowd_scene``, ``replay_scene``, ``robot_slots``) or as
+below; ``crowdsim.env_scene.scene_from_config`` builds one from an
+:class:`~crowdsim.env_config.EnvConfig`, ``crowdsim.scenario_scene.scenario_scene`` from a
+scenario.
 
 Example:
     >>> import numpy as np

@@ -58,3 +58,28 @@ def test_take_frames_reads_a_streamed_array_as_indexing_would(tmp_path) -> None:
     assert not isinstance(got, np.memmap)
     np.testing.assert_array_equal(got, expected)
     np.testing.assert_array_equal(take_frames(expected, [0, 3]), expected[[0, 3]])
+
+
+def test_a_live_record_mirrors_the_streamed_frames_and_stops_at_its_end(tmp_path) -> None:
+    """copy_positions_to / copy_step_to: the live view's in-memory record (the runner's and
+    the env recorder's) holds what the stream holds, row by row, and ignores rows past it."""
+    from crowdsim.recording import EpisodeRecord
+
+    w = EpisodeWriter(0.4, ped_ids=[3, 4], robot_ids=["digit_0"], folder=tmp_path / "s")
+    live = EpisodeRecord.empty(0.4, 2, [3, 4], ["digit_0"])  # 3 frames
+    for k in range(4):
+        w.frame.ped_positions[:] = [[k, 0.0], [0.0, k]]
+        part = w.robot("digit_0")
+        part.com[:], part.heading[()] = (k, 1.0), 0.1 * k
+        part.planner_path[:] = k
+        part.commands[:] = (0.5, -0.1 * k)
+        w.copy_positions_to(live, k)
+        w.copy_step_to(live, k)
+        w.commit()
+    rec = w.record()
+    assert rec.n_frames == 4 and live.n_frames == 3
+    for key in ("com", "heading", "planner_path", "commands", "mpc_footsteps"):
+        streamed = getattr(rec.robots["digit_0"], key)[:3]
+        assert np.array_equal(getattr(live.robots["digit_0"], key), streamed, equal_nan=True)
+    assert np.array_equal(live.ped_positions, rec.ped_positions[:3])
+    w.copy_positions_to(None, 0)  # no live view: nothing to do
