@@ -71,7 +71,8 @@ def plot_walk(result: TrialResult, path: Path, frames: int = 8) -> None:
     if result.footsteps:
         fs = np.asarray(result.footsteps)
         # feet alternate; the first touchdown's side of the initial heading names them
-        lateral = float(np.cross(e, fs[0, 1:3] - com[0])) if len(com) else 0.0
+        side = fs[0, 1:3] - com[0] if len(com) else np.zeros(2)
+        lateral = float(e[0] * side[1] - e[1] * side[0])  # 2D cross product (np.cross: deprecated)
         first, second = ("left", "right") if lateral > 0 else ("right", "left")
         ax_top.plot(fs[::2, 1], fs[::2, 2], "s", ms=3, color="tab:blue",
                     label=f"{first} foot touchdowns")  # fmt: skip
