@@ -36,7 +36,7 @@ from robot.mpc.config import MpcConfig
 from robot.mpc.curvature import negative_curvature, row_entries
 from robot.mpc.kernels import best_start, line_search, min_h, objective, project_rollout
 from robot.mpc.lateral import lateral_array, lateral_rollout
-from robot.mpc.layout import NU, NX
+from robot.mpc.layout import NU, NX, as_block
 from robot.mpc.problem import MpcProblem, build_problem, kernel_limits
 from robot.mpc.result import MpcResult, safe_stop_inputs
 from robot.mpc.sagittal_lag import lagged_safe_stop
@@ -76,7 +76,7 @@ class SequentialQp:
         a = self.qp.A
         cols = np.repeat(np.arange(a.shape[1]), np.diff(a.indptr))
         self._a_by_row = row_entries(a.indices, cols, a.shape[0])
-        self._cbf_rows = self.qp.layout.cbf_rows.ravel()
+        self._cbf_rows = as_block(self.qp.layout.cbf_rows)  # (one block of rows: a slice)
 
     def reset(self) -> None:
         """Drop the warm start and set the QP solver up afresh, on a representative
@@ -172,6 +172,7 @@ class SequentialQp:
         u_bar, y = self.initial_inputs(prob) if start is None else start
         u_bar, s_bar = self.feasible_rollout(prob.s0, u_bar, prob.lateral)
         merit, g_bar = self.evaluate(prob, s_bar, u_bar)
+        g_min = g_bar.min(initial=np.inf)  # (updated with g_bar)
         if max_iter is None:
             max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
         iters = qp_iters = 0
@@ -208,7 +209,7 @@ class SequentialQp:
                 y = sol.y
                 du = qp.input_step(dz)
                 slope = float(qp.q @ dz)
-                violated = bool(g_bar.min(initial=np.inf) < -cfg.slack_tol)
+                violated = bool(g_min < -cfg.slack_tol)
                 if slope >= -cfg.tol_cost * (1.0 + abs(merit)):
                     if violated and not soft:
                         soft, y = True, None  # stuck with violated rows: slacks on every row
@@ -237,12 +238,13 @@ class SequentialQp:
                 step = float(np.max(np.abs(u_try - u_bar)))
                 gain = merit - m_try
                 u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
+                g_min = g_bar.min(initial=np.inf)
                 if step < cfg.tol:
                     converged = True
                     break
                 scale = 1.0 + abs(merit)
                 if exact and alpha == 1.0 and cfg.tol_taken > 0.0 and (
-                    soft or g_bar.min(initial=np.inf) >= -cfg.slack_tol
+                    soft or g_min >= -cfg.slack_tol
                 ):
                     # an exact QP's objective is the model's predicted change: a full step that
                     # predicted little and gained what it predicted ends near a KKT point (the
@@ -256,7 +258,7 @@ class SequentialQp:
                 # a full step that gained (almost) nothing: after it the next QP's predicted
                 # decrease would be smaller still, so that QP is skipped
                 if alpha == 1.0 and gain < cfg.tol_gain * scale:
-                    if g_bar.min(initial=np.inf) >= -cfg.slack_tol or soft:
+                    if g_min >= -cfg.slack_tol or soft:
                         converged = True
                         break
             # a stopping point of an exact back end: a KKT point, or a saddle whose negative
@@ -268,6 +270,7 @@ class SequentialQp:
             if found is None:
                 break
             u_bar, s_bar, merit, g_bar = found
+            g_min = g_bar.min(initial=np.inf)
             escapes += 1
             converged = False
         self.warm = (u_bar, y)
