@@ -58,6 +58,7 @@ from crowdsim.metrics import (
     attribute_contact,
     attribute_obstacle_contact,
 )
+from crowdsim.obstacle_gap import ObstacleGap
 from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.world import WorldConfig
 from robot.limits import DEFAULT_LIMITS, PEDESTRIAN_RADIUS, ROBOT_RADIUS, LocomotionLimits
@@ -164,6 +165,7 @@ class RobotStack:
         self.goal = np.zeros(2)
         self.obstacles: Any = None
         self._segments = np.zeros((0, 2, 2))
+        self._gaps = ObstacleGap(self._segments)
         self._wall_radius = WALL_RADIUS
         self._wall_touch = -math.inf
         self._robots = np.zeros((0, 5))  # the other robots now: [x, y, vx, vy, radius]
@@ -202,6 +204,7 @@ class RobotStack:
         it is a collision."""
         self.obstacles = obstacles
         self._segments = np.asarray(obstacles.all_segments(), float).reshape(-1, 2, 2)
+        self._gaps = ObstacleGap(self._segments, obstacles)
         self._wall_radius = float(getattr(obstacles, "wall_radius", WALL_RADIUS))
         if isinstance(self.low, MujocoLowLevel):
             self.low.set_obstacles(obstacles.segments, tuple(obstacles.polygons))
@@ -376,10 +379,13 @@ class RobotStack:
         """Walls and polygons: the LIP CoM disc is stopped at their surface; in MuJoCo the
         geoms stop the body. A touch (after ``CONTACT_GAP`` s without) is one event."""
         reach = self.radius + self._wall_radius
-        gap, normal = _obstacle_gap(self._segments, pos, self.obstacles)
+        lip = not isinstance(self.low, MujocoLowLevel)
+        if lip and self._gaps.beyond(pos, reach + CONTACT_SLACK):
+            return pos, vel  # certainly not touching (what the sweep below would find)
+        gap, normal = self._gaps.gap(pos)
         speed = float(-np.dot(vel, normal))  # towards the obstacle, before any stop
         touching = gap < reach + CONTACT_SLACK
-        if isinstance(self.low, MujocoLowLevel):
+        if not lip:
             touching = touching or self.low.obstacle_contact()
         elif gap < reach:
             pos = pos + (reach - gap) * normal
@@ -500,30 +506,6 @@ class RobotStack:
             who = "robot_hit_robot" if who == "robot_hit_person" else "robot_hit_by_robot"
             self.contacts.append(ContactEvent(now, self.id, ROBOT_CONTACT_ID, who, rs, os_,
                                               "pymunk", other))  # fmt: skip
-
-
-def _obstacle_gap(
-    segments: np.ndarray, point: np.ndarray, obstacles: Any
-) -> tuple[float, np.ndarray]:
-    """Distance from ``point`` to the nearest segment (negative inside a polygon) and the
-    unit normal pointing from the obstacle to the free side."""
-    a, b = segments[:, 0], segments[:, 1]
-    ab = b - a
-    t = np.clip(((point - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
-    closest = a + t[:, None] * ab
-    d = np.linalg.norm(point - closest, axis=1)
-    k = int(np.argmin(d))
-    gap, away = float(d[k]), point - closest[k]
-    if gap > 1e-9:
-        normal = away / gap
-    else:  # on the segment: its left normal
-        e = ab[k] / max(float(np.linalg.norm(ab[k])), 1e-12)
-        normal = np.array([-e[1], e[0]])
-    # only a polygon has an inside (walls are segments): skip the test where there is none
-    inside = obstacles is not None and len(getattr(obstacles, "polygons", (1,))) > 0
-    if inside and float(obstacles.clearance(point[None])[0]) < 0.0:
-        gap, normal = -gap, -normal  # inside a polygon: out through the nearest edge
-    return gap, normal
 
 
 def _as_peds(pedestrians: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("base", ("crowdsim.errors", "crowdsim.registry", "crowdsim.data", "crowdsim.stats")),
     ("crowd", ("crowdsim.pedestrians", "crowdsim.world", "crowdsim._world_step",
                "crowdsim._chipmunk_native", "crowdsim.routing", "crowdsim.obstacle_outline",
-               "crowdsim.obstacles")),
+               "crowdsim.obstacles", "crowdsim.obstacle_gap")),
     ("planners", ("planners",)),
     ("sim", ("crowdsim.flows", "crowdsim.backend", "crowdsim.robot_backends",
              "crowdsim.low_levels", "crowdsim.aggregate", "crowdsim.env", "crowdsim.yield_rule",
