@@ -6,16 +6,17 @@ MPC step planner (robot/mpc/) and the locomotion metrics (crowdsim/metrics.py).
 "Locomotion parameters"); ``MEASURED`` is the safe box of the project's own Digit model
 (``crowdsim envelope --from-json docs/digit_envelope_box.json --write``: the largest safe box
 of the earlier product grid, x0.9, capped at the published bounds) and is ``DEFAULT_LIMITS``;
-``REGION`` is the speed-dependent safe region, |dth| <= f(v_sag) and |v_lat| <= g(v_sag)
-(:class:`SpeedBound`, piecewise linear), with bounds by speed on how much the heading change
-and the lateral speed may change from one step's command to the next (commands that change
-every step, as a re-planning MPC's do, fell where the same commands held did not), written by
-``crowdsim envelope --from-json docs/digit_envelope.json --write`` (robot/envelope.py:
-safe_region, with_change_bounds); the MPC keeps its turn bound as linear rows in (v, dth)
-(robot/mpc/turn_rows.py) and the change bounds as rows of their own (robot/mpc/rate_rows.py).
-The
-measured speeds are mean speeds over a step; the MPC bounds the end-of-step velocity with
-them, which at steady walking is 1.125 x the mean (conservative).
+``REGION`` is the speed-dependent safe region, |dth| <= f(v_sag) and
+|v_lat| <= g(v_sag) (:class:`SpeedBound`, piecewise linear), with bounds by speed on how much
+the heading change and the lateral speed may change from one step's command to the next
+(commands that change every step, as a re-planning MPC's do, fell where the same commands
+held did not), written by ``crowdsim envelope --from-json docs/digit_envelope.json --write``
+(robot/envelope.py: safe_region; robot/envelope_changes.py: with_change_bounds; f at the slow
+speeds scaled by trials that speed up out of a turn, robot/envelope_ramps.py); the MPC keeps
+its turn bound as linear rows in (v, dth) (robot/mpc/turn_rows.py) and the change bounds as
+rows of their own (robot/mpc/rate_rows.py). The measured speeds are mean speeds over a step;
+the MPC bounds the end-of-step velocity with them, which at steady walking is 1.125 x the
+mean (conservative).
 
 Example:
     >>> from robot.limits import DEFAULT_LIMITS, PUBLISHED, REGION
@@ -173,11 +174,13 @@ REGION: LocomotionLimits | None = LocomotionLimits(
         "corners, held+stepped for 8 s; edges at the last safe grid value (x 1); v_sag "
         "-0.15..1.3 m/s, backward capped at -0.1; change per step by speed from "
         "flipped+random trials at each speed's corner, candidates 0.3, 0.2, 0.13, 0.065, "
-        "0.03; top speed 1.15 m/s (above it a changing trial fell at every candidate rate)"
+        "0.03; top speed 1.15 m/s (above it a changing trial fell at every candidate rate); "
+        "turn bound scaled by speeding-up trials (from a slow speed's corner, 90 trials): 0.7 "
+        "at -0.15, 0.9 at 0, 0.8 at 0.3, 0.8 at 0.6, 1 at 0.8, 1 at 1 m/s"
     ),
     dth_bound=SpeedBound(
         speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
-        values=(0.4, 0.4, 0.4, 0.4, 0.2617, 0.2617, 0.065, 0.065),
+        values=(0.28, 0.36, 0.32, 0.32, 0.2617, 0.2617, 0.065, 0.065),
     ),
     v_lat_bound=SpeedBound(
         speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
@@ -224,6 +227,7 @@ def envelope_name(limits: LocomotionLimits) -> str | None:
     return next((k for k, v in envelopes().items() if v == limits), None)
 
 
-# Not yet REGION: with it, Digit falls in MuJoCo in the 2 m corridor side-step test
-# (tests/crowdsim/test_robot_backends.py; docs/digit.md "Not yet the default").
+# Not yet REGION: Digit walks it (the 10 x 60 s random-command test passes since the speeding-up
+# trials), but the MPC with its change rows does not yet pass its own tests with it
+# (docs/digit.md "Not yet the default").
 DEFAULT_LIMITS: LocomotionLimits = MEASURED if MEASURED is not None else PUBLISHED

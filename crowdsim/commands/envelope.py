@@ -10,7 +10,10 @@ at the published bound, ``--uncapped``: not); ``--write`` puts it into robot/lim
 ``MEASURED`` (only that statement changes), after checking that it is consistent
 (robot.envelope.consistency_problems). ``--from-json`` re-derives the region and plot from an
 earlier --json without running; a grid without corners (the old product grid) gives the safe
-box (robot.envelope.safe_limits) instead. ``--validate N`` walks N commands at the region's
+box (robot.envelope.safe_limits) instead. The region's turn bound at each slow speed is then
+scaled by the speeding-up trials (robot/envelope_ramps.py: from the slow speed's corner up to
+every faster speed whose turn bound is smaller; ``--ramps`` runs them on a --from-json
+region). ``--validate N`` walks N commands at the region's
 edge (a random speed, the turn and lateral bounds there) on seeds never used for measuring:
 
     crowdsim envelope --from-json docs/digit_envelope.json --write
@@ -53,6 +56,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --from-json: run the trials of commands changing every step on its region "
         "(a fresh run always does)",
     )  # fmt: skip
+    parser.add_argument(
+        "--ramps", action="store_true",
+        help="with --from-json: run the speeding-up trials on its region (a fresh run always does)",
+    )  # fmt: skip
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
     parser.add_argument(
         "--uncapped", action="store_true", help="limits = the safe box, not capped at published"
@@ -76,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         write_limits,
     )
     from robot.envelope_changes import change_cells, measure_changes, with_change_bounds
+    from robot.envelope_ramps import measure_ramps, ramp_cells, ramp_scales, with_ramp_bounds
     from robot.limits import PUBLISHED
 
     if (args.seeds < 1 or args.workers < 1 or not args.duration > 0 or args.validate < 0
@@ -95,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
             validation = saved.get("validation", [])
             changing = saved.get("validation_changing", [])
             changes = saved.get("changes", [])
+            ramps = saved.get("ramps", [])
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UserError(f"--from-json {args.from_json}: not an envelope file ({exc})") from exc
     else:
@@ -104,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         n = len(grid.cells())
         with tqdm(total=n, desc="envelope trials", unit="trial") as bar:
             rows, trials = measure(grid, workers=args.workers, progress=lambda _r: bar.update(1))
-        validation, changing, changes = [], [], []
+        validation, changing, changes, ramps = [], [], [], []
     cap = None if args.uncapped else PUBLISHED
     if grid.corners is not None:
         box = limits = safe_region(rows, grid, cap=cap)
@@ -118,6 +127,17 @@ def run(args: argparse.Namespace) -> int:
                 changes = measure_changes(limits, grid, args.workers, lambda _r: bar.update(1))
         if limits is not None and changes:
             box = limits = with_change_bounds(limits, changes, grid)
+        if args.ramps and args.from_json is not None:
+            ramps = []
+        if limits is not None and grid.change_rates is not None and not ramps:
+            n = len(ramp_cells(limits))
+            with tqdm(total=n, desc="speeding-up trials", unit="trial") as bar:
+                ramps = measure_ramps(limits, args.workers, lambda _r: bar.update(1))
+        if limits is not None and ramps:
+            box = limits = with_ramp_bounds(limits, ramps)
+            told = ", ".join(f"x{s:g} at {v:g}" for v, s in ramp_scales(ramps).items())
+            print(f"speeding-up trials: {sum(t['fell'] for t in ramps)} falls in {len(ramps)}; "
+                  f"turn bound {told} m/s")  # fmt: skip
     else:
         box = safe_box(rows, grid)
         limits = safe_limits(rows, grid, cap=cap)
@@ -181,6 +201,7 @@ def run(args: argparse.Namespace) -> int:
             "limits": None if limits is None else limits.as_dict(),
             "validation": validation,
             "changes": changes,
+            "ramps": ramps,
             "validation_changing": changing,
         }
         args.json.write_text(json.dumps(out, indent=1))

@@ -16,7 +16,7 @@ Example:
     >>> from robot.limits import REGION
     >>> planes, top = turn_planes(REGION)
     >>> round(top, 4), planes.shape[1]
-    (0.4, 2)
+    (0.355, 2)
     >>> bool(np.all(g_of(planes, top, np.linspace(-0.1, 1.3, 57)) <= REGION.dth_limit(
     ...     np.linspace(-0.1, 1.3, 57)) + 1e-9))
     True
@@ -62,7 +62,8 @@ def _planes(limits: LocomotionLimits) -> tuple[np.ndarray, float]:
         y = np.minimum(res.x, cap)
     slope = np.diff(y) / h
     planes: list[tuple[float, float]] = []
-    for j in np.flatnonzero(slope < -1e-9):
+    for j in np.flatnonzero(np.abs(slope) > 1e-9):  # rising pieces too (f may rise from
+        # the backward bound: REGION's f is 0.28 at -0.15 m/s, 0.36 at 0)
         a, b = y[j] - slope[j] * v[j], slope[j]
         if planes and abs(planes[-1][1] - b) < 1e-9:  # collinear with the last piece
             continue

@@ -122,7 +122,8 @@ def test_measured_envelope_matches_the_stored_trials() -> None:
 def test_measured_region_matches_the_stored_trials() -> None:
     """docs/digit_envelope.json (crowdsim envelope --validate 20) is robot.limits.REGION: the
     held and stepped trials' region with the changing trials' bounds on the change per step
-    (and its top speed cut where every changing trial fell); it holds two of the issue's goal
+    (and its top speed cut where every changing trial fell), its turn bound at the slow speeds
+    scaled by the speeding-up trials (robot/envelope_ramps.py); it holds two of the issue's goal
     commands and the default box, 1.3 m/s straight only for held and stepped commands, and no
     validation trial fell (region edge; commands changing every step)."""
     import json
@@ -130,14 +131,20 @@ def test_measured_region_matches_the_stored_trials() -> None:
 
     from robot.envelope import EnvelopeGrid, consistency_problems, safe_region
     from robot.envelope_changes import with_change_bounds
+    from robot.envelope_ramps import ramp_cells, ramp_scales, with_ramp_bounds
     from robot.limits import MEASURED, REGION
 
     saved = json.loads((Path(__file__).parents[2] / "docs" / "digit_envelope.json").read_text())
     grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
                            for k, v in saved["grid"].items()})  # fmt: skip
     held = safe_region(saved["rows"], grid)
-    region = with_change_bounds(held, saved["changes"], grid)
+    changing = with_change_bounds(held, saved["changes"], grid)
+    assert len(saved["ramps"]) >= len(ramp_cells(changing))  # every ramp of that region ran
+    region = with_ramp_bounds(changing, saved["ramps"])
     assert region == REGION and consistency_problems(region) == []
+    assert 0.0 < min(ramp_scales(saved["ramps"]).values()) < 1.0 == max(
+        ramp_scales(saved["ramps"]).values()
+    )
     assert held.contains(1.3, 0.0, 0.0) and not region.contains(1.3, 0.0, 0.0)
     for v, dth, v_lat in ((1.0, 0.2617, 0.0), (0.6, 0.0, 0.3)):
         assert region.contains(v, dth, v_lat)

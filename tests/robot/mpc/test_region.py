@@ -47,7 +47,10 @@ def test_projection_clips_the_turn_by_the_speed_it_ends_at() -> None:
     v_end = coef.c * 1.2 + coef.d * fast[0, 0]  # the step map's end-of-step velocity
     planes, top = turn_planes(REGION)
     assert math.isclose(fast[0, 1], float(g_of(planes, top, v_end)), abs_tol=1e-9)
-    assert fast[0, 1] <= REGION.dth_limit(v_end) and slow[0, 1] == REGION.dth_max
+    slow_end = coef.c * 0.1 + coef.d * slow[0, 0]
+    assert fast[0, 1] <= REGION.dth_limit(v_end)
+    assert math.isclose(slow[0, 1], float(g_of(planes, top, slow_end)), abs_tol=1e-9)
+    assert slow[0, 1] <= REGION.dth_limit(slow_end) and slow[0, 1] > fast[0, 1]
 
 
 def test_turn_rows_are_a_concave_bound_inside_the_region() -> None:
@@ -56,9 +59,13 @@ def test_turn_rows_are_a_concave_bound_inside_the_region() -> None:
     g = g_of(planes, top, v)
     assert np.all(g <= REGION.dth_limit(v) + 1e-12)  # every point the rows allow is safe
     assert np.all(np.diff(g, 2) <= 1e-12)  # concave: a convex set in (v, dth)
-    assert top == REGION.dth_max and np.all(planes[:, 1] < 0)
-    # straight at v_max; 0.4 slow
-    assert g[-1] >= 0.0 and g[np.searchsorted(v, 0.3)] == pytest.approx(top, abs=1e-3)
+    assert top <= REGION.dth_max and top == pytest.approx(float(g_of(planes, top, 0.0)))
+    # f rises from the backward bound to 0 m/s (the speeding-up trials lowered it more at
+    # -0.15 m/s than at 0): one rising plane, tight at the backward bound
+    assert np.sum(planes[:, 1] > 0) == 1 and g[0] == pytest.approx(REGION.dth_limit(v[0]))
+    # straight at v_max; tight at 0.3 m/s, where f bends
+    assert g[-1] >= 0.0
+    assert g[np.searchsorted(v, 0.3)] == pytest.approx(REGION.dth_limit(0.3), abs=1e-3)
     # a box has no rows; a region with a concave f keeps f itself
     box_planes, box_top = turn_planes(LocomotionLimits())
     assert box_planes.shape == (0, 2) and box_top == LocomotionLimits().dth_max
