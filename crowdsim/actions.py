@@ -4,10 +4,13 @@ A robot's action is the planner's 8-waypoint path relative to the robot (world a
 to +-``ACTION_LIMIT`` m; a pedestrian agent's is a velocity (2,), clipped to
 +-``PED_SPEED_LIMIT`` m/s. With ``normalize_actions=True`` both are in [-1, 1]:
 
-- robot: row k = (speed, turn) of step k; speed -1..1 maps to 0..v_sag_max and turn to
-  -dth_max..dth_max (times 0.999: the heading spec is strict) of the locomotion limits, so
-  waypoint k is waypoint k-1 plus T * speed along the heading turned by turn: every path is
-  inside the envelope per waypoint (a random action costs no STL penalty). No backward
+- robot: row k = (speed, turn) of step k; speed -1..1 maps to 0..v_sag_max and turn to -b..b
+  (times 0.999: the heading spec is strict), b the turn bound of the locomotion limits at
+  that speed v (a region's f(v), a box's dth_max) and at most asin(g(v) / v), so that the
+  step's sideways part stays inside the lateral bound g (a region's g falls to 0.075 m/s at
+  speed); waypoint k is waypoint k-1 plus T * speed along the heading turned by turn: every
+  path is inside the envelope per waypoint (a random action costs no STL penalty; the
+  bounds do not grow with speed above 0, and a turned step's sagittal speed is lower). No backward
   steps: the specs take a step's heading from its displacement, so one would turn by pi.
 - pedestrian: the velocity divided by ``PED_SPEED_LIMIT``.
 
@@ -55,7 +58,9 @@ def normalized_path(
     """(8, 2) path relative to the robot from a normalised action (8, 2) in [-1, 1]."""
     a = np.clip(np.asarray(action, float).reshape(FUTURE_LEN, 2), -1.0, 1.0)
     length = 0.5 * (a[:, 0] + 1.0) * limits.v_sag_max * limits.step_time
-    turn = a[:, 1] * STRICT * limits.dth_max
+    v = length / limits.step_time
+    sideways = np.arcsin(np.clip(limits.v_lat_limit(v) / np.maximum(v, 1e-9), 0.0, 1.0))
+    turn = a[:, 1] * STRICT * np.minimum(limits.dth_limit(v), sideways)
     # a step too short to carry a heading (planners.stl.MIN_STEP) does not turn either
     theta = heading + np.cumsum(np.where(length >= TURN_MIN_STEP, turn, 0.0))
     step = length[:, None] * np.column_stack([np.cos(theta), np.sin(theta)])

@@ -24,10 +24,11 @@ Example:
     >>> path = torch.tensor([[[0.2 * k, 0.0] for k in range(1, 9)]])  # 0.5 m/s straight on
     >>> specs = LocomotionSpecs()
     >>> rho = specs.robustness(path, torch.zeros(1))
-    >>> v_max, dth_max = DEFAULT_LIMITS.v_sag_max, DEFAULT_LIMITS.dth_max
-    >>> bool(abs(float(rho["velocity"][0]) - (v_max - 0.5)) < 1e-5)  # v_max - v_sag
+    >>> lim = DEFAULT_LIMITS  # the region: the lateral and turn bounds at 0.5 m/s
+    >>> margins = (lim.v_sag_max - 0.5, 0.5 - lim.v_sag_min, float(lim.v_lat_limit(0.5)))
+    >>> bool(abs(float(rho["velocity"][0]) - min(margins)) < 1e-5)  # the smallest margin
     True
-    >>> bool(abs(float(rho["heading"][0]) - dth_max) < 1e-5)  # no turn: dth_max - 0
+    >>> bool(abs(float(rho["heading"][0]) - float(lim.dth_limit(0.5))) < 1e-5)  # f(0.5) - 0
     True
 """
 

@@ -19,8 +19,10 @@ from crowdsim.recording import EpisodeRecord
 from robot.limits import DEFAULT_LIMITS as LIM
 
 # 0.5 m/s straight: phi_vel's margin is the smallest of the sagittal margins (to v_sag_max and
-# v_sag_min) and the lateral one (0.35 m/s published: min(0.5, 0.6, 0.35))
-STRAIGHT_RHO_VEL = min(LIM.v_sag_max - 0.5, 0.5 - LIM.v_sag_min, LIM.v_lat_max)
+# v_sag_min) and the lateral one, g at 0.5 m/s (the region's; a box's v_lat_max); phi_dth's
+# bound at that speed is f(0.5) (a box: dth_max)
+STRAIGHT_RHO_VEL = min(LIM.v_sag_max - 0.5, 0.5 - LIM.v_sag_min, float(LIM.v_lat_limit(0.5)))
+DTH_BOUND = float(LIM.dth_limit(0.5))
 
 
 def straight_record(speed: float = 0.5, steps: int = 10, ped_y: float = 2.0) -> EpisodeRecord:
@@ -47,7 +49,7 @@ def test_straight_walk_navigation_metrics() -> None:
     assert r["personal_space_intrusions"]["personal"]["time"] == 0.0
     assert r["jerk"] == pytest.approx(0.0, abs=1e-9)
     assert r["stl_robustness_velocity"] == pytest.approx(STRAIGHT_RHO_VEL, abs=1e-5)
-    assert r["stl_robustness_heading"] == pytest.approx(LIM.dth_max, abs=1e-5)
+    assert r["stl_robustness_heading"] == pytest.approx(DTH_BOUND, abs=1e-5)
     assert r["ade"] is None and r["fde"] is None
     assert r["min_obstacle_clearance"] is None  # no obstacles
 
@@ -80,7 +82,7 @@ def test_heading_violation_of_a_zigzag() -> None:
     rec = straight_record()
     rec.robots["digit_0"].heading[1::2] = 0.4  # turning 0.4 rad each way every step
     r = episode_metrics(rec, EpisodeLog(wall_time=1.0))["robots"]["digit_0"]
-    assert r["stl_robustness_heading"] == pytest.approx(LIM.dth_max - 0.4, abs=1e-5)
+    assert r["stl_robustness_heading"] == pytest.approx(DTH_BOUND - 0.4, abs=1e-5)
     # lateral sway alternating step by step is walking, not a violation (averaged out)
     rec = straight_record()
     rec.robots["digit_0"].com[1::2, 1] = 0.1

@@ -127,6 +127,8 @@ def test_stl_robustness_in_pieces_is_the_whole_signals(steps: int) -> None:
     rng = np.random.default_rng(steps)
     vel = torch.as_tensor(rng.normal(0.3, 0.3, (steps, 2)), dtype=torch.float32)
     turn = torch.as_tensor(rng.normal(0.0, 0.2, (steps, 1)), dtype=torch.float32)
+    if specs.limits.is_region:  # a region's turn signal carries the speed (metrics._stl)
+        turn = torch.cat([turn, vel[:, :1]], dim=1)
     for formula, signal in ((specs.phi_vel, vel), (specs.phi_dth, turn)):
         whole = float(formula.robustness(signal, approx_method="true"))
         assert _always(formula, signal) == whole
