@@ -91,6 +91,7 @@ def scene_from_config(cfg: EnvConfig, rng: np.random.Generator) -> Scene:
         obstacles=obstacles, bounds=bounds, world=world_config(cfg),
         pedestrian_agents=cfg.pedestrian_agents, max_steps=cfg.step_limit or 100,
         redraw=None if cfg.scene == "custom" else (cfg.scene, cfg.n_pedestrians),
+        name=cfg.scene,
     )  # fmt: skip
 
 
@@ -122,7 +123,7 @@ def _dataset_scene(cfg: EnvConfig, model_name: str) -> Scene:
         observed_frames=cfg.observed_frames, model=model_name, model_params=cfg.model_params,
         obstacles=_dataset_obstacles(cfg.obstacles), beside=_beside_replay(cfg.beside_replay),
         world=world_config(cfg), pedestrian_agents=cfg.pedestrian_agents,
-        max_steps=cfg.step_limit,
+        max_steps=cfg.step_limit, name=cfg.scene,
     )  # fmt: skip
 
 

@@ -84,7 +84,7 @@ class EpisodeRecorder:
         self._obstacles = np.asarray(world.obstacles.all_segments(), float).reshape(-1, 2, 2)
         self._goals = {rid: env.robot_goals[i].copy() for i, rid in enumerate(rids)}
         self._meta = {"source": "crowdsim.recorder", "backends": env.config.backend,
-                      "scene": env.config.scene}  # fmt: skip
+                      "scene": env.scene.name or env.config.scene}  # fmt: skip
         self.record = None
         if self.live:
             rec = EpisodeRecord.empty(dt, env.max_steps, world.crowd.ids, rids)
@@ -142,7 +142,7 @@ class EpisodeRecorder:
         w.frame.ped_positions[:] = np.where(active[:, None], world.crowd.position, np.nan)
         kinds = np.full(world.crowd.n, PED_REACTIVE, np.int8)
         reactive = getattr(world.model, "is_reactive", None)
-        if env.config.is_dataset and reactive is not None:
+        if env.scene.replay is not None and reactive is not None:  # a recording replayed
             kinds = np.where(np.asarray(reactive, bool), PED_REACTIVE, PED_REPLAY).astype(np.int8)
         kinds[env.scene.ped_agents] = PED_AGENT
         w.frame.ped_kind[:] = kinds

@@ -147,7 +147,7 @@ def _synthetic_scene(sc: Scenario, seed: int, n_steps: int, world: WorldConfig) 
         model_params=dict(reactive.params) if reactive else {},
         obstacles=Obstacles(walls, tuple(polygons)),
         bounds=(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])), world=world,
-        max_steps=n_steps,
+        max_steps=n_steps, name=sc.name,
     )  # fmt: skip
 
 
@@ -176,7 +176,7 @@ def _dataset_scene(sc: Scenario, seed: int, n_steps: int, world: WorldConfig) ->
         goals=[None if r.goal is None else list(r.goal) for r in sc.robots],
         observed_frames=OBSERVED_FRAMES if ds.observed else 1, model=model,
         model_params=params, obstacles=Obstacles(walls, tuple(polygons)), beside=beside,
-        world=world, max_steps=n_steps,
+        world=world, max_steps=n_steps, name=sc.name,
     )  # fmt: skip
 
 

@@ -65,6 +65,7 @@ class Scene:
     # a synthetic flow (name, count) whose people are drawn anew at every reset from the
     # env's generator (crowdsim.flows.make_flow); None: every episode starts from ``crowd``
     redraw: tuple[str, int] | None = None
+    name: str = ""  # what the scene is called in recordings (a flow, a dataset scene, a scenario)
 
     @property
     def n_robots(self) -> int:

@@ -80,6 +80,7 @@ def crowd_scene(
     pedestrian_agents: int = 0,
     max_steps: int = 100,
     redraw: tuple[str, int] | None = None,
+    name: str = "",
 ) -> Scene:
     """A scene of the pedestrians ``crowd`` at t = 0, moved by ``model`` (a
     :class:`~crowdsim.pedestrians.PedestrianModel` or a name of
@@ -88,7 +89,7 @@ def crowd_scene(
     ``bounds`` (xmin, ymin, xmax, ymax; default: everything in the scene and 2 m around it),
     ``world`` (the Pymunk settings), the first ``pedestrian_agents`` pedestrians as env
     agents, ``max_steps`` env steps, ``redraw``: a synthetic flow (name, count) drawn anew at
-    every reset.
+    every reset, ``name``: what recordings call the scene.
 
     >>> crowd = CrowdState.create([[4.0, 0.0]], [[0.0, 0.0]])
     >>> scene = crowd_scene(crowd, robot_slots([[0.0, 1.0]], [[4.0, 1.0]]))
@@ -114,7 +115,8 @@ def crowd_scene(
             f"pedestrian_agents={pedestrian_agents} but the scene has {crowd.n} pedestrians"
         )
     return Scene(crowd.copy(), model, obstacles, bounds, robots, world,
-                 np.arange(pedestrian_agents), max_steps=max_steps, redraw=redraw)  # fmt: skip
+                 np.arange(pedestrian_agents), max_steps=max_steps, redraw=redraw,
+                 name=name)  # fmt: skip
 
 
 def _around(points: list[np.ndarray]) -> tuple[float, float, float, float]:
@@ -137,6 +139,7 @@ def replay_scene(
     world: WorldConfig | None = None,
     pedestrian_agents: int = 0,
     max_steps: int | None = None,
+    name: str = "",
 ) -> Scene:
     """A scene replaying ``tracks``, one robot per entry of ``substitutes``.
 
@@ -149,7 +152,7 @@ def replay_scene(
     pedestrian reactive from the first frame). ``beside``: reactive pedestrians (their
     CrowdState and model) walking beside the recorded ones; ``obstacles``: static geometry the
     robots and reactive people meet. ``max_steps`` (default: twice the longest substituted
-    track, at most what is left of the recording).
+    track, at most what is left of the recording); ``name``: what recordings call it.
     """
     n_robots = len(substitutes)
     obstacles = obstacles if obstacles is not None else Obstacles()
@@ -204,7 +207,7 @@ def replay_scene(
     return Scene(
         crowd.copy(), ped_model, obstacles, bounds,
         robot_slots(r_start, r_goal, heading, per_robot), world, np.sort(chosen), max_steps,
-        replay,
+        replay, name=name,
     )  # fmt: skip
 
 
