@@ -33,7 +33,7 @@ from pettingzoo.utils import BaseParallelWrapper
 
 from crowdsim.episode_stream import PLAN_LEN, EpisodeWriter
 from crowdsim.metrics import EpisodeLog, episode_metrics
-from crowdsim.recording import PED_AGENT, PED_REACTIVE, PED_REPLAY, EpisodeRecord
+from crowdsim.recording import PED_AGENT, EpisodeRecord, ped_kinds
 
 STREAM_DIR = "episode.stream"  # an episode's stream, inside its folder until it is written
 
@@ -140,10 +140,7 @@ class EpisodeRecorder:
         world = env.world
         active = world.crowd.active
         w.frame.ped_positions[:] = np.where(active[:, None], world.crowd.position, np.nan)
-        kinds = np.full(world.crowd.n, PED_REACTIVE, np.int8)
-        reactive = getattr(world.model, "is_reactive", None)
-        if env.scene.replay is not None and reactive is not None:  # a recording replayed
-            kinds = np.where(np.asarray(reactive, bool), PED_REACTIVE, PED_REPLAY).astype(np.int8)
+        kinds = ped_kinds(world, env.scene.replay is not None)
         kinds[env.scene.ped_agents] = PED_AGENT
         w.frame.ped_kind[:] = kinds
         states = env.robot_states

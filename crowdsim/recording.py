@@ -21,6 +21,7 @@ import zipfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +34,20 @@ PED_REPLAY = 0
 PED_REACTIVE = 1
 PED_AGENT = 2  # a pedestrian exposed as a learning agent
 PED_KIND_NAMES = {PED_REPLAY: "replay", PED_REACTIVE: "reactive", PED_AGENT: "agent"}
+
+
+def ped_kinds(world: Any, replayed: bool) -> np.ndarray:
+    """(n,) int8 kind of each pedestrian of ``world`` now: reactive in a scene without a
+    recording; in a replay (``replayed``) replayed, unless the model's ``is_reactive`` (mixed
+    models) says it walks reactively now."""
+    n = world.crowd.n
+    if not replayed:
+        return np.full(n, PED_REACTIVE, np.int8)
+    kinds = np.full(n, PED_REPLAY, np.int8)
+    reactive = getattr(world.model, "is_reactive", None)
+    if reactive is not None and np.shape(reactive) == (n,):
+        kinds[np.asarray(reactive, bool)] = PED_REACTIVE
+    return kinds
 
 
 @dataclass

@@ -24,24 +24,13 @@ from crowdsim.errors import Terminated
 from crowdsim.low_levels import MujocoLowLevel
 from crowdsim.metrics import AT_FAULT, EpisodeLog, episode_metrics
 from crowdsim.proximity import ProximityMetrics
-from crowdsim.recording import PED_REACTIVE, PED_REPLAY, EpisodeRecord
+from crowdsim.recording import EpisodeRecord, ped_kinds
 
 STREAM_DIR = "episode.stream"  # the stream's folder inside out_dir while the run goes
 
 
 def _segments(world: Any) -> np.ndarray:
     return np.asarray(world.obstacles.all_segments(), float).reshape(-1, 2, 2)
-
-
-def _ped_kinds(world: Any, dataset: bool) -> np.ndarray:
-    n = world.crowd.n
-    if not dataset:
-        return np.full(n, PED_REACTIVE, np.int8)
-    kinds = np.full(n, PED_REPLAY, np.int8)
-    reactive = getattr(world.model, "is_reactive", None)
-    if reactive is not None and np.shape(reactive) == (n,):
-        kinds[np.asarray(reactive, bool)] = PED_REACTIVE
-    return kinds
 
 
 def _fit8(a: np.ndarray) -> np.ndarray:
@@ -151,7 +140,7 @@ class RunRecord:
         world, w = self.world, self.writer
         active = world.crowd.active
         w.frame.ped_positions[:] = np.where(active[:, None], world.crowd.position, np.nan)
-        w.frame.ped_kind[:] = _ped_kinds(world, self.dataset)
+        w.frame.ped_kind[:] = ped_kinds(world, self.dataset)
         for i, rid in enumerate(self.rids):
             part = w.robot(rid)
             part.com[:] = self.stacks[i].com()
