@@ -43,6 +43,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import functools  # noqa: E402
 import json  # noqa: E402
 import logging  # noqa: E402
 import math  # noqa: E402
@@ -118,8 +119,8 @@ def project_runner(n: int, model: str, dt: float, side: float) -> tuple[Callable
         config=WorldConfig(substep=dt),
     )
     world.reset(np.random.default_rng(0))
-    none = np.zeros((0, 4))
-    return (lambda: world.substep(none)), world.config.substep
+    # a C-level partial, as JuPedSim's bound ``iterate`` (a lambda adds a Python frame)
+    return functools.partial(world.substep, np.zeros((0, 4))), world.config.substep
 
 
 # --- PySocialForce -------------------------------------------------------------------------

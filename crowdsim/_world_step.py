@@ -238,8 +238,9 @@ def segment_clearance(points, segments4):
 # Unboxing each array argument of a numba call costs about 60 ns, and the three calls of a
 # substep (model, bodies, robot contacts) took over 50: at N = 10 that was most of the
 # substep. The world's own arrays (buffers that live as long as the world) are therefore read
-# through one table of data pointers and shapes (KernelTable); only the crowd's arrays, the
-# robot states and the model's per-substep draws are passed.
+# through one table of data pointers and shapes (KernelTable), the crowd's too (the world's
+# BoundCrowd, whose arrays are never replaced); only the robot states, the step's contact
+# record and the model's per-substep inputs are passed.
 TABLE_SLOTS = (
     # (name, dtype, ndim) in table order; the kernels index the table by these positions
     ("addresses", np.uint64, 1), ("set_values", np.float64, 1), ("got", np.float64, 2),
@@ -251,10 +252,15 @@ TABLE_SLOTS = (
     ("agents", np.float64, 2), ("hits", np.int64, 2), ("controlled", np.bool_, 1),
     ("commanded", np.float64, 2), ("wall_gap", np.float64, 1), ("counts", np.int64, 1),
     ("scalars", np.float64, 1),
+    # the world's crowd (a BoundCrowd: its arrays are never replaced)
+    ("position", np.float64, 2), ("velocity", np.float64, 2), ("goal", np.float64, 2),
+    ("speed", np.float64, 1), ("mass", np.float64, 1), ("radius", np.float64, 1),
+    ("ids", np.int64, 1), ("active", np.bool_, 1),
 )
 (_ADDR, _VALUES, _GOT, _BEFORE, _ROWS_PED, _PED_INDEX, _ROWS_ROBOT, _ROBOT_INDEX, _PARK, _SEG,
  _LOOKUP_IDS, _LOOKUP_CODE, _PAIRS, _WALLS, _ROWS_DISC, _DISC, _COMMAND, _NO_KIN, _AGENTS, _HITS,
- _CONTROLLED, _COMMANDED, _WALL_GAP, _COUNTS, _SCALARS) = range(len(TABLE_SLOTS))  # fmt: skip
+ _CONTROLLED, _COMMANDED, _WALL_GAP, _COUNTS, _SCALARS, _POSITION, _VELOCITY, _GOAL, _SPEED,
+ _MASS, _RADIUS, _IDS, _ACTIVE) = range(len(TABLE_SLOTS))  # fmt: skip
 # the ``scalars`` slot: settings of the world (floats; flags 0 or 1)
 SCALARS = ("dt", "wall_radius", "max_force", "robot_radius", "goal_tolerance", "robots_visible",
            "leave_at_goal", "any_controlled", "robot_wall_check")  # fmt: skip
@@ -380,9 +386,11 @@ def _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot
 
 
 @numba.njit(cache=True)
-def substep_social_force(tab, position, velocity, goal, speed, mass, radius, ids, active,
-                         robot_now, robot_next, min_clearance, noise, k):  # fmt: skip
+def substep_social_force(tab, robot_now, robot_next, min_clearance, noise, k):
     """One substep of a social-force crowd (``SocialForce.kernel_inputs``: noise, k)."""
+    position, velocity, goal = _f2(tab, _POSITION), _f2(tab, _VELOCITY), _f2(tab, _GOAL)
+    speed, mass, radius = _f1(tab, _SPEED), _f1(tab, _MASS), _f1(tab, _RADIUS)
+    ids, active = _i1(tab, _IDS), _b1(tab, _ACTIVE)
     agents = _visible_agents(tab, robot_next)
     social_force_velocities(position, velocity, goal, speed, active, agents, _f2(tab, _SEG),
                             True, _f1(tab, _SCALARS)[_S_DT], noise, k,
@@ -392,9 +400,11 @@ def substep_social_force(tab, position, velocity, goal, speed, mass, radius, ids
 
 
 @numba.njit(cache=True)
-def substep_orca(tab, position, velocity, goal, speed, mass, radius, ids, active,
-                 robot_now, robot_next, min_clearance, draws, k, stats):  # fmt: skip
+def substep_orca(tab, robot_now, robot_next, min_clearance, draws, k, stats):
     """One substep of an ORCA crowd (``Orca.kernel_inputs``: draws, k, stats)."""
+    position, velocity, goal = _f2(tab, _POSITION), _f2(tab, _VELOCITY), _f2(tab, _GOAL)
+    speed, mass, radius = _f1(tab, _SPEED), _f1(tab, _MASS), _f1(tab, _RADIUS)
+    ids, active = _i1(tab, _IDS), _b1(tab, _ACTIVE)
     agents = _visible_agents(tab, robot_next)
     orca_velocities(position, velocity, radius, goal, speed, active, active, agents,
                     _f2(tab, _SEG), True, _f1(tab, _SCALARS)[_S_DT], draws, k,

@@ -45,6 +45,7 @@ from crowdsim.errors import UserError
 from crowdsim.obstacles import Obstacles
 from crowdsim.pedestrians.base import (
     GOAL_TOLERANCE,
+    BoundCrowd,
     Clock,
     CrowdState,
     PedestrianModel,
@@ -163,7 +164,7 @@ class World:
         self._initial = crowd.copy()
         self._segments = self.obstacles.all_segments()
         self._segments4 = np.ascontiguousarray(self._segments.reshape(-1, 4))
-        self.crowd = crowd.copy()
+        self.crowd = BoundCrowd.copy_of(crowd)
         self.robot_state = np.zeros((self.n_robots, 4))  # x, y, vx, vy
         self._tick = 0  # substeps elapsed (``clock``)
         self.controlled = np.zeros(crowd.n, bool)  # pedestrians driven by external actions
@@ -262,6 +263,7 @@ class World:
         }  # fmt: skip
         self._scalars = np.array([float(settings[k]) for k in _world_step.SCALARS])
         self._table: _world_step.KernelTable | None = None  # rebuilt when an array is replaced
+        self._polygon_walls = bool(self.n_robots and self.obstacles.polygons)  # numpy check
 
     def _refresh_order(self) -> None:
         """Rows of the batch buffers in Pymunk's body iteration order."""
@@ -324,9 +326,17 @@ class World:
         kernel = getattr(self.model, "fused_kernel", None)
         self._fused = _world_step.FUSED.get(kernel) if self._reactive else None
 
-    def _bind(self) -> _world_step.KernelTable:
-        """The table of the world's arrays the fused kernels read (see KernelTable)."""
+    def _bind(self) -> bool:
+        """Build the table of the world's arrays the fused kernels read (see KernelTable);
+        False if the crowd's arrays cannot go in it."""
+        crowd = self.crowd
+        if type(crowd) is not BoundCrowd or any(
+            getattr(crowd, name).dtype != dtype or not getattr(crowd, name).flags.c_contiguous
+            for name, dtype, _ in _world_step.TABLE_SLOTS[-8:]
+        ):
+            return False
         self._table = _world_step.KernelTable({
+            **{name: getattr(crowd, name) for name, _, _ in _world_step.TABLE_SLOTS[-8:]},
             "addresses": self._native.addresses, "set_values": self._native.set_values,
             "got": self._got, "before": self._before, "rows_ped": self._rows_ped,
             "ped_index": self._rows_ped_index, "rows_robot": self._rows_robot,
@@ -339,7 +349,7 @@ class World:
             "commanded": self._commanded, "wall_gap": self._wall_gap, "counts": self._counts,
             "scalars": self._scalars,
         })  # fmt: skip
-        return self._table
+        return True
 
     # --- public API ---------------------------------------------------------------------
     @property
@@ -368,7 +378,7 @@ class World:
         crowd: CrowdState | None = None,
     ) -> None:
         """Start an episode: pedestrians from ``crowd`` (default: the construction crowd)."""
-        self.crowd = (crowd if crowd is not None else self._initial).copy()
+        self.crowd = BoundCrowd.copy_of(crowd if crowd is not None else self._initial)
         if self.crowd.n != len(self._ped_bodies):
             raise UserError(
                 f"world: reset with {self.crowd.n} pedestrians, built for {len(self._ped_bodies)}"
@@ -411,8 +421,7 @@ class World:
         Pymunk velocity is the displacement over dt), so pedestrians feel it in lock-step.
         """
         robot_next = np.ascontiguousarray(robot_next, float).reshape(self.n_robots, 4)
-        if self._fused is not None:
-            self._fused_substep(robot_next)
+        if self._fused is not None and self._fused_substep(robot_next):
             return
         # A reactive pedestrian's command takes effect one substep from now (see below), when
         # every body will be where its current velocity takes it: the model plans from there.
@@ -445,24 +454,29 @@ class World:
                                       GOAL_TOLERANCE)  # fmt: skip
         self._check_robot_contacts()
 
-    def _fused_substep(self, robot_next: np.ndarray) -> None:
+    def _fused_substep(self, robot_next: np.ndarray) -> bool:
         """:meth:`substep`'s fast path as one compiled call (``_world_step.FUSED``): the
         model's velocities, external commands, the Pymunk step, leaving at the goal and the
-        robot contacts, in the order the Python path runs them (bitwise the same, tested)."""
-        if self._order_dirty:
-            self._refresh_order()
-        table = self._table or self._bind()
-        crowd = self.crowd
+        robot contacts, in the order the Python path runs them (bitwise the same, tested).
+        False (nothing done) when the crowd cannot be bound (not the world's BoundCrowd, or
+        arrays of other dtypes): the caller takes the kernel-by-kernel path."""
+        if self._order_dirty or self._table is None or self._table.arrays[-8] is not (
+            self.crowd.position
+        ):  # fmt: skip
+            if self._order_dirty:
+                self._refresh_order()
+            if not self._bind():
+                return False
         if self._fused(
-            table.table, crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.mass,
-            crowd.radius, crowd.ids, crowd.active, self.robot_state, robot_next,
-            self.contacts.min_clearance, *self.model.kernel_inputs(crowd.n),
+            self._table.table, self.robot_state, robot_next, self.contacts.min_clearance,
+            *self.model.kernel_inputs(self.crowd.n),
         ):  # fmt: skip
             self._record_counts(robot_next)
         self.robot_state = robot_next.copy()
         self._tick += 1
-        if self.n_robots and self.obstacles.polygons:
+        if self._polygon_walls:
             self._robot_wall_contacts(self.obstacles.clearance(self.robot_state[:, :2]))
+        return True
 
     def _record_counts(self, robot_next: np.ndarray) -> None:
         """What a fused substep counted: NaN commands, wall corrections, contact lists."""

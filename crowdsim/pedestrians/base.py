@@ -109,6 +109,24 @@ class CrowdState:
         return CrowdState(**{k: v.copy() for k, v in self.__dict__.items()})
 
 
+class BoundCrowd(CrowdState):
+    """A world's own copy of a crowd (``World.crowd``): compiled kernels read its arrays by
+    address, so they are written in place (``crowd.position[:] = p``) and never replaced;
+    assigning a field raises. ``copy()`` gives a plain :class:`CrowdState`."""
+
+    @classmethod
+    def copy_of(cls, crowd: CrowdState) -> BoundCrowd:
+        bound = object.__new__(cls)
+        bound.__dict__.update({k: v.copy() for k, v in crowd.__dict__.items()})
+        return bound
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(
+            f"world.crowd.{name}: the world's kernels read this array by address; write into "
+            f"it (crowd.{name}[:] = ...) or reset the world with a new crowd"
+        )
+
+
 @dataclass(frozen=True)
 class Surroundings:
     """What a model must avoid besides other pedestrians.

@@ -136,3 +136,12 @@ def test_native_step_is_pymunk_batch_step_bitwise() -> None:
         out = pb.Buffer()
         pb.get_space_bodies(batch, fields, out)
         assert np.frombuffer(out.float_buf()).tobytes() == got.tobytes()
+
+
+def test_a_world_crowd_is_written_in_place_only() -> None:
+    """The fused kernels read the world crowd's arrays by address: replacing one raises."""
+    world = World(_crowd(4, 0), SocialForce(), Obstacles.box(0, 0, 5, 5), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    with pytest.raises(AttributeError, match="position"):
+        world.crowd.position = np.zeros((4, 2))
+    assert type(world.crowd.copy()) is CrowdState  # copies are plain crowds again
