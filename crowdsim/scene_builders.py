@@ -29,11 +29,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from crowdsim.data.reader import Tracks
+from crowdsim.data.reader import Tracks, read_tracks, tracks_from_rows
 from crowdsim.errors import UserError
 from crowdsim.pedestrians import CrowdState, PedestrianModel, make_model
 from crowdsim.pedestrians.beside import FlowsBesideReplay
@@ -126,7 +127,7 @@ def _around(points: list[np.ndarray]) -> tuple[float, float, float, float]:
 
 
 def replay_scene(
-    tracks: Tracks,
+    tracks: Tracks | np.ndarray | str | Path,
     substitutes: Sequence[int | str | None] = ("auto",),
     *,
     starts: Sequence[Any] | None = None,
@@ -143,6 +144,10 @@ def replay_scene(
 ) -> Scene:
     """A scene replaying ``tracks``, one robot per entry of ``substitutes``.
 
+    ``tracks``: a :class:`~crowdsim.data.reader.Tracks`, rows in memory (an ``(n, 4)`` array
+    of frame, id, x, y: :func:`~crowdsim.data.reader.tracks_from_rows`) or the path of an
+    ETH/UCY-format file (:func:`~crowdsim.data.reader.read_tracks`).
+
     Each entry names the pedestrian that robot takes over (an id, ``"auto"``: the track
     :func:`~crowdsim.substitution.choose_pedestrian` picks, or None: nobody); a substituting
     robot starts where its pedestrian is after its first ``observed_frames`` frames (with
@@ -154,6 +159,10 @@ def replay_scene(
     robots and reactive people meet. ``max_steps`` (default: twice the longest substituted
     track, at most what is left of the recording); ``name``: what recordings call it.
     """
+    if isinstance(tracks, str | Path):
+        tracks = read_tracks(tracks)
+    elif not isinstance(tracks, Tracks):
+        tracks = tracks_from_rows(tracks)
     n_robots = len(substitutes)
     obstacles = obstacles if obstacles is not None else Obstacles()
     world = world if world is not None else WorldConfig()

@@ -111,3 +111,17 @@ def test_the_scene_example_of_docs_architecture_runs(capsys) -> None:
     block = text.split("A Scene by hand")[1].split("```python\n")[1].split("```")[0]
     exec(compile(block, "docs/architecture.md", "exec"), {})  # noqa: S102 - the page's own code
     assert "[[0.8 3. ]]" in capsys.readouterr().out
+
+
+def test_a_recording_is_given_as_tracks_rows_or_a_file_alike(tmp_path) -> None:
+    rows = _walk()
+    path = tmp_path / "walk.txt"
+    path.write_text(
+        "".join(f"{int(f)}\t{int(p)}\t{float(x)!r}\t{float(y)!r}\n" for f, p, x, y in rows)
+    )
+    scenes = [replay_scene(src, substitutes=[2], observed_frames=2)
+              for src in (tracks_from_rows(rows), rows, path, str(path))]  # fmt: skip
+    for other in scenes[1:]:
+        assert np.array_equal(other.robot_start, scenes[0].robot_start)
+        assert np.array_equal(other.crowd.position, scenes[0].crowd.position)
+        assert np.array_equal(other.replay.ids, scenes[0].replay.ids)
