@@ -125,3 +125,17 @@ def test_a_recording_is_given_as_tracks_rows_or_a_file_alike(tmp_path) -> None:
         assert np.array_equal(other.robot_start, scenes[0].robot_start)
         assert np.array_equal(other.crowd.position, scenes[0].crowd.position)
         assert np.array_equal(other.replay.ids, scenes[0].replay.ids)
+
+
+@pytest.mark.parametrize("kind", ["crowd", "replay"])
+def test_envs_of_hand_built_scenes_pass_the_pettingzoo_parallel_tests(kind: str) -> None:
+    from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+    if kind == "crowd":
+        crowd = CrowdState.create([[6.0, 0.2], [6.0, 1.5]], [[0.0, 0.2], [0.0, 1.5]])
+        scene = crowd_scene(crowd, robot_slots([[0.0, 0.0]], [[6.0, 0.0]]), max_steps=8,
+                            pedestrian_agents=1)  # fmt: skip
+    else:
+        scene = replay_scene(_walk(), substitutes=[1], observed_frames=3, max_steps=8)
+    parallel_api_test(CrowdEnv(ENV, scene=scene), num_cycles=10)
+    parallel_seed_test(lambda: CrowdEnv(ENV, scene=scene), num_cycles=8)
