@@ -76,6 +76,25 @@ def closest_on_segment(px: float, py: float, seg: np.ndarray):
     return ax + t * dx, ay + t * dy
 
 
+_BOX_MARGIN = 1e-6  # m: far beyond any rounding of the exact distances the callers compute
+
+
+@numba.njit(cache=True)
+def beyond_reach(x0, y0, x1, y1, seg, reach):
+    """True if the box spanned by (x0, y0) and (x1, y1) is more than ``reach`` (+ 1 um) from
+    segment seg's bounding box along x or y: then every point of it is farther than ``reach``
+    from the segment, and a path inside it cannot cross the segment. A cheap exact test that
+    lets the kernels skip a far segment before computing its distance; it never skips one the
+    exact test would keep, so the results do not change."""
+    r = reach + _BOX_MARGIN
+    return (
+        min(x0, x1) > max(seg[0], seg[2]) + r
+        or max(x0, x1) < min(seg[0], seg[2]) - r
+        or min(y0, y1) > max(seg[1], seg[3]) + r
+        or max(y0, y1) < min(seg[1], seg[3]) - r
+    )
+
+
 @numba.njit(cache=True)
 def planned_position_and_goal_velocity(
     i: int, position, velocity, goal, speed, active, ahead: bool, dt: float, tolerance: float
@@ -120,6 +139,8 @@ def uncross_walls(prev, pos, vel, radius, movable, seg, wall_radius):
             ax, ay, bx, by = seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3]
             p0x, p0y = prev[i, 0], prev[i, 1]
             p1x, p1y = pos[i, 0], pos[i, 1]
+            if beyond_reach(p0x, p0y, p1x, p1y, seg[k], wall_radius):
+                continue  # neither crossed nor inside the wall's thickness
             o1 = _orient(ax, ay, bx, by, p0x, p0y)
             o2 = _orient(ax, ay, bx, by, p1x, p1y)
             o3 = _orient(p0x, p0y, p1x, p1y, ax, ay)

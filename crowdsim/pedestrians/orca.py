@@ -44,6 +44,7 @@ from crowdsim.pedestrians.base import (
     Surroundings,
 )
 from crowdsim.pedestrians.grid import (
+    beyond_reach,
     build_grid,
     cell_of,
     closest_on_segment,
@@ -208,6 +209,8 @@ def _orca(
         # hard wall half-planes at the closest point of each nearby segment
         k = 0
         for s in range(nseg):
+            if beyond_reach(px, py, px, py, seg[s], ndist):
+                continue  # farther than ndist (the exact test below would skip it too)
             cx_, cy_ = closest_on_segment(px, py, seg[s])
             dx = px - cx_
             dy = py - cy_
