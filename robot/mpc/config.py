@@ -53,6 +53,9 @@ class MpcConfig:
     # that the inputs do not reverse at their bounds from step to step while someone is
     # inside the barrier's disc (docs/scenarios.md, issue 14 fourth round)
     change_rows: str = "always"
+    # m/s; with change_rows "slack": the re-plan's end-of-step speeds at most this (None: the
+    # limits' top), where the change bounds are wider (robot/mpc/slack_replan.py)
+    slack_speed: float | None = None
     gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
     pedestrian_radius: float = PEDESTRIAN_RADIUS  # m (robot.limits)
     robot_radius: float = ROBOT_RADIUS  # m (robot.limits)
@@ -177,6 +180,8 @@ class MpcConfig:
         check_number(key("lateral_weight"), self.lateral_weight, 0.0)
         check_choice(key("qp_solver"), self.qp_solver, QP_BACKENDS)
         check_choice(key("change_rows"), self.change_rows, ("always", "slack"))
+        if self.slack_speed is not None:
+            check_number(key("slack_speed"), self.slack_speed, 0.0, low_open=True, unit="m/s")
         check_choice(key("restarts"), self.restarts, ("never", "slack", "active", "binding"))
         check_number(key("slack_retry_penalty"), self.slack_retry_penalty, 1.0)
         check_number(key("restart_jump"), self.restart_jump, 1.0, low_open=True)

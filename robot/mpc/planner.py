@@ -11,8 +11,8 @@ the last two it gave (:attr:`StepPlanner.lateral`) and assumes they are walked. 
 command lags alike: ``v_sag_cmd`` is xdot_2 and xdot_1 is :attr:`StepPlanner.sagittal`, the
 command sent last.  With ``MpcConfig(change_rows="slack")`` the limits' change bounds
 (:mod:`robot.mpc.rate_rows`) hold only in a step whose plan without them needs CBF slack: that
-step is re-planned with them.  The solve is
-the sequential QP of :mod:`robot.mpc.sqp`, with the
+step is re-planned with them, and with ``slack_speed`` slower (:mod:`robot.mpc.slack_replan`).
+The solve is the sequential QP of :mod:`robot.mpc.sqp`, with the
 restart rules of :mod:`robot.mpc.restarts`; ``MpcConfig(rti=True)``: one QP per call
 (real-time iteration).  If the QP solver fails the result is a safe-stop plan (decelerate
 within bounds, no heading change) with ``status = "safe_stop"``.  No call raises for
@@ -41,7 +41,6 @@ Example:
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -49,9 +48,9 @@ from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import LipState
 from robot.mpc.config import MpcConfig
 from robot.mpc.problem import MpcProblem, build_problem, project_inputs
-from robot.mpc.rate_rows import has_rate_rows
 from robot.mpc.restarts import Restarts
 from robot.mpc.result import MpcResult
+from robot.mpc.slack_replan import SlackReplan
 from robot.mpc.sqp import SequentialQp
 
 
@@ -81,11 +80,9 @@ class StepPlanner:
         # a failed QP drops everything learnt: warm start, restart memory, solver state
         self.sqp = SequentialQp(self.config, limits, on_failure=self.reset)
         self.restarts = Restarts(self.config, self.sqp)
-        # the limits of each step's first plan: without the change bounds where they hold only
-        # in slack (MpcConfig.change_rows; the rows stay in the layout, their bounds free)
-        self._first_limits = limits
-        if self.config.change_rows == "slack" and has_rate_rows(limits):
-            self._first_limits = replace(limits, dth_change_bound=None, v_lat_change_bound=None)
+        # MpcConfig.change_rows "slack": each step's first plan without the change bounds, a
+        # plan that needs slack re-planned with them (robot/mpc/slack_replan.py)
+        self.slack_replan = SlackReplan(self.config, limits)
         self.reset()
 
     def reset(self) -> None:
@@ -93,6 +90,7 @@ class StepPlanner:
         the same plan (the QP solver is set up afresh, once per episode)."""
         self.restarts.reset()
         self.sqp.reset()
+        self.slack_replan.reset()
         # (e_0, e_1): the lateral drift velocities already commanded (robot.mpc.lateral)
         self.lateral: tuple[float, float] = (0.0, 0.0)
         # the heading change commanded last (a region's change rows: robot/mpc/rate_rows.py)
@@ -119,7 +117,7 @@ class StepPlanner:
                     lateral=self.lateral, turn=self.turn, sagittal=self.sagittal,
                 )  # fmt: skip
 
-            prob = problem(self._first_limits)
+            prob = problem(self.slack_replan.first_limits)
             if not np.all(np.isfinite(prob.s0)):
                 raise FloatingPointError("non-finite robot state")
             cold = self.sqp.cold
@@ -128,10 +126,7 @@ class StepPlanner:
             # previous plan to start near
             budget = None if (self.config.rti or not cold) else 2 * self.config.max_iter
             res = self.restarts.apply(prob, self.sqp.solve(prob, max_iter=budget), fresh=fresh)
-            if res.status == "slack" and self._first_limits is not self.limits:
-                # change_rows "slack": re-planned from that plan with the change bounds
-                prob = problem(self.limits)
-                res = self.restarts.apply(prob, self.sqp.solve(prob), fresh=True)
+            res = self.slack_replan.replan(problem, res, self.sqp, self.restarts)
         except (FloatingPointError, ValueError, np.linalg.LinAlgError, ArithmeticError):
             res = self.sqp.safe_stop(state, None, lateral=self.lateral, sagittal=self.sagittal)
         res.solve_time = time.perf_counter() - t0

@@ -59,3 +59,25 @@ def test_without_slack_the_change_bounds_do_not_hold() -> None:
 def test_change_rows_is_checked() -> None:
     with pytest.raises(ValueError, match="MpcConfig.change_rows"):
         MpcConfig(change_rows="sometimes")
+
+
+def test_a_slowed_replan_stays_below_the_slack_speed_and_within_the_wider_bounds() -> None:
+    """MpcConfig.slack_speed: the re-plan of a slack step walks at most that fast, where the
+    region's change bounds are 0.3 per step (below 0.3 m/s mean speed), not 0.13; outside
+    slack the plan is the box's."""
+    peds = np.array([[0.8, 0.15, -0.6, 0.0]])
+    cfg = MpcConfig(change_rows="slack", slack_speed=0.34)
+    res = StepPlanner(cfg, BOX).solve(STATE, PATH, GOAL, peds)
+    assert res.status == "slack"
+    assert np.all(res.states[1:, 3] <= 0.34 + 1e-7)
+    assert abs(res.dth_cmd) <= 0.3 + 1e-7
+    assert np.all(np.abs(np.diff(res.u_lat)) <= 0.3 + 1e-7)
+    calm = np.zeros((0, 4))
+    free = _plan(MEASURED, "always", calm)
+    same = StepPlanner(cfg, BOX).solve(STATE, PATH, GOAL, calm)
+    assert abs(same.v_sag_cmd - free.v_sag_cmd) < 1e-6 and same.v_sag_cmd > 0.34
+
+
+def test_slack_speed_is_checked() -> None:
+    with pytest.raises(ValueError, match="MpcConfig.slack_speed"):
+        MpcConfig(slack_speed=0.0)

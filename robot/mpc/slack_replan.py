@@ -1,0 +1,84 @@
+"""Re-planning a step whose plan needs CBF slack (``MpcConfig.change_rows = "slack"``).
+
+In MuJoCo Digit fell without any contact after plans in CBF slack whose turn and lateral
+commands reversed between their bounds from one step to the next at the box's top speed
+(docs/scenarios.md, issue 14 fourth round), where the region's trials measured what the walker
+takes (robot/limits.py change bounds: 0.3 rad and m/s per step up to 0.3 m/s mean speed, 0.13
+up to 0.6, 0.065 up to 0.8).  With ``change_rows="slack"`` each step is planned first with the
+change rows free (they stay in the layout); a plan that needs slack is re-planned from it with
+the change bounds, and with ``MpcConfig.slack_speed`` also with its end-of-step speeds at most
+that (a slow-down: the SQP takes the change bounds at the iterate's speeds and so does not see
+the agility slower steps would buy, the measured bound being a staircase in speed).  The
+slowed re-plan has its own :class:`SequentialQp` (the speed bound is a bound of the QP); its
+plan becomes the main SQP's warm start.
+
+Example:
+    >>> from dataclasses import replace
+    >>> from robot.limits import MEASURED, REGION
+    >>> from robot.mpc import MpcConfig
+    >>> box = replace(MEASURED, dth_change_bound=REGION.dth_change_bound,
+    ...               v_lat_change_bound=REGION.v_lat_change_bound)
+    >>> rp = SlackReplan(MpcConfig(change_rows="slack", slack_speed=0.34), box)
+    >>> rp.active, rp.first_limits.dth_change_bound is None, rp.slow_limits.v_sag_max
+    (True, True, 0.34)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from robot.limits import LocomotionLimits
+from robot.mpc.config import MpcConfig
+from robot.mpc.problem import MpcProblem
+from robot.mpc.rate_rows import has_rate_rows
+from robot.mpc.restarts import Restarts
+from robot.mpc.result import MpcResult
+from robot.mpc.sqp import SequentialQp
+
+
+class SlackReplan:
+    """The limits of a step's first plan and the re-plan of one that needs slack."""
+
+    def __init__(self, config: MpcConfig, limits: LocomotionLimits) -> None:
+        self.limits = limits
+        self.first_limits = limits  # the change bounds held in every plan (change_rows always)
+        self.slow_limits = limits
+        self.slow: SequentialQp | None = None
+        if config.change_rows == "slack" and has_rate_rows(limits):
+            self.first_limits = replace(limits, dth_change_bound=None, v_lat_change_bound=None)
+            if config.slack_speed is not None:
+                top = min(float(limits.v_sag_max), float(config.slack_speed))
+                self.slow_limits = replace(limits, v_sag_max=top)
+                self.slow = SequentialQp(config, self.slow_limits)
+
+    @property
+    def active(self) -> bool:
+        return self.first_limits is not self.limits
+
+    def reset(self) -> None:
+        if self.slow is not None:
+            self.slow.reset()
+
+    def replan(
+        self,
+        problem: Callable[[LocomotionLimits], MpcProblem],
+        res: MpcResult,
+        sqp: SequentialQp,
+        restarts: Restarts,
+    ) -> MpcResult:
+        """``res`` if it needs no slack (or the option is off), else its re-plan; ``problem``
+        builds the step's problem under given limits."""
+        if not self.active or res.status != "slack":
+            return res
+        if self.slow is None:  # the change bounds at the limits' own speeds
+            prob = problem(self.limits)
+            return restarts.apply(prob, sqp.solve(prob), fresh=True)
+        u = np.column_stack([res.u_f, res.u_dth, res.u_lat])
+        slowed = self.slow.solve(problem(self.slow_limits), (u, None), candidate=True)
+        if slowed.status == "safe_stop":  # its first QP failed: the plan as it was
+            return res
+        sqp.warm = (np.column_stack([slowed.u_f, slowed.u_dth, slowed.u_lat]), None)
+        return slowed
