@@ -18,6 +18,7 @@ one or a worker, from /proc): the rate with a core per process, IPC and pickling
     python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
         [--seconds 6] [--repeats 3] [--procs 2] [--json OUT]
     python benchmarks/env_throughput.py --reward-terms 500   # reward scales, random actions
+    python -m benchmarks.env_throughput --breakdown 1000       # where a lip step's CPU goes
 
 Run it on an otherwise idle machine: the wall-clock figures are only as quiet as the cores.
 """
@@ -134,6 +135,62 @@ def reward_terms(steps: int, seed: int = 0) -> dict[str, dict[str, float]]:
     return out
 
 
+def breakdown(steps: int, peds: int = 12, seed: int = 0) -> dict[str, float]:
+    """CPU microseconds per lip env step spent in each of the parts of a step (nested: a
+    part includes those it calls), timed by wrapping them, random actions, resets included."""
+    import functools
+
+    import torch
+
+    import crowdsim
+    from crowdsim import env as env_module
+    from crowdsim import low_levels, robot_backends, world
+
+    torch.set_num_threads(1)
+    spent: dict[str, float] = {}
+    parts = [
+        (env_module.CrowdEnv, "step", "env.step"),
+        (env_module, "advance", "lockstep.advance (backends + world)"),
+        (robot_backends.RobotStack, "begin_step", "backend.begin_step (MPC)"),
+        (robot_backends.RobotStack, "advance", "backend.advance (8 substeps)"),
+        (low_levels.LipLowLevel, "position_velocity", "LIP flow"),
+        (world.World, "substep", "world.substep (8)"),
+        (env_module.CrowdEnv, "_stl_violations", "env STL term"),
+        (env_module.CrowdEnv, "_finish_step", "env rewards, infos, observations"),
+        (env_module.CrowdEnv, "_observe", "env observations (with route goal)"),
+        (env_module.CrowdEnv, "_step_goal", "env route goal"),
+    ]
+    originals = [(owner, name, getattr(owner, name)) for owner, name, _ in parts]
+
+    def timed(fn, label):  # noqa: ANN001, ANN202
+        @functools.wraps(fn)
+        def run(*args, **kwargs):  # noqa: ANN202
+            t0 = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.process_time() - t0
+
+        return run
+
+    for owner, name, label in parts:
+        setattr(owner, name, timed(getattr(owner, name), label))
+    try:
+        env = crowdsim.parallel_env(backend="lip", n_pedestrians=peds)
+        env.reset(seed=seed)
+        env.action_space("digit_0").seed(seed)
+        for i in range(steps + 20):
+            if i == 20:  # after the warm-up (numba, first QP set-up)
+                spent.clear()
+            if not env.agents:
+                env.reset()
+            env.step({a: env.action_space(a).sample() for a in env.agents})
+    finally:
+        for owner, name, fn in originals:
+            setattr(owner, name, fn)
+    return {label: spent.get(label, 0.0) / steps * 1e6 for _, _, label in parts}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", nargs="+", default=["lip", "lip_direct", "mujoco"])
@@ -146,7 +203,15 @@ def main() -> None:
     ap.add_argument("--json", type=Path)
     ap.add_argument("--reward-terms", type=int, default=0, metavar="STEPS",
                     help="only report mean reward terms of random actions")  # fmt: skip
+    ap.add_argument("--breakdown", type=int, default=0, metavar="STEPS",
+                    help="only report CPU us per lip step in each part of the step")  # fmt: skip
     args = ap.parse_args()
+    if args.breakdown:
+        print(f"load average {os.getloadavg()[0]:.2f}; CPU us per lip step (12 pedestrians):")
+        for label, us in breakdown(args.breakdown).items():
+            print(f"{label:<40}{us:8.0f}")
+        print(f"load average {os.getloadavg()[0]:.2f}")
+        return
     if args.reward_terms:
         terms = reward_terms(args.reward_terms)
         for name, t in terms.items():

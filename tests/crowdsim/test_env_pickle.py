@@ -36,7 +36,8 @@ def _continue(env, steps: int, seed: int) -> list[bytes]:
 @pytest.mark.parametrize(
     "config",
     [
-        {"backend": "lip", "n_pedestrians": 16, "normalize_actions": True},  # MPC + OSQP
+        {"backend": "lip", "n_pedestrians": 16, "normalize_actions": True},  # MPC + DAQP
+        {"backend": "lip", "n_pedestrians": 8, "backend_params": {"mpc": {"qp_solver": "osqp"}}},
         {"backend": "lip_direct", "scene": "corridor", "n_pedestrians": 20, "n_robots": 2,
          "pedestrian_agents": 2, "terminate_on_collision": False},  # dense, with contacts
     ],
