@@ -78,6 +78,7 @@ import numpy as np
 from crowdsim.proximity import DENSE, INTIMATE, PERSONAL, ProximityMetrics, goal_distance
 from crowdsim.recording import EpisodeRecord, frame_chunks
 from robot.limits import ROBOT_RADIUS
+from robot.lip import wrap_angle
 
 __all__ = [
     "DENSE", "FAULT_SPEED", "INTIMATE", "PERSONAL", "PUSH_WINDOW", "ContactEvent", "EpisodeLog",
@@ -197,7 +198,7 @@ def _stl(
     step = specs.limits.step_time
     v_sag = (c * d[:, 0] + s * d[:, 1]) / step
     v_lat = (-s * d[:, 0] + c * d[:, 1]) / step
-    dth = np.arctan2(np.sin(np.diff(th)), np.cos(np.diff(th)))
+    dth = wrap_angle(np.diff(th))
     vel = torch.as_tensor(np.stack([v_sag, v_lat], -1), dtype=torch.float32)
     turn_signal = dth[:, None]
     if specs.limits.is_region:
@@ -288,10 +289,10 @@ def _irregularity(
     if path_length < MIN_PATH or th.size < 2 or np.isnan(goal).any():
         return None
     turns = np.diff(th)
-    total = float(np.abs(np.arctan2(np.sin(turns), np.cos(turns))).sum())
+    total = float(np.abs(wrap_angle(turns)).sum())
     to_goal = goal - executed[ok][0]
     bearing = math.atan2(float(to_goal[1]), float(to_goal[0])) - float(th[0])
-    least = abs(math.atan2(math.sin(bearing), math.cos(bearing)))
+    least = abs(wrap_angle(bearing))  # a float: libm's sin/cos, as before
     return max(0.0, total - least) / path_length
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from planners.stl import MIN_STEP
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.lip import wrap_angle
 
 # keep projected signals strictly inside the bounds despite float rounding
 _MARGIN = 1e-6
@@ -44,7 +45,7 @@ def project_paths(
     for k in range(paths.shape[-2]):
         e = paths[..., k, :] - prev
         want = np.arctan2(e[..., 1], e[..., 0])
-        turn = np.arctan2(np.sin(want - heading), np.cos(want - heading))
+        turn = wrap_angle(want - heading)
         turn = np.clip(turn, -dth_max, dth_max)
         direction = heading + turn
         u = np.stack([np.cos(direction), np.sin(direction)], -1)
@@ -62,7 +63,7 @@ def project_paths(
         moving = s >= MIN_STEP
         # a sub-millimetre step keeps the heading; drop it so the signal stays exact
         step = np.where(moving[..., None], step, 0.0)
-        heading = np.where(moving, np.arctan2(np.sin(direction), np.cos(direction)), heading)
+        heading = np.where(moving, wrap_angle(direction), heading)
         prev = prev + step
         out[..., k, :] = prev
     return out

@@ -37,6 +37,7 @@ from crowdsim.recording import EpisodeRecord
 from crowdsim.render import scene as sc
 from crowdsim.render.mjcf_geoms import Y_TO_Z, RobotModel, pose_matrix
 from robot.limits import PEDESTRIAN_RADIUS
+from robot.lip import wrap_angle
 
 ROOT = sc.ROOT
 MujocoStates = Mapping[str, tuple[np.ndarray, np.ndarray]]  # robot id -> (times (n,), qpos (n, nq))
@@ -370,7 +371,7 @@ class LiveViewer:
             yaw = yaw if np.isfinite(yaw) else 0.0
             t0, xy0, yaw0 = self._last.get(rid, (t_prev, xy, yaw))
             self._last[rid] = (t_k, xy, yaw)
-            dyaw = np.arctan2(np.sin(yaw - yaw0), np.cos(yaw - yaw0))
+            dyaw = wrap_angle(np.asarray(yaw - yaw0))  # numpy's sin/cos, as before
             body = f"{base}/digit" if self.robot is not None else f"{base}/marker"
             for t, cmds in frames:
                 w = (t - t0) / (t_k - t0) if t_k > t0 else 1.0
