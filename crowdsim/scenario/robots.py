@@ -14,8 +14,10 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.scenario.base import Point, StrictModel
 from planners import PLANNERS
+from robot.limits import ENVELOPE_NAMES
 
 BACKENDS = ("mujoco", "lip")  # the robot stacks crowdsim.runner builds
 DEFAULT_CHECKPOINT = "zara1_stl"  # the shipped STL planner a robot uses unless told otherwise
@@ -55,7 +57,7 @@ class LimitOverrides(StrictModel):
 
     # published: the seed paper's box; measured: the project's measured box; region: the
     # measured speed-dependent region (robot.limits.envelope)
-    envelope: Literal["published", "measured", "region"] | None = None
+    envelope: str | None = None  # one of robot.limits.ENVELOPE_NAMES
     v_sag_min: float | None = None
     v_sag_max: float | None = Field(default=None, gt=0)
     dth_max: float | None = Field(default=None, gt=0)
@@ -66,6 +68,13 @@ class LimitOverrides(StrictModel):
     # region's corners, robot/envelope_changes.py) over this one; the MPC keeps them as rows
     # (robot/mpc/rate_rows.py), always or, with mpc.params.change_rows: slack, only in CBF slack
     change_bounds: Literal["region"] | None = None
+
+    @field_validator("envelope")
+    @classmethod
+    def _known_envelope(cls, value: str | None) -> str | None:
+        if value is not None and value not in ENVELOPE_NAMES:
+            raise ValueError(f"not an envelope; allowed: {', '.join(ENVELOPE_NAMES)}")
+        return value
 
 
 class MpcSpec(StrictModel):
@@ -82,12 +91,17 @@ class MpcSpec(StrictModel):
     # the pedestrians' lines in the CBF: their measured velocity, or the line fitted to a
     # social-force rollout in which people avoid each other and the walls (social_force) and
     # also Digit (social_force_avoiding); crowdsim/prediction.py
-    prediction: Literal["constant_velocity", "social_force", "social_force_avoiding"] = (
-        "constant_velocity"
-    )
+    prediction: str = PREDICTION_MODELS[0]  # one of crowdsim.prediction_models.PREDICTION_MODELS
     limits: LimitOverrides = Field(default_factory=LimitOverrides)
     # MpcConfig's fields (robot/mpc/problem.py): numbers, flags, names and weight lists
     params: dict[str, bool | int | float | str | list[float]] = Field(default_factory=dict)
+
+    @field_validator("prediction")
+    @classmethod
+    def _known_prediction(cls, value: str) -> str:
+        if value not in PREDICTION_MODELS:
+            raise ValueError(f"not a prediction; allowed: {', '.join(PREDICTION_MODELS)}")
+        return value
 
 
 class RobotSpec(StrictModel):
