@@ -169,28 +169,10 @@ def run_episode(
     """
     from crowdsim.env import CrowdEnv
 
-    seed = scenario.seed if seed is None else int(seed)
-    if seed < 0:
-        raise UserError(f"seed {seed}: must be an integer >= 0")
-    if backend is not None and backend not in BACKENDS:
-        raise UserError(f"--backend {backend!r}: allowed: {', '.join(BACKENDS)}")
-    duration = scenario.duration if duration is None else float(duration)
-    if not (0 < duration <= MAX_DURATION):  # also refuses NaN
-        raise UserError(
-            f"duration {duration:g}: must be in (0, {MAX_DURATION:g}] seconds (the schema's cap)"
-        )
-    n_steps = max(1, int(math.ceil(duration / STEP_TIME - 1e-9)))
+    seed, n_steps = _checked_overrides(scenario, seed, backend, duration)
     rids = scenario.robot_ids
     backends = [backend or r.backend for r in scenario.robots]
-
-    planners: dict[str, Any] = {}
-    groups: dict[str, list[int]] = {}
-    for i, r in enumerate(scenario.robots):
-        key = _planner_key(r)
-        if key not in planners:
-            planners[key] = make_planner(r.planner, scenario.base_dir, _limits_for(r))
-        groups.setdefault(key, []).append(i)
-
+    planners, groups = _planners_of(scenario)
     stacks = [
         _make_stack(r, rids[i], backends[i], seed, scenario) for i, r in enumerate(scenario.robots)
     ]
@@ -204,27 +186,7 @@ def run_episode(
     folder = Path(out_dir) / STREAM_DIR if out_dir is not None else None
     run = RunRecord(scenario, world, stacks, rids, env.robot_goals, STEP_TIME, folder)
     subs = env.substitutions
-    if any(b == "mujoco" for b in backends):
-        from robot.sim import default_model_path
-
-        run.model_xml = default_model_path().read_text()
-    run.meta = {
-        "scenario": scenario.name,
-        "seed": str(seed),
-        "backends": ",".join(backends),
-        "planners": ",".join((r.planner.checkpoint or r.planner.name) for r in scenario.robots),
-        "substituted_id": ",".join("" if s is None else str(s.ped_id) for s in subs),
-    }
-    for i, rid in enumerate(rids):
-        sub = subs[i]
-        if sub is not None:
-            gt = np.full((n_steps + 1, 2), np.nan)
-            for k in range(n_steps + 1):
-                p = sub.ground_truth_at(k)
-                if p is not None:
-                    gt[k] = p
-            run.ground_truth[rid] = gt
-
+    _describe_run(run, scenario, seed, backends, subs, n_steps)
     viewer = _live_viewer(scenario, run, n_steps)
     run.frame()
     bar = _progress(progress, n_steps, scenario.name)
@@ -241,31 +203,7 @@ def run_episode(
                 )
                 break
             alive = [i for i, rid in enumerate(rids) if rid in env.agents]
-            actions = {}
-            for key, members in groups.items():
-                members = [i for i in members if i in alive]
-                if not members:
-                    continue
-                batch = {
-                    name: np.stack([np.asarray(obs[rids[i]][name]) for i in members])
-                    for name in OBS_KEYS
-                }
-                spec = scenario.robots[members[0]].planner
-                t0 = time.perf_counter()
-                paths = planners[key].plan(batch, samples=spec.samples, seed=seed + k)
-                ms = (time.perf_counter() - t0) * 1e3
-                if (
-                    spec.samples > 1
-                    and spec.select == "best_of_k"
-                    and hasattr(planners[key], "_best_of_k")
-                ):
-                    paths = planners[key].plan(
-                        batch, samples=spec.samples, seed=seed + k, select="best_of_k"
-                    )
-                for j, i in enumerate(members):
-                    path = np.asarray(paths[j, 0], np.float32)
-                    actions[rids[i]] = path
-                    run.planned(rids[i], path, ms)
+            actions = _plan_actions(planners, groups, scenario, obs, alive, seed + k, run)
             obs, _, _, _, infos = env.step(actions)
             run.stepped(alive)
             k += 1
@@ -290,6 +228,111 @@ def run_episode(
         run.writer.discard()
         raise error
     rec, metrics, notes = run.finish(wall_time, stopped)
+    _label_metrics(metrics, rec, scenario, seed, backends, subs, stopped, notes)
+    result = EpisodeResult(metrics, rec, seed, scenario, out_dir, notes)
+    if out_dir is not None:
+        try:
+            write_outputs(result, Path(out_dir))
+        finally:
+            run.writer.discard()
+    if error is not None:
+        raise error
+    return result
+
+
+def _checked_overrides(
+    scenario: Scenario, seed: int | None, backend: str | None, duration: float | None
+) -> tuple[int, int]:
+    """The episode's seed and step count after run_episode's overrides, checked."""
+    seed = scenario.seed if seed is None else int(seed)
+    if seed < 0:
+        raise UserError(f"seed {seed}: must be an integer >= 0")
+    if backend is not None and backend not in BACKENDS:
+        raise UserError(f"--backend {backend!r}: allowed: {', '.join(BACKENDS)}")
+    duration = scenario.duration if duration is None else float(duration)
+    if not (0 < duration <= MAX_DURATION):  # also refuses NaN
+        raise UserError(
+            f"duration {duration:g}: must be in (0, {MAX_DURATION:g}] seconds (the schema's cap)"
+        )
+    return seed, max(1, int(math.ceil(duration / STEP_TIME - 1e-9)))
+
+
+def _planners_of(scenario: Scenario) -> tuple[dict[str, Any], dict[str, list[int]]]:
+    """One planner per planner key, and the robots (indices) each plans for."""
+    planners: dict[str, Any] = {}
+    groups: dict[str, list[int]] = {}
+    for i, r in enumerate(scenario.robots):
+        key = _planner_key(r)
+        if key not in planners:
+            planners[key] = make_planner(r.planner, scenario.base_dir, _limits_for(r))
+        groups.setdefault(key, []).append(i)
+    return planners, groups
+
+
+def _plan_actions(
+    planners: dict[str, Any], groups: dict[str, list[int]], scenario: Scenario,
+    obs: dict[str, dict], alive: list[int], seed: int, run: RunRecord,
+) -> dict[str, np.ndarray]:  # fmt: skip
+    """Each live robot's path: one batched call per planner, the first sample of each (or
+    the best of K, for a planner that offers the ``best_of_k`` selection)."""
+    rids = scenario.robot_ids
+    actions = {}
+    for key, members in groups.items():
+        members = [i for i in members if i in alive]
+        if not members:
+            continue
+        batch = {
+            name: np.stack([np.asarray(obs[rids[i]][name]) for i in members]) for name in OBS_KEYS
+        }
+        spec = scenario.robots[members[0]].planner
+        planner = planners[key]
+        select = {}
+        if spec.samples > 1 and spec.select in getattr(planner, "selections", ()):
+            select = {"select": spec.select}  # same seed: the same K samples, then ranked
+        t0 = time.perf_counter()
+        paths = planner.plan(batch, samples=spec.samples, seed=seed, **select)
+        ms = (time.perf_counter() - t0) * 1e3
+        for j, i in enumerate(members):
+            path = np.asarray(paths[j, 0], np.float32)
+            actions[rids[i]] = path
+            run.planned(rids[i], path, ms)
+    return actions
+
+
+def _describe_run(
+    run: RunRecord, scenario: Scenario, seed: int, backends: list[str], subs: list,
+    n_steps: int,
+) -> None:  # fmt: skip
+    """The record's metadata, the MuJoCo model, and each substituted pedestrian's recorded
+    track (what the robot replaced), frame by frame."""
+    if any(b == "mujoco" for b in backends):
+        from robot.sim import default_model_path
+
+        run.model_xml = default_model_path().read_text()
+    run.meta = {
+        "scenario": scenario.name,
+        "seed": str(seed),
+        "backends": ",".join(backends),
+        "planners": ",".join((r.planner.checkpoint or r.planner.name) for r in scenario.robots),
+        "substituted_id": ",".join("" if s is None else str(s.ped_id) for s in subs),
+    }
+    for rid, sub in zip(scenario.robot_ids, subs, strict=True):
+        if sub is not None:
+            gt = np.full((n_steps + 1, 2), np.nan)
+            for k in range(n_steps + 1):
+                p = sub.ground_truth_at(k)
+                if p is not None:
+                    gt[k] = p
+            run.ground_truth[rid] = gt
+
+
+def _label_metrics(
+    metrics: dict, rec: EpisodeRecord, scenario: Scenario, seed: int, backends: list[str],
+    subs: list, stopped: str | None, notes: list[str],
+) -> None:  # fmt: skip
+    """What ran (scenario, seed, backends, planners, substitutions) and whether it ran to
+    the end, into metrics.json."""
+    rids = scenario.robot_ids
     metrics.update(
         scenario=scenario.name,
         seed=seed,
@@ -302,15 +345,6 @@ def run_episode(
     metrics["complete"] = stopped is None
     metrics["incomplete_reason"] = stopped
     metrics["notes"] = list(notes)
-    result = EpisodeResult(metrics, rec, seed, scenario, out_dir, notes)
-    if out_dir is not None:
-        try:
-            write_outputs(result, Path(out_dir))
-        finally:
-            run.writer.discard()
-    if error is not None:
-        raise error
-    return result
 
 
 def _progress(enabled: bool, total: int, name: str):  # noqa: ANN202 - tqdm or None

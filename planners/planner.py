@@ -90,6 +90,7 @@ class CVAEPlanner:
     """
 
     name = "cvae"
+    selections = SELECTIONS  # plan(select=...): the runner asks for best_of_k through this
 
     def __init__(
         self,

@@ -320,3 +320,30 @@ def test_mpc_params_of_every_kind_reach_the_planner() -> None:
     from robot.mpc import StepPlanner
 
     StepPlanner(cfg)  # sets OSQP up with them
+
+
+RANKING_PLANNER = """
+import numpy as np
+
+CALLS = []
+
+
+class Ranking:
+    selections = ("all", "best_of_k")
+
+    def plan(self, observation, samples=1, seed=0, select="all"):
+        CALLS.append((samples, select))
+        k = 1 if select == "best_of_k" else samples
+        path = 0.1 * np.arange(1, 9)[:, None] * np.array([1.0, 0.0])
+        return np.broadcast_to(path, (len(observation["goal"]), k, 8, 2)).astype(np.float32)
+"""
+
+
+def test_best_of_k_is_one_ranked_call_per_step(tmp_path: Path, monkeypatch) -> None:
+    import importlib
+
+    (tmp_path / "ranking_planner_mod.py").write_text(RANKING_PLANNER)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = "robots.0.planner={name: 'ranking_planner_mod:Ranking', samples: 4, select: best_of_k}"
+    run_episode(load_scenario(builtin_scenario_path("demo"), [spec]), duration=0.8, backend="lip")
+    assert importlib.import_module("ranking_planner_mod").CALLS == [(4, "best_of_k")] * 2
