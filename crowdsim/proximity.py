@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from robot.limits import DEFAULT_LIMITS
+
 INTIMATE = 0.45  # m, Hall 1966: intimate zone
 PERSONAL = 1.2  # m, Hall 1966: personal zone
 ZONES = (("intimate", INTIMATE), ("personal", PERSONAL))
@@ -201,7 +203,7 @@ class ProximityMetrics:
         self,
         robots: Mapping[str, tuple[Any, float, float]],
         ped_radius: Sequence[float] | np.ndarray,
-        dt: float = 0.4,
+        dt: float = DEFAULT_LIMITS.step_time,
         dense: int = DENSE,
     ) -> None:
         self.ped_radius = np.asarray(ped_radius, float)

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from crowdsim.data import FRAME_DT
 from crowdsim.errors import UserError
 from crowdsim.scenario import Scenario
 
@@ -191,5 +192,6 @@ def random_substitutes(tracks: Any, seed: int, n: int) -> list[int]:
             return [int(p) for p in group]
     raise UserError(
         f"{tracks.source}: no {n} tracks fit for substitute: {{random: {n}}} together (each 8 s, "
-        f"6 m, 0.6 m gap; recorded together {RANDOM_SHARED_FRAMES * 0.4:g} s after their start)"
+        f"6 m, 0.6 m gap; recorded together {RANDOM_SHARED_FRAMES * FRAME_DT:g} s after their "
+        "start)"
     )

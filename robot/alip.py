@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robot.limits import DEFAULT_LIMITS
+
 GRAVITY = 9.81
 
 
@@ -35,7 +37,7 @@ class AlipParams:
 
     mass: float
     height: float
-    step_time: float = 0.4
+    step_time: float = DEFAULT_LIMITS.step_time
     gravity: float = GRAVITY
 
     @property

@@ -1,11 +1,10 @@
 """ETH/UCY data: the text format, the scene registry, leave-one-out splits, training windows."""
 
 from crowdsim.data.location import resolve_data_dir
-from crowdsim.data.reader import Tracks, read_tracks
+from crowdsim.data.reader import FRAME_DT, Tracks, read_tracks
 from crowdsim.data.scenes import HELD_OUT_SCENES, RECORDINGS, SCENES, Scene, scene_by_name
 from crowdsim.data.splits import Split, leave_one_out
 from crowdsim.data.windows import (
-    FRAME_DT,
     FUTURE_LEN,
     MAX_NEIGHBOURS,
     NEIGHBOUR_RADIUS,

@@ -30,6 +30,7 @@ import numpy as np
 from crowdsim.errors import DataFormatError
 
 FRAME_STEP = 10  # dataset frame numbers advance by 10 per 0.4 s (ETH/UCY README)
+FRAME_DT = 0.4  # s between dataset frames = Digit's step time
 
 
 @dataclass(frozen=True)
@@ -181,7 +182,7 @@ def _check_extent(
             source, line_of(int(order[at + 1])),
             f"frame {int(frames[order[at + 1]])} comes {int(gaps[at])} frames after the previous "
             f"one ({int(frames[order[at]])}); at most {MAX_GAP_FRAMES} frames "
-            f"({MAX_GAP_FRAMES // FRAME_STEP * 0.4:g} s) without anyone recorded",
+            f"({MAX_GAP_FRAMES // FRAME_STEP * FRAME_DT:g} s) without anyone recorded",
         )  # fmt: skip
     cells = ((int(frames.max()) - int(frames.min())) // FRAME_STEP + 1) * np.unique(ids).size
     if cells > MAX_GRID_CELLS:

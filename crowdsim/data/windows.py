@@ -27,7 +27,6 @@ import numpy as np
 
 from crowdsim.data.reader import Tracks
 
-FRAME_DT = 0.4  # s between dataset frames = Digit's step time
 PAST_LEN = 8  # observed frames t-7..t (3.2 s)
 FUTURE_LEN = 8  # predicted frames t+1..t+8 (3.2 s)
 NEIGHBOUR_RADIUS = 4.0  # m, Digit's sensing radius in the paper
