@@ -27,7 +27,7 @@ from crowdsim.data.reader import read_tracks
 from crowdsim.data.scenes import scene_by_name
 from crowdsim.env_config import EnvConfig
 from crowdsim.errors import UserError
-from crowdsim.flows import make_flow
+from crowdsim.flows import STREAMS, make_flow
 from crowdsim.pedestrians import REACTIVE_MODELS, CrowdState, make_model
 from crowdsim.pedestrians.base import PED_MASS, PED_SPEED
 from crowdsim.scene import Scene
@@ -57,8 +57,8 @@ class EnvScene:
 
 def world_config(cfg: EnvConfig) -> WorldConfig:
     leave = cfg.leave_at_goal
-    if leave is None:  # streams exit; a circle stays
-        leave = cfg.scene in ("crossing", "corridor")
+    if leave is None:
+        leave = cfg.scene in STREAMS
     return WorldConfig(
         step_time=cfg.step_time, substep=cfg.substep, robot_radius=cfg.robot_radius,
         robots_visible=cfg.robots_visible, leave_at_goal=bool(leave),

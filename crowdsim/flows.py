@@ -227,6 +227,8 @@ def _circle(n: int, rng: np.random.Generator, m: int) -> Flow:
 FLOWS.register("crossing", _crossing)
 FLOWS.register("corridor", _corridor)
 FLOWS.register("circle", _circle)
+# the flows whose people leave at their goal by default (streams exit; a circle stays)
+STREAMS = frozenset({"crossing", "corridor"})
 FLOW_NAMES: tuple[str, ...] = FLOWS.names()
 
 
@@ -254,7 +256,7 @@ def plot_flows(
     for name in names:
         rng = np.random.default_rng(seed)
         flow = make_flow(name, n, rng)
-        config = WorldConfig(leave_at_goal=name != "circle")  # as in the env
+        config = WorldConfig(leave_at_goal=name in STREAMS)  # as in the env
         world = World(flow.crowd, SocialForce(), flow.obstacles, n_robots=1, config=config)
         world.reset(rng, robot_positions=flow.robot_start)
         still = np.concatenate([flow.robot_start, np.zeros((1, 2))], axis=1)
