@@ -14,8 +14,7 @@ holds (s f(v0), g(v0)) for ``RAMP_HOLD`` steps, then speeds up 0.2 m/s per step 
 region speed (the turn and lateral speed inside the candidate region and its change bounds at
 every step), and holds that.  :func:`ramp_scales` gives per ``v0`` the largest scale under
 which every ramp from it held, and every larger one fell or none was larger;
-:func:`with_ramp_bounds` puts s f(v0) into the region's turn bound at v0, then lowers f at rest
-to the next knot's where that is smaller (:func:`flat_from_rest`).
+:func:`with_ramp_bounds` puts s f(v0) into the region's turn bound at v0.
 
 Example:
     >>> from robot.limits import REGION
@@ -158,36 +157,17 @@ def ramp_scales(ramps: list[dict]) -> dict[float, float]:
     return out
 
 
-def flat_from_rest(limits: LocomotionLimits) -> LocomotionLimits:
-    """``limits`` with its turn bound at rest (the 0 m/s knot) lowered to the first faster
-    knot's where that is smaller: the largest turn then holds from rest up to that speed, as
-    the path projection (planners/projection.py) and the straight planner take it (they turn
-    by the bound at rest and slow down to where it holds; with a larger bound at rest than at
-    every walking speed they plan a full turn as a zero-length step, and the robot stands).
-    A lower bound is never less safe."""
-    f = limits.dth_bound
-    if f is None or 0.0 not in f.speeds:
-        return limits
-    values = list(f.values)
-    i = f.speeds.index(0.0)
-    if i + 1 < len(values):
-        values[i] = min(values[i], values[i + 1])
-    return replace(limits, dth_bound=SpeedBound(f.speeds, tuple(values)))
-
-
 def with_ramp_bounds(region: LocomotionLimits, ramps: list[dict]) -> LocomotionLimits:
-    """``region`` with its turn bound at each ramp start speed scaled by :func:`ramp_scales`,
-    then flat from rest to the next knot (:func:`flat_from_rest`); unchanged
-    without ramp trials."""
+    """``region`` with its turn bound at each ramp start speed scaled by :func:`ramp_scales`
+    (unchanged without ramp trials)."""
     if not ramps:
         return region
     scales = ramp_scales(ramps)
     for v0, s in scales.items():
         region = scaled_region(region, v0, s)
-    region = flat_from_rest(region)
     told = ", ".join(f"{s:g} at {v0:g}" for v0, s in scales.items())
     return replace(
         region,
         source=f"{region.source}; turn bound scaled by speeding-up trials (from a slow "
-        f"speed's corner, {len(ramps)} trials): {told} m/s; at rest at most as at 0.3 m/s",
+        f"speed's corner, {len(ramps)} trials): {told} m/s",
     )

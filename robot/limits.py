@@ -176,12 +176,11 @@ REGION: LocomotionLimits | None = LocomotionLimits(
         "flipped+random trials at each speed's corner, candidates 0.3, 0.2, 0.13, 0.065, "
         "0.03; top speed 1.15 m/s (above it a changing trial fell at every candidate rate); "
         "turn bound scaled by speeding-up trials (from a slow speed's corner, 90 trials): 0.7 "
-        "at -0.15, 0.9 at 0, 0.8 at 0.3, 0.8 at 0.6, 1 at 0.8, 1 at 1 m/s; at rest at most as "
-        "at 0.3 m/s"
+        "at -0.15, 0.9 at 0, 0.8 at 0.3, 0.8 at 0.6, 1 at 0.8, 1 at 1 m/s"
     ),
     dth_bound=SpeedBound(
         speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),
-        values=(0.28, 0.32, 0.32, 0.32, 0.2617, 0.2617, 0.065, 0.065),
+        values=(0.28, 0.36, 0.32, 0.32, 0.2617, 0.2617, 0.065, 0.065),
     ),
     v_lat_bound=SpeedBound(
         speeds=(-0.15, 0.0, 0.3, 0.6, 0.8, 1.0, 1.15, 1.3),

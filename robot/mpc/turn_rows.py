@@ -16,7 +16,7 @@ Example:
     >>> from robot.limits import REGION
     >>> planes, top = turn_planes(REGION)
     >>> round(top, 4), planes.shape[1]
-    (0.32, 2)
+    (0.355, 2)
     >>> bool(np.all(g_of(planes, top, np.linspace(-0.1, 1.3, 57)) <= REGION.dth_limit(
     ...     np.linspace(-0.1, 1.3, 57)) + 1e-9))
     True

@@ -57,9 +57,4 @@ def test_the_scale_is_the_largest_that_held_with_every_smaller_one() -> None:
     region = with_ramp_bounds(REGION, ramps)
     assert region.dth_limit(0.3) == pytest.approx(0.9 * REGION.dth_limit(0.3))
     assert region.dth_limit(0.8) == REGION.dth_limit(0.8)
-    # flat from rest: at rest no larger than at the next knot (0.0 had scale 0 here anyway)
-    assert region.dth_limit(0.0) <= region.dth_limit(0.3)
-    lower_at_rest = with_ramp_bounds(REGION, [rec(0.3, 1.0, True), rec(0.3, 0.9, False)])
-    assert lower_at_rest.dth_limit(0.0) == pytest.approx(lower_at_rest.dth_limit(0.3))
-    assert lower_at_rest.dth_limit(0.0) == pytest.approx(0.9 * REGION.dth_limit(0.3))
     assert with_ramp_bounds(REGION, []) is REGION
