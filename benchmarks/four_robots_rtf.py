@@ -13,9 +13,9 @@ the timed runs interleaved (checkout by checkout, setting by setting, repeat by 
 that a change in the machine's load falls on all of them alike. The peer of a change is the
 checkout before it, e.g. a ``git archive`` export of main:
 
-    git archive main | tar -x -C /tmp/base
-    CROWDSIM_DATA=DIR flock /tmp/crowdsim-bench.lock python benchmarks/four_robots_rtf.py \\
-        --checkout /tmp/base --checkout . --repeats 3 --json out.json
+    mkdir ../base && git archive main | tar -x -C ../base
+    CROWDSIM_DATA=DIR python benchmarks/four_robots_rtf.py \\
+        --checkout ../base --checkout . --repeats 3 --json out.json
 
 The episodes' results (metrics.json less its timings) must be equal across checkouts for the
 comparison to be one of speed: ``same_results`` says whether they are.
