@@ -17,9 +17,9 @@ from crowdsim.cli import main
 from crowdsim.render.playback import viewer_js, write_playback
 
 ARGS = ["--set", "robots.0.planner={name: straight}", "--backend", "lip", "--duration", "4"]
-# a goal 900 m away (no walls): the episode runs its whole duration
+# a goal 9 km away (no walls): the episode runs its whole duration
 FAR = ["--set", "crowd.reactive.flows=[{kind: crossing, count: 16, walls: false}]",
-       "--set", "robots.0.start=[1.5, 1.5]", "--set", "robots.0.goal=[900, 1.5]"]  # fmt: skip
+       "--set", "robots.0.start=[1.5, 1.5]", "--set", "robots.0.goal=[9000, 1.5]"]  # fmt: skip
 
 
 def _run(out: Path) -> int:
@@ -91,7 +91,7 @@ def test_stale_partial_folders_of_dead_processes_are_removed(tmp_path):
                                                (signal.SIGINT, 130, "interrupted (SIGINT)")])
 def test_a_signal_keeps_the_steps_reached_marked_incomplete(tmp_path, sig, code, how):
     out = tmp_path / "run"
-    standing = [*FAR, *ARGS[:-1], "600"]  # never arrives
+    standing = [*FAR, *ARGS[:-1], "3000"]  # never arrives, nor ends before the signal
     cmd = [sys.executable, "-m", "crowdsim.cli", "run", *standing, "--out", str(out)]
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
@@ -121,13 +121,15 @@ def test_a_signal_keeps_the_steps_reached_marked_incomplete(tmp_path, sig, code,
 
 def test_time_limit_ends_the_run_with_its_steps(tmp_path, capsys):
     out = tmp_path / "run"
-    standing = [*FAR, *ARGS[:-1], "600"]
+    # 7500 steps: several times what the lip stack walks in 3 s (about 450 steps/s), so the
+    # limit, not the episode's end, stops it on a fast machine too (600 s, 1500 steps, did not)
+    standing = [*FAR, *ARGS[:-1], "3000"]
     args = ["run", *standing, "--out", str(out), "--quiet", "--time-limit", "3"]
     assert main(args) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["complete"] is False
     assert metrics["incomplete_reason"].startswith("time limit of 3 s (wall-clock) reached at")
-    assert 0 < metrics["steps"] < 1500
+    assert 0 < metrics["steps"] < 7500
     assert any(n.startswith("incomplete: time limit") for n in metrics["notes"])
     assert "note: incomplete: time limit" in capsys.readouterr().err
 
