@@ -138,6 +138,11 @@ def _fmt(value: object) -> str:
     return str(value)
 
 
+def _zone_time(r: dict, zone: str) -> float:
+    """Seconds the robot's disc spent within a proxemic zone of someone's (crowdsim.proximity)."""
+    return r["personal_space_intrusions"][zone]["time"]
+
+
 def _contact_text(event: dict) -> str:
     who = {
         "robot_hit_person": f"{event['robot']} walked into person {event['ped_id']}",
@@ -204,9 +209,10 @@ def summary_table(metrics: dict, title: str):  # noqa: ANN201 - rich Table
                 f"{r['collisions']['person_hit_robot']}, {_obstacle_cell(r['collisions'])})"
             ),
         ),
-        ("min distance (m)", lambda r: r["min_distance"]),
-        ("intimate < 0.45 m (s)", lambda r: r["personal_space_intrusions"]["intimate"]["time"]),
-        ("personal < 1.2 m (s)", lambda r: r["personal_space_intrusions"]["personal"]["time"]),
+        ("min distance, centres (m)", lambda r: r["min_distance"]),
+        # the zones are on the gap between the discs, the min distance centre to centre
+        ("intimate, gap < 0.45 m (s)", lambda r: _zone_time(r, "intimate")),
+        ("personal, gap < 1.2 m (s)", lambda r: _zone_time(r, "personal")),
         ("STL rho velocity", lambda r: r["stl_robustness_velocity"]),
         ("STL rho heading", lambda r: r["stl_robustness_heading"]),
         ("ADE / FDE (m)", lambda r: f"{_fmt(r['ade'])} / {_fmt(r['fde'])}"),
