@@ -28,10 +28,10 @@ Example:
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from robot.mpc.condensed_kernel import above_floor
 
 ACTIVE = 1e-9  # |multiplier| above which a row counts as active
 
@@ -69,23 +69,9 @@ def negative_curvature(h, ax, r_ptr, r_ent, r_col, y, tol, d_out):  # pragma: no
                 j = r_col[e2]
                 if j < n:
                     m[i, j] += gi * ax[r_ent[e2]]
-    # Cholesky of m + tol I: positive definite means no curvature below -tol on the null space
-    low = np.zeros((n, n))
-    definite = True
-    for j in range(n):
-        acc = m[j, j] + tol
-        for p in range(j):
-            acc -= low[j, p] * low[j, p]
-        if acc <= 0.0:
-            definite = False
-            break
-        low[j, j] = math.sqrt(acc)
-        for i in range(j + 1, n):
-            acc = m[i, j]
-            for p in range(j):
-                acc -= low[i, p] * low[j, p]
-            low[i, j] = acc / low[j, j]
-    if definite:
+    # every eigenvalue above -tol (a Cholesky of m + tol I): no curvature below -tol on the
+    # null space
+    if above_floor(m, -tol):
         return 0.0
     lam, vec = np.linalg.eigh(m)
     if not lam[0] < -tol:
