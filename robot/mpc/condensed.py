@@ -158,13 +158,19 @@ class CondensedQp(QpBuffers):
             var_c += [u_var[q - 1, 0], u_var[q - 1, 0]]
         tr, tc, tv = turn_row_entries(self.turn_planes, lay.turn_rows, u_var[:, 0], u_var[:, 1])
         ar, ac, av = ar + tr, ac + tc, av + tv
-        if self.n_rate:
-            rr, rc, rv = rate_row_entries(lay.rate_rows, u_var[:, 1], u_var[:, 2])
+        rate_r, rate_c, rate_at = [], [], np.zeros((n, 0), dtype=np.int64)
+        if self.n_rate:  # constant entries, then the speed entries (written per load)
+            rr, rc, rv, rate_r, rate_c, rate_at = rate_row_entries(
+                lay.rate_rows, u_var[:, 1], u_var[:, 2], np.r_[-1, u_var[:, 0]]
+            )
             ar, ac, av = ar + rr, ac + rc, av + rv
-        rows, cols = np.array(ar + var_r, dtype=int), np.array(ac + var_c, dtype=int)
+        rows = np.array(ar + var_r + rate_r, dtype=int)
+        cols = np.array(ac + var_c + rate_c, dtype=int)
         self.A, pos = csc_positions(rows, cols, (lay.n_rows, lay.n_vars))
         self.a_var_pos = pos[len(ar) : len(ar) + n_cbf]
-        self.a_lat_pos = pos[len(ar) + n_cbf :]
+        self.a_lat_pos = pos[len(ar) + n_cbf : len(ar) + len(var_r)]
+        rate_pos = pos[len(ar) + len(var_r) :]
+        self.a_rate_pos = np.where(rate_at >= 0, rate_pos[np.maximum(rate_at, 0)], -1)
         self.a_values = np.zeros(self.A.nnz)
         self.a_values[pos[: len(ar)]] = av
         self.p_values = np.zeros(self.P.nnz)
@@ -208,7 +214,8 @@ class CondensedQp(QpBuffers):
         if self.turn_planes.size:
             write_turn_bounds(s, u, self.turn_planes, self._turn_rows, self.lo, self.hi)
         if self.n_rate:
-            write_rate_bounds(s, u, arrays.lateral, self._rate_rows, self.lo, self.hi)
+            write_rate_bounds(s, u, arrays.lateral, self._rate_rows, self.a_rate_pos,
+                              self.a_values, self.lo, self.hi)  # fmt: skip
         if self._relax:
             relax_missed_bounds(self.lo, self.hi, self._linear_rows)
 

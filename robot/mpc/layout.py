@@ -7,7 +7,7 @@ variables du (3N) and slacks (kN); rows: the shared ones only.  Shared rows, in 
 bounds (N), input bounds (3N: u_f, u_dth, v_lat per stage), slack bounds (kN), CoM offset
 (N), CBF (kN), lateral speed against the envelope's g(v_sag) (2N, robot/mpc/lateral.py), then
 a region's coupled speed-turn rows (2m per stage for its m half-planes; robot/mpc/turn_rows.py;
-none for a box), then a region's change rows (2 per stage, robot/mpc/rate_rows.py; none for a
+none for a box), then a region's change rows (8 per stage, robot/mpc/rate_rows.py; none for a
 box).  A new kind of row goes into :func:`_shared_rows` (both forms) and the kernels
 that write its values
 (robot/mpc/linearisation.py's ``write_bounds``, the forms' A patterns).

@@ -32,7 +32,7 @@ from robot.lip import step_coefficients
 from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, NX
 from robot.mpc.problem import MpcProblem
-from robot.mpc.rate_rows import last_turn
+from robot.mpc.rate_rows import change_knots, last_turn
 from robot.mpc.sagittal_lag import fix_first_foot, lagged
 from robot.mpc.turn_rows import turn_planes
 
@@ -241,19 +241,18 @@ class IpoptStepPlanner:
 
 
 def _change_bounds(lim: LocomotionLimits, width: float = LATERAL_SMOOTHING):
-    """A region's change bounds (robot/mpc/rate_rows.py) as CasADi functions of an
-    end-of-step velocity, (r_dth, r_lat) at the mean speed kappa xdot, their kinks rounded
-    from outside as :func:`_lateral_bound`'s; None for limits without them (a missing one:
-    None in the pair)."""
+    """A region's change bounds as the planner takes them (the convex minorants of
+    robot/mpc/rate_rows.py's change_knots, in mean speed) as CasADi functions of an
+    end-of-step velocity, r at the mean speed kappa xdot, their kinks rounded from outside as
+    :func:`_lateral_bound`'s; None for limits without them (a missing one: None in the
+    pair)."""
     if lim.dth_change_bound is None and lim.v_lat_change_bound is None:
         return None
     half = 0.5 * lim.omega * lim.step_time
     kappa = math.tanh(half) / half
-    out = []
-    for b in (lim.dth_change_bound, lim.v_lat_change_bound):
-        knots = None if b is None else (np.asarray(b.speeds, float), np.asarray(b.values, float))
-        out.append(None if knots is None else _ramps(*knots, kappa, width))
-    return tuple(out)
+    v, r_dth, r_lat = change_knots(lim)
+    return tuple(None if not np.all(np.isfinite(r)) else _ramps(v, r, kappa, width)
+                 for r in (r_dth, r_lat))  # fmt: skip
 
 
 def _ramps(v: np.ndarray, b: np.ndarray, kappa: float, width: float):

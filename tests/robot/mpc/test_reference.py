@@ -23,20 +23,30 @@ CFG = MpcConfig()
 REGION = replace(MEASURED_REGION, v_sag_max=1.3, dth_change_bound=None, v_lat_change_bound=None)
 
 
-def _instances(n: int, seed: int):
-    """Problems at speeds where the region's turn and lateral bounds fall (0.5-1.2 m/s), a
-    goal off the heading, one pedestrian near the path, lateral velocities in g."""
+def _instances(n: int, seed: int, limits=REGION):
+    """Problems at speeds where the region's turn and lateral bounds fall (0.5-1.2 m/s, for
+    ``limits`` up to its top speed), a goal off the heading, one pedestrian near the path,
+    lateral velocities in g."""
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        v = rng.uniform(0.5, 1.2)
+        v = rng.uniform(0.5, min(1.2, limits.v_sag_max - 0.05))
         state = LipState(0.0, 0.0, rng.uniform(-0.2, 0.2), v)
         goal = np.array([rng.uniform(4.0, 7.0), rng.uniform(-2.5, 2.5)])
         d = goal / np.hypot(*goal)
-        path = d * (v * REGION.step_time * np.arange(1, CFG.horizon + 1))[:, None]
+        path = d * (v * limits.step_time * np.arange(1, CFG.horizon + 1))[:, None]
         peds = np.array([[rng.uniform(2.0, 3.5), rng.uniform(-1.0, 1.0), -0.3, 0.0]])
-        g = float(REGION.v_lat_limit(v))
+        g = float(limits.v_lat_limit(v))
         lateral = (rng.uniform(-g, g), rng.uniform(-g, g))
-        yield build_problem(state, path, goal, peds, CFG, REGION, lateral=lateral)
+        yield build_problem(state, path, goal, peds, CFG, limits, lateral=lateral)
+
+
+def _with_turn(lat: np.ndarray, turn: float) -> np.ndarray:
+    """A lateral array with another heading change commanded last (rate_rows.last_turn)."""
+    from robot.mpc.rate_rows import rate_start
+
+    out = lat.copy()
+    out[rate_start(out)] = turn
+    return out
 
 
 def test_ipopt_holds_the_lateral_bound_of_the_speed() -> None:
@@ -55,11 +65,13 @@ def test_ipopt_holds_the_lateral_bound_of_the_speed() -> None:
 
 
 def test_rounded_bounds_lie_above_the_bounds_and_only_near_their_kinks() -> None:
-    """The reference's rounded change and lateral bounds (REGION's, as IPOPT imposes them):
-    never below the bound, above it by at most |slope change| x width / 2 near a kink, and
-    the bound itself away from the kinks.  The earlier rounding raised everything beyond each
-    downward kink: REGION's heading-change bound was 0.055 rad at 1 m/s (bound 0.03)."""
+    """The reference's rounded change and lateral bounds (REGION's, as IPOPT imposes them; the
+    change bounds the planner's convex minorants, rate_rows.change_knots): never below the
+    bound, above it by at most |slope change| x width / 2 near a kink, and the bound itself
+    away from the kinks.  The earlier rounding raised everything beyond each downward kink:
+    REGION's heading-change bound was 0.055 rad at 1 m/s (bound 0.03)."""
     ca = pytest.importorskip("casadi")
+    from robot.mpc.rate_rows import change_knots
     from robot.mpc.reference import LATERAL_SMOOTHING, _change_bounds, _lateral_bound
 
     kappa = lateral_array(MEASURED_REGION)[KAPPA]
@@ -69,13 +81,12 @@ def test_rounded_bounds_lie_above_the_bounds_and_only_near_their_kinks() -> None
     xdot = np.linspace(-0.2, 1.6, 3601)
     got = np.array([np.array(rounded(v)).ravel() for v in xdot])
     mean = kappa * xdot
-    exact = np.column_stack([MEASURED_REGION.dth_change_limit(mean),
-                             MEASURED_REGION.v_lat_change_limit(mean),
+    knots, c_dth, c_lat = change_knots(MEASURED_REGION)
+    exact = np.column_stack([np.interp(mean, knots, c_dth), np.interp(mean, knots, c_lat),
                              MEASURED_REGION.v_lat_limit(mean)])  # fmt: skip
     assert np.all(got >= exact - 1e-12)
-    knots = np.asarray(MEASURED_REGION.dth_change_bound.speeds)
     near = np.min(np.abs(mean[:, None] - knots[None, :]), axis=1) < 20 * LATERAL_SMOOTHING
-    slopes = np.diff(MEASURED_REGION.dth_change_bound.values) / np.diff(knots)
+    slopes = np.diff(c_dth) / np.diff(knots)
     assert np.all(got[:, :2] - exact[:, :2] <= np.abs(slopes).max() * LATERAL_SMOOTHING)
     assert np.all(got[~near, :2] - exact[~near, :2] < 1e-3)
     assert got[np.argmin(np.abs(xdot - 1.0)), 0] == pytest.approx(0.03, abs=1e-3)
@@ -103,3 +114,31 @@ def test_sqp_matches_ipopt_on_region_problems(qp_solver: str) -> None:
     gaps = np.array(gaps)
     assert abs(np.median(gaps)) <= 0.005 and np.sum(gaps > 0.02) <= 1, gaps
     assert slack <= 1
+
+
+@pytest.mark.parametrize("qp_solver", list(QP_BACKENDS))
+def test_sqp_matches_ipopt_with_the_change_rows(qp_solver: str) -> None:
+    """The measured region with its change rows (their bound a convex minorant with a speed
+    term in every QP, robot/mpc/rate_rows.py): the SQP is not above IPOPT's optimum.  With
+    the bound taken at the iterate's speed and no speed term, 9-11 of 20 such problems were
+    more than 2% above IPOPT (at most +113%); now 1-2 (at most +3.7%), and where they differ
+    most the SQP is the lower one (IPOPT started from the SQP's plan stays there: separate
+    local minima)."""
+    pytest.importorskip("casadi")
+    from robot.mpc.reference import IpoptStepPlanner
+
+    ipopt = IpoptStepPlanner(CFG, MEASURED_REGION)
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver), MEASURED_REGION)
+    rng = np.random.default_rng(7)
+    gaps, slack = [], 0
+    for prob in _instances(10, seed=6, limits=MEASURED_REGION):
+        prob = replace(prob, lateral=_with_turn(prob.lateral, rng.uniform(-0.05, 0.05)))
+        planner.reset()
+        res = planner.plan_problem(prob, prob.u_ref)
+        ref = ipopt.solve(prob, prob.u_ref)
+        assert ref.success, ref.status
+        slack += res.max_slack > CFG.slack_tol
+        gaps.append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
+    gaps = np.array(gaps)
+    assert np.median(gaps) <= 0.005 and np.sum(gaps > 0.02) <= 1 and gaps.max() < 0.1, gaps
+    assert slack == 0
