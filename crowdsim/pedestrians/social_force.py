@@ -124,6 +124,7 @@ def _accelerations(
         ss[idx] = math.sqrt(yx * yx + yy * yy)
     acc = np.zeros((n, 2))
     cut2 = cutoff * cutoff
+    near = np.empty(k_all + 1, np.int64)  # a's sources within the cutoff, in cell order
     for a in range(n):
         if not active[a]:
             continue
@@ -137,38 +138,52 @@ def _accelerations(
         cx, cy = cell_of(px, py, origin, nx, ny)
         gy0 = max(cy - 1, 0)
         gy1 = min(cy + 1, ny - 1)
+        # Two passes: a branch-free scan lists the sources within the cutoff (about a third
+        # of the 3 x 3 cells' at every density measured), then the forces are summed over
+        # that list in cell order, as the one-pass loop did (its unpredictable branch per
+        # candidate cost more than the scan). The list ends at a sentinel: with a
+        # data-dependent exit LLVM cannot vectorise, i.e. reorder, the sum under fastmath,
+        # so the result is bitwise the one-pass loop's (tests/crowdsim/test_social_force.py).
+        count = 0
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
             for idx in range(start[gx * ny + gy0], start[gx * ny + gy1 + 1]):
-                if order[idx] == a:
-                    continue
                 rx = px - sx[idx]
                 ry = py - sy[idx]
                 r2 = rx * rx + ry * ry
-                if r2 > cut2 or r2 < 1e-18:
-                    continue
-                r1 = math.sqrt(r2)
-                yx = syx[idx]
-                yy = syy[idx]
-                s = ss[idx]
-                qx = rx - yx
-                qy = ry - yy
-                r2n = math.sqrt(qx * qx + qy * qy)
-                sumr = r1 + r2n
-                bb2 = sumr * sumr - s * s
-                if bb2 < 1e-12:
-                    bb2 = 1e-12
-                bsemi = 0.5 * math.sqrt(bb2)
-                if r2n < 1e-9:
-                    r2n = 1e-9
-                mag = (v0 / sigma) * math.exp(-bsemi / sigma) * sumr / (4.0 * bsemi)
-                fx = mag * (rx / r1 + qx / r2n)
-                fy = mag * (ry / r1 + qy / r2n)
-                # b seen within the field of view of a's desired direction: full weight
-                w = 1.0
-                if -(ex * rx + ey * ry) < r1 * cos_phi:
-                    w = c_behind
-                ax += w * fx
-                ay += w * fy
+                near[count] = idx
+                count += (r2 <= cut2) & (r2 >= 1e-18) & (order[idx] != a)
+        near[count] = -1
+        h = 0
+        while True:
+            idx = near[h]
+            h += 1
+            if idx < 0:
+                break
+            rx = px - sx[idx]
+            ry = py - sy[idx]
+            r1 = math.sqrt(rx * rx + ry * ry)
+            yx = syx[idx]
+            yy = syy[idx]
+            s = ss[idx]
+            qx = rx - yx
+            qy = ry - yy
+            r2n = math.sqrt(qx * qx + qy * qy)
+            sumr = r1 + r2n
+            bb2 = sumr * sumr - s * s
+            if bb2 < 1e-12:
+                bb2 = 1e-12
+            bsemi = 0.5 * math.sqrt(bb2)
+            if r2n < 1e-9:
+                r2n = 1e-9
+            mag = (v0 / sigma) * math.exp(-bsemi / sigma) * sumr / (4.0 * bsemi)
+            fx = mag * (rx / r1 + qx / r2n)
+            fy = mag * (ry / r1 + qy / r2n)
+            # b seen within the field of view of a's desired direction: full weight
+            w = 1.0
+            if -(ex * rx + ey * ry) < r1 * cos_phi:
+                w = c_behind
+            ax += w * fx
+            ay += w * fy
         for k in range(seg.shape[0]):
             qx, qy = closest_on_segment(px, py, seg[k])
             dx = px - qx
