@@ -153,20 +153,18 @@ def route(
     if segs.shape[0] == 0:
         return [start, goal.copy()]
     graph = _corner_graph(obstacles, clearance, segs)
-    # the clearance a line from/to start (goal) may keep there: as close as it already is
+    # the clearance a line from/to start (goal) may keep there: as close as it already is;
+    # the start-to-goal line in the same batch: a goal in sight (most steps of most scenes)
+    # needs no corner
     ends = np.stack([start, goal])
-    first, last = (
-        min(clearance, max(float(d) - 1e-3, 0.0))
-        for d in _segment_distances(ends, ends, segs).min(axis=1)
-    )
+    near = _segment_distances(ends[[0, 1, 0]], ends[[0, 1, 1]], segs).min(axis=1)
+    first, last = (min(clearance, max(float(d) - 1e-3, 0.0)) for d in near[:2])
+    middle = 0.5 * (ends[:1] + ends[1:])
+    if near[2] >= min(first, last) and not inside_polygons(middle, *graph.polys)[0]:
+        return [start, goal.copy()]
     nodes = np.concatenate([ends, graph.corners])  # start, goal, corners
     n = nodes.shape[0]
-    # start to the goal and to every corner, as one batch (the goal's clearance on its line)
-    reach = np.full(n - 1, first)
-    reach[0] = min(first, last)
-    from_start = _visible(np.broadcast_to(start, (n - 1, 2)), nodes[1:], reach, segs, graph.polys)
-    if from_start[0]:
-        return [start, goal.copy()]
+    from_start = _visible(np.broadcast_to(start, (n - 2, 2)), nodes[2:], first, segs, graph.polys)
     to_goal = graph.to_goal(goal, last)
     best = [math.inf] * n
     prev = [-1] * n
@@ -182,7 +180,7 @@ def route(
         if i == 0:
             lines = [
                 (j, float(np.linalg.norm(nodes[j] - start)))
-                for j in (np.flatnonzero(from_start) + 1).tolist()
+                for j in (np.flatnonzero(from_start) + 2).tolist()
             ]
         else:
             lines = graph.lines(i - 2)

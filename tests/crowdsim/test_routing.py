@@ -184,3 +184,25 @@ def test_a_scene_graph_goes_with_its_obstacles() -> None:
     del scene
     gc.collect()
     assert key not in routing._GRAPHS  # a later scene with the same id gets its own graph
+
+
+def test_a_goal_in_sight_is_one_line_test(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A goal in sight costs the start-to-goal line (in the batch of the ends' own clearance),
+    not the start against every corner; a goal behind a box still gets its route round it."""
+    scene = _scene()
+    routing.route([0.0, 0.0], [8.0, 1.0], scene, 0.55)  # the scene's corner graph, memoised
+    tested = []
+    distances = routing._segment_distances
+
+    def counting(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndarray:
+        tested.append(len(p))
+        return distances(p, q, segs)
+
+    monkeypatch.setattr(routing, "_segment_distances", counting)
+    assert _equal(routing.route([0.0, 0.0], [1.0, 0.5], scene, 0.55),
+                  [np.array([0.0, 0.0]), np.array([1.0, 0.5])])  # fmt: skip
+    assert tested == [3]  # start and goal (a point each), the line between them
+    tested.clear()
+    behind = routing.route([0.0, 0.0], [4.0, 0.0], scene, 0.55)  # the box at x 2..3 between
+    assert len(behind) > 2
+    assert tested[:2] == [3, len(routing._GRAPHS[id(scene), 0.55].corners)]
