@@ -18,13 +18,14 @@ saw that slowing down buys agility (IPOPT did: SQP-IPOPT cost gaps up to 1.5 wit
 docs/digit.md).  The planner takes instead the staircase's greatest convex minorant r over
 the mean speeds the MPC can command (kappa [v_sag_min, v_sag_max]; :func:`change_knots`):
 piecewise linear through the staircase's lower corners, so r <= the measured bound
-everywhere.  Each QP takes r's tangent at the iterate's speed (the segment above a knot), as
-rows with a speed entry,
+everywhere.  Each QP takes a piece of r at the iterate's speed (the one that holds LOOK_AHEAD
+faster: below a kink, the flatter one), as rows with a speed entry,
 
     du - r'(v) kappa dxdot_e <= r(v) - (u_q - u_(q-1)),   du + r'(v) kappa dxdot_e >= -r(v) - ...,
 
-four per bound and stage (two ends, two signs), and because r is convex its tangent lies
-below r at every speed: every QP step satisfies r itself (no linearisation error to mend).
+four per bound and stage (two ends, two signs), and because r is convex each of its pieces
+lies below r at every speed: every QP step satisfies r itself (no linearisation error to
+mend).
 The projected rollout clips every change to r at its own rolled-out speeds (the smaller of
 both ends), so every iterate holds them exactly unless the region's turn bound there is
 tighter (it wins: the held commands' bound).  The IPOPT reference imposes the same r
@@ -57,6 +58,12 @@ from robot.mpc.qp import QP_INF
 
 NO_BOUND = 1.0e30  # a change bound the limits do not have (the projection's clip is exact)
 # per stage: (heading change, lateral speed) x (end q, end q + 1) x (upper, lower)
+# m/s (mean speed): each QP takes the piece of r that holds this much faster than the iterate.
+# Below a kink, r's own tangent (the steeper piece) would forbid speeding up past it with the
+# change at the bound, and the SQP stopped there (a plan 13% above IPOPT's, whose
+# start from that plan went on to IPOPT's cost); the flatter piece is below r too (r is
+# convex), by at most the slope change x this.
+LOOK_AHEAD = 0.02
 N_RATE_ROWS = 8
 
 
@@ -145,18 +152,21 @@ def last_turn(lat):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def change_segments(lat, xdot):  # pragma: no cover - compiled
+def change_segments(lat, xdot, ahead=0.0):  # pragma: no cover - compiled
     """(r_dth, dr_dth/dxdot, r_lat, dr_lat/dxdot) at the end-of-step velocity ``xdot`` (r at
-    the mean speed kappa xdot); NO_BOUND and 0 without bounds."""
+    the mean speed kappa xdot); NO_BOUND and 0 without bounds.  With ``ahead`` > 0: the
+    piece of r that holds ``ahead`` m/s faster, its line at kappa xdot (r is convex, so each
+    of its pieces lies below it)."""
     at = rate_start(lat)
     if lat.shape[0] < at + 2 or lat[at + 1] == 0.0:
         return NO_BOUND, 0.0, NO_BOUND, 0.0
     n = int(lat[at + 1])
     xs = lat[at + 2 : at + 2 + n]
     kappa = lat[3]  # the mean-speed factor
-    rd, sd = _segment(kappa * xdot, xs, lat[at + 2 + n : at + 2 + 2 * n])
-    rl, sl = _segment(kappa * xdot, xs, lat[at + 2 + 2 * n : at + 2 + 3 * n])
-    return rd, kappa * sd, rl, kappa * sl
+    v = kappa * xdot
+    rd, sd = _segment(v + ahead, xs, lat[at + 2 + n : at + 2 + 2 * n])
+    rl, sl = _segment(v + ahead, xs, lat[at + 2 + 2 * n : at + 2 + 3 * n])
+    return rd - sd * ahead, kappa * sd, rl - sl * ahead, kappa * sl
 
 
 @njit(cache=True)
@@ -180,7 +190,7 @@ def write_rate_bounds(s, u, lat, rows, xdot_at, ax, lo, hi):  # pragma: no cover
     turn = last_turn(lat)
     for q in range(rows.shape[0]):
         for e in range(2):
-            rd, sd, rl, sl = change_segments(lat, s[q + e, 3])
+            rd, sd, rl, sl = change_segments(lat, s[q + e, 3], LOOK_AHEAD)
             for c in range(2):
                 r, slope = (rd, sd) if c == 0 else (rl, sl)
                 up, down = rows[q, 4 * c + 2 * e], rows[q, 4 * c + 2 * e + 1]

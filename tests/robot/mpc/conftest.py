@@ -60,6 +60,43 @@ def _derivative_problem(cfg: MpcConfig, n_rows: int) -> tuple[MpcProblem, np.nda
     return prob, u, rng.normal(size=n_rows)
 
 
+def _change_rows(lay, S: np.ndarray, U: np.ndarray, lat: np.ndarray, limits, at: np.ndarray):
+    """A region's change-row functions c(z) (row -> value) whose gradients are A's rows:
+    change -+ r_i(kappa xdot_e), r_i the piece of r the QP takes at the iterate's speeds
+    ``at`` (N+1,) (robot/mpc/rate_rows.py: LOOK_AHEAD); the lateral rows of stage 0 v_lat,0
+    alone (free rows).  Empty without change bounds."""
+    from robot.mpc.lateral import KAPPA
+    from robot.mpc.rate_rows import LOOK_AHEAD, change_knots, has_rate_rows, last_turn
+
+    if not has_rate_rows(limits):
+        return {}
+    v, r_dth, r_lat = change_knots(limits)
+    kappa, turn = lat[KAPPA], last_turn(lat)
+
+    def piece(r, mean, mean_at):
+        i = int(np.clip(np.searchsorted(v, mean_at + LOOK_AHEAD, side="right") - 1, 0, v.size - 2))
+        if mean_at + LOOK_AHEAD < v[0] or mean_at + LOOK_AHEAD >= v[-1]:  # flat beyond the ends
+            return r[0] if mean_at + LOOK_AHEAD < v[0] else r[-1]
+        return r[i] + (r[i + 1] - r[i]) / (v[i + 1] - v[i]) * (mean - v[i])
+
+    out = {}
+    for q in range(lay.horizon):
+        for c, r in ((0, r_dth), (1, r_lat)):
+            prev = (turn if q == 0 else U[q - 1, 1]) if c == 0 else (U[q - 1, 2] if q else 0.0)
+            change = U[q, 1 + c] - prev
+            for e in range(2):
+                free = c == 1 and q == 0
+                bound = 0.0 if free else piece(r, kappa * S[q + e, 3], kappa * at[q + e])
+                out[lay.rate_rows[q, 4 * c + 2 * e]] = change - bound
+                out[lay.rate_rows[q, 4 * c + 2 * e + 1]] = change + bound
+    return out
+
+
+@pytest.fixture(scope="session")
+def change_rows() -> Callable[..., dict]:
+    return _change_rows
+
+
 @pytest.fixture(scope="session")
 def straight_path() -> Callable[..., np.ndarray]:
     """Waypoints (N, 2) straight to the goal at 0.7 v_sag_max (or ``speed``), stopping there."""

@@ -11,7 +11,7 @@ from robot.limits import REGION, SpeedBound
 from robot.lip import LipState, rollout, step_coefficients
 from robot.mpc import MpcConfig, build_problem
 from robot.mpc.condensed import CondensedQp
-from robot.mpc.lateral import KAPPA, lateral_rollout
+from robot.mpc.lateral import lateral_rollout
 from robot.mpc.rate_rows import change_knots, convex_minorant
 from robot.mpc.sparse import SparseQp
 
@@ -60,37 +60,26 @@ def _problem(cfg: MpcConfig, seed: int = 4):
     return prob, u
 
 
-def _region_rows(prob, lay, planes, S, U) -> dict[int, float]:
+def _region_rows(prob, lay, planes, S, U, change_rows, at) -> dict[int, float]:
     """The region's row functions c(z) whose gradients are the rows of A: the turn rows
-    u_dth -+ b xdot, the change rows change -+ r(kappa xdot_e) (lateral ones of stage 0:
-    v_lat,0 alone, free)."""
-    v, r_dth, r_lat = change_knots(REGION)
-    kappa = prob.lateral[KAPPA]
+    u_dth -+ b xdot, the change rows (conftest's change_rows)."""
     out = {}
     for i, (_a, b) in enumerate(planes):
         for q in range(lay.horizon):
             out[lay.turn_rows[q, 2 * i]] = U[q, 1] - b * S[q + 1, 3]
             out[lay.turn_rows[q, 2 * i + 1]] = U[q, 1] + b * S[q + 1, 3]
-    turn = 0.04
-    for q in range(lay.horizon):
-        for c, r in ((0, r_dth), (1, r_lat)):
-            prev = (turn if q == 0 else U[q - 1, 1]) if c == 0 else (U[q - 1, 2] if q else 0.0)
-            change = U[q, 1 + c] - prev
-            for e in range(2):
-                bound = 0.0 if (c == 1 and q == 0) else np.interp(kappa * S[q + e, 3], v, r)
-                out[lay.rate_rows[q, 4 * c + 2 * e]] = change - bound
-                out[lay.rate_rows[q, 4 * c + 2 * e + 1]] = change + bound
-    return out
+    return out | change_rows(lay, S, U, prob.lateral, REGION, at)
 
 
-def _check(qp, lay, z0, unpack, n_vars) -> None:
+def _check(qp, lay, z0, unpack, n_vars, change_rows) -> None:
     """A's region rows against finite differences of _region_rows, and the change rows' bounds:
     each row c(z) <= 0 (upper) or >= 0 (lower) as c(z0) + A dz."""
-    rows = sorted(_region_rows(qp.problem, lay, qp.turn_planes, *unpack(z0)))
+    at = unpack(z0)[0][:, 3]
+    rows = sorted(_region_rows(qp.problem, lay, qp.turn_planes, *unpack(z0), change_rows, at))
     assert len(rows) == lay.turn_rows.size + lay.rate_rows.size and lay.rate_rows.shape[1] == 8
 
     def c(z):
-        got = _region_rows(qp.problem, lay, qp.turn_planes, *unpack(z))
+        got = _region_rows(qp.problem, lay, qp.turn_planes, *unpack(z), change_rows, at)
         return np.array([got[r] for r in rows])
 
     eye, eps = np.eye(z0.size)[:n_vars], 1e-6  # the inputs' (and states') columns
@@ -112,7 +101,7 @@ def _check(qp, lay, z0, unpack, n_vars) -> None:
     assert np.count_nonzero(A[lay.rate_rows[:, :4].ravel()][:, :n_vars]) > 2 * lay.horizon * 4
 
 
-def test_sparse_region_rows_are_the_programs_derivatives() -> None:
+def test_sparse_region_rows_are_the_programs_derivatives(change_rows) -> None:
     cfg = MpcConfig(qp_form="sparse")
     qp = SparseQp(cfg, REGION)
     lay = qp.layout
@@ -127,10 +116,10 @@ def test_sparse_region_rows_are_the_programs_derivatives() -> None:
 
     z0 = np.zeros(lay.n_vars)
     z0[lay.state_vars], z0[lay.input_vars] = s[1:], u
-    _check(qp, lay, z0, unpack, lay.n_vars)
+    _check(qp, lay, z0, unpack, lay.n_vars, change_rows)
 
 
-def test_condensed_region_rows_are_the_programs_derivatives() -> None:
+def test_condensed_region_rows_are_the_programs_derivatives(change_rows) -> None:
     cfg = MpcConfig(qp_form="condensed")
     qp = CondensedQp(cfg, REGION)
     lay = qp.layout
@@ -147,4 +136,4 @@ def test_condensed_region_rows_are_the_programs_derivatives() -> None:
 
     w0 = np.zeros(lay.n_vars)
     w0[:nw] = np.linalg.solve(tm, u.ravel())
-    _check(qp, lay, w0, unpack, nw)
+    _check(qp, lay, w0, unpack, nw, change_rows)

@@ -11,7 +11,7 @@ from robot.mpc import MpcConfig
 from robot.mpc.sparse import SparseQp
 
 
-def test_qp_derivatives_match_finite_differences(derivative_problem) -> None:
+def test_qp_derivatives_match_finite_differences(derivative_problem, change_rows) -> None:
     """The in-place A values are the constraint Jacobian; P (unclipped) the Lagrangian
     Hessian; q the objective gradient."""
     cfg = MpcConfig(qp_form="sparse", hessian_floor=-1e12)
@@ -48,6 +48,8 @@ def test_qp_derivatives_match_finite_differences(derivative_problem) -> None:
         for i, (_a, b) in enumerate(no_clip.turn_planes):  # the region's speed-turn rows
             c[lay.turn_rows[:, 2 * i]] = U[:, 1] - b * S[1:, 3]
             c[lay.turn_rows[:, 2 * i + 1]] = U[:, 1] + b * S[1:, 3]
+        for row, value in change_rows(lay, S, U, prob.lateral, DEFAULT_LIMITS, s[:, 3]).items():
+            c[row] = value  # a region's change rows (robot/mpc/rate_rows.py)
         return c
 
     def lag(z):
