@@ -61,3 +61,16 @@ def test_unreset_env_pickles_and_later_episodes_do_not_depend_on_earlier_ones() 
     env.reset(seed=4)
     fresh.reset(seed=4)  # its first
     assert _continue(env, 10, seed=9) == _continue(fresh, 10, seed=9)
+
+
+def test_restored_mujoco_env_continues_the_episode_bitwise() -> None:
+    """The MuJoCo backend (the Digit model's state, its controller's and the MPC's), short:
+    a few steps in, a few after (CI's form of the lip cases above)."""
+    env = crowdsim.parallel_env(backend="mujoco", n_pedestrians=4, max_steps=20)
+    env.reset(seed=5)
+    _continue(env, 2, seed=1)
+    clones = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    want = _continue(env, 3, seed=2)
+    assert len(want) == 3 * 12  # three steps of the one robot, none ended the episode
+    for clone in clones:
+        assert _continue(clone, 3, seed=2) == want
