@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
 
     add_slots = bodies.add_pedestrian_slots
 
-    def slots(spec, n, mass=bodies.PERSON_MASS, radius=0.3) -> None:  # noqa: ANN001
+    def slots(spec, n, mass=bodies.PERSON_MASS, radius=bodies.PEDESTRIAN_RADIUS) -> None:  # noqa: ANN001
         add_slots(spec, n, mass, radius)
         for i in range(n):
             g = spec.geom(f"pedestrian_{i}_geom")

@@ -40,6 +40,7 @@ from typing import IO
 import numpy as np
 
 from crowdsim.recording import EpisodeRecord, RobotTrack
+from robot.limits import PEDESTRIAN_RADIUS
 
 PLAN_LEN = 8  # planner path / MPC plan points kept per frame (the record's layout)
 ROBOT_FIELDS: dict[str, tuple[int, ...]] = {  # per-frame robot arrays (float64)
@@ -258,7 +259,7 @@ class EpisodeWriter:
             ped_ids=self.ped_ids.copy(),
             ped_kind=arrays["ped_kind"],
             ped_positions=arrays["ped_positions"],
-            ped_radius=np.full(p, 0.25),
+            ped_radius=np.full(p, PEDESTRIAN_RADIUS),
             obstacles=np.zeros((0, 2, 2)),
             robots=robots,
         )

@@ -42,6 +42,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from robot.limits import PEDESTRIAN_RADIUS
+
 PARK_DISTANCE = 1000.0  # m: unused pedestrian slots stand here, 2 m apart
 PED_HEIGHT = 1.7  # m
 PERSON_MASS = 70.0  # kg, the crowd's default disc mass
@@ -58,7 +60,10 @@ OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 8, 2
 
 
 def add_pedestrian_slots(
-    spec: mujoco.MjSpec, n_slots: int, mass: float = PERSON_MASS, radius: float = 0.3
+    spec: mujoco.MjSpec,
+    n_slots: int,
+    mass: float = PERSON_MASS,
+    radius: float = PEDESTRIAN_RADIUS,
 ) -> None:
     """Add ``n_slots`` pedestrian bodies ``pedestrian_<i>`` (capsule geom ``..._geom``), each
     on slide joints ``..._x`` / ``..._y`` whose zero is its parking place."""

@@ -16,7 +16,7 @@ Public API (stable; used by the coupled runner):
     >>> sim.reset(x=0.0, y=0.0, heading=0.0)   # standing; walking starts after a weight shift
     >>> sim.set_command(v_sag=0.5, dth=0.0, v_lat=0.0)  # applies from the next walking step
     >>> sim.advance(0.05)                      # dt: a multiple of the 1 ms timestep
-    >>> sim.set_pedestrians([[3.0, 0.0]], [[-1.0, 0.0]], radius=0.3)
+    >>> sim.set_pedestrians([[3.0, 0.0]], [[-1.0, 0.0]])  # radius: PEDESTRIAN_RADIUS
     >>> bool(sim.fell), round(sim.time, 3)
     (False, 0.05)
 
@@ -46,6 +46,7 @@ from robot.crowd_bodies import (
     obstacle_geoms,
 )
 from robot.gait import Footstep, WalkerParams
+from robot.limits import PEDESTRIAN_RADIUS
 from robot.robot_map import SIDES, JointNames, RobotMap
 from robot.walker import WalkingController
 
@@ -357,7 +358,7 @@ class DigitSim:
         self,
         positions: np.ndarray,
         velocities: np.ndarray | None = None,
-        radius: float = 0.3,
+        radius: float = PEDESTRIAN_RADIUS,
         placed: np.ndarray | None = None,
         slots: np.ndarray | None = None,
     ) -> None:

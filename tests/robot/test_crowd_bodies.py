@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from robot.crowd_bodies import PED_CONAFFINITY, PED_CONTYPE, PED_HEIGHT, PERSON_TIMECONST
+from robot.limits import PEDESTRIAN_RADIUS
 from robot.sim import DigitSim, default_model_path
 
-RADIUS = 0.3
+RADIUS = PEDESTRIAN_RADIUS  # the crowd's disc (robot.limits)
 SPEED = 1.0  # m/s, head-on
 START = 1.0  # m ahead of the CoM
 WINDOW = 1.0  # s of the approach simulated
