@@ -10,12 +10,14 @@ push), split between legs/feet and torso/arms, the vertical force on the legs, w
 servo was saturated, and the robot's fall. The ticks are stepped one
 at a time (``DigitSim.advance`` per tick; the run's results are those of a plain run).
 
-``--capsule-lift M`` (a counterfactual, not the model) starts the pedestrians' capsules M
-above the floor, so they cannot reach a foot; ``--no-contact`` takes them out of MuJoCo's
-collisions (the crowd still sees the robot in Pymunk).
+Also reported: the persons' vertical load (their floor contact and the vertical force
+between them and the robot; persons stand on the floor, robot/crowd_bodies.py) and the
+vertical force on the robot's legs against ``m g`` plus the servo's push at that tick.
+``--no-contact`` (a counterfactual, not the model) takes the persons out of MuJoCo's
+collisions with the robot (the crowd still sees the robot in Pymunk).
 
     CROWDSIM_DATA=DIR python -m benchmarks.person_contact scenarios/zara1_four_robots.yaml \\
-        --robot digit_3 --duration 1.6 [--capsule-lift 0.25 | --no-contact]
+        --robot digit_3 --duration 1.6 [--no-contact]
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ LEGS = ("shin", "foot", "ankle", "thigh", "knee", "toe", "hip")
 
 def _record(sim, rows: list[dict]) -> None:  # noqa: ANN001 - robot.sim.DigitSim
     m, d = sim.model, sim.data
-    force, legs, feet, f6 = np.zeros(3), np.zeros(3), [], np.zeros(6)
+    force, legs, feet, f6, slots = np.zeros(3), np.zeros(3), [], np.zeros(6), set()
     for i in range(d.ncon):
         c = d.contact[i]
         g1, g2 = int(c.geom1), int(c.geom2)
@@ -45,17 +47,23 @@ def _record(sim, rows: list[dict]) -> None:  # noqa: ANN001 - robot.sim.DigitSim
         robot = g2 if g1 in sim._slot_of_geom else g1
         if robot not in sim._robot_geom_set:
             continue
+        slots.add(sim._slot_of_geom[g1 if robot == g2 else g2])
         mujoco.mj_contactForce(m, d, i, f6)
         f = np.asarray(c.frame).reshape(3, 3).T @ f6[:3]  # on geom2, from geom1
         f = -f if robot == g1 else f
         force += f
         if any(k in mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, robot) for k in LEGS):
             legs += f
-    servo = d.qfrc_applied[sim.peds._dof_flat].reshape(-1, 2) if sim.peds.n else np.zeros((1, 2))
+    peds, near = sim.peds, sorted(slots)
+    servo = np.hypot(*d.qfrc_applied[peds.dofs[near]].reshape(-1, 2).T)  # the touching ones
     rows.append({"t": float(d.time), "xy": d.qpos[:2].copy(), "force": force, "legs": legs,
                  "feet": sorted(set(feet)), "v": d.qvel[:2].copy(),
-                 "servo": float(np.hypot(*servo.T).max()), "fell": sim.fell,
-                 "why": sim.fall_reason})  # fmt: skip
+                 "saturated": bool(np.any(servo >= 0.999 * peds.force_limit[near])),
+                 # the most the touching persons may bear down with: weight + traction push
+                 "bound": float(peds.weight[near].sum() + servo.sum()),
+                 "floor_load": float(peds.floor_load[near].sum()),
+                 "lift": float(peds.heights(d)[near].max(initial=0.0)),
+                 "fell": sim.fell, "why": sim.fall_reason})  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", required=True, help="the robot id to watch")
     parser.add_argument("--duration", type=float, default=2.0)
     parser.add_argument("--seed", type=int, default=None)
-    parser.add_argument("--capsule-lift", type=float, default=0.0)
     parser.add_argument("--no-contact", action="store_true")
+    parser.add_argument("--trace", help="write the watched robot's ticks to this .csv")
     args = parser.parse_args(argv)
 
     import robot.crowd_bodies as bodies
@@ -75,16 +83,12 @@ def main(argv: list[str] | None = None) -> int:
 
     add_slots = bodies.add_pedestrian_slots
 
-    def slots(spec, n, mass=bodies.PERSON_MASS, radius=bodies.PEDESTRIAN_RADIUS) -> None:  # noqa: ANN001
-        add_slots(spec, n, mass, radius)
+    def slots(spec, n, *a, **k) -> None:  # noqa: ANN001, ANN002, ANN003
+        add_slots(spec, n, *a, **k)
         for i in range(n):
-            g = spec.geom(f"pedestrian_{i}_geom")
-            if args.no_contact:
+            if args.no_contact:  # the floor pair stays: they still stand
+                g = spec.geom(f"pedestrian_{i}_geom")
                 g.contype, g.conaffinity = 0, 0
-            elif args.capsule_lift > 0:
-                lift, h = args.capsule_lift, bodies.PED_HEIGHT - args.capsule_lift
-                g.size = [radius, 0.5 * h - radius, 0.0]
-                g.pos = [0.0, 0.0, lift + 0.5 * h]
 
     sim_module.add_pedestrian_slots = slots
     sims: dict[int, list[dict]] = {}
@@ -122,11 +126,24 @@ def main(argv: list[str] | None = None) -> int:
             "peak_horizontal_N": float(np.linalg.norm(f[:, :2], axis=1).max().round()),
             "legs_vertical_N_median_min": [float(np.median(legs[:, 2]).round()),
                                            float(legs[:, 2].min().round())],
-            "servo_saturated_ticks": int(sum(row["servo"] > 0.999 * bodies.FOOT_FRICTION
-                                             * bodies.PERSON_MASS * 9.81 for row in c)),
+            "robot_vertical_N_median_min": [float(np.median(f[:, 2]).round()),
+                                            float(f[:, 2].min().round())],
+            # down force over the touching persons' weight + push, largest tick
+            "down_over_weight_plus_push_max": round(max(float(-row["force"][2] / row["bound"])
+                                                        for row in c), 3),
+            "persons_floor_load_N_median_min": [
+                float(np.median([row["floor_load"] for row in c]).round()),
+                round(min(row["floor_load"] for row in c))],
+            "persons_lift_m_max": round(max(row["lift"] for row in c), 4),
+            "servo_saturated_ticks": int(sum(row["saturated"] for row in c)),
             "at_first_contact": {"feet_on_floor": first["feet"],
                                  "pelvis_velocity": first["v"].round(2).tolist()},
         })  # fmt: skip
+    if args.trace:
+        keys = ("t", "force", "legs", "bound", "floor_load", "lift", "saturated", "fell")
+        table = np.array([np.hstack([row[k] for k in keys]).astype(float) for row in rows])
+        head = "t,fx,fy,fz,legs_x,legs_y,legs_z,bound,floor_load,lift,saturated,fell"
+        np.savetxt(args.trace, table, delimiter=",", header=head, comments="", fmt="%.6g")
     fell = next((row for row in rows if row["fell"]), None)
     out["fall"] = None if fell is None else {"sim_time": fell["t"], "reason": fell["why"]}
     print(json.dumps(out, indent=2))

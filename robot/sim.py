@@ -3,11 +3,12 @@
 Nothing holds the robot up: no weld, no equality constraint, no mocap body and no applied
 force act on it (tests/robot/test_digit_model.py checks the compiled model). It stands on its
 box feet or falls. Pedestrians are a fixed number of capsule bodies (``n_pedestrian_slots``)
-on planar slide joints, driven every tick towards their given motion by force-limited servos,
-parked far away when unused, that collide with the robot's geoms (and not with the floor or
-each other); walls and obstacles are static geoms (robot/crowd_bodies.py). The controller
-runs on a robot-only copy of the model (the pedestrians' degrees of freedom stay out of its
-inverse dynamics).
+on x / y / z slide joints, driven horizontally every tick towards their given motion by
+servos bounded by friction on their floor load, standing on the floor under gravity, parked
+far away when unused, that collide with the robot's geoms (and not with each other);
+walls and obstacles are static geoms (robot/crowd_bodies.py). The controller runs on a
+robot-only copy of the model (the pedestrians' degrees of freedom stay out of its inverse
+dynamics).
 
 Public API (stable; used by the coupled runner):
 
@@ -74,10 +75,14 @@ class PedestrianContact:
 
 
 def _build_model(
-    path: Path, n_slots: int, segments: np.ndarray | None, polygons: tuple[np.ndarray, ...]
+    path: Path,
+    n_slots: int,
+    segments: np.ndarray | None,
+    polygons: tuple[np.ndarray, ...],
+    floor: str,
 ) -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(str(path))
-    add_pedestrian_slots(spec, n_slots)
+    add_pedestrian_slots(spec, n_slots, floor=floor)
     if segments is not None or polygons:
         add_obstacles(spec, np.zeros((0, 2, 2)) if segments is None else segments, polygons)
     return spec.compile()
@@ -218,7 +223,10 @@ class DigitSim:
         obstacle_polygons: tuple[np.ndarray, ...] = (),
     ) -> None:
         path = Path(model_path) if model_path is not None else default_model_path()
-        self.model = _build_model(path, n_pedestrian_slots, obstacle_segments, obstacle_polygons)
+        floor = (names or JointNames()).floor_geom
+        self.model = _build_model(
+            path, n_pedestrian_slots, obstacle_segments, obstacle_polygons, floor
+        )
         self.data = mujoco.MjData(self.model)
         self.map = RobotMap(self.model, names)
         # The controller knows the robot alone (as a real one would): it runs on a robot-only
@@ -234,7 +242,7 @@ class DigitSim:
             mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"pedestrian_{i}")
             for i in range(n_pedestrian_slots)
         ]
-        self.peds = PedestrianBodies(self.model, n_pedestrian_slots)
+        self.peds = PedestrianBodies(self.model, n_pedestrian_slots, floor)
         self.obstacle_geoms = obstacle_geoms(self.model)
         self._obstacle_geom_set = {int(g) for g in self.obstacle_geoms}
         self.ped_geoms = np.array(
@@ -307,6 +315,8 @@ class DigitSim:
             else:
                 d.xfrc_applied[pelvis, :3] = 0.0
             mujoco.mj_step2(m, d)
+            if peds.n:
+                peds.read_floor_load(d)
             np.maximum(peak, np.abs(d.qvel[dofs]), out=peak)
             self._tick += 1
             if not self.fell:
@@ -352,6 +362,7 @@ class DigitSim:
         slots = np.arange(peds.n)
         peds.place(self.data, slots, peds.park, np.zeros((peds.n, 2)))
         peds.set_targets(self.data.time, peds.park, np.zeros((peds.n, 2)))
+        peds.floor_load[:] = peds.weight  # standing (reset: before any contact is solved)
         self.ped_velocities[:] = 0.0
 
     def set_pedestrians(

@@ -6,7 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from robot.crowd_bodies import PED_CONAFFINITY, PED_CONTYPE, PED_HEIGHT, PERSON_TIMECONST
+from robot.crowd_bodies import (
+    FOOT_FRICTION,
+    PED_CONAFFINITY,
+    PED_CONTYPE,
+    PED_HEIGHT,
+    PERSON_TIMECONST,
+)
 from robot.limits import PEDESTRIAN_RADIUS
 from robot.sim import DigitSim, default_model_path
 
@@ -19,11 +25,15 @@ WINDOW = 1.0  # s of the approach simulated
 def _contact_load(
     model: mujoco.MjModel, data: mujoco.MjData, geoms: set[int]
 ) -> tuple[float, float]:
-    """Summed normal force (N) and deepest penetration (m) of the contacts of ``geoms``."""
+    """Summed normal force (N) and deepest penetration (m) of the contacts of ``geoms`` with
+    the robot (the floor that a person stands on left out)."""
     f6 = np.zeros(6)
     force, depth = 0.0, 0.0
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     for i in range(data.ncon):
         c = data.contact[i]
+        if floor in (int(c.geom1), int(c.geom2)):
+            continue
         if int(c.geom1) in geoms or int(c.geom2) in geoms:
             mujoco.mj_contactForce(model, data, i, f6)
             force += f6[0]
@@ -118,7 +128,7 @@ def test_servo_follows_the_reference_and_stays_bounded() -> None:
         np.testing.assert_allclose(p[0], [5.0 + 1.2 * (sim.time - t0), 5.0], atol=2e-3)
         np.testing.assert_allclose(p[1], [-5.0, 5.0 - 0.8 * (sim.time - t0)], atol=2e-3)
         f = sim.data.qfrc_applied[sim.peds.dofs].reshape(2, 2)
-        assert (np.hypot(f[:, 0], f[:, 1]) <= sim.peds.force_limit + 1e-9).all()
+        assert (np.hypot(f[:, 0], f[:, 1]) <= sim.peds.force_limit + 1e-9).all()  # mu N
 
 
 def test_digit_commanded_into_a_wall_never_passes_it() -> None:
@@ -141,3 +151,83 @@ def test_digit_commanded_into_a_wall_never_passes_it() -> None:
     assert touched
     assert far < wall_x + half
     assert sim.com_position()[0] < wall_x
+
+
+def _robot_load(sim: DigitSim) -> tuple[np.ndarray, set[str]]:
+    """The persons' force on the robot now (N, world frame) and the robot geoms touched."""
+    m, d = sim.model, sim.data
+    f6, total, touched = np.zeros(6), np.zeros(3), set()
+    for i in range(d.ncon):
+        c = d.contact[i]
+        g1, g2 = int(c.geom1), int(c.geom2)
+        if g1 in sim._slot_of_geom and g2 in sim._robot_geom_set:
+            robot, sign = g2, 1.0  # mj_contactForce: the force on geom2 from geom1
+        elif g2 in sim._slot_of_geom and g1 in sim._robot_geom_set:
+            robot, sign = g1, -1.0
+        else:
+            continue
+        mujoco.mj_contactForce(m, d, i, f6)
+        total += sign * (np.asarray(c.frame).reshape(3, 3).T @ f6[:3])
+        touched.add(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, robot))
+    return total, touched
+
+
+def test_a_standing_person_rests_its_weight_on_the_floor() -> None:
+    """A person stands: the floor carries m g, the body stays at its standing height, and its
+    servo's bound is friction on that load."""
+    sim = DigitSim(seed=0, n_pedestrian_slots=1)
+    sim.set_pedestrians([[3.0, 0.0]], [[0.0, 0.0]])
+    sim.advance(0.3)
+    peds = sim.peds
+    np.testing.assert_allclose(peds.floor_load, peds.mass * 9.81, rtol=1e-3)
+    assert abs(peds.heights(sim.data)[0]) < 1e-3
+    np.testing.assert_allclose(peds.force_limit, FOOT_FRICTION * peds.floor_load)
+
+
+def test_a_person_off_the_floor_has_no_traction_and_lands() -> None:
+    """Lifted 0.2 m, a person falls under gravity with no servo force (nothing to push off
+    from), lands within the fall time and stands on the floor again."""
+    sim = DigitSim(seed=0, n_pedestrian_slots=1)
+    sim.set_pedestrians([[3.0, 0.0]], [[1.0, 0.0]])
+    sim.advance(0.05)
+    sim.data.qpos[sim.peds.z_qpos_adr[0]] += 0.2
+    airborne = []
+    for _ in range(400):
+        sim.advance(0.001)
+        if sim.peds.heights(sim.data)[0] > 0.01:
+            airborne.append(np.abs(sim.data.qfrc_applied[sim.peds.dofs[0]]).max())
+    assert len(airborne) > 100  # about sqrt(2 h / g) = 0.2 s in the air
+    assert max(airborne[1:]) == 0.0  # the first tick still had the floor load before the lift
+    assert abs(sim.peds.heights(sim.data)[0]) < 1e-3
+    np.testing.assert_allclose(sim.peds.floor_load, sim.peds.mass * 9.81, rtol=0.05)
+
+
+def test_a_person_walking_onto_a_foot_bears_down_by_at_most_its_weight() -> None:
+    """A person walks at 0.5 m/s into standing Digit along its left foot's line: its lower
+    hemisphere reaches the leg and foot and it leaves the floor, carried by the robot. Until
+    Digit falls, the vertical impulse it gives the robot is at most ``m g T`` plus its own
+    change of vertical momentum (its z equation: no force holds it up but floor and robot);
+    a body held at a fixed height pressed the foot down harder than its weight."""
+    sim = DigitSim(seed=0, n_pedestrian_slots=1)
+    sim.advance(0.2)
+    com = sim.com_position()[:2]
+    foot_y = float(sim.data.geom_xpos[sim.map.foot_geoms[0], 1])
+    sim.set_pedestrians([[com[0] + 0.8, foot_y]], [[-0.5, 0.0]])
+    dz, m, g = sim.peds.z_dofs[0], float(sim.peds.mass[0]), 9.81
+    down, touched, lowest_load, vz = [], set(), np.inf, []
+    for _ in range(1500):
+        sim.advance(0.001)
+        if sim.fell:
+            break
+        force, geoms = _robot_load(sim)
+        if geoms:
+            down.append(-force[2])
+            vz.append(float(sim.data.qvel[dz]))
+            touched |= geoms
+            lowest_load = min(lowest_load, float(sim.peds.floor_load[0]))
+    assert len(down) > 200
+    assert any("foot" in name or "shin" in name for name in touched)
+    assert lowest_load == 0.0  # all its weight on the robot at times
+    impulse, span = 1e-3 * sum(down), 1e-3 * len(down)
+    assert impulse <= m * g * span + m * (abs(vz[-1]) + abs(vz[0])) + 1e-6
+    assert float(np.median(down)) <= m * g
