@@ -87,6 +87,13 @@ def test_stale_partial_folders_of_dead_processes_are_removed(tmp_path):
     assert not any(p.exists() for p in stale)
 
 
+def _frames_flushed(folder: Path) -> bool:
+    """Whether a run's stream has written its first frames (files flush every 64 frames)."""
+    data = [f for f in folder.glob(".run.partial-*/episode.stream/*") if f.name != "header.json"]
+    return any(f.stat().st_size > 0 for f in data)
+
+
+@pytest.mark.usefixtures("sigint_reaches_children")
 @pytest.mark.parametrize(("sig", "code", "how"), [(signal.SIGTERM, 143, "terminated (SIGTERM)"),
                                                (signal.SIGINT, 130, "interrupted (SIGINT)")])
 def test_a_signal_keeps_the_steps_reached_marked_incomplete(tmp_path, sig, code, how):
@@ -96,10 +103,9 @@ def test_a_signal_keeps_the_steps_reached_marked_incomplete(tmp_path, sig, code,
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     deadline = time.monotonic() + 240
-    while not list(tmp_path.glob(".run.partial-*/episode.stream/header.json")):
+    while not _frames_flushed(tmp_path):  # inside the episode loop, whatever the load
         assert time.monotonic() < deadline and proc.poll() is None
         time.sleep(0.2)
-    time.sleep(2.0)  # inside the episode loop
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == code, err

@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from crowdsim.sweep.store import JOURNAL, read_rows
 
 SCENARIO = Path(__file__).resolve().parents[3] / "scenarios" / "corridor.yaml"
@@ -30,14 +32,16 @@ def _journal_rows(out: Path) -> int:
         return 0
 
 
+@pytest.mark.usefixtures("sigint_reaches_children")
 def test_sigint_keeps_finished_episodes_and_resume_skips_them(tmp_path) -> None:
     out = tmp_path / "sweep"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(_command(out), env=env, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600  # a loaded machine takes minutes to start the sweep
     while _journal_rows(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, proc.stderr.read()  # still running: interrupt it
+    assert _journal_rows(out) >= 2, "no two episodes finished within the deadline"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
