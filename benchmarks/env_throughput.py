@@ -8,15 +8,21 @@ process's CPU time (what one core delivers, less inflated by other jobs on a sha
 ``--repeats`` runs interleaved, medians.
 
 Vectorised: ``supersuit.concat_vec_envs_v1`` over ``pettingzoo_env_to_vec_env_v1`` of the
-flat-observation env, ``--procs`` worker processes with one env each, against one worker
-process with one env, both measured in the same run, interleaved; steps = env steps summed
-over the envs. The ratio is what the second process buys (ideal: the number of processes,
-on that many idle cores). On a shared machine the wall-clock ratio measures the other jobs as
-much as the env, so the run also reports steps per CPU second of the busiest process (this
-one or a worker, from /proc): the rate with a core per process, IPC and pickling included.
+flat-observation env, ``--procs`` worker processes with k envs each (one row per
+``--envs-per-proc`` k) against one process stepping k envs in itself (no inter-process
+traffic), measured in the same run, interleaved; steps = env steps summed over the envs. The
+ratio is what the second process buys (ideal: the number of processes, on that many idle
+cores). On a shared machine the wall-clock ratio measures the other jobs as much as the env,
+so the run also reports figures from CPU clocks, which other jobs inflate far less:
+steps per CPU second of the busiest process (this one or a worker, from /proc: the rate with
+a core per process); the lock step SuperSuit runs, from each worker's CPU clock at the end of
+each of its env steps (each vector step costs its slower worker's CPU plus this process's),
+with the shares of it spent waiting for the slower worker and in this process; CPU per env
+step of all processes together. The ceiling for any vector env: ``--procs`` independent
+processes, each stepping its own env, against one.
 
     python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
-        [--seconds 6] [--repeats 3] [--procs 2] [--json OUT]
+        [--seconds 6] [--repeats 3] [--procs 2] [--envs-per-proc 1 4] [--json OUT]
     python benchmarks/env_throughput.py --reward-terms 500   # reward scales, random actions
     python -m benchmarks.env_throughput --breakdown 1000       # where a lip step's CPU goes
 
@@ -37,6 +43,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from pettingzoo.utils.wrappers import BaseParallelWrapper  # noqa: E402
 
 
 def single_env(backend: str, peds: int, seconds: float, seed: int = 0) -> dict[str, float]:
@@ -69,11 +76,35 @@ def single_env(backend: str, peds: int, seconds: float, seed: int = 0) -> dict[s
     return {"wall": steps / wall, "cpu": steps / cpu}
 
 
-def _flat_env(backend: str, peds: int):  # noqa: ANN202 - a pettingzoo ParallelEnv
+def _flat_env(backend: str, peds: int, clock_dir: str | None = None):  # noqa: ANN202
+    """The flat-observation env of the SB3 route (a pettingzoo ParallelEnv); with
+    ``clock_dir``, wrapped in :class:`_StepClock`."""
     import crowdsim
 
-    return crowdsim.parallel_env(backend=backend, n_pedestrians=peds, flatten_observation=True,
-                                 normalize_actions=True, reward_scale="bounded")  # fmt: skip
+    env = crowdsim.parallel_env(backend=backend, n_pedestrians=peds, flatten_observation=True,
+                                normalize_actions=True, reward_scale="bounded")  # fmt: skip
+    return env if clock_dir is None else _StepClock(env, clock_dir)
+
+
+class _StepClock(BaseParallelWrapper):
+    """Notes its process's CPU clock after every step, in ``<dir>/<pid>-<id>.npy`` (a memory
+    map the parent reads: how it learns each worker's CPU per vector step; SuperSuit's
+    workers never run their envs' close())."""
+
+    CAPACITY = 1 << 20  # steps
+
+    def __init__(self, env, clock_dir: str) -> None:  # noqa: ANN001 - a ParallelEnv
+        super().__init__(env)
+        self.clock_dir, self.ends, self.n = clock_dir, None, 0
+
+    def step(self, actions):  # noqa: ANN001, ANN201 - the ParallelEnv's
+        out = self.env.step(actions)
+        if self.ends is None:  # in the process that steps it
+            path = Path(self.clock_dir) / f"{os.getpid()}-{id(self)}.npy"
+            self.ends = np.lib.format.open_memmap(path, "w+", np.float64, (self.CAPACITY,))
+        self.ends[self.n] = time.process_time()
+        self.n += 1
+        return out
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -82,33 +113,110 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def vectorised(backend: str, peds: int, procs: int, seconds: float) -> dict[str, float]:
-    """Env steps per second (summed over envs) of ``procs`` worker processes, one env each
-    (``procs=1``: SuperSuit steps the one env in this process, no inter-process traffic):
-    ``wall``, and ``capacity`` = steps over the largest CPU time any one process (this one or
-    a worker) spent in the window, the rate if each had a core of its own."""
+WARM_UP = 5  # vector steps before the window (first QP set-ups)
+
+
+def vectorised(
+    backend: str, peds: int, procs: int, seconds: float, per_proc: int = 1
+) -> dict[str, float]:
+    """Env steps per second (summed over envs) of ``procs`` worker processes with
+    ``per_proc`` envs each, SuperSuit's ``concat_vec_envs_v1(vec, procs * per_proc,
+    num_cpus=procs)`` (``procs=1``: SuperSuit steps the envs in this process, no
+    inter-process traffic). Reported: ``wall``; ``capacity`` = steps over the largest CPU time
+    any one process (this one or a worker) spent in the window, the rate if each had a core
+    of its own; ``cpu_us`` = CPU microseconds of all processes together per env step; and
+    with workers, ``synchronous`` = the rate on ``procs`` cores of their own from the CPU
+    clocks: every vector step costs its slowest worker's CPU for it plus this process's CPU
+    for it (the lock step as SuperSuit runs it, none of it overlapped, other jobs' time
+    left out)."""
+    import tempfile
+
     import supersuit as ss
 
-    vec = ss.pettingzoo_env_to_vec_env_v1(_flat_env(backend, peds))
-    vec = ss.concat_vec_envs_v1(vec, procs, num_cpus=procs, base_class="stable_baselines3")
-    workers = [p.pid for p in getattr(vec.venv, "procs", [])]
-    try:
-        vec.reset()
-        n_act = vec.action_space.shape
-        rng = np.random.default_rng(0)
-        for _ in range(5):
-            vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
-        cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
-        steps, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
-            steps += vec.num_envs
-        wall = time.perf_counter() - t0
-        cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
-        busiest = max(b - a for a, b in zip(cpu0, cpu1, strict=True))
-        return {"wall": steps / wall, "capacity": steps / busiest}
-    finally:
-        vec.close()
+    with tempfile.TemporaryDirectory() as clock_dir:
+        vec = ss.pettingzoo_env_to_vec_env_v1(_flat_env(backend, peds, clock_dir))
+        vec = ss.concat_vec_envs_v1(vec, procs * per_proc, num_cpus=procs,
+                                    base_class="stable_baselines3")  # fmt: skip
+        workers = [p.pid for p in getattr(vec.venv, "procs", [])]
+        try:
+            vec.reset()
+            n_act = vec.action_space.shape
+            rng = np.random.default_rng(0)
+            for _ in range(WARM_UP):
+                vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
+            cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
+            steps, parent, t0 = 0, [], time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                c = time.process_time()
+                vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
+                parent.append(time.process_time() - c)
+                steps += vec.num_envs
+            wall = time.perf_counter() - t0
+            cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
+        finally:
+            vec.close()
+        used = [b - a for a, b in zip(cpu0, cpu1, strict=True)]
+        out = {"wall": steps / wall, "capacity": steps / max(used),
+               "cpu_us": sum(used) / steps * 1e6}  # fmt: skip
+        if workers:
+            per_worker = _worker_steps(Path(clock_dir), workers, len(parent))
+            slowest, mean, serial = per_worker.max(axis=0), per_worker.mean(axis=0), sum(parent)
+            lock_step = float(slowest.sum()) + serial
+            out["synchronous"] = steps / lock_step
+            # of the lock step's time: waiting for the slower worker, this process's part
+            out["straggler_share"] = float((slowest - mean).sum()) / lock_step
+            out["parent_share"] = serial / lock_step
+    return out
+
+
+def _worker_steps(clock_dir: Path, workers: list[int], steps: int) -> np.ndarray:
+    """(workers, steps) CPU seconds of each worker in each vector step of the window: a
+    worker's step ends when its last env's does, and costs its CPU since its previous end."""
+    per_worker = []
+    for pid in workers:
+        ends = np.max([np.load(f) for f in clock_dir.glob(f"{pid}-*.npy")], axis=0)
+        ends = ends[: np.flatnonzero(ends)[-1] + 1]  # the steps noted
+        window = ends[WARM_UP - 1 : WARM_UP + steps]  # the end before the window's first
+        per_worker.append(np.diff(window))
+    return np.array(per_worker)
+
+
+def independent(backend: str, peds: int, procs: int, seconds: float) -> dict[str, float]:
+    """The ceiling for any vector env: ``procs`` processes each stepping its own env at the
+    same time, nothing between them; env steps per second summed (``wall``) and per CPU
+    second of the busiest (``capacity``)."""
+    import multiprocessing as mp
+
+    queue, start = mp.Queue(), mp.Barrier(procs)
+    runs = [mp.Process(target=_independent_run, args=(backend, peds, seconds, start, queue))
+            for _ in range(procs)]  # fmt: skip
+    for r in runs:
+        r.start()
+    got = [queue.get() for _ in runs]
+    for r in runs:
+        r.join()
+    return {"wall": sum(g["wall"] for g in got),
+            "capacity": procs * min(g["cpu"] for g in got)}  # fmt: skip
+
+
+def _independent_run(backend: str, peds: int, seconds: float, start, queue) -> None:  # noqa: ANN001
+    env = _flat_env(backend, peds)
+    env.reset(seed=os.getpid())
+    space = env.action_space(env.possible_agents[0])
+    space.seed(os.getpid())
+    steps, cpu0, t0 = 0, 0.0, 0.0
+    for i in range(WARM_UP + 1_000_000):
+        if i == WARM_UP:
+            start.wait()
+            cpu0, t0 = time.process_time(), time.perf_counter()
+        if not env.agents:
+            env.reset()
+        env.step({a: space.sample() for a in env.agents})
+        steps += i >= WARM_UP
+        if i > WARM_UP and time.perf_counter() - t0 >= seconds:
+            break
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    queue.put({"wall": steps / wall, "cpu": steps / cpu})
 
 
 def reward_terms(steps: int, seed: int = 0) -> dict[str, dict[str, float]]:
@@ -191,6 +299,46 @@ def breakdown(steps: int, peds: int = 12, seed: int = 0) -> dict[str, float]:
     return {label: spent.get(label, 0.0) / steps * 1e6 for _, _, label in parts}
 
 
+def vector_rows(args: argparse.Namespace) -> dict:
+    """The vectorised measurements, each against one process in the same run, interleaved:
+    per ``--envs-per-proc`` k, ``procs`` workers with k envs each against one process
+    stepping k envs; and ``procs`` independent processes against one."""
+    backend, peds, procs, secs = args.vector_backend, args.vector_peds, args.procs, args.seconds
+    rows: dict = {"backend": backend, "peds": peds, "procs": procs, "per_proc": {}}
+    med = statistics.median
+    for k in args.envs_per_proc:
+        one, many = [], []
+        for _ in range(args.repeats):
+            one.append(vectorised(backend, peds, 1, secs, per_proc=k))
+            many.append(vectorised(backend, peds, procs, secs, per_proc=k))
+        pairs = list(zip(many, one, strict=True))
+        rows["per_proc"][str(k)] = {
+            "one_process": med(o["wall"] for o in one),
+            "n_processes": med(m["wall"] for m in many),
+            "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
+            "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
+            "synchronous": med(m["synchronous"] for m in many),
+            # the one process's rate per CPU second: what it does on a core of its own
+            "synchronous_ratio": med(m["synchronous"] / o["capacity"] for m, o in pairs),
+            "straggler_share": med(m["straggler_share"] for m in many),
+            "parent_share": med(m["parent_share"] for m in many),
+            "cpu_us_one": med(o["cpu_us"] for o in one),
+            "cpu_us_n": med(m["cpu_us"] for m in many),
+            "runs_one": one, "runs_n": many,
+        }  # fmt: skip
+    one, many = [], []
+    for _ in range(args.repeats):
+        one.append(independent(backend, peds, 1, secs))
+        many.append(independent(backend, peds, procs, secs))
+    pairs = list(zip(many, one, strict=True))
+    rows["independent"] = {
+        "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
+        "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
+        "runs_one": one, "runs_n": many,
+    }  # fmt: skip
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", nargs="+", default=["lip", "lip_direct", "mujoco"])
@@ -198,6 +346,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=6.0, help="per measurement (mujoco: x2)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--procs", type=int, default=2)
+    ap.add_argument("--envs-per-proc", nargs="+", type=int, default=[1, 4],
+                    help="envs each vector env process steps (one row each)")  # fmt: skip
     ap.add_argument("--vector-backend", default="lip")
     ap.add_argument("--vector-peds", type=int, default=12)
     ap.add_argument("--json", type=Path)
@@ -233,37 +383,30 @@ def main() -> None:
             n: {k: statistics.median(r[k] for r in runs) for k in ("wall", "cpu")}
             for n, runs in by_n.items()
         }
-    one, many = [], []
     if args.procs > 1:
-        for _ in range(args.repeats):
-            one.append(vectorised(args.vector_backend, args.vector_peds, 1, args.seconds))
-            many.append(
-                vectorised(args.vector_backend, args.vector_peds, args.procs, args.seconds)
-            )
-        pairs = list(zip(many, one, strict=True))
-        out["vector"] = {
-            "backend": args.vector_backend, "peds": args.vector_peds, "procs": args.procs,
-            "one_process": statistics.median(o["wall"] for o in one),
-            "n_processes": statistics.median(m["wall"] for m in many),
-            "ratio": statistics.median(m["wall"] / o["wall"] for m, o in pairs),
-            "capacity_one": statistics.median(o["capacity"] for o in one),
-            "capacity_n": statistics.median(m["capacity"] for m in many),
-            "capacity_ratio": statistics.median(m["capacity"] / o["capacity"] for m, o in pairs),
-            "runs_one": one, "runs_n": many,
-        }  # fmt: skip
+        out["vector"] = vector_rows(args)
     out["load_after"] = os.getloadavg()
     print(f"load average before {load0[0]:.2f}, after {out['load_after'][0]:.2f}")
     print(f"{'backend':<12}{'peds':>6}{'steps/s wall':>14}{'steps/s CPU':>13}")
     for backend, by_n in out["single"].items():
         for n, r in by_n.items():
             print(f"{backend:<12}{n:>6}{r['wall']:>14.1f}{r['cpu']:>13.1f}")
-    if "vector" in out:
-        v = out["vector"]
+    for k, v in out.get("vector", {}).get("per_proc", {}).items():
         print(
-            f"vectorised {v['backend']} {v['peds']} peds: 1 process {v['one_process']:.1f}, "
-            f"{v['procs']} processes {v['n_processes']:.1f} steps/s, ratio {v['ratio']:.2f}; "
-            f"per busiest-process CPU second {v['capacity_one']:.1f} vs {v['capacity_n']:.1f}, "
-            f"ratio {v['capacity_ratio']:.2f}"
+            f"vectorised {args.vector_backend} {args.vector_peds} peds, {k} env(s) a process: "
+            f"1 process {v['one_process']:.1f}, {args.procs} processes {v['n_processes']:.1f} "
+            f"steps/s wall, ratio {v['ratio']:.2f}; per busiest-process CPU second ratio "
+            f"{v['capacity_ratio']:.2f}; lock step from CPU clocks {v['synchronous']:.1f} "
+            f"steps/s, ratio {v['synchronous_ratio']:.2f}; CPU us per env step "
+            f"{v['cpu_us_one']:.0f} vs {v['cpu_us_n']:.0f} (all processes); of the lock "
+            f"step: slower worker waited for {v['straggler_share']:.1%}, parent "
+            f"{v['parent_share']:.1%}"
+        )
+    if "vector" in out:
+        v = out["vector"]["independent"]
+        print(
+            f"{args.procs} independent processes (no vector env): ratio {v['ratio']:.2f} wall, "
+            f"{v['capacity_ratio']:.2f} per busiest-process CPU second"
         )
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
