@@ -72,6 +72,79 @@ class RobotState:
         return np.array([self.x, self.y, self.heading, self.vx, self.vy, float(self.fell)])
 
 
+class RobotStates:
+    """The states of m robots as one (m, 6) float64 array, rows :meth:`RobotState.as_array`
+    ``[x, y, heading, vx, vy, fell]``, read and written through named views (no column
+    numbers outside this class). The views share the array: writing one writes the state.
+
+    Example:
+        >>> states = RobotStates.zeros(2)
+        >>> states[1] = RobotState(1.0, 2.0, 0.5, 0.3, 0.4, fell=True)
+        >>> states.position[1], states.heading[1], states.fell
+        (array([1., 2.]), np.float64(0.5), array([False,  True]))
+        >>> float(states.speed[1]), states[1] == RobotState(1.0, 2.0, 0.5, 0.3, 0.4, True)
+        (0.5, True)
+        >>> states.proxy()[1]  # the Pymunk proxy's [x, y, vx, vy]
+        array([1. , 2. , 0.3, 0.4])
+    """
+
+    WIDTH = 6
+
+    def __init__(self, array: np.ndarray) -> None:
+        if array.ndim != 2 or array.shape[1] != self.WIDTH:
+            raise ValueError(f"robot states must be (m, {self.WIDTH}), got {array.shape}")
+        self.array = array
+
+    @classmethod
+    def zeros(cls, m: int) -> RobotStates:
+        return cls(np.zeros((m, cls.WIDTH)))
+
+    def __len__(self) -> int:
+        return self.array.shape[0]
+
+    def __getitem__(self, r: int) -> RobotState:
+        x, y, heading, vx, vy, fell = (float(v) for v in self.array[r])
+        return RobotState(x, y, heading, vx, vy, fell > 0.5)
+
+    def __setitem__(self, r: int, state: RobotState) -> None:
+        self.array[r] = state.as_array()
+
+    def copy(self) -> RobotStates:
+        return RobotStates(self.array.copy())
+
+    @property
+    def position(self) -> np.ndarray:
+        """(m, 2) x, y (a view)."""
+        return self.array[:, :2]
+
+    @property
+    def heading(self) -> np.ndarray:
+        """(m,) heading, rad (a view)."""
+        return self.array[:, 2]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """(m, 2) vx, vy (a view)."""
+        return self.array[:, 3:5]
+
+    @property
+    def speed(self) -> np.ndarray:
+        """(m,) |velocity|."""
+        return np.hypot(self.array[:, 3], self.array[:, 4])
+
+    @property
+    def fell(self) -> np.ndarray:
+        """(m,) bool: the robot fell."""
+        return self.array[:, 5] > 0.5
+
+    def proxy(self) -> np.ndarray:
+        """(m, 4) [x, y, vx, vy], the state of each robot's kinematic proxy in the world
+        (:attr:`crowdsim.world.World.robot_state`), a C-contiguous copy (fancy indexing alone
+        gives a transposed layout, for which the world's numba kernels compile another
+        specialization whose last bits differ)."""
+        return self.array[:, [0, 1, 3, 4]].copy()
+
+
 @runtime_checkable
 class RobotBackend(Protocol):
     """What the environment needs from a robot (see the module docstring)."""

@@ -46,7 +46,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from crowdsim import actions as act
-from crowdsim.backend import RobotBackend, make_backend
+from crowdsim.backend import RobotBackend, RobotStates, make_backend
 from crowdsim.data.windows import FUTURE_LEN
 from crowdsim.env_config import EnvConfig
 from crowdsim.env_history import start_history, write_history
@@ -68,7 +68,6 @@ PED_SPEED_LIMIT = act.PED_SPEED_LIMIT
 ROUTE_MARGIN = 0.25  # m kept beyond the robot disc and the wall when routing round obstacles
 
 PED_STATE = 5  # per pedestrian in state(): x, y, vx, vy, present
-ROBOT_STATE = 6  # per robot: x, y, heading, vx, vy, fell
 
 
 def parallel_env(**config: Any) -> CrowdEnv:
@@ -134,7 +133,7 @@ class CrowdEnv(ParallelEnv):
         self._obs_space = OBSERVATION_SPEC.space(cfg.flatten_observation)
         self._robot_action = act.robot_action_space(cfg.normalize_actions, cfg.flatten_action)
         self._ped_action = act.pedestrian_action_space(cfg.normalize_actions)
-        n_state = cfg.n_robots * ROBOT_STATE + self._scene.world.crowd.n * PED_STATE
+        n_state = cfg.n_robots * RobotStates.WIDTH + self._scene.world.crowd.n * PED_STATE
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), np.float32)
         self._max_progress = act.max_step_progress(self.limits)
         self._tape: _Tape | None = None
@@ -173,11 +172,11 @@ class CrowdEnv(ParallelEnv):
         if scene.redraw is not None:  # a synthetic flow: new people every episode
             crowd = make_flow(*scene.redraw, self._rng, cfg.n_robots).crowd
         world.reset(self._rng, robot_positions=scene.robot_start, crowd=crowd)
-        self._robot_state = np.zeros((cfg.n_robots, ROBOT_STATE))
+        self._robots = RobotStates.zeros(cfg.n_robots)
         for r, backend in enumerate(self._backends):
-            s = backend.reset(scene.robot_start[r].copy(), float(scene.robot_heading[r]), self._rng)
-            self._robot_state[r] = s.as_array()
-        world.robot_state = self._robot_state[:, [0, 1, 3, 4]].copy()
+            start, heading = scene.robot_start[r].copy(), float(scene.robot_heading[r])
+            self._robots[r] = backend.reset(start, heading, self._rng)
+        world.robot_state = self._robots.proxy()
         self._routed: dict[int, np.ndarray] = {}  # route goals of the robots' current states
         self._goal = scene.robot_goal.copy()
         self._paths_world = np.full((cfg.n_robots, FUTURE_LEN, 2), np.nan)
@@ -187,7 +186,7 @@ class CrowdEnv(ParallelEnv):
         self._ped_alive = np.ones(len(self._ped_names), bool)
         self._robot_ended = np.zeros(cfg.n_robots, bool)  # terminated (not truncated)
         self._errors: dict[int, list[float]] = {r: [] for r in range(cfg.n_robots)}
-        self._history = start_history(scene.scene, world, self._robot_state[:, :2])
+        self._history = start_history(scene.scene, world, self._robots.position)
         self._ped_goal = world.crowd.goal[scene.ped_agents].copy()
         obs = {a: self._observe(a) for a in self.agents}
         infos = {a: self._reset_info(a) for a in self.agents}
@@ -213,8 +212,8 @@ class CrowdEnv(ParallelEnv):
         if agent in self._robot_index:
             r = self._robot_index[agent]
             goal = self._step_goal(r) - ego_now
-            heading = self._robot_state[r, 2]
-            velocity = self._robot_state[r, 3:5]
+            heading = self._robots.heading[r]
+            velocity = self._robots.velocity[r]
         else:
             goal = world.crowd.goal[e] - ego_now
             velocity = world.crowd.velocity[e]
@@ -231,7 +230,7 @@ class CrowdEnv(ParallelEnv):
 
     def _robot_path(self, r: int, action: np.ndarray) -> np.ndarray:
         if self.config.normalize_actions:
-            return act.normalized_path(action, float(self._robot_state[r, 2]), self.limits)
+            return act.normalized_path(action, float(self._robots.heading[r]), self.limits)
         return action.reshape(FUTURE_LEN, 2)
 
     def _stl_violations(self, paths: np.ndarray, live: np.ndarray) -> np.ndarray:
@@ -239,7 +238,7 @@ class CrowdEnv(ParallelEnv):
         (planners.stl's specifications, bit for bit: crowdsim.env_stl)."""
         out = np.zeros((paths.shape[0], 2))
         if live.any():
-            out[live] = stl_violations(paths[live], self._robot_state[live, 2], self.limits)
+            out[live] = stl_violations(paths[live], self._robots.heading[live], self.limits)
         return out
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -281,20 +280,20 @@ class CrowdEnv(ParallelEnv):
             ped_vel.append(a * PED_SPEED_LIMIT if cfg.normalize_actions else a)
         if self._tape is not None:
             self._tape.actions.append(taken)
-        self._paths_world = self._robot_state[:, None, :2] + paths
+        self._paths_world = self._robots.position[:, None] + paths
         self._paths_world[~self._alive] = np.nan
         if ped_idx:
             world.command(np.array(ped_idx), np.array(ped_vel))
         else:
             world.command(np.zeros(0, np.int64), np.zeros((0, 2)))
 
-        dist_before = np.linalg.norm(self._goal - self._robot_state[:, :2], axis=1)
+        dist_before = np.linalg.norm(self._goal - self._robots.position, axis=1)
         ped_dist_before = self._ped_distances()
         goals = np.array([self._step_goal(r) for r in range(len(self._goal))]).reshape(-1, 2)
-        backend_info = advance(world, self._backends, self._robot_state, self._alive, paths, goals)
+        backend_info = advance(world, self._backends, self._robots, self._alive, paths, goals)
         self._routed = {}  # the robots moved: their routes change
         self._steps += 1
-        write_history(self._history, world, self._robot_state[:, :2], push=True)
+        write_history(self._history, world, self._robots.position, push=True)
         return self._finish_step(
             world, flags, stl, dist_before, ped_dist_before, backend_info
         )
@@ -307,7 +306,7 @@ class CrowdEnv(ParallelEnv):
         scene = self._scene
         contacts = world.contacts
         timeout = self._steps >= scene.max_steps
-        dist_after = np.linalg.norm(self._goal - self._robot_state[:, :2], axis=1)
+        dist_after = np.linalg.norm(self._goal - self._robots.position, axis=1)
         ped_pairs = contacts.ped_ped
         shared = {
             "step": self._steps,
@@ -330,10 +329,10 @@ class CrowdEnv(ParallelEnv):
             out = RobotOutcome(
                 progress=float(dist_before[r] - dist_after[r]),
                 distance_to_goal=float(dist_after[r]),
-                speed=float(np.hypot(*self._robot_state[r, 3:5])),
+                speed=float(np.hypot(*self._robots.velocity[r])),
                 collided=bool(hit_peds) or hit_wall,
                 reached_goal=bool(dist_after[r] < cfg.goal_radius),
-                fell=bool(self._robot_state[r, 5] > 0.5),
+                fell=bool(self._robots.fell[r]),
                 stl_velocity=float(stl[r, 0]),
                 stl_heading=float(stl[r, 1]),
                 min_clearance=float(contacts.min_clearance[r]),
@@ -420,7 +419,7 @@ class CrowdEnv(ParallelEnv):
         world = self._scene.world
         if agent in self._robot_index:
             r = self._robot_index[agent]
-            dist = float(np.linalg.norm(self._goal[r] - self._robot_state[r, :2]))
+            dist = float(np.linalg.norm(self._goal[r] - self._robots.position[r]))
         else:
             dist = float(self._ped_distances()[self._ped_index[agent]])
         info = {"distance_to_goal": dist, "pedestrians_present": int(world.crowd.active.sum())}
@@ -449,7 +448,7 @@ class CrowdEnv(ParallelEnv):
         from crowdsim.routing import route_goal
 
         clearance = self.config.robot_radius + world.config.wall_radius + ROUTE_MARGIN
-        goal = route_goal(self._robot_state[r, :2], self._goal[r], world.obstacles, clearance)
+        goal = route_goal(self._robots.position[r], self._goal[r], world.obstacles, clearance)
         self._routed[r] = goal
         return goal
 
@@ -464,7 +463,7 @@ class CrowdEnv(ParallelEnv):
         out: dict[str, Any] = {"substituted_id": sub.ped_id}
         errors = self._errors[r]
         if gt is not None:
-            err = float(np.linalg.norm(self._robot_state[r, :2] - gt))
+            err = float(np.linalg.norm(self._robots.position[r] - gt))
             errors.append(err)
             out["displacement_error"] = err
         if errors:
@@ -527,9 +526,15 @@ class CrowdEnv(ParallelEnv):
         return self._backends
 
     @property
+    def robots(self) -> RobotStates:
+        """Every robot's state now (a copy): ``.position``, ``.heading``, ``.velocity``,
+        ``.fell``, or robot r's :class:`~crowdsim.backend.RobotState` as ``robots[r]``."""
+        return self._robots.copy()
+
+    @property
     def robot_states(self) -> np.ndarray:
-        """(m, 6) [x, y, heading, vx, vy, fell] of every robot."""
-        return self._robot_state.copy()
+        """(m, 6) [x, y, heading, vx, vy, fell] of every robot (``robots.array``)."""
+        return self._robots.array.copy()
 
     @property
     def robot_goals(self) -> np.ndarray:
@@ -557,7 +562,7 @@ class CrowdEnv(ParallelEnv):
         peds = np.concatenate(
             [np.where(a, crowd.position, 0.0), np.where(a, crowd.velocity, 0.0), a], axis=1
         )
-        return np.concatenate([self._robot_state.ravel(), peds.ravel()]).astype(np.float32)
+        return np.concatenate([self._robots.array.ravel(), peds.ravel()]).astype(np.float32)
 
     def render(self) -> np.ndarray | None:
         """"rgb_array": a top view (H, W, 3) uint8 of the scene now; "human": the live Meshcat

@@ -9,16 +9,17 @@ the other robots (their proxies' [x, y, vx, vy, radius] at the step start and ev
 
 Example:
     >>> import numpy as np
-    >>> from crowdsim.backend import make_backend
+    >>> from crowdsim.backend import RobotStates, make_backend
     >>> from crowdsim.pedestrians import CrowdState, SocialForce
     >>> from crowdsim.world import World
     >>> world = World(CrowdState.create([[3.0, 2.0]], [[3.0, -2.0]]), SocialForce())
     >>> world.reset(np.random.default_rng(0), robot_positions=np.zeros((1, 2)))
     >>> backend = make_backend("lip_direct")
-    >>> states = np.array([backend.reset(np.zeros(2), 0.0, None).as_array()])
+    >>> states = RobotStates.zeros(1)
+    >>> states[0] = backend.reset(np.zeros(2), 0.0, None)
     >>> path = np.column_stack([0.3 * np.arange(1, 9), np.zeros(8)])[None]
     >>> infos = advance(world, [backend], states, np.ones(1, bool), path, np.array([[4.0, 0.0]]))
-    >>> bool(states[0, 0] > 0.0), world.clock.tick
+    >>> bool(states.position[0, 0] > 0.0), world.clock.tick
     (True, 8)
 """
 
@@ -29,22 +30,20 @@ from typing import Any
 
 import numpy as np
 
-from crowdsim.backend import RobotBackend
+from crowdsim.backend import RobotBackend, RobotStates
 from crowdsim.errors import CrowdsimError
 from crowdsim.world import World
-
-STATE_TO_PROXY = [0, 1, 3, 4]  # [x, y, heading, vx, vy, fell] -> the proxy's [x, y, vx, vy]
 
 
 def advance(
     world: World,
     backends: Sequence[RobotBackend],
-    robot_state: np.ndarray,
+    robots: RobotStates,
     alive: np.ndarray,
     paths: np.ndarray,
     goals: np.ndarray,
 ) -> list[dict[str, Any]]:
-    """Advance one env step; ``robot_state`` (m, 6) is updated in place; returns each robot's
+    """Advance one env step; ``robots`` is updated in place; returns each robot's
     backend info (empty for robots that are not alive).
 
     ``paths`` (m, 8, 2) are relative to each robot, ``goals`` (m, 2) in the world frame."""
@@ -55,7 +54,7 @@ def advance(
     for r in live:
         if r in others:
             others[r](world.robot_state)
-        backends[r].begin_step(robot_state[r, :2] + paths[r], goals[r], peds)
+        backends[r].begin_step(robots.position[r] + paths[r], goals[r], peds)
     dt = world.clock.dt
     for _ in range(world.clock.substeps):
         nxt = world.robot_state.copy()
@@ -63,11 +62,11 @@ def advance(
         for r in live:
             if r in others:
                 others[r](world.robot_state)
-            s = backends[r].advance(dt, peds).as_array()
-            if not np.isfinite(s).all():
+            state = backends[r].advance(dt, peds)
+            if not np.isfinite(state.as_array()).all():
                 raise CrowdsimError(f"robot backend of robot {r} returned a non-finite state")
-            robot_state[r] = s
-            nxt[r] = s[STATE_TO_PROXY]
+            robots[r] = state
+            nxt[r] = (state.x, state.y, state.vx, state.vy)  # its proxy's [x, y, vx, vy]
         world.substep(nxt)
         peds = world.pedestrians()
     return [backends[r].end_step() if alive[r] else {} for r in range(len(backends))]

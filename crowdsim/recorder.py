@@ -143,11 +143,11 @@ class EpisodeRecorder:
         kinds = ped_kinds(world, env.scene.replay is not None)
         kinds[env.scene.ped_agents] = PED_AGENT
         w.frame.ped_kind[:] = kinds
-        states = env.robot_states
+        robots = env.robots
         for i, rid in enumerate(self._rids):
             com = getattr(env.backends[i], "com", None)
-            w.robot(rid).com[:] = com() if callable(com) else states[i, :2]
-            w.robot(rid).heading[()] = states[i, 2]
+            w.robot(rid).com[:] = com() if callable(com) else robots.position[i]
+            w.robot(rid).heading[()] = robots.heading[i]
         w.copy_positions_to(self.record, self.frames)
         self.frames += 1
 
@@ -170,7 +170,7 @@ class EpisodeRecorder:
             low = getattr(backend, "low", None)
             track = rec.robots[rid]
             track.goal = self._goals[rid]
-            track.fell = bool(self.env.robot_states[i, 5] > 0.5)
+            track.fell = bool(self.env.robots.fell[i])
             if low is not None:
                 fs = np.asarray(low.footsteps, float).reshape(-1, 3)
                 track.footsteps = fs[fs[:, 0] <= t_end + 1e-9]

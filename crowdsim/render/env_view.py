@@ -82,8 +82,8 @@ class TopView:
         world = env.world
         for a, b in np.asarray(world.obstacles.all_segments(), float).reshape(-1, 2, 2):
             self._line(img, a, b, WALL, width=3)
-        states, goals, paths = env.robot_states, env.robot_goals, env.commanded_paths
-        for r in range(states.shape[0]):
+        robots, goals, paths = env.robots, env.robot_goals, env.commanded_paths
+        for r in range(len(robots)):
             self._disc(img, goals[r], 0.15, GOAL)
             for p in paths[r]:
                 if np.isfinite(p).all():
@@ -92,8 +92,8 @@ class TopView:
         agents = set(np.asarray(env.scene.ped_agents).tolist())
         for j in np.flatnonzero(crowd.active):
             self._disc(img, crowd.position[j], crowd.radius[j], PED_AGENT if j in agents else PED)
-        for r in range(states.shape[0]):
-            here, th = states[r, :2], states[r, 2]
+        for r in range(len(robots)):
+            here, th = robots.position[r], robots.heading[r]
             self._disc(img, here, env.config.robot_radius, ROBOT)
             tip = here + 2.0 * env.config.robot_radius * np.array([np.cos(th), np.sin(th)])
             self._line(img, here, tip, WALL, width=2)

@@ -9,7 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from crowdsim.backend import LipBackend, RobotBackend, RobotState, backend_names, make_backend
+from crowdsim.backend import (
+    LipBackend,
+    RobotBackend,
+    RobotState,
+    RobotStates,
+    backend_names,
+    make_backend,
+)
 from crowdsim.errors import UserError
 from robot.limits import DEFAULT_LIMITS
 
@@ -79,3 +86,32 @@ def test_nan_path_holds_position() -> None:
 def test_robot_state_array() -> None:
     s = RobotState(1.0, 2.0, 0.5, 0.1, 0.2, True)
     assert s.as_array().tolist() == [1.0, 2.0, 0.5, 0.1, 0.2, 1.0]
+
+
+def test_robot_states_views_read_and_write_the_array() -> None:
+    states = RobotStates.zeros(3)
+    states[2] = RobotState(1.0, 2.0, 0.5, 0.3, -0.4, True)
+    states.position[0] = (5.0, 6.0)  # a view: writes the state
+    assert states.array[:, :2].tolist() == [[5.0, 6.0], [0.0, 0.0], [1.0, 2.0]]
+    assert states.fell.tolist() == [False, False, True]
+    assert states.speed[2] == 0.5 and states.heading[2] == 0.5
+    assert states[2] == RobotState(1.0, 2.0, 0.5, 0.3, -0.4, True)
+    proxy = states.proxy()
+    assert proxy.flags.c_contiguous and proxy[2].tolist() == [1.0, 2.0, 0.3, -0.4]
+    with pytest.raises(ValueError, match=r"\(m, 6\)"):
+        RobotStates(np.zeros((2, 4)))
+
+
+def test_env_robots_are_the_backends_states() -> None:
+    from crowdsim.env import parallel_env
+
+    env = parallel_env(backend="lip_direct")
+    obs, _ = env.reset(seed=0)
+    goal = obs["digit_0"]["goal"]
+    path = (np.linspace(0.4, 3.2, 8)[:, None] * goal / np.linalg.norm(goal)).astype(np.float32)
+    env.step({"digit_0": path})
+    robots = env.robots
+    assert robots[0] == env.backends[0].state() and not robots.fell[0]
+    np.testing.assert_array_equal(robots.array, env.robot_states)
+    robots.position[0] = 0.0  # a copy: the env's state stays
+    assert env.robots[0] == env.backends[0].state()
