@@ -52,7 +52,6 @@ from crowdsim.env_config import EnvConfig
 from crowdsim.env_history import start_history, write_history
 from crowdsim.env_infos import full_info, outcome_info
 from crowdsim.env_scene import EnvScene, build_scene
-from crowdsim.env_stl import stl_violations
 from crowdsim.errors import UserError
 from crowdsim.flows import make_flow
 from crowdsim.lockstep import advance
@@ -61,6 +60,7 @@ from crowdsim.rewards import RobotOutcome, pedestrian_reward, robot_reward
 from crowdsim.scene import Scene
 from crowdsim.substitution import Substitution
 from crowdsim.world import World
+from planners.stl import path_margins
 from robot.limits import envelope
 
 ACTION_LIMIT = act.ACTION_LIMIT
@@ -234,11 +234,12 @@ class CrowdEnv(ParallelEnv):
         return action.reshape(FUTURE_LEN, 2)
 
     def _stl_violations(self, paths: np.ndarray, live: np.ndarray) -> np.ndarray:
-        """(m, 2) ReLU(-rho) of phi_vel, phi_dth of each live robot's commanded path
-        (planners.stl's specifications, bit for bit: crowdsim.env_stl)."""
+        """(m, 2) ReLU(-rho) of phi_vel, phi_dth of each live robot's commanded path: the
+        exact robustness of planners.stl's specifications (its closed form, in NumPy)."""
         out = np.zeros((paths.shape[0], 2))
         if live.any():
-            out[live] = stl_violations(paths[live], self._robots.heading[live], self.limits)
+            rho = path_margins(paths[live], self._robots.heading[live], self.limits)
+            out[live] = np.maximum(-np.stack([rho["velocity"], rho["heading"]], -1), 0.0)
         return out
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:

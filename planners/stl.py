@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from stlcgpp.formula import Always, Predicate
 
@@ -50,9 +51,98 @@ def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
     return torch.atan2(torch.sin(angle), torch.cos(angle))
 
 
+class _TorchOps:
+    """The array operations of :func:`path_signals` and :func:`path_margins` on tensors."""
+
+    atan2, sin, cos = torch.atan2, torch.sin, torch.cos
+    minimum, full_like, where = torch.minimum, torch.full_like, torch.where
+
+    @staticmethod
+    def step_of(path: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """d_k = p_k - p_(k-1) (p_0 = 0) and |d_k|."""
+        d = torch.diff(path, dim=-2, prepend=torch.zeros_like(path[..., :1, :]))
+        return d, torch.linalg.vector_norm(d, dim=-1)
+
+    @staticmethod
+    def last_moving(moving: torch.Tensor) -> torch.Tensor:
+        """Per step, the index of the last moving step up to it (-1 before any)."""
+        steps = torch.arange(moving.shape[-1], device=moving.device).expand_as(moving)
+        return torch.where(moving, steps, torch.full_like(steps, -1)).cummax(-1).values
+
+    @staticmethod
+    def prepend(first: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """[first, x_0, x_1, ...] along the last axis, ``first`` (...) one per row."""
+        return torch.cat([first.to(x.dtype).expand(x.shape[:-1])[..., None], x], -1)
+
+    @staticmethod
+    def gather(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        return torch.gather(x, -1, index)
+
+    @staticmethod
+    def clip(x: torch.Tensor, lo: float, hi: float) -> torch.Tensor:
+        return torch.clamp(x, lo, hi)
+
+    @staticmethod
+    def amin(x: torch.Tensor) -> torch.Tensor:
+        return x.amin(-1)
+
+
+def _through_torch(fn):  # noqa: ANN001, ANN202 - a torch elementwise function
+    return lambda *xs: fn(*(torch.from_numpy(x) for x in xs)).numpy()
+
+
+_STEPS = np.arange(64)  # waypoint indices (paths have 8)
+
+
+class _NumpyOps:
+    """The same operations on NumPy arrays, with torch's own transcendental functions and
+    norm on arrays of the same shape, strides and order as the tensor path has them (torch's
+    kernels round differently on strided or differently sized input), so both give the same
+    bits; the rest is IEEE arithmetic, the same operations in the same order."""
+
+    atan2, sin = _through_torch(torch.atan2), _through_torch(torch.sin)
+    cos = _through_torch(torch.cos)
+    minimum, full_like, where = np.minimum, np.full_like, np.where
+
+    @staticmethod
+    def step_of(path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d = path.copy()
+        np.subtract(path[..., 1:, :], path[..., :-1, :], out=d[..., 1:, :])
+        return d, torch.linalg.vector_norm(torch.from_numpy(d), dim=-1).numpy()
+
+    @staticmethod
+    def last_moving(moving: np.ndarray) -> np.ndarray:
+        return np.maximum.accumulate(np.where(moving, _STEPS[: moving.shape[-1]], -1), axis=-1)
+
+    @staticmethod
+    def prepend(first: np.ndarray, x: np.ndarray) -> np.ndarray:
+        out = np.empty((*x.shape[:-1], x.shape[-1] + 1), x.dtype)
+        out[..., 0] = first
+        out[..., 1:] = x
+        return out
+
+    @staticmethod
+    def gather(x: np.ndarray, index: np.ndarray) -> np.ndarray:
+        rows = x.reshape(-1, x.shape[-1])
+        flat = index.reshape(-1, index.shape[-1])
+        return rows[np.arange(rows.shape[0])[:, None], flat].reshape(index.shape)
+
+    @staticmethod
+    def clip(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+        return np.minimum(np.maximum(x, lo), hi)  # torch.clamp's min(max(x, lo), hi)
+
+    @staticmethod
+    def amin(x: np.ndarray) -> np.ndarray:
+        return x.min(-1)
+
+
+def _ops(x: torch.Tensor | np.ndarray) -> type[_TorchOps] | type[_NumpyOps]:
+    return _TorchOps if isinstance(x, torch.Tensor) else _NumpyOps
+
+
 @dataclass(frozen=True)
 class PathSignals:
-    """STL signals of a batch of paths, each (..., 8)."""
+    """STL signals of a batch of paths, each (..., 8) (tensors, or arrays for arrays)."""
 
     v_sag: torch.Tensor  # m/s along the previous heading
     v_lat: torch.Tensor  # m/s across the previous heading (left positive)
@@ -61,26 +151,26 @@ class PathSignals:
 
 
 def path_signals(path: torch.Tensor, heading0: torch.Tensor, step_time: float) -> PathSignals:
-    """Signals of paths ``path`` (..., 8, 2) starting at 0 with heading ``heading0`` (...).
+    """Signals of paths ``path`` (..., 8, 2) starting at 0 with heading ``heading0`` (...);
+    tensors (differentiable) or NumPy arrays (the same bits).
 
     Vectorised over the steps: a step's heading is that of the last moving step up to it
     (``heading0`` before any), gathered by a running maximum of moving-step indices; the
     same values and gradients as stepping through the path one waypoint at a time."""
-    d = torch.diff(path, dim=-2, prepend=torch.zeros_like(path[..., :1, :]))
-    moving = torch.linalg.vector_norm(d, dim=-1) >= MIN_STEP
+    xp = _ops(path)
+    d, step = xp.step_of(path)
+    moving = step >= MIN_STEP
     # atan2 of a (near) zero vector has an unbounded gradient: feed a safe dummy there
-    safe = torch.where(moving[..., None], d, torch.ones_like(d))
-    raw = torch.atan2(safe[..., 1], safe[..., 0])
-    steps = torch.arange(path.shape[-2], device=path.device).expand_as(moving)
-    last = torch.where(moving, steps, torch.full_like(steps, -1)).cummax(-1).values
-    h0 = heading0.to(path.dtype).expand(path.shape[:-2])[..., None]
-    heading = torch.gather(torch.cat([h0, raw], -1), -1, last + 1)
-    prev_heading = torch.cat([h0, heading[..., :-1]], -1)
-    c, s = torch.cos(prev_heading), torch.sin(prev_heading)
+    safe = xp.where(moving[..., None], d, xp.full_like(d, 1.0))
+    raw = xp.atan2(safe[..., 1], safe[..., 0])
+    heading = xp.gather(xp.prepend(heading0, raw), xp.last_moving(moving) + 1)
+    prev_heading = xp.prepend(heading0, heading[..., :-1])
+    c, s = xp.cos(prev_heading), xp.sin(prev_heading)
+    turn = heading - prev_heading
     return PathSignals(
         v_sag=(d[..., 0] * c + d[..., 1] * s) / step_time,
         v_lat=(-d[..., 0] * s + d[..., 1] * c) / step_time,
-        dth=wrap_angle(heading - prev_heading),
+        dth=xp.atan2(xp.sin(turn), xp.cos(turn)),  # wrap_angle
         heading=heading,
     )
 
@@ -120,18 +210,21 @@ def _component(index: int, name: str) -> Predicate:
 
 
 def speed_bound(bound: SpeedBound, v: torch.Tensor) -> torch.Tensor:
-    """b(v) of a piecewise-linear SpeedBound in torch (np.interp's values, differentiable)."""
-    out = torch.full_like(v, bound.values[0])
+    """b(v) of a piecewise-linear SpeedBound (np.interp's values, differentiable for
+    tensors; arrays give arrays)."""
+    xp = _ops(v)
+    out = xp.full_like(v, bound.values[0])
     for i in range(len(bound.speeds) - 1):
         v0, v1 = bound.speeds[i], bound.speeds[i + 1]
         slope = (bound.values[i + 1] - bound.values[i]) / (v1 - v0)
-        out = out + slope * (torch.clamp(v, v0, v1) - v0)
+        out = out + slope * (xp.clip(v, v0, v1) - v0)
     return out
 
 
 def _limit(bound: SpeedBound | None, cap: float, v: torch.Tensor) -> torch.Tensor:
-    limit = torch.full_like(v, cap)
-    return limit if bound is None else torch.minimum(limit, speed_bound(bound, v))
+    xp = _ops(v)
+    limit = xp.full_like(v, cap)
+    return limit if bound is None else xp.minimum(limit, speed_bound(bound, v))
 
 
 def _region(
@@ -149,7 +242,37 @@ def _region_margin(
 ) -> torch.Tensor:
     """min(cap, b(v)) -+ x: the closed form of :func:`_region`'s robustness, per step."""
     limit = _limit(bound, cap, v)
-    return torch.minimum(limit - x, limit + x)
+    return _ops(x).minimum(limit - x, limit + x)
+
+
+def path_margins(
+    path: torch.Tensor, heading0: torch.Tensor, limits: LocomotionLimits = DEFAULT_LIMITS
+) -> dict[str, torch.Tensor]:
+    """Exact robustness of phi_vel ("velocity") and phi_dth ("heading") in closed form (min
+    over steps of the bound margins) of paths (..., 8, 2) heading ``heading0`` (...) now.
+
+    Equal to :meth:`LocomotionSpecs.robustness` with ``method="exact"`` (tested), without
+    stlcgpp's per-formula graph: for tensors (best-of-K selection at run time) and for NumPy
+    arrays (the env's STL term, a tenth of the time for a few paths), with the same bits.
+
+        >>> import numpy as np
+        >>> straight = np.array([[[0.2 * k, 0.0] for k in range(1, 9)]])  # 0.5 m/s on
+        >>> rho = path_margins(straight, np.zeros(1))
+        >>> bool(rho["velocity"][0] > 0), bool(rho["heading"][0] > 0)
+        (True, True)
+    """
+    lim = limits
+    sig = path_signals(path, heading0, lim.step_time)
+    xp = _ops(path)
+    sag = xp.minimum(lim.v_sag_max - sig.v_sag, sig.v_sag - lim.v_sag_min)
+    if lim.is_region:
+        lat = _region_margin(lim.v_lat_bound, lim.v_lat_max, sig.v_lat, sig.v_sag)
+        head = _region_margin(lim.dth_bound, lim.dth_max, sig.dth, sig.v_sag)
+    else:
+        lat = xp.minimum(lim.v_lat_max - sig.v_lat, sig.v_lat + lim.v_lat_max)
+        head = lim.dth_max - abs(sig.dth)
+    vel = xp.minimum(sag, lat)
+    return {"velocity": xp.amin(vel), "heading": xp.amin(head)}
 
 
 class LocomotionSpecs:
@@ -213,22 +336,8 @@ class LocomotionSpecs:
         }
 
     def margins(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Exact robustness in closed form (min over steps of the bound margins).
-
-        Equal to :meth:`robustness` with ``method="exact"`` (tested), without stlcgpp's
-        per-formula graph: used where speed matters (best-of-K selection at run time).
-        """
-        lim = self.limits
-        sig = self.signals(path, heading0)
-        sag = torch.minimum(lim.v_sag_max - sig.v_sag, sig.v_sag - lim.v_sag_min)
-        if lim.is_region:
-            lat = _region_margin(lim.v_lat_bound, lim.v_lat_max, sig.v_lat, sig.v_sag)
-            head = _region_margin(lim.dth_bound, lim.dth_max, sig.dth, sig.v_sag)
-        else:
-            lat = torch.minimum(lim.v_lat_max - sig.v_lat, sig.v_lat + lim.v_lat_max)
-            head = lim.dth_max - sig.dth.abs()
-        vel = torch.minimum(sag, lat)
-        return {"velocity": vel.amin(-1), "heading": head.amin(-1)}
+        """:func:`path_margins` of this envelope: the exact robustness in closed form."""
+        return path_margins(path, heading0, self.limits)
 
     def losses(self, path: torch.Tensor, heading0: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-path losses ReLU(-rho) of both specifications (the paper's Eqs. 1-2)."""

@@ -29,7 +29,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("sim", ("crowdsim.flows", "crowdsim.backend", "crowdsim.robot_backends",
              "crowdsim.low_levels", "crowdsim.aggregate", "crowdsim.env", "crowdsim.yield_rule",
              "crowdsim.final_approach", "crowdsim.prediction", "crowdsim.prediction_models",
-             "crowdsim.env_config", "crowdsim.env_scene", "crowdsim.env_infos", "crowdsim.env_stl",
+             "crowdsim.env_config", "crowdsim.env_scene", "crowdsim.env_infos",
              "crowdsim.substitution", "crowdsim.scene", "crowdsim.scene_builders",
              "crowdsim.env_history",
              "crowdsim.metrics", "crowdsim.recording", "crowdsim.recorder", "crowdsim.rewards",

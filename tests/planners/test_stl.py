@@ -7,8 +7,15 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.stl import LocomotionSpecs, path_signals
-from robot.limits import DEFAULT_LIMITS, MEASURED, PUBLISHED, SpeedBound
+from planners.stl import LocomotionSpecs, path_margins, path_signals
+from robot.limits import (
+    DEFAULT_LIMITS,
+    ENVELOPE_NAMES,
+    MEASURED,
+    PUBLISHED,
+    SpeedBound,
+    envelope,
+)
 
 T = DEFAULT_LIMITS.step_time
 L = MEASURED  # the box cases (the default REGION: test_region_specs below)
@@ -197,3 +204,34 @@ def test_region_specs_bound_the_turn_and_lateral_speed_by_the_speed() -> None:
     exact, closed = specs.robustness(path, heading0), specs.margins(path, heading0)
     for key in ("velocity", "heading"):
         assert torch.allclose(exact[key], closed[key].float(), atol=1e-5)
+
+
+def _random_paths(rng: np.random.Generator, trial: int) -> np.ndarray:
+    """Batches (m,) or (b, k) of paths: walked ones with held waypoints (steps under MIN_STEP
+    keep the heading) or uniform ones from +-1 mm to +-8 m (the raw action space)."""
+    shape = (int(rng.integers(1, 6)),) if trial % 2 else tuple(rng.integers(1, 6, 2))
+    if trial % 3 == 0:
+        p = np.cumsum(rng.normal(0.0, 0.25, (*shape, 8, 2)), axis=-2)
+        hold = rng.random((*shape, 8)) < 0.3
+        for k in range(1, 8):
+            p[..., k, :][hold[..., k]] = p[..., k - 1, :][hold[..., k]]
+        return p
+    scale = rng.choice([8.0, 1.0, 0.2, 0.01, 1e-3])
+    return rng.uniform(-scale, scale, (*shape, 8, 2))
+
+
+@pytest.mark.parametrize("name", [None, *ENVELOPE_NAMES])  # boxes and the region's bounds
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_margins_of_arrays_and_tensors_are_the_same_bits(name, dtype) -> None:
+    """path_margins is one code for tensors (best-of-K) and NumPy arrays (the env's STL
+    term): both give the same bits, and the arrays keep their dtype."""
+    limits = envelope(name)
+    rng = np.random.default_rng(0)
+    for trial in range(150):
+        paths = _random_paths(rng, trial).astype(dtype)
+        heading = rng.uniform(-np.pi, np.pi, paths.shape[:-2]).astype(dtype)
+        want = path_margins(torch.from_numpy(paths), torch.from_numpy(heading), limits)
+        got = path_margins(paths, heading, limits)
+        for key in ("velocity", "heading"):
+            assert got[key].dtype == dtype and got[key].shape == paths.shape[:-2]
+            np.testing.assert_array_equal(got[key], want[key].numpy())
