@@ -46,11 +46,6 @@ MIN_STEP = 1e-3  # m: a displacement shorter than this carries no heading (held)
 ROBUSTNESS_METHODS = ("exact", "logsumexp")
 
 
-def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
-    """Wrap to (-pi, pi] with atan2(sin, cos) (differentiable)."""
-    return torch.atan2(torch.sin(angle), torch.cos(angle))
-
-
 class _TorchOps:
     """The array operations of :func:`path_signals` and :func:`path_margins` on tensors."""
 
@@ -170,7 +165,7 @@ def path_signals(path: torch.Tensor, heading0: torch.Tensor, step_time: float) -
     return PathSignals(
         v_sag=(d[..., 0] * c + d[..., 1] * s) / step_time,
         v_lat=(-d[..., 0] * s + d[..., 1] * c) / step_time,
-        dth=xp.atan2(xp.sin(turn), xp.cos(turn)),  # wrap_angle
+        dth=xp.atan2(xp.sin(turn), xp.cos(turn)),  # robot.lip.wrap_angle's, differentiable
         heading=heading,
     )
 

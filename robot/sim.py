@@ -48,6 +48,7 @@ from robot.crowd_bodies import (
 )
 from robot.gait import Footstep, WalkerParams
 from robot.limits import PEDESTRIAN_RADIUS
+from robot.lip import wrap_angle
 from robot.robot_map import SIDES, JointNames, RobotMap
 from robot.walker import WalkingController
 
@@ -353,7 +354,7 @@ class DigitSim:
 
     def _track_heading(self) -> None:
         yaw = self._yaw()
-        self._heading_unwrapped += math.remainder(yaw - self._last_yaw, 2.0 * math.pi)
+        self._heading_unwrapped += wrap_angle(yaw - self._last_yaw)
         self._last_yaw = yaw
 
     # ---------------------------------------------------------------- pedestrians

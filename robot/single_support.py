@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from robot.gait import LEFT, RIGHT, mat_quat, min_jerk, yaw_of, yaw_quat
+from robot.lip import wrap_angle
 from robot.wbc import Task
 
 
@@ -36,7 +37,7 @@ class SingleSupportControl:
         s, sd, sdd = min_jerk(phi)
         dth = st.heading_next - st.heading
         tasks_ref = (st.heading + s * dth, sd / T * dth)  # pelvis yaw and yaw rate
-        err = math.remainder(yaw_of(data.xmat[m.pelvis]) - tasks_ref[0], 2.0 * math.pi)
+        err = wrap_angle(yaw_of(data.xmat[m.pelvis]) - tasks_ref[0])
         st.yaw_error_lo, st.yaw_error_hi = min(st.yaw_error_lo, err), max(st.yaw_error_hi, err)
 
         if self.wbc.backend == "numba":

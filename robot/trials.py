@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
+from robot.lip import wrap_angle
 from robot.sim import DigitSim
 
 STEP = 0.4  # s
@@ -185,7 +186,7 @@ def run_trial(
         com = sim.com_position()[:2]
         speeds.append(float(np.array([math.cos(mid), math.sin(mid)]) @ (com - com_prev)) / STEP)
         com_prev = com
-        yaw_err.append(abs(math.remainder(sim.heading() - heading_cmd, 2.0 * math.pi)))
+        yaw_err.append(abs(wrap_angle(sim.heading() - heading_cmd)))
         com_xy.append(com.tolist())
         yaws.append(sim.heading_unwrapped())
         if record_bodies:

@@ -46,6 +46,7 @@ from robot.gait import (
     yaw_of,
     yaw_quat,
 )
+from robot.lip import wrap_angle
 from robot.robot_map import RobotMap
 from robot.single_support import SingleSupportControl
 from robot.wbc import Task, TaskSpaceController
@@ -276,7 +277,7 @@ class WalkingController(SingleSupportControl):
         st.swing_start = data.site_xpos[swing_site].copy()
         # Unwrapped yaw of the swing foot near the commanded heading.
         yaw = yaw_of(data.site_xmat[swing_site])
-        st.swing_yaw_start = st.heading + math.remainder(yaw - st.heading, 2.0 * math.pi)
+        st.swing_yaw_start = st.heading + wrap_angle(yaw - st.heading)
         st.target = st.swing_start[:2].copy()
 
     # ---------------------------------------------------------------- tasks

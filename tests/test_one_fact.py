@@ -3,6 +3,10 @@ use come from robot.limits, so each layer's default is the same number."""
 
 from __future__ import annotations
 
+import math
+import re
+from pathlib import Path
+
 import numpy as np
 
 from crowdsim.env_config import EnvConfig
@@ -11,6 +15,7 @@ from crowdsim.robot_backends import WALL_RADIUS, mpc_lip_backend
 from crowdsim.scenario import Crowd
 from crowdsim.world import WorldConfig
 from robot.limits import DEFAULT_LIMITS, PEDESTRIAN_RADIUS, ROBOT_RADIUS
+from robot.lip import wrap_angle
 from robot.mpc import MpcConfig
 
 
@@ -46,3 +51,21 @@ def test_the_alip_step_proximity_sampling_and_dataset_frame_are_the_step_time() 
     assert AlipParams(mass=1.0, height=1.0).step_time == DEFAULT_LIMITS.step_time
     dt = inspect.signature(ProximityMetrics).parameters["dt"].default
     assert dt == DEFAULT_LIMITS.step_time == FRAME_DT  # the dataset's frames by design
+
+
+def test_one_angle_wrap() -> None:
+    """robot.lip.wrap_angle is the one wrap into (-pi, pi] of floats and arrays: no other
+    module wraps with math.remainder (which gives -pi for -pi) or its own atan2(sin, cos)."""
+    assert wrap_angle(-math.pi) == wrap_angle(math.pi) == math.pi
+    assert wrap_angle(np.array([-np.pi, 0.5])).tolist() == [np.pi, 0.5]
+    root = Path(__file__).resolve().parents[1]
+    own = re.compile(r"math\.remainder\(|arctan2\(np\.sin\(|atan2\(math\.sin\(")
+    hits = [
+        f"{py.relative_to(root)}:{n}"
+        for package in ("robot", "crowdsim", "planners")
+        for py in sorted((root / package).rglob("*.py"))
+        if py != root / "robot" / "lip.py"
+        for n, line in enumerate(py.read_text().splitlines(), 1)
+        if own.search(line)
+    ]
+    assert hits == []
