@@ -13,6 +13,8 @@ Run it with ``-m`` from the repository root: ``python benchmarks/mpc_plan_digest
 benchmarks/ first on the path and import the installed ``robot`` package, not this tree's.
 
 Prints one line per loop (its digest and status counts) and the digest of all of them.
+tests/robot/mpc/test_plan_digest.py pins the digest (in CI): a behaviour change of the
+planner updates the pin there in its own commit.
 """
 
 from __future__ import annotations
@@ -62,6 +64,20 @@ def loop_digest(
     return digest.hexdigest(), statuses
 
 
+def plan_digest(
+    scenes: int = 12, steps: int = 25, seed: int = 0,
+    limits: LocomotionLimits = DEFAULT_LIMITS, loops: tuple[str, ...] = tuple(LOOPS),
+) -> tuple[str, dict[str, tuple[str, dict[str, int]]]]:
+    """(the digest of all ``loops``, 16 hex digits; per loop its sha256 hex and status counts):
+    what :func:`main` prints."""  # fmt: skip
+    total = hashlib.sha256()
+    per_loop = {}
+    for name in loops:
+        per_loop[name] = loop_digest(name, scenes, steps, seed, limits)
+        total.update(per_loop[name][0].encode())
+    return total.hexdigest()[:16], per_loop
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=12)
@@ -74,13 +90,11 @@ def main(argv: list[str] | None = None) -> int:
     if not loops or any(x not in LOOPS for x in loops):
         ap.error(f"--loops {args.loops!r}; allowed: {', '.join(LOOPS)}")
     lim = envelope(None if args.envelope == "default" else args.envelope)
-    total = hashlib.sha256()
-    for name in loops:
-        hexd, statuses = loop_digest(name, args.scenes, args.steps, args.seed, lim)
-        total.update(hexd.encode())
+    digest, per_loop = plan_digest(args.scenes, args.steps, args.seed, lim, tuple(loops))
+    for name, (hexd, statuses) in per_loop.items():
         counts = " ".join(f"{k}={v}" for k, v in sorted(statuses.items()))
         print(f"{name:>8}: {hexd[:16]}  {counts}")
-    print(f"mpc plan digest: {total.hexdigest()[:16]}")
+    print(f"mpc plan digest: {digest}")
     return 0
 
 
