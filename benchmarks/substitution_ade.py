@@ -1,0 +1,219 @@
+"""Where the ADE of a substituting robot comes from: planner, robot, or envelope.
+
+Runs the LIP substitution episodes of docs/reproduction.md (Fig. 5b: ``crowd.dataset.substitute:
+random``) for each planner and, on the same seeds, two references that need no planner:
+
+- ``oracle``: the same robot stack (MPC, LIP, the crowd, the same start from rest) handed the
+  pedestrian's own next 8 recorded positions as its path at every step: what the robot can
+  do with a perfect plan (the start from rest, the MPC's turning and avoidance, the region);
+- ``oracle_blind``: the oracle with nobody in the MPC (its barrier sees no pedestrian; the
+  crowd is still there and contacts still count): what avoiding people costs the oracle;
+- ``envelope``: the pedestrian's recorded track projected onto the envelope
+  (planners/projection.py, from its start heading, the whole track as one path): what the
+  region's speed and turn bounds alone cost, with no dynamics and no start from rest.
+
+Per episode: ADE (the env's, mean |robot - recorded| over the recorded frames), the
+pedestrian's and the robot's mean speed over the recorded frames, the error split into lag
+along the recorded track (mean of s_ped(t) - s(robot's nearest point on the track)) and
+offset across it (mean distance to the track), the error at 3.2 s (8 steps: the start), and
+the plan's mean pace (|p_8| / 3.2 s, median over the steps). Medians over the episodes.
+
+    python -m benchmarks.substitution_ade scenarios/zara1_substitution.yaml \\
+        --planner zara1_stl_region --planner straight \\
+        --set robots.0.mpc.limits.envelope=region --seeds 0:20 --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import crowdsim.robot_backends as rb
+from crowdsim.runner import STEP_TIME, run_episode
+from crowdsim.scenario import load_scenario
+from planners.projection import project_paths
+from robot.limits import envelope
+
+START_STEPS = 8  # the error at 3.2 s: what the start from rest has cost by then
+
+
+class OraclePaths:
+    """Replaces every path the robot stack gets by the pedestrian's next 8 recorded positions
+    (the last one held past the end of the track); restored by :meth:`close`."""
+
+    def __init__(self, track: np.ndarray, blind: bool = False) -> None:
+        self.track = track  # (T, 2) recorded positions at the env's frames
+        self.blind = blind  # the MPC sees nobody
+        self.calls = 0
+        self._orig = rb.RobotStack.begin_step
+        oracle = self
+
+        def begin_step(stack: rb.RobotStack, path_world: Any, goal_world: Any, peds: Any) -> None:
+            k = oracle.calls
+            rows = np.minimum(np.arange(k + 1, k + 9), len(oracle.track) - 1)
+            oracle.calls += 1
+            seen = np.zeros((0, 4)) if oracle.blind else peds
+            oracle._orig(stack, oracle.track[rows], goal_world, seen)
+
+        rb.RobotStack.begin_step = begin_step
+
+    def close(self) -> None:
+        rb.RobotStack.begin_step = self._orig
+
+
+def recorded_track(gt: np.ndarray) -> np.ndarray:
+    """The recorded frames (rows with a position) as a (T, 2) track, held at its last one."""
+    valid = ~np.isnan(gt[:, 0])
+    last = int(np.flatnonzero(valid)[-1])
+    track = gt[: last + 1].copy()
+    for k in range(1, len(track)):  # a frame missing inside the track: the one before
+        if np.isnan(track[k, 0]):
+            track[k] = track[k - 1]
+    return track
+
+
+def along_and_across(track: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame: the lag along ``track`` (arc length of the track at that frame minus that
+    of the point of the track nearest to ``pos``) and the distance across to it."""
+    seg = np.diff(track, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    s_at = np.concatenate([[0.0], np.cumsum(length)])
+    rel = pos[:, None, :] - track[None, :-1, :]  # (F, S, 2)
+    t = np.clip(np.sum(rel * seg[None], -1) / np.maximum(length**2, 1e-12)[None], 0.0, 1.0)
+    near = track[None, :-1, :] + t[..., None] * seg[None]
+    dist = np.linalg.norm(pos[:, None, :] - near, axis=-1)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(len(pos))
+    s_near = s_at[best] + t[rows, best] * length[best]
+    return s_at[: len(pos)] - s_near, dist[rows, best]
+
+
+def decompose(pos: np.ndarray, track: np.ndarray, step_time: float) -> dict[str, float]:
+    """The figures of one robot path ``pos`` (F, 2, frames 0..) against ``track`` (T, 2)."""
+    n = min(len(pos), len(track))
+    pos, ref = pos[:n], track[:n]
+    err = np.linalg.norm(pos - ref, axis=1)  # the env's ADE: every frame, the start too
+    lag, across = along_and_across(track, pos)
+    duration = step_time * (n - 1)
+    return {
+        "ade": float(err.mean()),
+        "lag": float(lag.mean()),
+        "across": float(across.mean()),
+        "error_at_start": float(err[min(START_STEPS, len(err) - 1)]),
+        "pedestrian_speed": float(np.linalg.norm(np.diff(ref, axis=0), axis=1).sum() / duration),
+        "robot_speed": float(np.linalg.norm(pos[-1] - pos[0]) / duration),
+        "robot_path_speed": float(np.linalg.norm(np.diff(pos, axis=0), axis=1).sum() / duration),
+    }
+
+
+def planner_episode(sc: Any, seed: int) -> tuple[dict[str, Any], np.ndarray]:
+    res = run_episode(sc, seed=seed, backend="lip")
+    rid = sc.robot_ids[0]
+    rt = res.record.robots[rid]
+    track = recorded_track(np.asarray(rt.ground_truth, float))
+    com = np.asarray(rt.com, float)
+    out = decompose(com, track, STEP_TIME)
+    m = res.metrics["robots"][rid]
+    out["env_ade"] = m["ade"]
+    out["reached_goal"] = bool(m["reached_goal"])
+    plans = np.asarray(rt.planner_path, float)
+    ok = ~np.isnan(plans[:, -1, 0])
+    pace = np.linalg.norm(plans[ok, -1] - com[ok], axis=1) / (8 * STEP_TIME)
+    out["plan_pace"] = float(np.median(pace)) if pace.size else float("nan")
+    out["pedestrian"] = res.metrics.get("substituted_id")
+    return out, track
+
+
+def oracle_episode(sc: Any, seed: int, track: np.ndarray, blind: bool = False) -> dict[str, Any]:
+    oracle = OraclePaths(track, blind)
+    try:
+        res = run_episode(sc, seed=seed, backend="lip")
+    finally:
+        oracle.close()
+    rt = res.record.robots[sc.robot_ids[0]]
+    out = decompose(np.asarray(rt.com, float), track, STEP_TIME)
+    out["reached_goal"] = bool(res.metrics["robots"][sc.robot_ids[0]]["reached_goal"])
+    return out
+
+
+def envelope_reference(track: np.ndarray, limits: Any) -> dict[str, float]:
+    """The recorded track projected onto ``limits`` from its start heading."""
+    d = track[1:] - track[0]
+    first = np.flatnonzero(np.linalg.norm(np.diff(track, axis=0), axis=1) > 1e-3)
+    step = track[first[0] + 1] - track[first[0]] if first.size else np.array([1.0, 0.0])
+    heading = np.arctan2(step[1], step[0])
+    projected = project_paths(d[None], np.array([heading]), limits)[0] + track[0]
+    pos = np.concatenate([track[:1], projected])
+    return decompose(pos, track, limits.step_time)
+
+
+def median_row(rows: list[dict[str, Any]]) -> dict[str, float]:
+    keys = [k for k, v in rows[0].items() if isinstance(v, float)]
+    out = {k: statistics.median(r[k] for r in rows) for k in keys}
+    out["goals"] = sum(bool(r.get("reached_goal")) for r in rows)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="a dataset substitution scenario (LIP is used)")
+    parser.add_argument("--planner", action="append", required=True, help="name (repeat)")
+    parser.add_argument("--seeds", default="0:20", help="A:B (default 0:20)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    parser.add_argument("--no-oracle", action="store_true", help="skip the oracle episodes")
+    parser.add_argument("--json", default=None, help="write every episode's figures here")
+    args = parser.parse_args(argv)
+    lo, hi = (int(v) for v in args.seeds.split(":"))
+    base = ["crowd.dataset.substitute=random", *args.overrides]
+    table: dict[str, list[dict[str, Any]]] = {}
+    tracks: dict[int, np.ndarray] = {}
+    limits = None
+    for name in args.planner:
+        spec = (
+            [f"robots.0.planner.checkpoint={name}"]
+            if name not in ("straight", "social_force")
+            else [f"robots.0.planner={{name: {name}}}"]
+        )
+        sc = load_scenario(args.scenario, base + spec)
+        limits = envelope(sc.robots[0].mpc.limits.envelope)
+        for seed in range(lo, hi):
+            row, tracks[seed] = planner_episode(sc, seed)
+            row["seed"] = seed
+            table.setdefault(name, []).append(row)
+            print(f"{name} seed {seed}: " + _fmt(row), flush=True)
+    sc = load_scenario(args.scenario, base + ["robots.0.planner={name: straight}"])
+    for seed in range(lo, hi):
+        env_row = envelope_reference(tracks[seed], limits)
+        env_row["seed"] = seed
+        table.setdefault("envelope", []).append(env_row)
+        if args.no_oracle:
+            continue
+        for name, blind in (("oracle", False), ("oracle_blind", True)):
+            row = oracle_episode(sc, seed, tracks[seed], blind)
+            row["seed"] = seed
+            table.setdefault(name, []).append(row)
+            print(f"{name} seed {seed}: " + _fmt(row), flush=True)
+    summary = {name: median_row(rows) for name, rows in table.items()}
+    for name, s in summary.items():
+        print(f"median {name:18s} " + _fmt(s))
+    if args.json:
+        Path(args.json).write_text(json.dumps({"summary": summary, "episodes": table}, indent=1))
+    return 0
+
+
+def _fmt(r: dict[str, Any]) -> str:
+    keys = ("ade", "lag", "across", "error_at_start", "pedestrian_speed", "robot_speed",
+            "plan_pace")  # fmt: skip
+    parts = [f"{k} {r[k]:.2f}" for k in keys if k in r]
+    if "goals" in r:
+        parts.append(f"goals {r['goals']}")
+    return ", ".join(parts)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
