@@ -18,8 +18,8 @@ Example:
     >>> import numpy as np
     >>> full = np.tile([1.0, 0.0], (8, 1))  # top speed, straight on
     >>> path = normalized_path(full, heading=0.0)
-    >>> path[-1].round(2).tolist()  # 8 steps of 0.675 m/s x 0.4 s along +x
-    [2.16, 0.0]
+    >>> path[-1].round(2).tolist()  # 8 steps of 1.15 m/s (the region's top) x 0.4 s along +x
+    [3.68, 0.0]
 """
 
 from __future__ import annotations

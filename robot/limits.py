@@ -5,8 +5,8 @@ MPC step planner (robot/mpc/) and the locomotion metrics (crowdsim/metrics.py).
 ``PUBLISHED`` holds the figures of the seed paper's line of work (../shared/digit/FACTS.md,
 "Locomotion parameters"); ``MEASURED`` is the safe box of the project's own Digit model
 (``crowdsim envelope --from-json docs/digit_envelope_box.json --write``: the largest safe box
-of the earlier product grid, x0.9, capped at the published bounds) and is ``DEFAULT_LIMITS``;
-``REGION`` is the speed-dependent safe region, |dth| <= f(v_sag) and
+of the earlier product grid, x0.9, capped at the published bounds), available by name;
+``REGION``, ``DEFAULT_LIMITS``, is the speed-dependent safe region, |dth| <= f(v_sag) and
 |v_lat| <= g(v_sag) (:class:`SpeedBound`, piecewise linear), with bounds by speed on how much
 the heading change and the lateral speed may change from one step's command to the next
 (commands that change every step, as a re-planning MPC's do, fell where the same commands
@@ -14,14 +14,14 @@ held did not), written by ``crowdsim envelope --from-json docs/digit_envelope.js
 (robot/envelope.py: safe_region; robot/envelope_changes.py: with_change_bounds; f at the slow
 speeds scaled by trials that speed up out of a turn, robot/envelope_ramps.py); the MPC keeps
 its turn bound as linear rows in (v, dth) (robot/mpc/turn_rows.py) and the change bounds as
-rows of their own (robot/mpc/rate_rows.py). The measured speeds are mean speeds over a step;
-the MPC bounds the end-of-step velocity with them, which at steady walking is 1.125 x the
-mean (conservative).
+rows of their own with speed terms (robot/mpc/rate_rows.py: their convex minorant).  The
+measured speeds are mean speeds over a step; the MPC bounds the end-of-step velocity with
+them, which at steady walking is 1.125 x the mean (conservative).
 
 Example:
-    >>> from robot.limits import DEFAULT_LIMITS, PUBLISHED, REGION
-    >>> DEFAULT_LIMITS.v_sag_max, PUBLISHED.v_sag_max, REGION.v_sag_max
-    (0.675, 1.0, 1.15)
+    >>> from robot.limits import DEFAULT_LIMITS, MEASURED, PUBLISHED, REGION
+    >>> DEFAULT_LIMITS is REGION, MEASURED.v_sag_max, PUBLISHED.v_sag_max, REGION.v_sag_max
+    (True, 0.675, 1.0, 1.15)
     >>> float(REGION.dth_limit(1.0)), float(REGION.v_lat_limit(0.6))
     (0.2617, 0.3)
     >>> REGION.contains(1.15, 0.0, 0.0), REGION.contains(1.15, 0.2617, 0.0)
@@ -227,7 +227,8 @@ def envelope_name(limits: LocomotionLimits) -> str | None:
     return next((k for k, v in envelopes().items() if v == limits), None)
 
 
-# Not yet REGION: Digit walks it (the 10 x 60 s random-command test passes since the speeding-up
-# trials), but the MPC with its change rows does not yet pass its own tests with it
-# (docs/digit.md "Not yet the default").
-DEFAULT_LIMITS: LocomotionLimits = MEASURED if MEASURED is not None else PUBLISHED
+# The region since the MPC's change rows took speed terms (robot/mpc/rate_rows.py: the change
+# bound's convex minorant, linearised at the iterate); the box stays available as "measured".
+DEFAULT_LIMITS: LocomotionLimits = REGION if REGION is not None else (
+    MEASURED if MEASURED is not None else PUBLISHED
+)

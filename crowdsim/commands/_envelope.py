@@ -17,7 +17,7 @@ def envelope_warnings(
     """A line per value outside ``limits``, naming the flag, the bound and where it is set.
 
     >>> envelope_warnings(speed=9.0)[0].split(";")[0]
-    "warning: --speed 9 m/s is above Digit's envelope: v_sag_max 0.675 m/s (robot/limits.py)"
+    "warning: --speed 9 m/s is above Digit's envelope: v_sag_max 1.15 m/s (robot/limits.py)"
     """
     checks = [  # (value, outside?, flag, relation, bound name, bound, unit)
         (speed, speed is not None and speed > limits.v_sag_max, flags[0], "above",

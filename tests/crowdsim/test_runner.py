@@ -282,15 +282,16 @@ def test_change_bounds_of_another_envelope_go_over_the_box() -> None:
     change of turn and lateral commands per step (the box's other bounds stay), which the
     MPC keeps as rows; mpc.params.change_rows: slack holds them only in CBF slack."""
     from crowdsim.runner import _limits_for, _make_stack, _mpc_config
-    from robot.limits import DEFAULT_LIMITS, REGION
+    from robot.limits import MEASURED, REGION
 
     sc = demo(
-        "robots.0.mpc.limits={change_bounds: region}", "robots.0.mpc.params={change_rows: slack}"
+        "robots.0.mpc.limits={envelope: measured, change_bounds: region}",
+        "robots.0.mpc.params={change_rows: slack}",
     )
     lim = _limits_for(sc.robots[0])
     assert lim.dth_change_bound == REGION.dth_change_bound
     assert lim.v_lat_change_bound == REGION.v_lat_change_bound
-    assert lim.v_sag_max == DEFAULT_LIMITS.v_sag_max and lim.dth_bound is None
+    assert lim.v_sag_max == MEASURED.v_sag_max and lim.dth_bound is None
     assert _mpc_config(sc.robots[0]).change_rows == "slack"
     stack = _make_stack(sc.robots[0], "digit_0", "lip", 0, sc)
     assert stack.mpc.limits.dth_change_bound == REGION.dth_change_bound

@@ -103,7 +103,7 @@ def test_write_limits_replaces_only_the_measured_statement(tmp_path: Path) -> No
         del sys.modules["limits_copy"]
     assert module.MEASURED.v_sag_max == 0.7 and module.MEASURED.dth_max == 0.2
     assert module.MEASURED.source == lim.source  # a long source survives its line breaks
-    assert module.DEFAULT_LIMITS is module.MEASURED
+    assert module.DEFAULT_LIMITS is module.REGION
     # Everything around the MEASURED statement is unchanged.
     before, after = original.read_text(), copy.read_text()
     head = before[: before.index("MEASURED: LocomotionLimits")]
@@ -182,7 +182,7 @@ def test_safe_region_takes_each_speeds_largest_safe_turn(tmp_path: Path) -> None
     finally:
         del sys.modules["limits_copy"]
     assert module.REGION.as_dict() == region.as_dict()
-    assert module.DEFAULT_LIMITS is module.MEASURED
+    assert module.DEFAULT_LIMITS is module.REGION
 
 
 def test_speed_bound_refuses_bad_knots() -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchmarks.mpc_solve import scene, straight_path
-from robot.limits import DEFAULT_LIMITS
+from robot.limits import MEASURED
 from robot.mpc import MpcConfig, StepPlanner, apply_first_step
 from robot.mpc.curvature import negative_curvature, row_entries
 
@@ -43,9 +43,11 @@ def test_finds_the_negative_curvature_on_the_active_rows(seed: int) -> None:
 
 def _closed_loop(escapes: int, steps: int = 12) -> list[float]:
     """Plan costs along the benchmark's scene 33 (seed 24's scene 9), where the SQP stops at
-    a saddle at step 11 (a robot backing away from a pedestrian: docs/mpc.md)."""
+    a saddle at step 11 (a robot backing away from a pedestrian: docs/mpc.md).  The saddle
+    is the box's (MEASURED, the default when it was found); under REGION the closed loop
+    walks elsewhere and does not reach it."""
     cfg = MpcConfig(qp_solver="daqp", curvature_escapes=escapes)
-    planner = StepPlanner(cfg, DEFAULT_LIMITS)
+    planner = StepPlanner(cfg, MEASURED)
     state, goal, peds = scene(33)
     costs = []
     for _ in range(steps):
@@ -54,7 +56,7 @@ def _closed_loop(escapes: int, steps: int = 12) -> list[float]:
         costs.append(res.cost)
         state = apply_first_step(state, res)
         peds = peds.copy()
-        peds[:, :2] += DEFAULT_LIMITS.step_time * peds[:, 2:4]
+        peds[:, :2] += MEASURED.step_time * peds[:, 2:4]
     return costs
 
 

@@ -184,7 +184,10 @@ def test_matches_ipopt_on_random_instances(qp_solver, straight_path, check_bound
     from robot.mpc.reference import IpoptStepPlanner
 
     ipopt = IpoptStepPlanner(CFG)
-    planner = StepPlanner(MpcConfig(qp_solver=qp_solver))
+    # OSQP (ADMM, inexact QPs) needs more SQP iterations on the region's program: with the
+    # default 10, one of these 20 stopped 2.5% above IPOPT (27.47 with 20, IPOPT 27.43)
+    iters = {"osqp": 20}.get(qp_solver, CFG.max_iter)
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver, max_iter=iters))
     rng = np.random.default_rng(7)
     gaps = []
     for _ in range(20):
