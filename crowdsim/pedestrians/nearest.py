@@ -5,7 +5,8 @@ Scanning the 3 x 3 cells of a grid whose cell is that radius visits every source
 4-6 m, about 130 per pedestrian at 1.2 per m^2 and 330 at 3 per m^2, to keep 10 of them. Here
 the sources are bucketed a second time into cells of a quarter of the radius, visited in rings
 of growing distance, and the search stops once the k-th best is closer than any unvisited
-ring can be.
+ring can be. Below ``RING_MIN_PER_CELL`` sources per coarse cell ORCA keeps the 3 x 3 scan
+(a sparse crowd gains nothing from the second grid).
 
 The result is the list the 3 x 3 scan gives, bit for bit: the same k sources in the same order,
 including ties. The scan kept, among sources at an equal squared distance, the one it met
@@ -25,13 +26,22 @@ RINGS_PER_RADIUS = 4  # fine cell = radius / 4
 _BOUND_SLACK = 1e-9  # m: a source bucketed one cell off by rounding is still inside the bound
 
 
+RING_MIN_PER_CELL = 4.0  # sources per coarse cell from which the ring search is faster
+
+
 @numba.njit(cache=True)
-def ranked_grids(sources, valid, radius):
-    """The coarse grid's order as each source's ``rank`` (m,), and the fine grid
-    (origin, nx, ny, start, order) of cell ``radius / RINGS_PER_RADIUS``."""
-    m = sources.shape[0]
-    _, _, _, _, coarse_order = build_grid(sources, valid, radius)
-    rank = np.full(m, -1, np.int64)
+def dense_enough(order, nx, ny):
+    """Whether the ring search pays for its second grid: at N = 100 in the benchmark's 40 m
+    room (one source per 4 m cell) the 3 x 3 scan was 16 % faster, at N = 1000 (ten) 1.5x
+    slower."""
+    return order.size >= RING_MIN_PER_CELL * nx * ny
+
+
+@numba.njit(cache=True)
+def ranked_fine_grid(sources, valid, radius, coarse_order):
+    """Each source's position in the coarse grid's ``order`` as its ``rank`` (m,), and the
+    fine grid (origin, nx, ny, start, order) of cell ``radius / RINGS_PER_RADIUS``."""
+    rank = np.full(sources.shape[0], -1, np.int64)
     for idx in range(coarse_order.size):
         rank[coarse_order[idx]] = idx
     origin, nx, ny, start, order = build_grid(sources, valid, radius / RINGS_PER_RADIUS)

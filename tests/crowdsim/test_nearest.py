@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from crowdsim.pedestrians.grid import build_grid, cell_of
-from crowdsim.pedestrians.nearest import nearest, ranked_grids
+from crowdsim.pedestrians.nearest import nearest, ranked_fine_grid
 
 
 @numba.njit(cache=True)
@@ -70,7 +70,7 @@ def test_ring_search_keeps_the_3x3_scans_neighbours_in_its_order(kind, n, side, 
     valid = rng.random(n + 2) > 0.1
     valid[n:] = True
     origin, nx, ny, start, order = build_grid(sources, valid, reach)
-    rank, f_origin, f_nx, f_ny, f_start, f_order = ranked_grids(sources, valid, reach)
+    rank, f_origin, f_nx, f_ny, f_start, f_order = ranked_fine_grid(sources, valid, reach, order)
     want_idx, want_d2 = np.empty(kmax, np.int64), np.empty(kmax)
     got_idx, got_d2, got_rank = np.empty(kmax, np.int64), np.empty(kmax), np.empty(kmax, np.int64)
     found = 0
