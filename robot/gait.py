@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from robot.limits import DEFAULT_LIMITS
+
 LEFT, RIGHT = 0, 1
 
 
@@ -24,8 +26,8 @@ LEFT, RIGHT = 0, 1
 class WalkerParams:
     """Gait and gain settings of the walking controller (SI units)."""
 
-    step_time: float = 0.4
-    step_width: float = 0.4
+    step_time: float = DEFAULT_LIMITS.step_time  # one walking step = one env step
+    step_width: float = DEFAULT_LIMITS.step_width  # lateral foot spacing
     swing_apex: float = 0.1
     pelvis_height: float = 1.0
     stand_time: float = 0.4

@@ -41,14 +41,17 @@ def test_the_step_time_and_wall_are_one_number() -> None:
     assert WALL_RADIUS == WorldConfig().wall_radius
 
 
-def test_the_alip_step_proximity_sampling_and_dataset_frame_are_the_step_time() -> None:
+def test_the_alip_walker_proximity_sampling_and_dataset_frame_are_the_step_time() -> None:
     import inspect
 
     from crowdsim.data import FRAME_DT
     from crowdsim.proximity import ProximityMetrics
     from robot.alip import AlipParams
+    from robot.gait import WalkerParams  # the MuJoCo walker's gait
 
     assert AlipParams(mass=1.0, height=1.0).step_time == DEFAULT_LIMITS.step_time
+    assert WalkerParams().step_time == DEFAULT_LIMITS.step_time
+    assert WalkerParams().step_width == DEFAULT_LIMITS.step_width
     dt = inspect.signature(ProximityMetrics).parameters["dt"].default
     assert dt == DEFAULT_LIMITS.step_time == FRAME_DT  # the dataset's frames by design
 
