@@ -39,9 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--limits", choices=("default", "region", "box", "published"), default="default",
-        help="the envelope --random draws from: robot.limits DEFAULT_LIMITS (today MEASURED, "
-        "the measured box), REGION (the measured speed-dependent region), MEASURED (box) "
-        "or PUBLISHED",
+        help="the envelope --random draws from: robot.limits DEFAULT_LIMITS (REGION since "
+        "the MPC's change rows took speed terms), REGION (the measured speed-dependent "
+        "region), MEASURED (the measured box) or PUBLISHED",
     )  # fmt: skip
     parser.add_argument("--model", type=Path, default=None, help="robot MJCF (default: ours)")
     parser.add_argument("--json", type=Path, default=None, help="write the report here")

@@ -124,7 +124,7 @@ def test_measured_region_matches_the_stored_trials() -> None:
     held and stepped trials' region with the changing trials' bounds on the change per step
     (and its top speed cut where every changing trial fell), its turn bound at the slow speeds
     scaled by the speeding-up trials (robot/envelope_ramps.py); it holds two of the issue's goal
-    commands and the default box, 1.3 m/s straight only for held and stepped commands, and no
+    commands and the measured box, 1.3 m/s straight only for held and stepped commands, and no
     validation trial fell (region edge; commands changing every step)."""
     import json
     from pathlib import Path
