@@ -192,6 +192,7 @@ def _orca(
         valid[j] = active[j]
     origin, nx, ny, start, order = build_grid(sources, valid, ndist)
     rings = dense_enough(order, nx, ny)  # else the 3 x 3 scan below: the same neighbours
+    rank, f_origin, f_nx, f_ny, f_start, f_order = order, origin, nx, ny, start, order  # unused
     if rings:
         rank, f_origin, f_nx, f_ny, f_start, f_order = ranked_fine_grid(sources, valid, ndist,
                                                                         order)  # fmt: skip
