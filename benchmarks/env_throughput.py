@@ -19,7 +19,7 @@ a core per process); the lock step SuperSuit runs, from each worker's CPU clock 
 each of its env steps (each vector step costs its slower worker's CPU plus this process's),
 with the shares of it spent waiting for the slower worker and in this process; CPU per env
 step of all processes together. The ceiling for any vector env: ``--procs`` independent
-processes, each stepping its own env, against one.
+processes, each stepping its own k envs, against one.
 
     python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
         [--seconds 6] [--repeats 3] [--procs 2] [--envs-per-proc 1 4] [--json OUT]
@@ -181,15 +181,17 @@ def _worker_steps(clock_dir: Path, workers: list[int], steps: int) -> np.ndarray
     return np.array(per_worker)
 
 
-def independent(backend: str, peds: int, procs: int, seconds: float) -> dict[str, float]:
-    """The ceiling for any vector env: ``procs`` processes each stepping its own env at the
-    same time, nothing between them; env steps per second summed (``wall``) and per CPU
-    second of the busiest (``capacity``)."""
+def independent(
+    backend: str, peds: int, procs: int, seconds: float, per_proc: int = 1
+) -> dict[str, float]:
+    """The ceiling for any vector env: ``procs`` processes each stepping its own
+    ``per_proc`` envs in turn at the same time, nothing between them; env steps per second
+    summed (``wall``) and per CPU second of the busiest (``capacity``)."""
     import multiprocessing as mp
 
     queue, start = mp.Queue(), mp.Barrier(procs)
-    runs = [mp.Process(target=_independent_run, args=(backend, peds, seconds, start, queue))
-            for _ in range(procs)]  # fmt: skip
+    args = (backend, peds, per_proc, seconds, start, queue)
+    runs = [mp.Process(target=_independent_run, args=args) for _ in range(procs)]
     for r in runs:
         r.start()
     got = [queue.get() for _ in runs]
@@ -199,20 +201,23 @@ def independent(backend: str, peds: int, procs: int, seconds: float) -> dict[str
             "capacity": procs * min(g["cpu"] for g in got)}  # fmt: skip
 
 
-def _independent_run(backend: str, peds: int, seconds: float, start, queue) -> None:  # noqa: ANN001
-    env = _flat_env(backend, peds)
-    env.reset(seed=os.getpid())
-    space = env.action_space(env.possible_agents[0])
-    space.seed(os.getpid())
+def _independent_run(backend, peds, per_proc, seconds, start, queue) -> None:  # noqa: ANN001
+    envs = [_flat_env(backend, peds) for _ in range(per_proc)]
+    spaces = []
+    for j, env in enumerate(envs):
+        env.reset(seed=os.getpid() * per_proc + j)
+        spaces.append(env.action_space(env.possible_agents[0]))
+        spaces[-1].seed(os.getpid() * per_proc + j)
     steps, cpu0, t0 = 0, 0.0, 0.0
     for i in range(WARM_UP + 1_000_000):
         if i == WARM_UP:
             start.wait()
             cpu0, t0 = time.process_time(), time.perf_counter()
-        if not env.agents:
-            env.reset()
-        env.step({a: space.sample() for a in env.agents})
-        steps += i >= WARM_UP
+        for env, space in zip(envs, spaces, strict=True):
+            if not env.agents:
+                env.reset()
+            env.step({a: space.sample() for a in env.agents})
+        steps += per_proc * (i >= WARM_UP)
         if i > WARM_UP and time.perf_counter() - t0 >= seconds:
             break
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
@@ -302,9 +307,10 @@ def breakdown(steps: int, peds: int = 12, seed: int = 0) -> dict[str, float]:
 def vector_rows(args: argparse.Namespace) -> dict:
     """The vectorised measurements, each against one process in the same run, interleaved:
     per ``--envs-per-proc`` k, ``procs`` workers with k envs each against one process
-    stepping k envs; and ``procs`` independent processes against one."""
+    stepping k envs; and ``procs`` independent processes of k envs against one."""
     backend, peds, procs, secs = args.vector_backend, args.vector_peds, args.procs, args.seconds
-    rows: dict = {"backend": backend, "peds": peds, "procs": procs, "per_proc": {}}
+    rows: dict = {"backend": backend, "peds": peds, "procs": procs, "per_proc": {},
+                  "independent": {}}  # fmt: skip
     med = statistics.median
     for k in args.envs_per_proc:
         one, many = [], []
@@ -326,16 +332,16 @@ def vector_rows(args: argparse.Namespace) -> dict:
             "cpu_us_n": med(m["cpu_us"] for m in many),
             "runs_one": one, "runs_n": many,
         }  # fmt: skip
-    one, many = [], []
-    for _ in range(args.repeats):
-        one.append(independent(backend, peds, 1, secs))
-        many.append(independent(backend, peds, procs, secs))
-    pairs = list(zip(many, one, strict=True))
-    rows["independent"] = {
-        "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
-        "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
-        "runs_one": one, "runs_n": many,
-    }  # fmt: skip
+        ind_one, ind_many = [], []
+        for _ in range(args.repeats):
+            ind_one.append(independent(backend, peds, 1, secs, per_proc=k))
+            ind_many.append(independent(backend, peds, procs, secs, per_proc=k))
+        pairs = list(zip(ind_many, ind_one, strict=True))
+        rows["independent"][str(k)] = {
+            "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
+            "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
+            "runs_one": ind_one, "runs_n": ind_many,
+        }  # fmt: skip
     return rows
 
 
@@ -402,11 +408,10 @@ def main() -> None:
             f"step: slower worker waited for {v['straggler_share']:.1%}, parent "
             f"{v['parent_share']:.1%}"
         )
-    if "vector" in out:
-        v = out["vector"]["independent"]
+    for k, v in out.get("vector", {}).get("independent", {}).items():
         print(
-            f"{args.procs} independent processes (no vector env): ratio {v['ratio']:.2f} wall, "
-            f"{v['capacity_ratio']:.2f} per busiest-process CPU second"
+            f"{args.procs} independent processes of {k} env(s) (no vector env): ratio "
+            f"{v['ratio']:.2f} wall, {v['capacity_ratio']:.2f} per busiest-process CPU second"
         )
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
