@@ -34,12 +34,14 @@ import scipy.sparse as sp
 
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import step_coefficients
+from robot.mpc import qp_daqp
+from robot.mpc.condensed_daqp import load_solve_daqp
 from robot.mpc.condensed_kernel import gather_slack_free, load_condensed
 from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, CondensedLayout, as_block, csc_positions, with_fixed_variable
 from robot.mpc.linearisation import relax_missed_bounds
 from robot.mpc.problem import KernelArrays, kernel_limits
-from robot.mpc.qp import QP_INF, QpBackend, QpBuffers, QpSolution, make_qp_backend
+from robot.mpc.qp import QP_INF, QpBackend, QpBuffers, QpSolution, QpStatus, make_qp_backend
 from robot.mpc.rate_rows import N_RATE_ROWS, has_rate_rows, rate_row_entries, write_rate_bounds
 from robot.mpc.turn_rows import turn_planes, turn_row_entries, write_turn_bounds
 
@@ -188,8 +190,11 @@ class CondensedQp(QpBuffers):
         self._turn_rows = np.ascontiguousarray(lay.turn_rows)
         self._rate_rows = np.ascontiguousarray(lay.rate_rows)
         self._relax = False  # relax_missed_bounds, for an exact back end
-        # the Lagrangian's Hessian in w before the clip, of the QP loaded last
+        self._no_rows = np.zeros(0, dtype=np.int64)
+        # the Lagrangian's Hessian in w before the clip, of the QP loaded last, and whether
+        # it is known to have every eigenvalue above condensed_floor (no clip was needed)
         self.h_raw = np.zeros((nu, nu))
+        self.convex = False
 
     def load(
         self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray, y: np.ndarray | None,
@@ -200,7 +205,7 @@ class CondensedQp(QpBuffers):
         (linearisation.relax_missed_bounds)."""
         lay, cfg = self.layout, self.config
         use_y = y is not None
-        load_condensed(
+        self.convex = load_condensed(
             np.ascontiguousarray(s), np.ascontiguousarray(u),
             y if use_y else self._zero_y, use_y, soft, *arrays,
             self.bounds, self.coef4, cfg.cbf_margin, cfg.cbf_soft_below,
@@ -255,6 +260,37 @@ class CondensedQp(QpBuffers):
         self.write_to(self.backend)
         self.backend.warm_start(self._zero_x, y if y is not None else self._zero_y)
         return self.backend.solve()
+
+    def load_solve(
+        self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray, y: np.ndarray | None,
+        soft: bool,
+    ) -> QpSolution:  # fmt: skip
+        """:meth:`load` then :meth:`solve` (warm-started with ``y``): in one compiled call with
+        the DAQP back end where its C entry point is usable (robot/mpc/condensed_daqp.py,
+        bitwise the same answers)."""
+        # (looked up through the module: a test may switch the C path off there)
+        exact = isinstance(self.backend, qp_daqp.DaqpBackend)
+        c = qp_daqp.c_solver(qp_daqp.ITER_LIMIT) if exact else None
+        if c is None:
+            self.load(arrays, s, u, y, soft)
+            return self.solve(y)
+        lay, cfg = self.layout, self.config
+        y_in = y if y is not None else self._zero_y
+        self.convex, ok, iters, dz, y_out, model = load_solve_daqp(
+            np.ascontiguousarray(s), np.ascontiguousarray(u), y_in, y is not None, soft,
+            *arrays, self.bounds, self.coef4, cfg.cbf_margin, cfg.cbf_soft_below,
+            cfg.condensed_floor, self.dmat, self.dxd, self.t_index, self.t_value,
+            float(cfg.slack_l2), self.p_pos, self.a_var_pos,
+            int(lay.cbf_rows[0, 0]) if lay.n_pedestrians else lay.n_rows,
+            int(lay.input_rows[0, 0]), int(lay.lateral_rows[0, 0]), self.a_lat_pos,
+            self.p_values, self.a_values, self.q, self.lo, self.hi, self.h_raw,
+            self.turn_planes, self._turn_rows, self._rate_rows, self.a_rate_pos,
+            self._linear_rows if self._relax else self._no_rows,
+            *self.backend.dense_buffers(), c.address, c.settings, *self.backend.answer_buffers(),
+        )  # fmt: skip
+        if not ok:
+            return QpSolution(QpStatus.FAILED, int(iters), dz, y_out)
+        return QpSolution(QpStatus.SOLVED, int(iters), dz, y_out, model)
 
     def input_step(self, dz: np.ndarray) -> np.ndarray:
         """The inputs' step (N, 3) in a QP answer: du = T dw."""

@@ -84,7 +84,10 @@ def load_condensed(  # pragma: no cover - compiled
     The QP's variables are not du but dw = (dxdot_(q+1), du_dth,q, dv_lat,q): du = T dw, T given
     column by column as its (at most two) non-zeros ``tidx``, ``tval``.  xdot grows as
     cosh(wT)^q with u_f (the LIP is unstable), so P in the inputs has eigenvalues from 1 to
-    1e6 and ADMM crawls; in the end-of-step velocities every row and P are well scaled."""
+    1e6 and ADMM crawls; in the end-of-step velocities every row and P are well scaled.
+
+    Returns whether ``h_raw`` (the Hessian before the clip) is known to have every eigenvalue
+    above ``floor`` (checked only with duals, where the clip needs it)."""
     n = u.shape[0]
     k = active.shape[0]
     nu = 3 * n
@@ -222,8 +225,10 @@ def load_condensed(  # pragma: no cover - compiled
     for c1 in range(nu):  # the Lagrangian's Hessian before the clip (robot/mpc/curvature.py)
         for c2 in range(nu):
             h_raw[c1, c2] = hm[c1, c2]
+    convex = False  # h_raw has every eigenvalue above the floor (known only with duals)
     if use_y:
-        if not above_floor(hm, floor):
+        convex = above_floor(hm, floor)
+        if not convex:
             hm = clip_below(hm, floor)  # only the eigenpairs below the floor (clip.py)
     # P in pattern order: upper triangle row by row, then the slack diagonal
     m = 0
@@ -254,6 +259,7 @@ def load_condensed(  # pragma: no cover - compiled
     write_bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 0, lo, hi)
     write_lateral_rows(s, u, lat, r_input0, r_lat0, lat_pos, ax, lo, hi)
     write_lag_rows(lat, u.shape[0], active.shape[0], r_input0, lo, hi)
+    return convex
 
 
 @njit(cache=True)

@@ -150,22 +150,54 @@ def line_search(
 
 
 @njit(cache=True)
-def best_start(
-    s0, cands, lims, coef4, ref, target, u_ref, w, peds, active, cbf, lat, u_best
-):  # pragma: no cover - compiled
-    """The candidate input sequence (projected onto the linear bounds) with the lowest
-    objective, into u_best (the first of equals)."""
-    n = cands.shape[1]
+def start_point(
+    s0, u_warm, warm, dth_turn, lims, coef4, ref, target, u_ref, w, peds, active, cbf, lat,
+    u_best, s_best, g_best,
+):  # pragma: no cover - compiled  # fmt: skip
+    """The SQP's start (robot.mpc.sqp.SequentialQp.initial_inputs): of the candidates below,
+    projected onto the linear bounds, the one with the lowest objective (the first of
+    equals) into u_best, its rollout into s_best and its CBF values into g_best; returns its
+    objective.  ``warm``: the candidates are ``u_warm`` shifted by one step with the new last
+    input repeated, the reference's or the reference's without turning; else the reference
+    inputs, and those turning by -``dth_turn``, then +``dth_turn``, over the first half of
+    the horizon and then straight on."""
+    n = u_ref.shape[0]
+    half = max(1, n // 2)
+    cand = np.empty((n, 3))
     u_out = np.empty((n, 3))
     s_out = np.empty((n + 1, 4))
     g = np.empty((n, active.shape[0]))
     best_m = np.inf
-    for c in range(cands.shape[0]):
-        project_rollout(s0, cands[c], lims, coef4, lat, u_out, s_out)
+    for c in range(3):
+        if warm:
+            for q in range(n - 1):
+                for i in range(3):
+                    cand[q, i] = u_warm[q + 1, i]
+            for i in range(3):
+                cand[n - 1, i] = u_warm[n - 1, i]
+            if c == 1:
+                for i in range(3):
+                    cand[n - 1, i] = u_ref[n - 1, i]
+            elif c == 2:
+                cand[n - 1, 0] = u_ref[n - 1, 0]
+                cand[n - 1, 1] = 0.0
+                cand[n - 1, 2] = 0.0
+        else:
+            for q in range(n):
+                for i in range(3):
+                    cand[q, i] = u_ref[q, i]
+            if c > 0:
+                sign = -1.0 if c == 1 else 1.0
+                for q in range(n):
+                    cand[q, 1] = sign * dth_turn if q < half else 0.0
+        project_rollout(s0, cand, lims, coef4, lat, u_out, s_out)
         m = objective(s_out, u_out, ref, target, u_ref, w, peds, active, cbf, lat, g)
         if m < best_m - 1e-12:
             best_m = m
             u_best[:, :] = u_out
+            s_best[:, :] = s_out
+            g_best[:, :] = g
+    return best_m
 
 
 @njit(cache=True)

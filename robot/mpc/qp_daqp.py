@@ -52,7 +52,7 @@ if TYPE_CHECKING:
 _OPTIMAL = (1, 2)  # DAQP's exit flags: optimal, optimal with soft constraints
 _INFEASIBLE = -1
 # a QP of the planner's sizes takes 5-50 active-set iterations; far more means cycling
-_ITER_LIMIT = 1000
+ITER_LIMIT = 1000
 
 
 class DaqpBackend:
@@ -128,7 +128,7 @@ class DaqpBackend:
         """(no step size)"""
 
     def solve(self) -> QpSolution:
-        c = c_solver(_ITER_LIMIT)
+        c = c_solver(ITER_LIMIT)
         if c is not None:
             return self._solve_compiled(c)
         if self._warm is None:
@@ -144,11 +144,11 @@ class DaqpBackend:
         A = self._A[: ng * nv].reshape(ng, nv)  # noqa: N806
         f, bu, bl = self._f[:nv], self._bu[: nb + ng], self._bl[: nb + ng]
         x, _, flag, info = daqp.solve(H, f, A, bu, bl, self._sense[: nb + ng],
-                                      iter_limit=_ITER_LIMIT)  # fmt: skip
+                                      iter_limit=ITER_LIMIT)  # fmt: skip
         iters = int(info["iterations"])
         if flag not in _OPTIMAL and flag != _INFEASIBLE and self._warm:
             # an active set DAQP could not start from (or cycled from): once more, cold
-            x, _, flag, info = daqp.solve(H, f, A, bu, bl, iter_limit=_ITER_LIMIT)
+            x, _, flag, info = daqp.solve(H, f, A, bu, bl, iter_limit=ITER_LIMIT)
             iters += int(info["iterations"])
         dz, y = np.zeros(self.n_vars), np.zeros(self.n_rows)
         if flag not in _OPTIMAL or not np.all(np.isfinite(x)):
@@ -160,8 +160,21 @@ class DaqpBackend:
         )  # fmt: skip
         return QpSolution(QpStatus.SOLVED, iters, dz, y, model)
 
+    def dense_buffers(self) -> tuple:
+        """The index maps and dense buffers solve_dense takes after the QP's values and the
+        warm start (robot/mpc/condensed_daqp.py)."""
+        return (
+            self._p_r, self._p_c, self._a_r, self._a_c, self._simple_pos, self._general,
+            self._gpos, self._H, self._A, self._f, self._bu, self._bl, self._sense, self._vmap,
+            self._xfix, self._offset, self._grad,
+        )  # fmt: skip
+
+    def answer_buffers(self) -> tuple:
+        """DAQP's primal and dual buffers and the struct scratch, after the C entry point."""
+        return self._x, self._lam, self._c_problem, self._c_result
+
     def _solve_compiled(self, c: DaqpC) -> QpSolution:
-        ok, iters, dz, y, model = _solve_dense(
+        ok, iters, dz, y, model = solve_dense(
             self._p_values, self._p_r, self._p_c, self._a_values, self._a_r, self._a_c,
             self._q, self._lo, self._hi, self._y_warm, self._warm is not False,
             self._simple_pos, self._general, self._gpos, self._H, self._A, self._f, self._bu,
@@ -174,7 +187,7 @@ class DaqpBackend:
 
 
 @njit(cache=True)
-def _solve_dense(  # pragma: no cover - compiled
+def solve_dense(  # pragma: no cover - compiled
     px, p_r, p_c, ax, a_r, a_c, q, lo, hi, y_warm, maybe_warm, simple_pos, general, gpos,
     H, A, f, bu, bl, sense, vmap, xfix, offset, grad, fn, settings, x, lam, problem, result,
 ):  # fmt: skip

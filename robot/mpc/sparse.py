@@ -258,6 +258,14 @@ class SparseQp(QpBuffers):
         self.backend.warm_start(self._zero_x, y if y is not None else self._zero_y)
         return self.backend.solve()
 
+    def load_solve(
+        self, arrays: KernelArrays, s: np.ndarray, u: np.ndarray, y: np.ndarray | None,
+        soft: bool,
+    ) -> QpSolution:  # fmt: skip
+        """:meth:`load` then :meth:`solve` (CondensedQp fuses them for DAQP)."""
+        self.load(arrays, s, u, y, soft)
+        return self.solve(y)
+
     def input_step(self, dz: np.ndarray) -> np.ndarray:
         """The inputs' step (N, 3) in a QP answer."""
         return dz[self.layout.input_vars]

@@ -34,7 +34,7 @@ from robot.lip import LipState, rollout, steady_step_length, step_coefficients, 
 from robot.mpc.condensed import CondensedQp
 from robot.mpc.config import MpcConfig
 from robot.mpc.curvature import negative_curvature, row_entries
-from robot.mpc.kernels import best_start, line_search, min_h, objective, project_rollout
+from robot.mpc.kernels import line_search, min_h, objective, project_rollout, start_point
 from robot.mpc.lateral import lateral_array, lateral_rollout
 from robot.mpc.layout import NU, NX, as_block
 from robot.mpc.problem import MpcProblem, build_problem, kernel_limits
@@ -108,30 +108,23 @@ class SequentialQp:
         the reference without turning; on a cold start: turning right or left first) are
         rolled out and the one with the lowest objective is kept: a start that already
         respects the CBF saves QPs, and in RTI mode it is most of the accuracy."""
-        n = self.horizon
+        u, _, _, _, y = self.start_point(prob)
+        return u, y
+
+    def start_point(
+        self, prob: MpcProblem
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray | None]:
+        """:meth:`initial_inputs` with the start's rollout, objective and CBF values: (u, s,
+        objective, g, y), in one compiled call (kernels.start_point)."""
+        n, k = self.horizon, self.n_pedestrians
         u_warm, y_warm = self.warm
-        if u_warm is None:
-            cands = [prob.u_ref.copy()]
-            half = max(1, n // 2)
-            for sign in (-1.0, 1.0):
-                u0 = prob.u_ref.copy()
-                u0[:half, 1] = sign * self.limits.dth_max
-                u0[half:, 1] = 0.0
-                cands.append(u0)
-            y = None
-        else:
-            base = np.concatenate([u_warm[1:], u_warm[-1:]])
-            cands = [base]
-            for tail in (prob.u_ref[-1], (prob.u_ref[-1, 0], 0.0, 0.0)):
-                u0 = base.copy()
-                u0[-1] = tail
-                cands.append(u0)
-            # duals shifted by one stage (each block's last stage keeps its own)
-            y = None if y_warm is None else y_warm[self.qp.shifted_rows]
-        best = np.empty((n, NU))
-        best_start(prob.s0, np.ascontiguousarray(np.stack(cands)), self.bounds, self.coef4,
-                   *prob.kernel_arrays, best)  # fmt: skip
-        return best, y
+        warm = u_warm is not None
+        u, s, g = np.empty((n, NU)), np.empty((n + 1, NX)), np.empty((n, k))
+        merit = start_point(prob.s0, u_warm if warm else prob.u_ref, warm, self.limits.dth_max,
+                            self.bounds, self.coef4, *prob.kernel_arrays, u, s, g)  # fmt: skip
+        # duals shifted by one stage (each block's last stage keeps its own)
+        y = None if (not warm or y_warm is None) else y_warm[self.qp.shifted_rows]
+        return u, s, float(merit), g, y
 
     # ------------------------------------------------------------------ evaluation
     def feasible_rollout(
@@ -169,9 +162,13 @@ class SequentialQp:
         used to reset the planner in the middle of a restart, which then refined from the
         reset's empty warm start and raised)."""
         cfg, qp = self.config, self.qp
-        u_bar, y = self.initial_inputs(prob) if start is None else start
-        u_bar, s_bar = self.feasible_rollout(prob.s0, u_bar, prob.lateral)
-        merit, g_bar = self.evaluate(prob, s_bar, u_bar)
+        if start is None:
+            u_bar, s_bar, merit, g_bar, y = self.start_point(prob)
+        else:
+            (u_bar, y), merit = start, math.nan
+        if not math.isfinite(merit):  # a given start (or no finite candidate): projected here
+            u_bar, s_bar = self.feasible_rollout(prob.s0, u_bar, prob.lateral)
+            merit, g_bar = self.evaluate(prob, s_bar, u_bar)
         g_min = g_bar.min(initial=np.inf)  # (updated with g_bar)
         if max_iter is None:
             max_iter = 1 if cfg.rti else max(1, cfg.max_iter)
@@ -187,12 +184,15 @@ class SequentialQp:
         while True:
             for _ in range(max_iter - iters):
                 for _attempt in range(2):
-                    qp.load(arrays, s_bar, u_bar, y, soft)
-                    if precise and not exact:
-                        qp.set_precise(True)
-                    sol = qp.solve(y)
-                    if precise and not exact:
-                        qp.set_precise(False)
+                    if exact:  # (one compiled call with DAQP: condensed_daqp.py)
+                        sol = qp.load_solve(arrays, s_bar, u_bar, y, soft)
+                    else:
+                        qp.load(arrays, s_bar, u_bar, y, soft)
+                        if precise:
+                            qp.set_precise(True)
+                        sol = qp.solve(y)
+                        if precise:
+                            qp.set_precise(False)
                     qp_iters += sol.iterations
                     dz = sol.x
                     finite = math.isfinite(float(np.add.reduce(dz)))  # NaN / inf propagate
@@ -294,6 +294,8 @@ class SequentialQp:
         cfg, qp = self.config, self.qp
         h = getattr(qp, "h_raw", None)
         if h is None:  # (the sparse form keeps no Hessian before its clip)
+            return None
+        if qp.convex:  # the last QP's Hessian needed no clip: no curvature below the floor
             return None
         if not np.any(y[self._cbf_rows]):
             return None  # no CBF row binds: the saddles come from the CBF's curvature

@@ -49,6 +49,16 @@ def test_a_failing_solver_gives_a_safe_stop(
     # every solver of the planner (the full and the slack-free condensed QP)
     backend = {"osqp": OsqpBackend, "daqp": DaqpBackend}[qp_solver]
     monkeypatch.setattr(backend, "solve", lambda self: failed)
+    if qp_solver == "daqp":  # and the compiled load-and-solve (robot/mpc/condensed_daqp.py)
+        import robot.mpc.condensed as condensed
+
+        fused = condensed.load_solve_daqp
+
+        def fails(*args):
+            convex, _, iters, dz, y, _ = fused(*args)
+            return convex, False, iters, np.full_like(dz, np.nan), y, 0.0
+
+        monkeypatch.setattr(condensed, "load_solve_daqp", fails)
     v0 = 0.9 * LIM.v_sag_max  # 0.9 m/s published
     state = LipState(0.0, 0.0, 0.2, v0)
     res = planner.solve(state, straight_path(state, np.array([5.0, 0.0])), [5.0, 0.0],
