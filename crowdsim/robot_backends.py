@@ -131,6 +131,7 @@ class RobotStack:
         robot_id: str = "digit_0",
         yielding: bool = False,
         prediction: str = "constant_velocity",
+        lateral_check: bool = True,
     ) -> None:
         from robot.mpc import StepPlanner
 
@@ -146,6 +147,7 @@ class RobotStack:
         self.radius = float(radius)
         self.ped_radius = float(ped_radius)
         self.yielding = bool(yielding)  # crowdsim.yield_rule after each plan (default off)
+        self.lateral_check = bool(lateral_check)  # crowdsim.lateral_check after each plan
         self.predictor = None  # crowdsim.prediction: None = constant velocity
         if prediction not in PREDICTION_MODELS:
             raise ValueError(f"prediction {prediction!r}: one of {', '.join(PREDICTION_MODELS)}")
@@ -284,6 +286,7 @@ class RobotStack:
             others = self._robot_points(here)
             others = others[np.linalg.norm(others[:, :2] - here, axis=1) < SENSING_RADIUS]
             peds = np.concatenate([peds, others])
+        people, drift = peds, self.mpc.lateral  # (e_0, e_1) walked in this step
         if self._segments.shape[0]:
             walls = self._obstacle_points(here)
             peds = np.concatenate([peds, walls]) if walls.shape[0] else peds
@@ -301,6 +304,8 @@ class RobotStack:
         if self.yielding and res.status != "error" and self._yields(state, res, peds):
             res = self._safe_stop(state)
             res.status = "yield"
+        if self.lateral_check and res.status not in ("error", "yield", "safe_stop"):
+            self._check_lateral(state, res, drift, people)
         ms = (time.perf_counter() - t0) * 1e3
         if self.low.fell:  # a fallen robot gets no more commands
             self.low.command(0.0, 0.0, 0.0, 0.0, 0.0)
@@ -325,6 +330,18 @@ class RobotStack:
         here = np.array([state.x, state.y])
         step = (np.asarray(res.states[1, :2]) - here) / self.limits.step_time
         return must_yield(here, state.theta, step, peds, self.radius, self.ped_radius)
+
+    def _check_lateral(self, state: LipState, res: Any, drift: tuple, people: np.ndarray) -> None:
+        """crowdsim.lateral_check: a lateral step towards someone near Digit when it is walked
+        is withheld (the planner takes the command sent as walked)."""
+        from crowdsim.lateral_check import checked_lateral
+
+        v_lat = checked_lateral(np.array([state.x, state.y]), state.theta, state.xdot,
+                                res.dth_cmd, res.v_lat_cmd, drift, people, self.radius,
+                                self.ped_radius, self.limits)  # fmt: skip
+        if v_lat != res.v_lat_cmd:
+            res.v_lat_cmd = v_lat
+            self.mpc.lateral = (self.mpc.lateral[0], v_lat)
 
     def _safe_stop(self, state: LipState):  # noqa: ANN202 - MpcResult
         """Decelerate within the bounds, no heading change, no new lateral motion
@@ -542,12 +559,13 @@ def mpc_lip_backend(
     ped_radius: float = PEDESTRIAN_RADIUS,
     yielding: bool = False,
     prediction: str = "constant_velocity",
+    lateral_check: bool = True,
     **_: Any,
 ) -> RobotStack:
     """``lip``: planner path -> MPC -> LIP step map (the seed paper's Fig. 5b)."""
     lim, cfg = _limits_and_config(limits, mpc)
     return RobotStack(LipLowLevel(lim), cfg, lim, robot_id=robot_id, ped_radius=ped_radius,
-                      yielding=yielding, prediction=prediction)  # fmt: skip
+                      yielding=yielding, prediction=prediction, lateral_check=lateral_check)
 
 
 def mujoco_backend(
@@ -560,13 +578,14 @@ def mujoco_backend(
     n_slots: int = 16,
     yielding: bool = False,
     prediction: str = "constant_velocity",
+    lateral_check: bool = True,
     **_: Any,
 ) -> RobotStack:
     """``mujoco``: planner path -> MPC -> Digit in MuJoCo (ALIP + full-body control)."""
     lim, cfg = _limits_and_config(limits, mpc)
     low = MujocoLowLevel(lim, seed=seed, n_slots=n_slots, qpos_rate=qpos_rate)
     return RobotStack(low, cfg, lim, robot_id=robot_id, ped_radius=ped_radius,
-                      yielding=yielding, prediction=prediction)  # fmt: skip
+                      yielding=yielding, prediction=prediction, lateral_check=lateral_check)
 
 
 # The env's registry (this module is its plugin): `lip` is the issue's planner -> MPC -> LIP

@@ -136,10 +136,11 @@ def _make_stack(robot: RobotSpec, rid: str, backend: str, seed: int, sc: Scenari
             qpos_rate=sc.render.qpos_rate,
             yielding=robot.mpc.yield_rule,
             prediction=robot.mpc.prediction,
+            lateral_check=robot.mpc.lateral_check,
         )
     return rb.mpc_lip_backend(limits=limits, mpc=cfg, robot_id=rid, ped_radius=sc.crowd.radius,
-                              yielding=robot.mpc.yield_rule,
-                              prediction=robot.mpc.prediction)  # fmt: skip
+                              yielding=robot.mpc.yield_rule, prediction=robot.mpc.prediction,
+                              lateral_check=robot.mpc.lateral_check)  # fmt: skip
 
 
 # ------------------------------------------------------------------------------ the episode
