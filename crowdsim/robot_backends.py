@@ -304,8 +304,9 @@ class RobotStack:
         if self.yielding and res.status != "error" and self._yields(state, res, peds):
             res = self._safe_stop(state)
             res.status = "yield"
-        if self.lateral_check and res.status not in ("error", "yield", "safe_stop"):
-            self._check_lateral(state, res, drift, people)
+        blind = self.mpc.config.n_pedestrians <= (OBSTACLE_ROWS if self._segments.shape[0] else 0)
+        if self.lateral_check and not blind and res.status not in ("error", "yield", "safe_stop"):
+            self._check_lateral(state, res, drift, people)  # sees whom the barrier sees
         ms = (time.perf_counter() - t0) * 1e3
         if self.low.fell:  # a fallen robot gets no more commands
             self.low.command(0.0, 0.0, 0.0, 0.0, 0.0)
