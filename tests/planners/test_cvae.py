@@ -121,8 +121,9 @@ def test_checkpoint_of_another_version_or_shape_fails_clearly(tmp_path):
 
 @pytest.mark.parametrize(
     "name",
-    ["univ_stl", "univ_nostl", "zara1_stl", "zara1_nostl", "eth_stl", "hotel_stl", "zara2_stl"],
-)
+    ["univ_stl", "univ_nostl", "zara1_stl", "zara1_nostl", "eth_stl", "hotel_stl", "zara2_stl",
+     "univ_stl_box", "zara1_stl_box", "eth_stl_box", "hotel_stl_box", "zara2_stl_box"],
+)  # fmt: skip
 def test_shipped_weights_load_and_plan(name):
     path = planners.weights_path(name)
     assert path.stat().st_size < 5 * 2**20
@@ -132,6 +133,18 @@ def test_shipped_weights_load_and_plan(name):
     assert paths.shape == (2, 20, 8, 2) and np.isfinite(paths).all()
     # walking +x towards a goal 8 m ahead: the deterministic plan moves forward
     assert (p.plan(obs)[:, 0, -1, 0] > 0.5).all()
+
+
+@pytest.mark.parametrize("scene", ["univ", "zara1", "eth", "hotel", "zara2"])
+def test_shipped_stl_weights_are_trained_for_a_region_and_the_box_ones_for_the_box(scene):
+    from robot.limits import DEFAULT_LIMITS, MEASURED
+
+    limits = torch.load(planners.weights_path(f"{scene}_stl"), weights_only=True)["train_config"]
+    assert limits["limits"]["dth_bound"] is not None  # a speed-dependent region
+    if scene == "zara1":  # retrained for today's region (the others: docs/planner.md)
+        assert limits["limits"] == DEFAULT_LIMITS.as_dict()
+    box = torch.load(planners.weights_path(f"{scene}_stl_box"), weights_only=True)["train_config"]
+    assert {k: MEASURED.as_dict()[k] for k in box["limits"]} == box["limits"]  # the box's bounds
 
 
 def test_registry():
