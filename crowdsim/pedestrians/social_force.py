@@ -94,7 +94,14 @@ class SocialForceParams:
         return params
 
 
-@numba.njit(cache=True, fastmath=True, error_model="numpy")
+# Only the fast-math flags that change no finite result: with contract, reassoc, arcp or afn
+# the kernel's bits depended on what LLVM inlined and vectorised, which varied with the numba
+# cache's contents (an ORCA world compiled first gave other social-force trajectories);
+# tests/crowdsim/test_compile_order.py. It cost about 7% of the N = 1000 substep.
+KERNEL_FASTMATH = {"nnan", "ninf", "nsz"}
+
+
+@numba.njit(cache=True, fastmath=KERNEL_FASTMATH, error_model="numpy")
 def _accelerations(
     pos, vel, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind,
     cutoff, wall_cutoff,
@@ -142,7 +149,7 @@ def _accelerations(
         # of the 3 x 3 cells' at every density measured), then the forces are summed over
         # that list in cell order, as the one-pass loop did (its unpredictable branch per
         # candidate cost more than the scan). The list ends at a sentinel: with a
-        # data-dependent exit LLVM cannot vectorise, i.e. reorder, the sum under fastmath,
+        # data-dependent exit LLVM cannot vectorise, i.e. reorder, the sum,
         # so the result is bitwise the one-pass loop's (tests/crowdsim/test_social_force.py).
         count = 0
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):

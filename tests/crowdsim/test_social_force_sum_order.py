@@ -13,11 +13,11 @@ import pytest
 
 from crowdsim.pedestrians import SocialForceParams
 from crowdsim.pedestrians.grid import build_grid, cell_of, closest_on_segment
-from crowdsim.pedestrians.social_force import _accelerations
+from crowdsim.pedestrians.social_force import KERNEL_FASTMATH, _accelerations
 from crowdsim.world import Obstacles
 
 
-@numba.njit(fastmath=True, error_model="numpy")
+@numba.njit(fastmath=KERNEL_FASTMATH, error_model="numpy")
 def _one_pass(
     pos, vel, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall, cos_phi, c_behind,
     cutoff, wall_cutoff,
