@@ -131,7 +131,7 @@ class RobotStack:
         robot_id: str = "digit_0",
         yielding: bool = False,
         prediction: str = "constant_velocity",
-        lateral_check: bool = True,
+        lateral_check: bool = False,
     ) -> None:
         from robot.mpc import StepPlanner
 
@@ -560,7 +560,7 @@ def mpc_lip_backend(
     ped_radius: float = PEDESTRIAN_RADIUS,
     yielding: bool = False,
     prediction: str = "constant_velocity",
-    lateral_check: bool = True,
+    lateral_check: bool = False,
     **_: Any,
 ) -> RobotStack:
     """``lip``: planner path -> MPC -> LIP step map (the seed paper's Fig. 5b)."""
@@ -579,7 +579,7 @@ def mujoco_backend(
     n_slots: int = 16,
     yielding: bool = False,
     prediction: str = "constant_velocity",
-    lateral_check: bool = True,
+    lateral_check: bool = False,
     **_: Any,
 ) -> RobotStack:
     """``mujoco``: planner path -> MPC -> Digit in MuJoCo (ALIP + full-body control)."""

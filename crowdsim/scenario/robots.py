@@ -89,7 +89,7 @@ class MpcSpec(StrictModel):
     cbf_range: float | None = Field(default=None, ge=0)
     yield_rule: bool = False  # crowdsim/yield_rule.py (off: no gain measured, docs/scenarios.md)
     # crowdsim/lateral_check.py: no lateral step towards someone near when it is walked
-    lateral_check: bool = True
+    lateral_check: bool = False  # off: no gain on the REGION default (docs/scenarios.md)
     # the pedestrians' lines in the CBF: their measured velocity, or the line fitted to a
     # social-force rollout in which people avoid each other and the walls (social_force) and
     # also Digit (social_force_avoiding); crowdsim/prediction.py
