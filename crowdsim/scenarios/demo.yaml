@@ -17,4 +17,7 @@ crowd:
 robots:
   - id: digit_0
     backend: mujoco
-    planner: {name: cvae, checkpoint: zara1_stl}
+    # The box-trained STL weights: since the region weights took the name zara1_stl (128b8ce),
+    # they succeed on 9 of the 18 demo seeds against 16 of 18 for these, on the same MPC
+    # (REGION) and code (docs/scenarios.md, session 8)
+    planner: {name: cvae, checkpoint: zara1_stl_box}
