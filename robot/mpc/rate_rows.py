@@ -49,6 +49,7 @@ Example:
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -115,12 +116,19 @@ def change_knots(limits: LocomotionLimits) -> tuple[np.ndarray, np.ndarray, np.n
 def rate_tail(limits: LocomotionLimits, turn: float = 0.0) -> list[float]:
     """The lateral array's tail: the last heading change commanded, then both change bounds
     (:func:`change_knots`) on common speed knots (a missing one: NO_BOUND)."""
+    return [float(turn), *_knot_tail(limits)]
+
+
+@lru_cache(maxsize=32)
+def _knot_tail(limits: LocomotionLimits) -> tuple[float, ...]:
+    """:func:`rate_tail` after ``turn``: a function of the (frozen) limits alone, computed
+    once per limits (the convex minorants cost about 0.3 ms, at every problem built)."""
     if not has_rate_rows(limits):
-        return [float(turn), 0.0]
+        return (0.0,)
     v, r_dth, r_lat = change_knots(limits)
     r_dth = np.where(np.isfinite(r_dth), r_dth, NO_BOUND)
     r_lat = np.where(np.isfinite(r_lat), r_lat, NO_BOUND)
-    return [float(turn), float(v.size), *v, *r_dth, *r_lat]
+    return (float(v.size), *map(float, v), *map(float, r_dth), *map(float, r_lat))
 
 
 @njit(cache=True)
