@@ -43,7 +43,7 @@ def load_solve_daqp(  # pragma: no cover - compiled
     r_input0, r_lat0, lat_pos, px, ax, qv, lo, hi, h_raw,
     turn_planes, turn_rows, rate_rows, rate_xdot_at, relax_rows,
     p_r, p_c, a_r, a_c, simple_pos, general, gpos, H, A, f, bu, bl, sense, vmap, xfix, offset,
-    grad, fn, settings, x, lam, problem, result,
+    gmap, grad, fn, settings, x, lam, problem, result,
 ):  # fmt: skip
     """load_condensed (its arguments first), a region's turn rows (``turn_planes`` with
     rows) and change rows (``rate_rows``, (N, 0) without; their speed entries at
@@ -63,6 +63,7 @@ def load_solve_daqp(  # pragma: no cover - compiled
     relax_missed_bounds(lo, hi, relax_rows)
     ok, iters, dz, y_out, model = solve_dense(
         px, p_r, p_c, ax, a_r, a_c, qv, lo, hi, y, True, simple_pos, general, gpos,
-        H, A, f, bu, bl, sense, vmap, xfix, offset, grad, fn, settings, x, lam, problem, result,
+        H, A, f, bu, bl, sense, vmap, xfix, offset, gmap, grad, fn, settings, x, lam, problem,
+        result,
     )  # fmt: skip
     return convex, ok, iters, dz, y_out, model

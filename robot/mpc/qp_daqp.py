@@ -10,7 +10,9 @@ compiled pass over the CSC values:
   is eliminated: its value moves into f and the other rows' bounds.  DAQP would otherwise
   carry it as a bound that is active in every iteration, so the slack-free twin of the
   condensed QP that OSQP needs is not needed here;
-* the other rows are DAQP's general rows.
+* the other rows are DAQP's general rows, less those with no finite bound that the warm
+  start leaves inactive (the CBF rows of padding pedestrians): DAQP would never add them, and
+  its answer is bitwise the same without them (tests/robot/mpc/test_daqp_c.py).
 
 The solve is one compiled call where robot.mpc.daqp_c knows the installed DAQP's structs
 (gather, DAQP's C solver, scatter; bitwise what ``daqp.solve`` gives), else ``daqp.solve``.
@@ -95,6 +97,7 @@ class DaqpBackend:
         self._vmap = np.zeros(n, dtype=np.int64)
         self._xfix = np.zeros(n)
         self._offset = np.zeros(ng)
+        self._gmap = np.zeros(ng, dtype=np.int64)  # each general row's dense index, -1: left out
         self._grad = np.zeros(n)
         self._y_warm = np.zeros(m)
         self._warm = False
@@ -133,13 +136,12 @@ class DaqpBackend:
             return self._solve_compiled(c)
         if self._warm is None:
             self._warm = bool(np.any(self._y_warm))
-        nv, nb = _gather(
+        nv, nb, ng = _gather(
             self._p_values, self._p_r, self._p_c, self._a_values, self._a_r, self._a_c,
             self._q, self._lo, self._hi, self._y_warm, self._warm, self._simple_pos,
             self._general, self._gpos, self._H, self._A, self._f, self._bu, self._bl, self._sense,
-            self._vmap, self._xfix, self._offset,
+            self._vmap, self._xfix, self._offset, self._gmap,
         )  # fmt: skip
-        ng = self._general.size
         H = self._H[: nv * nv].reshape(nv, nv)  # noqa: N806
         A = self._A[: ng * nv].reshape(ng, nv)  # noqa: N806
         f, bu, bl = self._f[:nv], self._bu[: nb + ng], self._bl[: nb + ng]
@@ -155,8 +157,8 @@ class DaqpBackend:
             return QpSolution(QpStatus.FAILED, iters, dz, y)
         model = _scatter(
             x, info["lam"], self._p_values, self._p_r, self._p_c, self._a_values, self._a_r,
-            self._a_c, self._q, self._simple_pos, self._general, self._vmap, self._xfix, nb,
-            self._grad, dz, y,
+            self._a_c, self._q, self._simple_pos, self._general, self._gmap, self._vmap,
+            self._xfix, nb, self._grad, dz, y,
         )  # fmt: skip
         return QpSolution(QpStatus.SOLVED, iters, dz, y, model)
 
@@ -166,7 +168,7 @@ class DaqpBackend:
         return (
             self._p_r, self._p_c, self._a_r, self._a_c, self._simple_pos, self._general,
             self._gpos, self._H, self._A, self._f, self._bu, self._bl, self._sense, self._vmap,
-            self._xfix, self._offset, self._grad,
+            self._xfix, self._offset, self._gmap, self._grad,
         )  # fmt: skip
 
     def answer_buffers(self) -> tuple:
@@ -178,7 +180,7 @@ class DaqpBackend:
             self._p_values, self._p_r, self._p_c, self._a_values, self._a_r, self._a_c,
             self._q, self._lo, self._hi, self._y_warm, self._warm is not False,
             self._simple_pos, self._general, self._gpos, self._H, self._A, self._f, self._bu,
-            self._bl, self._sense, self._vmap, self._xfix, self._offset, self._grad,
+            self._bl, self._sense, self._vmap, self._xfix, self._offset, self._gmap, self._grad,
             c.address, c.settings, self._x, self._lam, self._c_problem, self._c_result,
         )  # fmt: skip
         if not ok:
@@ -189,7 +191,7 @@ class DaqpBackend:
 @njit(cache=True)
 def solve_dense(  # pragma: no cover - compiled
     px, p_r, p_c, ax, a_r, a_c, q, lo, hi, y_warm, maybe_warm, simple_pos, general, gpos,
-    H, A, f, bu, bl, sense, vmap, xfix, offset, grad, fn, settings, x, lam, problem, result,
+    H, A, f, bu, bl, sense, vmap, xfix, offset, gmap, grad, fn, settings, x, lam, problem, result,
 ):  # fmt: skip
     """DaqpBackend.solve in one compiled call: _gather, DAQP's C solver (once more cold
     when a warm start fails short of infeasibility), _scatter.  ``maybe_warm``: y_warm may
@@ -201,9 +203,10 @@ def solve_dense(  # pragma: no cover - compiled
             if y_warm[i] != 0.0:
                 warm = True
                 break
-    nv, nb = _gather(px, p_r, p_c, ax, a_r, a_c, q, lo, hi, y_warm, warm, simple_pos, general,
-                     gpos, H, A, f, bu, bl, sense, vmap, xfix, offset)  # fmt: skip
-    m = nb + general.shape[0]
+    nv, nb, ng = _gather(px, p_r, p_c, ax, a_r, a_c, q, lo, hi, y_warm, warm, simple_pos,
+                         general, gpos, H, A, f, bu, bl, sense, vmap, xfix, offset,
+                         gmap)  # fmt: skip
+    m = nb + ng
     flag, iters = quadprog(fn, settings, H, f, A, bu, bl, sense, nv, m, nb, x, lam, problem,
                            result)  # fmt: skip
     if flag != 1 and flag != 2 and flag != _INFEASIBLE and warm:
@@ -220,8 +223,8 @@ def solve_dense(  # pragma: no cover - compiled
             ok = False
     if not ok:
         return False, iters, dz, y, 0.0
-    model = _scatter(x, lam, px, p_r, p_c, ax, a_r, a_c, q, simple_pos, general, vmap, xfix,
-                     nb, grad, dz, y)  # fmt: skip
+    model = _scatter(x, lam, px, p_r, p_c, ax, a_r, a_c, q, simple_pos, general, gmap, vmap,
+                     xfix, nb, grad, dz, y)  # fmt: skip
     return True, iters, dz, y, model
 
 
@@ -234,13 +237,17 @@ def _entries(m: sp.csc_matrix) -> tuple[np.ndarray, np.ndarray]:
 @njit(cache=True)
 def _gather(  # pragma: no cover - compiled
     px, p_r, p_c, ax, a_r, a_c, q, lo, hi, y, warm, simple_pos, general, gpos,
-    H, A, f, bu, bl, sense, vmap, xfix, offset,
+    H, A, f, bu, bl, sense, vmap, xfix, offset, gmap,
 ):  # fmt: skip
     """DAQP's dense QP (module docstring) into the flat H (nv x nv) and A (ng x nv), f, the
     bounds (nb simple ones first, then the general rows) and the warm-start senses.  Returns
-    (nv, nb).  vmap: each variable's dense index, -1 when eliminated at xfix; the variables
-    with simple bounds come first."""
-    n, ng = vmap.shape[0], general.shape[0]
+    (nv, nb, ng).  vmap: each variable's dense index, -1 when eliminated at xfix; the variables
+    with simple bounds come first.  gmap: each general row's dense index, -1 for a row left
+    out: one with no finite bound that the warm start does not mark active (the CBF rows of
+    padding pedestrians: half the rows in a crowd).  DAQP never adds such a row (its slack is
+    infinite) and its multiplier stays zero; the rows kept keep their order, so DAQP's answer
+    is bitwise the same with or without them, for less work per iteration."""
+    n, n_general = vmap.shape[0], general.shape[0]
     nb = 0
     for i in range(n):  # variables with simple bounds (unless fixed), in order
         vmap[i] = -1
@@ -275,6 +282,17 @@ def _gather(  # pragma: no cover - compiled
         if vmap[i] < 0 and (simple_pos[i] < 0 or ax[simple_pos[i]] == 0.0):
             vmap[i] = nv
             nv += 1
+    ng = 0
+    for g in range(n_general):
+        r = general[g]
+        keep = lo[r] > -QP_INF or hi[r] < QP_INF
+        if not keep and warm:
+            keep = y[r] > 1e-10 or y[r] < -1e-10
+        if keep:
+            gmap[g] = ng
+            ng += 1
+        else:
+            gmap[g] = -1
     for i in range(nv * nv):
         H[i] = 0.0
     for i in range(ng * nv):
@@ -293,20 +311,22 @@ def _gather(  # pragma: no cover - compiled
         elif j >= 0 and r != c:
             f[j] += px[e] * xfix[r]
     # general rows: dense row index g; fixed columns move into the bounds
-    for g in range(ng):
+    for g in range(n_general):
         offset[g] = 0.0
     for e in range(ax.shape[0]):
         g = gpos[a_r[e]]
-        if g < 0:
+        if g < 0 or gmap[g] < 0:
             continue
         j = vmap[a_c[e]]
         if j >= 0:
-            A[g * nv + j] = ax[e]
+            A[gmap[g] * nv + j] = ax[e]
         else:
             offset[g] += ax[e] * xfix[a_c[e]]
-    for g in range(ng):
+    for g in range(n_general):
+        if gmap[g] < 0:
+            continue
         r = general[g]
-        d = nb + g
+        d = nb + gmap[g]
         bl[d] = lo[r] - offset[g] if lo[r] > -QP_INF else -QP_INF
         bu[d] = hi[r] - offset[g] if hi[r] < QP_INF else QP_INF
         s = 0
@@ -318,12 +338,13 @@ def _gather(  # pragma: no cover - compiled
             elif y[r] < -1e-10:
                 s = 3
         sense[d] = s
-    return nv, nb
+    return nv, nb, ng
 
 
 @njit(cache=True)
 def _scatter(  # pragma: no cover - compiled
-    x, lam, px, p_r, p_c, ax, a_r, a_c, q, simple_pos, general, vmap, xfix, nb, grad, dz, y,
+    x, lam, px, p_r, p_c, ax, a_r, a_c, q, simple_pos, general, gmap, vmap, xfix, nb, grad, dz,
+    y,
 ):  # fmt: skip
     """DAQP's answer in the sparse QP's variables and rows (dz, y); an eliminated variable's
     bound row gets the multiplier of its stationarity, -(P dz + q + A^T y)_i / a.  Returns the
@@ -336,7 +357,7 @@ def _scatter(  # pragma: no cover - compiled
         if e >= 0 and vmap[i] >= 0 and vmap[i] < nb:
             y[a_r[e]] = lam[vmap[i]] / ax[e]
     for g in range(general.shape[0]):
-        y[general[g]] = lam[nb + g]
+        y[general[g]] = lam[nb + gmap[g]] if gmap[g] >= 0 else 0.0
     for i in range(n):
         grad[i] = q[i]
     quad = 0.0

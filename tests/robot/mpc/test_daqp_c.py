@@ -51,6 +51,36 @@ def test_the_c_path_solves_bitwise_like_daqp_solve() -> None:
     assert {1, -1} <= flags  # optimal and infeasible problems both met
 
 
+def test_rows_without_a_finite_bound_change_no_bit_of_daqps_answer() -> None:
+    """qp_daqp._gather leaves out the general rows with no finite bound that the warm start
+    does not mark active (padding pedestrians' CBF rows): DAQP never adds such a row, so with
+    them left out its answer, multipliers and iteration count are bitwise the same."""
+    import daqp
+
+    from robot.mpc.qp import QP_INF
+
+    rng = np.random.default_rng(1)
+    dropped = 0
+    for _ in range(200):
+        n, ma = int(rng.integers(2, 12)), int(rng.integers(2, 24))
+        ms = int(rng.integers(0, n + 1))
+        H, f, A, bu, bl, sense = _random_qp(rng, n, ms, ma)  # noqa: N806
+        free = ms + np.flatnonzero(rng.random(ma) < 0.4)
+        bu[free], bl[free] = QP_INF, -QP_INF
+        out = free[sense[free] == 0]  # (a warm-active one stays in)
+        keep = np.setdiff1d(np.arange(ms + ma), out)
+        dropped += out.size
+        full = daqp.solve(H, f, A, bu, bl, sense.copy(), iter_limit=1000)
+        part = daqp.solve(H, f, A[keep[keep >= ms] - ms], bu[keep], bl[keep],
+                          sense[keep].copy(), iter_limit=1000)  # fmt: skip
+        assert part[2] == full[2] and part[3]["iterations"] == full[3]["iterations"]
+        if full[2] > 0:
+            np.testing.assert_array_equal(part[0], full[0])
+            np.testing.assert_array_equal(part[3]["lam"], full[3]["lam"][keep])
+            assert not np.any(full[3]["lam"][out])
+    assert dropped > 500
+
+
 def test_an_unknown_daqp_version_falls_back_to_daqp_solve(monkeypatch) -> None:
     daqp_c.c_solver.cache_clear()
     monkeypatch.setattr(daqp_c.metadata, "version", lambda name: "0.0.1")
