@@ -12,6 +12,15 @@ Only pointers and doubles cross the boundary (no struct passed by value), so the
 ABI-safe; addresses are kernel arguments, not compile-time constants, so the kernels are
 cached by numba like any other. :class:`NativeSpace` holds the addresses of one space and must
 be rebuilt (not pickled) with it.
+
+The bodies' state goes in by writing the ``cpBody`` fields the setters write (position and its
+transform, velocity, force), not through ``cpBodySetPosition`` / ``SetVelocity`` / ``SetForce``:
+each setter calls ``cpBodyActivate``, which walks the body's arbiters to reset sleep timers, and
+at 4000 pedestrians in a jam that walk was 3 % of a substep. The fields' offsets are found by
+setting known values on a probe body and checked by reading them back through Pymunk's getters
+(:func:`body_layout`); the writes are the setters' arithmetic for bodies without a centre of
+gravity offset and at angle 0 (the world's discs: infinite moment, never rotated) in a space
+that never sleeps, where the sleep timers are never read. Anything else takes the setters.
 """
 
 from __future__ import annotations
@@ -82,16 +91,68 @@ def _address(cdata) -> int:
     return int(ffi.cast("uintptr_t", cdata))
 
 
+_PROBE = {"position": (1234.5, -6789.25), "velocity": (3.125, -4.0625), "force": (17.5, -19.75)}
+
+
+def _offsets_of(raw, value: tuple[float, float], words: int) -> list[int]:
+    return [8 * k for k in range(words - 1) if (raw[k], raw[k + 1]) == value]
+
+
+def body_layout() -> tuple[int, int, int, int] | None:
+    """Byte offsets in ``cpBody`` of (position, transform's translation, velocity, force),
+    found on a probe body and checked by writing other values there and reading them through
+    Pymunk's getters; None if the layout is not the expected one (the setters are used then)."""
+    body = pymunk.Body(70.0, float("inf"))
+    for name, value in _PROBE.items():
+        setattr(body, name, value)
+    raw = ffi.cast("double *", body._body)
+    words = 32  # cpBody's fields up to its transform (Chipmunk 7: 184 bytes)
+    pos = _offsets_of(raw, _PROBE["position"], words)  # cpBody.p and transform (tx, ty)
+    vel = _offsets_of(raw, _PROBE["velocity"], words)
+    force = _offsets_of(raw, _PROBE["force"], words)
+    if len(pos) != 2 or len(vel) != 1 or len(force) != 1:
+        return None
+    layout = (pos[0], pos[1], vel[0], force[0])
+    check = {"position": (-2.5, 7.75), "velocity": (0.5, 0.25), "force": (-3.0, 9.5)}
+    for (name, (x, y)), offsets in zip(check.items(), (pos, vel, force), strict=True):
+        for off in offsets:
+            raw[off // 8], raw[off // 8 + 1] = x, y
+        if tuple(getattr(body, name)) != (x, y):
+            return None
+    return layout
+
+
+def _direct_bodies(space: pymunk.Space, ids: np.ndarray) -> np.ndarray | None:
+    """``cpBody`` addresses in the space's iteration order if every body may take direct
+    writes (see the module doc), else None."""
+    if space.sleep_time_threshold != float("inf"):
+        return None
+    by_id = {b.id: b for b in (*space.bodies, space.static_body)}
+    bodies = [by_id.get(int(i)) for i in ids]
+    for b in bodies:
+        if (
+            b is None
+            or b.angle != 0.0
+            or b.angular_velocity != 0.0
+            or tuple(b.center_of_gravity) != (0.0, 0.0)
+            or (b.body_type == pymunk.Body.DYNAMIC and b.moment != float("inf"))
+        ):
+            return None
+    return np.array([_address(b._body) for b in bodies], dtype=np.uint64)
+
+
 @dataclass
 class NativeSpace:
     """Addresses a kernel needs to step ``space`` and move its bodies' state (see module doc).
 
     ``addresses`` (int64): [cpSpaceStep, cpSpaceEachBody, cpSpaceEachCachedArbiter,
     set iterator, get iterator, arbiter iterator, space, set data, get data, arbiter data,
-    set float array struct, get float array struct, arbiter int array struct]. The float
-    array ``set_values`` (n_bodies * 6: position, velocity, force) is read by the set iterator;
-    the get and arbiter arrays are Pymunk's own (they grow by realloc, so kernels read their
-    pointer and length from the array structs after each call).
+    set float array struct, get float array struct, arbiter int array struct, cpBody
+    addresses (0: use the set iterator), their count, the four :func:`body_layout` offsets].
+    The float array ``set_values`` (n_bodies * 6: position, velocity, force) is written into
+    the bodies in the space's iteration order; the get and arbiter arrays are Pymunk's own
+    (they grow by realloc, so kernels read their pointer and length from the array structs
+    after each call). Build it again whenever bodies are added, removed or change type.
     """
 
     addresses: np.ndarray
@@ -99,7 +160,14 @@ class NativeSpace:
     _keep: tuple  # cffi objects that must outlive the addresses
 
     @staticmethod
-    def create(space: pymunk.Space, n_bodies: int) -> NativeSpace:
+    def create(space: pymunk.Space, n_bodies: int, direct: bool = True) -> NativeSpace:
+        ids_buf = pb.Buffer()
+        pb.get_space_bodies(space, pb.BodyFields.BODY_ID, ids_buf)
+        ids = np.frombuffer(ids_buf.int_buf(), dtype=np.uintp)
+        layout = body_layout() if direct and ids.size == n_bodies else None
+        bodies = _direct_bodies(space, ids) if layout is not None else None
+        if bodies is None:
+            layout, bodies = (0, 0, 0, 0), np.zeros(0, np.uint64)
         set_buf, get_buf, arb_buf = pb.Buffer(), pb.Buffer(), pb.Buffer()
         values = np.zeros(n_bodies * 6)
         set_buf.set_float_buf(values)
@@ -130,12 +198,47 @@ class NativeSpace:
                 _address(set_buf._float_arr),
                 _address(get_buf._float_arr),
                 _address(arb_buf._int_arr),
+                bodies.ctypes.data if bodies.size else 0,
+                bodies.size,
+                *layout,
             ],
             dtype=np.uint64,
         )
         assert ffi.offsetof("pmFloatArray", "num") == 0 and ffi.offsetof("pmFloatArray", "arr") == 8
         assert ffi.offsetof("pmIntArray", "num") == 0 and ffi.offsetof("pmIntArray", "arr") == 8
-        return NativeSpace(addresses, values, (space, set_buf, get_buf, arb_buf, data))
+        return NativeSpace(addresses, values, (space, set_buf, get_buf, arb_buf, data, bodies))
+
+    @property
+    def direct(self) -> bool:
+        """Whether the bodies' state is written into their fields (else by the setters)."""
+        return bool(self.addresses[13])
+
+
+@numba.njit(cache=True)
+def _write_bodies(addr):
+    """``set_values`` into the bodies' fields: what cpBodySetPosition (p = 0 + position, the
+    transform's translation = p - 0 for a body at angle 0 without a centre of gravity offset),
+    cpBodySetVelocity and cpBodySetForce write, less their ``cpBodyActivate``."""
+    n = int(addr[14])
+    bodies = numba.carray(uintp_pointer(addr[13]), n)
+    ptr = numba.carray(uintp_pointer(addr[10] + 8), 1)[0]
+    vals = numba.carray(f64_pointer(ptr), 6 * n)
+    off_p, off_t, off_v, off_f = addr[15], addr[16], addr[17], addr[18]
+    for k in range(n):
+        px = 0.0 + vals[6 * k]
+        py = 0.0 + vals[6 * k + 1]
+        p = numba.carray(f64_pointer(bodies[k] + off_p), 2)
+        p[0] = px
+        p[1] = py
+        t = numba.carray(f64_pointer(bodies[k] + off_t), 2)
+        t[0] = px - 0.0
+        t[1] = py - 0.0
+        v = numba.carray(f64_pointer(bodies[k] + off_v), 2)
+        v[0] = vals[6 * k + 2]
+        v[1] = vals[6 * k + 3]
+        f = numba.carray(f64_pointer(bodies[k] + off_f), 2)
+        f[0] = vals[6 * k + 4]
+        f[1] = vals[6 * k + 5]
 
 
 @numba.njit(cache=True)
@@ -144,9 +247,12 @@ def step_space(addr, dt, get_out):
 
     ``get_out`` (n_bodies, 4) receives [x, y, vx, vy] per body in Pymunk's iteration order.
     """
-    i32 = numba.carray(i32_pointer(addr[10]), 1)
-    i32[0] = 0  # the set iterator pops from the start of the array
-    call_each(addr[1], addr[6], addr[3], addr[7])
+    if addr[13]:
+        _write_bodies(addr)
+    else:
+        i32 = numba.carray(i32_pointer(addr[10]), 1)
+        i32[0] = 0  # the set iterator pops from the start of the array
+        call_each(addr[1], addr[6], addr[3], addr[7])
     call_step(addr[0], addr[6], dt)
     g = numba.carray(i32_pointer(addr[11]), 1)
     g[0] = 0  # get appends: start empty
