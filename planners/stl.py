@@ -35,6 +35,7 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import torch
@@ -208,12 +209,36 @@ def speed_bound(bound: SpeedBound, v: torch.Tensor) -> torch.Tensor:
     """b(v) of a piecewise-linear SpeedBound (np.interp's values, differentiable for
     tensors; arrays give arrays)."""
     xp = _ops(v)
+    if xp is _NumpyOps:
+        return _speed_bound_array(bound, v)
     out = xp.full_like(v, bound.values[0])
     for i in range(len(bound.speeds) - 1):
         v0, v1 = bound.speeds[i], bound.speeds[i + 1]
         slope = (bound.values[i + 1] - bound.values[i]) / (v1 - v0)
         out = out + slope * (xp.clip(v, v0, v1) - v0)
     return out
+
+
+@lru_cache(maxsize=64)
+def _segments(bound: SpeedBound, dtype: np.dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(v0, v1, slope) of each segment of ``bound``, in ``dtype`` (the values a Python float
+    takes in arithmetic with an array of that dtype)."""
+    v0 = [bound.speeds[i] for i in range(len(bound.speeds) - 1)]
+    v1 = [bound.speeds[i + 1] for i in range(len(bound.speeds) - 1)]
+    slope = [(bound.values[i + 1] - bound.values[i]) / (b - a)
+             for i, (a, b) in enumerate(zip(v0, v1, strict=True))]  # fmt: skip
+    return tuple(np.array(x, dtype=dtype) for x in (v0, v1, slope))
+
+
+def _speed_bound_array(bound: SpeedBound, v: np.ndarray) -> np.ndarray:
+    """speed_bound's loop for arrays in a few calls, the same bits: every segment's term
+    slope * (clip(v, v0, v1) - v0) at once, then summed onto b(v_0) one segment after the
+    other (np.add.accumulate adds in order, as the loop does)."""
+    v0, v1, slope = _segments(bound, v.dtype)
+    terms = np.empty((*v.shape, v0.size + 1), v.dtype)
+    terms[..., 0] = bound.values[0]
+    np.multiply(slope, np.minimum(np.maximum(v[..., None], v0), v1) - v0, out=terms[..., 1:])
+    return np.add.accumulate(terms, axis=-1)[..., -1]
 
 
 def _limit(bound: SpeedBound | None, cap: float, v: torch.Tensor) -> torch.Tensor:
