@@ -22,7 +22,8 @@ PACKAGES = ("robot", "crowdsim", "planners")
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("robot", ("robot",)),
     ("base", ("crowdsim.errors", "crowdsim.registry", "crowdsim.data", "crowdsim.stats")),
-    ("crowd", ("crowdsim.pedestrians", "crowdsim.world", "crowdsim._world_step",
+    ("crowd", ("crowdsim.pedestrians", "crowdsim.world", "crowdsim.world_contacts",
+               "crowdsim._world_step",
                "crowdsim._chipmunk_native", "crowdsim.routing", "crowdsim.obstacle_outline",
                "crowdsim.obstacles", "crowdsim.obstacle_gap")),
     ("planners", ("planners",)),
