@@ -1,21 +1,27 @@
-"""Pymunk's spatial hash against its bounding-box tree in the crowd world: speed, trajectories.
+"""Pymunk's part of the crowd world's substep: how bodies go in, and its broad phase.
+
+* ``writes``: CPU per substep of the throughput benchmark's scene
+  (``benchmarks/crowd_throughput.py``) with the bodies' state written into their ``cpBody``
+  fields (the world's way) and through Pymunk's setters (``NativeSpace.create(direct=False)``),
+  interleaved; the trajectories are bitwise the same (tests/crowdsim/test_chipmunk_native.py).
 
 The world uses Pymunk's default broad phase, the bounding-box tree. Its spatial hash
 (``Space.use_spatial_hash``) finds the same contacts faster among many equal discs, but in
-another order, and Pymunk's Gauss-Seidel contact solver depends on that order. This measures
-both sides, switching the world's space to the hash after construction (the world has no such
-setting):
+another order, and Pymunk's Gauss-Seidel contact solver depends on that order. The next two
+measure both sides, switching the world's space to the hash after construction (the world has
+no such setting):
 
-* ``speed``: CPU per substep of the throughput benchmark's scene
-  (``benchmarks/crowd_throughput.py``), tree and hash interleaved, and how far the hash's
-  positions after ``--seconds`` are from the tree's, beside the same distance for the tree run
-  from one start moved by 1e-12 m (the crowd's own sensitivity to a rounding error);
+* ``hash``: CPU per substep of the benchmark's scene, tree and hash interleaved, and how far
+  the hash's positions after ``--seconds`` are from the tree's, beside the same distance for
+  the tree run from one start moved by 1e-12 m (the crowd's own sensitivity to a rounding
+  error);
 * ``jam``: the 150-pedestrian wall push of ``tests/crowdsim/test_world.py`` (8 x 8 m room,
   everyone pushing east for 10 s) from ``--starts`` starts (the test's, then moved by up to
   1e-6 m), the closest pair during the push and at its end, per broad phase.
 
-    python -m benchmarks.crowd_broadphase speed --sizes 100 1000 4000 --seconds 10
-    python -m benchmarks.crowd_broadphase jam --starts 6
+    python -m benchmarks.crowd_pymunk writes --sizes 100 1000 4000 --seconds 10 --repeats 3
+    python -m benchmarks.crowd_pymunk hash --sizes 100 1000 4000 --seconds 10 --repeats 3
+    python -m benchmarks.crowd_pymunk jam --starts 6
 """
 
 from __future__ import annotations
@@ -26,6 +32,8 @@ import time
 import numpy as np
 
 from benchmarks import crowd_throughput as ct
+from crowdsim import world as world_module
+from crowdsim._chipmunk_native import NativeSpace
 from crowdsim.pedestrians import CrowdState, make_model
 from crowdsim.pedestrians.base import Clock, Drive, PedestrianModel, Surroundings
 from crowdsim.world import Obstacles, World
@@ -74,6 +82,27 @@ def _gap(end: dict, name: str) -> str:
     tree's."""
     d = np.linalg.norm(end[name][0] - end["tree"][0], axis=1)
     return f"{d.max():.2g} m, {np.median(d):.2g} m, {np.mean(d > 0.01):.0%}"
+
+
+def writes(args: argparse.Namespace) -> None:
+    create = NativeSpace.create
+    print("| N | setters, CPU us / substep | direct writes | setters / direct |")
+    print("|---|---|---|---|")
+    try:
+        for n in args.sizes:
+            cpu = {False: [], True: []}
+            for _ in range(args.repeats):
+                for direct in (False, True):
+                    world_module.NativeSpace.create = staticmethod(  # type: ignore[method-assign]
+                        lambda space, k, d=direct: create(space, k, direct=d)
+                    )
+                    world = benchmark_world(n, args.model, "tree")
+                    cpu[direct].append(run_span(world, args.seconds))
+                    assert world._native.direct is direct
+            setters, direct = np.median(cpu[False]) * 1e6, np.median(cpu[True]) * 1e6
+            print(f"| {n} | {setters:.1f} | {direct:.1f} | {setters / direct:.3f}x |", flush=True)
+    finally:
+        world_module.NativeSpace.create = create  # type: ignore[method-assign]
 
 
 def speed(args: argparse.Namespace) -> None:
@@ -146,15 +175,16 @@ def jam(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="what", required=True)
-    s = sub.add_parser("speed")
-    s.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 4000])
-    s.add_argument("--model", default="social_force", choices=("social_force", "orca"))
-    s.add_argument("--seconds", type=float, default=10.0, help="simulated s per run")
-    s.add_argument("--repeats", type=int, default=1, help="interleaved tree/hash timings")
+    for name in ("writes", "hash"):
+        s = sub.add_parser(name)
+        s.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 4000])
+        s.add_argument("--model", default="social_force", choices=("social_force", "orca"))
+        s.add_argument("--seconds", type=float, default=10.0, help="simulated s per run")
+        s.add_argument("--repeats", type=int, default=1, help="interleaved timings")
     j = sub.add_parser("jam")
     j.add_argument("--starts", type=int, default=6)
     args = parser.parse_args(argv)
-    (speed if args.what == "speed" else jam)(args)
+    {"writes": writes, "hash": speed, "jam": jam}[args.what](args)
     return 0
 
 
