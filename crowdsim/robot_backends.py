@@ -483,12 +483,15 @@ class RobotStack:
         now = float(self.low.time)
         touching: dict[int, str] = {}
         if peds.shape[0]:
-            d = np.linalg.norm(peds[:, :2] - pos, axis=1)
+            rel = peds[:, :2] - pos
+            d = np.sqrt(np.add.reduce(rel * rel, axis=1))  # np.linalg.norm's, without its checks
             for j in np.flatnonzero(d <= self.radius + self.ped_radius + CONTACT_SLACK):
                 touching[int(ids[j])] = "pymunk"
         if isinstance(self.low, MujocoLowLevel):
             for pid in self.low.contact_ids():
                 touching[pid] = "mujoco" if pid not in touching else "both"
+        if not touching:
+            return
         index = {int(i): k for k, i in enumerate(ids)}
         for pid, source in touching.items():
             last = self._last_touch.get(pid)

@@ -252,9 +252,8 @@ def load_condensed(  # pragma: no cover - compiled
                     + ny[q + 1, j] * jp[q + 1, 1, c]
                     - (1.0 - gam) * (nx[q, j] * jp[q, 0, c] + ny[q, j] * jp[q, 1, c])
                 )
-            roww = t_vec(row, tidx, tval)
-            for c in range(3 * q + 3):
-                ax[a_pos[m]] = roww[c]
+            for c in range(3 * q + 3):  # (T^T row)_c, t_vec's arithmetic, no new array
+                ax[a_pos[m]] = row[tidx[c, 0]] * tval[c, 0] + row[tidx[c, 1]] * tval[c, 1]
                 m += 1
     write_bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 0, lo, hi)
     write_lateral_rows(s, u, lat, r_input0, r_lat0, lat_pos, ax, lo, hi)
