@@ -18,8 +18,12 @@ along the recorded track (mean of s_ped(t) - s(robot's nearest point on the trac
 offset across it (mean distance to the track), the error at 3.2 s (8 steps: the start), and
 the plan's mean pace (|p_8| / 3.2 s, median over the steps). Medians over the episodes.
 
+``--start walking`` starts the LIP robot of every episode (planner and oracle) in the
+replaced pedestrian's step instead of at rest (:class:`WalkingStart`): what the start from
+rest costs.
+
     python -m benchmarks.substitution_ade scenarios/zara1_substitution.yaml \\
-        --planner zara1_stl_region --planner straight \\
+        --planner zara1_stl --planner straight \\
         --set robots.0.mpc.limits.envelope=region --seeds 0:20 --json out.json
 """
 
@@ -34,10 +38,13 @@ from typing import Any
 import numpy as np
 
 import crowdsim.robot_backends as rb
+from crowdsim.low_levels import LipLowLevel
 from crowdsim.runner import STEP_TIME, run_episode
 from crowdsim.scenario import load_scenario
+from crowdsim.scenario_scene import scenario_scene
 from planners.projection import project_paths
 from robot.limits import envelope
+from robot.lip import LipState, mean_to_end_velocity
 
 START_STEPS = 8  # the error at 3.2 s: what the start from rest has cost by then
 
@@ -64,6 +71,46 @@ class OraclePaths:
 
     def close(self) -> None:
         rb.RobotStack.begin_step = self._orig
+
+
+class WalkingStart:
+    """The LIP robot starts in the replaced pedestrian's step instead of at rest: facing the
+    way it walked in the recorded step that ends at the substitution (the first recorded step
+    where it has no past), with the end-of-step velocity of steady walking at that step's mean
+    speed, capped at the envelope's v_sag_max (the MPC's bound on it); restored by
+    :meth:`close`. The MuJoCo backend starts standing, so this exists for the LIP only."""
+
+    def __init__(self, sc: Any, seed: int, limits: Any) -> None:
+        sub = scenario_scene(sc, seed, round(sc.duration / STEP_TIME)).robots[0].substitution
+        past = np.asarray(sub.past, float).reshape(-1, 2)
+        if past.shape[0] and not np.isnan(past[-1, 0]):
+            step = sub.start - past[-1]
+        else:
+            step = sub.ground_truth_at(1) - sub.start
+        self.mean_speed = float(np.linalg.norm(step) / limits.step_time)
+        self.heading = float(np.arctan2(step[1], step[0]))
+        self.xdot = float(min(mean_to_end_velocity(self.mean_speed, limits), limits.v_sag_max))
+        self._orig = LipLowLevel.reset
+        start = self
+
+        def reset(low: LipLowLevel, position: np.ndarray, heading: float) -> None:
+            start._orig(low, position, heading)
+            low.state = LipState(low.state.x, low.state.y, start.heading, start.xdot)
+            low._next = low.state
+
+        LipLowLevel.reset = reset
+
+    def close(self) -> None:
+        LipLowLevel.reset = self._orig
+
+
+def _episode(sc: Any, seed: int, walking: bool, limits: Any) -> Any:
+    start = WalkingStart(sc, seed, limits) if walking else None
+    try:
+        return run_episode(sc, seed=seed, backend="lip")
+    finally:
+        if start is not None:
+            start.close()
 
 
 def recorded_track(gt: np.ndarray) -> np.ndarray:
@@ -111,8 +158,10 @@ def decompose(pos: np.ndarray, track: np.ndarray, step_time: float) -> dict[str,
     }
 
 
-def planner_episode(sc: Any, seed: int) -> tuple[dict[str, Any], np.ndarray]:
-    res = run_episode(sc, seed=seed, backend="lip")
+def planner_episode(
+    sc: Any, seed: int, walking: bool = False, limits: Any = None
+) -> tuple[dict[str, Any], np.ndarray]:
+    res = _episode(sc, seed, walking, limits)
     rid = sc.robot_ids[0]
     rt = res.record.robots[rid]
     track = recorded_track(np.asarray(rt.ground_truth, float))
@@ -129,10 +178,17 @@ def planner_episode(sc: Any, seed: int) -> tuple[dict[str, Any], np.ndarray]:
     return out, track
 
 
-def oracle_episode(sc: Any, seed: int, track: np.ndarray, blind: bool = False) -> dict[str, Any]:
+def oracle_episode(
+    sc: Any,
+    seed: int,
+    track: np.ndarray,
+    blind: bool = False,
+    walking: bool = False,
+    limits: Any = None,
+) -> dict[str, Any]:
     oracle = OraclePaths(track, blind)
     try:
-        res = run_episode(sc, seed=seed, backend="lip")
+        res = _episode(sc, seed, walking, limits)
     finally:
         oracle.close()
     rt = res.record.robots[sc.robot_ids[0]]
@@ -167,6 +223,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
     parser.add_argument("--no-oracle", action="store_true", help="skip the oracle episodes")
     parser.add_argument("--json", default=None, help="write every episode's figures here")
+    parser.add_argument(
+        "--start",
+        choices=("rest", "walking"),
+        default="rest",
+        help="the LIP robot's start: at rest (the env's, default) or in the replaced "
+        "pedestrian's step (its speed, capped at v_sag_max, and direction)",
+    )
     args = parser.parse_args(argv)
     lo, hi = (int(v) for v in args.seeds.split(":"))
     base = ["crowd.dataset.substitute=random", *args.overrides]
@@ -181,8 +244,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         sc = load_scenario(args.scenario, base + spec)
         limits = envelope(sc.robots[0].mpc.limits.envelope)
+        walking = args.start == "walking"
         for seed in range(lo, hi):
-            row, tracks[seed] = planner_episode(sc, seed)
+            row, tracks[seed] = planner_episode(sc, seed, walking, limits)
             row["seed"] = seed
             table.setdefault(name, []).append(row)
             print(f"{name} seed {seed}: " + _fmt(row), flush=True)
@@ -194,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.no_oracle:
             continue
         for name, blind in (("oracle", False), ("oracle_blind", True)):
-            row = oracle_episode(sc, seed, tracks[seed], blind)
+            row = oracle_episode(sc, seed, tracks[seed], blind, walking, limits)
             row["seed"] = seed
             table.setdefault(name, []).append(row)
             print(f"{name} seed {seed}: " + _fmt(row), flush=True)
