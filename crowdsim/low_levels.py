@@ -40,6 +40,10 @@ from robot.lip import (
 )
 
 CAPSULE_RADIUS = 3.0  # m, pedestrians placed as MuJoCo capsules around the robot
+# Walking steps over which the MuJoCo robot's sideways velocity is averaged: the CoM sways
+# left and right in alternate steps (stepping in place, its lateral velocity is 0.16 m/s
+# median, up to 0.39 m/s; averaged over two steps below 0.01 m/s), so two steps cancel it
+GAIT_STEPS = 2
 
 
 class LipLowLevel:
@@ -186,6 +190,7 @@ class MujocoLowLevel:
         self._last_slot_contacts: set[int] = set()
         self._step_start = (sim.time, sim.com_position()[:2].copy())
         self._step_mean_speed: float | None = None
+        self._trail = [(0.0, sim.com_position()[:2].copy())]  # (time, CoM) at each advance
 
     def take_qpos(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (n,), states (n, nq)) recorded since the last call, and forgets them: a
@@ -268,6 +273,10 @@ class MujocoLowLevel:
                 self.qpos_times.append(sim.time - self._t0)
                 self.qpos.append(sim.qpos)
         self.time = sim.time - self._t0
+        window = GAIT_STEPS * self.limits.step_time + 1e-9
+        self._trail.append((self.time, sim.com_position()[:2].copy()))
+        while len(self._trail) > 2 and self.time - self._trail[1][0] >= window:
+            self._trail.pop(0)  # the oldest kept is the last at least a window back
         if sim.fell and not self.fell:
             self.fell, self.fall_reason = True, sim.fall_reason
             self.fall_time = float(sim.fall_time - self._t0) if sim.fall_time is not None else None
@@ -299,10 +308,31 @@ class MujocoLowLevel:
         return self.sim.com_position()[:2]
 
     def position_velocity(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """Pelvis ground position (drives the Pymunk proxy), CoM velocity, heading."""
-        p = self.sim.pelvis_position()[:2]
-        v = self.sim.com_velocity()[:2]
-        return p, v, self.sim.heading()
+        """Pelvis ground position (drives the Pymunk proxy), walking velocity, heading.
+
+        The walking velocity is what the robot's motion is without its gait's sway, as a
+        pedestrian's disc velocity is (and as the LIP low level's, which has no sway): along
+        the heading the CoM velocity now (it varies by about 0.03 m/s over a step), across
+        it the CoM's mean velocity over the last ``GAIT_STEPS`` steps (:meth:`walking_lateral`).
+        Pedestrians perceive it, contacts are attributed with it and the planner observes it.
+        """
+        sim = self.sim
+        p = sim.pelvis_position()[:2]
+        th = sim.heading()
+        e = np.array([math.cos(th), math.sin(th)])
+        side = np.array([-e[1], e[0]])
+        v_sag = float(sim.com_velocity()[:2] @ e)
+        return p, v_sag * e + self.walking_lateral(th) * side, th
+
+    def walking_lateral(self, heading: float) -> float:
+        """The CoM's mean velocity across ``heading`` over the last ``GAIT_STEPS`` steps (over
+        what there is of them after a reset), left positive: the sway cancels in it."""
+        t0, c0 = self._trail[0]
+        span = self.time - t0
+        side = np.array([-math.sin(heading), math.cos(heading)])
+        if span <= 1e-9:
+            return float(self.sim.com_velocity()[:2] @ side)
+        return float((self.sim.com_position()[:2] - c0) @ side) / span
 
     @property
     def footsteps(self) -> list[tuple[float, float, float]]:

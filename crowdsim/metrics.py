@@ -86,8 +86,10 @@ __all__ = [
     "proximity_of", "robot_metrics",
 ]  # fmt: skip
 
-# m/s: slower motion of the robot along the normal is not "moving into" anyone (Digit's CoM
-# sways by about this much standing and stepping in place)
+# m/s: slower motion of the robot along the normal is not "moving into" anyone: the walking
+# velocity the backends report (the MuJoCo robot's without its gait's sway, which alone is
+# up to 0.4 m/s sideways: crowdsim.low_levels.GAIT_STEPS) varies by about 0.03 m/s stepping in
+# place
 FAULT_SPEED = 0.05
 # s: a person who touched Digit this recently (and was not walked into) may have pushed it
 # into a wall it touches now; people's shoves last 0.1-0.5 s and Digit's recovery steps

@@ -351,3 +351,43 @@ def test_digit_side_steps_a_pedestrian_head_on_in_a_2_m_corridor(backend) -> Non
     side_error = np.abs(side_error)
     tol = 1e-9 if backend == "lip" else 0.02
     assert np.median(side_error) <= tol and np.max(side_error) <= max(tol, 0.05)
+
+
+def test_a_person_standing_beside_digit_in_place_is_not_walked_into() -> None:
+    """Digit steps in place (commanded to stand, its low level walking the steps) beside a
+    standing person whose disc its sway (up to 0.4 m/s sideways, alternating each step)
+    reaches in about half of each sway (the person in the 2D world only: no MuJoCo slot, so
+    that nothing pushes Digit). A person who is there for a moment every 0.3 s (a fresh contact
+    onset each time, at every phase of the sway) is never walked into: the sway is not
+    Digit moving into anyone (crowdsim.metrics.FAULT_SPEED)."""
+    robot = make_backend("mujoco", n_slots=0)
+    robot.reset(np.zeros(2), 0.0)
+    robot.ids_provider = lambda: np.array([3])
+    nobody = np.zeros((0, 4))
+    ticks = iter(range(10**6))
+
+    def step(person: np.ndarray | None = None) -> list[np.ndarray]:
+        robot.low.command(0.0, 0.0, 0.0, 0.0, 0.0)
+        where = []
+        for _ in range(8):
+            there = person is not None and next(ticks) % 6 == 0
+            robot.advance(0.05, person if there else nobody)
+            where.append(robot.low.position_velocity()[0])
+        robot.end_step()
+        return where
+
+    for _ in range(3):
+        step()
+    sway = np.array(step() + step())  # the pelvis over two steps: a sway to each side
+    reach = robot.radius + robot.ped_radius + rb.CONTACT_SLACK
+    x = sway[:, 0].mean()
+    # the person on the right, where the pelvis is within reach in about half of the sway
+    ys = sway[:, 1].min() - reach + np.linspace(0.0, 0.1, 201)
+    y = ys[np.argmin([abs(np.median(np.hypot(sway[:, 0] - x, sway[:, 1] - y)) - reach)
+                      for y in ys])]  # fmt: skip
+    person = np.array([[x, y, 0.0, 0.0]])
+    for _ in range(10):
+        step(person)
+    assert not robot.fell
+    assert len(robot.contacts) >= 3, "the sway brings the discs into touch"
+    assert all(e.attribution == "person_hit_robot" for e in robot.contacts), robot.contacts
