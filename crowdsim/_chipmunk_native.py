@@ -174,7 +174,9 @@ class NativeSpace:
         fields = {
             "set": pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.FORCE,
             "get": pb.BodyFields.POSITION | pb.BodyFields.VELOCITY,
-            "arb": pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID,
+            "arb": pb.ArbiterFields.BODY_A_ID
+            | pb.ArbiterFields.BODY_B_ID
+            | pb.ArbiterFields.CONTACT_COUNT,
         }
         data = {}
         for name, buf in (("set", set_buf), ("get", get_buf), ("arb", arb_buf)):
@@ -266,11 +268,14 @@ def step_space(addr, dt, get_out):
 
 
 @numba.njit(cache=True)
-def arbiter_bodies(addr):
-    """(n_arbiters, 2) body ids (Pymunk's ``Body.id``) of the space's current contacts."""
+def arbiter_rows(addr):
+    """(n_arbiters, 3) [body a id, body b id, contact points] (ids: Pymunk's ``Body.id``) of
+    the space's cached arbiters. Chipmunk keeps an arbiter cached for two steps after its
+    shapes part (``collision_persistence``), with no contact points then: only rows with
+    points touched in the last step."""
     a = numba.carray(i32_pointer(addr[12]), 1)
     a[0] = 0
     call_each(addr[2], addr[6], addr[5], addr[9])
     num = a[0]
     ptr = numba.carray(uintp_pointer(addr[12] + 8), 1)[0]
-    return numba.carray(uintp_pointer(ptr), num).reshape(num // 2, 2)
+    return numba.carray(uintp_pointer(ptr), num).reshape(num // 3, 3)

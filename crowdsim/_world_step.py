@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from crowdsim._chipmunk_native import (
-    arbiter_bodies,
+    arbiter_rows,
     bool_pointer,
     f64_pointer,
     i64_pointer,
@@ -157,13 +157,15 @@ def advance_bodies(
 @numba.njit(cache=True)
 def list_contacts(addr, ids, active, lookup_ids, lookup_code, pairs_out, walls_out):
     """Id pairs (smaller first) of present pedestrians in contact, and ids of those touching
-    a wall, from the space's arbiters. Returns the counts; rows beyond a buffer's length are
-    counted, not written (call again with larger buffers: the arbiters stay until the next
-    step)."""
-    bodies = arbiter_bodies(addr)
+    a wall, from the space's arbiters with contact points (those of shapes that parted in the
+    last two steps have none). Returns the counts; rows beyond a buffer's length are counted,
+    not written (call again with larger buffers: the arbiters stay until the next step)."""
+    bodies = arbiter_rows(addr)
     n_pairs = 0
     n_walls = 0
     for k in range(bodies.shape[0]):
+        if bodies[k, 2] == 0:
+            continue  # parted: cached, not touching
         a = _code_of(bodies[k, 0], lookup_ids, lookup_code)
         b = _code_of(bodies[k, 1], lookup_ids, lookup_code)
         if a >= 0 and b >= 0:

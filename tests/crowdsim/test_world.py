@@ -57,6 +57,25 @@ def test_pedestrians_do_not_pass_through_each_other_and_contacts_are_counted() -
     assert contacts > 0
 
 
+@pytest.mark.parametrize("model", [Push(), SocialForce()])
+def test_reported_contacts_touch_in_their_substep(model) -> None:
+    # Chipmunk keeps a pair's arbiter cached for two steps after the discs part: the contact
+    # record lists only pairs that touch in the substep itself (centres <= 0.5 m apart then)
+    crowd = CrowdState.create(grid(60, 0.6, 0.6, 0.55), np.tile([[2.5, 2.5]], (60, 1)))
+    world = World(crowd, model, Obstacles.box(0, 0, 6, 6), n_robots=0)
+    world.reset(np.random.default_rng(0))
+    checked = 0
+    for _ in range(80):
+        world.substep(np.zeros((0, 4)))
+        chunks = world.contacts._pair_chunks
+        pairs = chunks.pop() if chunks else np.zeros((0, 2), np.int64)
+        p = world.crowd.position  # ids are the indices here
+        gap = np.linalg.norm(p[pairs[:, 0]] - p[pairs[:, 1]], axis=1)
+        assert (gap <= 0.5 + 1e-9).all(), gap.max()
+        checked += pairs.shape[0]
+    assert checked > 100  # the crowd was in contact
+
+
 def test_robot_contacts_are_attributed_and_the_robot_pushes() -> None:
     crowd = CrowdState.create([[2.0, 0.0]], [[2.0, 0.0]], ids=np.array([42]))
     world = World(crowd, SocialForce({"fluctuation": 0.0}), n_robots=1)
