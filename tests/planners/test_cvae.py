@@ -141,7 +141,7 @@ def test_shipped_stl_weights_are_trained_for_a_region_and_the_box_ones_for_the_b
 
     limits = torch.load(planners.weights_path(f"{scene}_stl"), weights_only=True)["train_config"]
     assert limits["limits"]["dth_bound"] is not None  # a speed-dependent region
-    if scene == "zara1":  # retrained for today's region (the others: docs/planner.md)
+    if scene != "univ":  # retrained for today's region (univ_stl: docs/planner.md)
         assert limits["limits"] == DEFAULT_LIMITS.as_dict()
     box = torch.load(planners.weights_path(f"{scene}_stl_box"), weights_only=True)["train_config"]
     assert {k: MEASURED.as_dict()[k] for k in box["limits"]} == box["limits"]  # the box's bounds
