@@ -95,6 +95,10 @@ class MpcConfig:
     # tol_taken (relative) and that gained it within taken_match (relative); 0: off
     tol_taken: float = 1.0e-2
     taken_match: float = 0.1
+    # exact back ends: ... or after a full step whose gain missed the QP's prediction by less
+    # than this (relative) and after which the speed-coupled rows keep their pieces
+    # (rate_rows.same_pieces): the confirming QP would predict about that error; 0: off
+    tol_model: float = 0.0
     # exact back ends: at a stopping point with negative curvature on the active rows, leave
     # along it (robot/mpc/curvature.py) at most this many times per solve; 0: off
     curvature_escapes: int = 2
@@ -186,7 +190,8 @@ class MpcConfig:
         check_number(key("slack_retry_penalty"), self.slack_retry_penalty, 1.0)
         check_number(key("restart_jump"), self.restart_jump, 1.0, low_open=True)
         check_number(key("restart_bearing"), self.restart_bearing, 0.0, 1.0)
-        for name in ("restart_side_turn", "tol_taken", "taken_match", "slack_l2", "goal_reach"):
+        for name in ("restart_side_turn", "tol_taken", "taken_match", "tol_model", "slack_l2",
+                     "goal_reach"):
             check_number(key(name), getattr(self, name), 0.0)
         check_number(key("slack_l1"), self.slack_l1, 0.0, low_open=True)
         check_number(key("curvature_step"), self.curvature_step, 0.0, low_open=True)

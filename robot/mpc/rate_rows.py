@@ -55,6 +55,7 @@ import numpy as np
 from numba import njit
 
 from robot.limits import LocomotionLimits, SpeedBound
+from robot.mpc.lateral import KAPPA, lateral_segment
 from robot.mpc.qp import QP_INF
 
 NO_BOUND = 1.0e30  # a change bound the limits do not have (the projection's clip is exact)
@@ -175,6 +176,23 @@ def change_segments(lat, xdot, ahead=0.0):  # pragma: no cover - compiled
     rd, sd = _segment(v + ahead, xs, lat[at + 2 + n : at + 2 + 2 * n])
     rl, sl = _segment(v + ahead, xs, lat[at + 2 + 2 * n : at + 2 + 3 * n])
     return rd - sd * ahead, kappa * sd, rl - sl * ahead, kappa * sl
+
+
+@njit(cache=True)
+def same_pieces(lat, s_a, s_b):  # pragma: no cover - compiled
+    """Whether the QPs at rollouts s_a and s_b take the same pieces of the change bounds r
+    and of the lateral bound g at every end-of-step velocity (their speed-coupled rows are
+    then the same linear functions)."""
+    for q in range(s_a.shape[0]):
+        _, sa, _, la = change_segments(lat, s_a[q, 3], LOOK_AHEAD)
+        _, sb, _, lb = change_segments(lat, s_b[q, 3], LOOK_AHEAD)
+        if sa != sb or la != lb:
+            return False
+        if lateral_segment(lat, lat[KAPPA] * s_a[q, 3])[1] != lateral_segment(
+            lat, lat[KAPPA] * s_b[q, 3]
+        )[1]:
+            return False
+    return True
 
 
 @njit(cache=True)

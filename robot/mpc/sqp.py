@@ -38,6 +38,7 @@ from robot.mpc.kernels import line_search, min_h, objective, project_rollout, st
 from robot.mpc.lateral import lateral_array, lateral_rollout
 from robot.mpc.layout import NU, NX, as_block
 from robot.mpc.problem import MpcProblem, build_problem, kernel_limits
+from robot.mpc.rate_rows import same_pieces
 from robot.mpc.result import MpcResult, safe_stop_inputs
 from robot.mpc.sagittal_lag import lagged_safe_stop
 from robot.mpc.sparse import SparseQp
@@ -237,6 +238,7 @@ class SequentialQp:
                     break
                 step = float(np.max(np.abs(u_try - u_bar)))
                 gain = merit - m_try
+                s_before = s_bar
                 u_bar, s_bar, merit, g_bar = u_try, s_try, m_try, g_try
                 g_min = g_bar.min(initial=np.inf)
                 if step < cfg.tol:
@@ -252,6 +254,11 @@ class SequentialQp:
                     predicted = -sol.objective
                     if predicted < cfg.tol_taken * scale and (
                         abs(gain - predicted) <= cfg.taken_match * predicted
+                    ):
+                        converged = True
+                        break
+                    if abs(gain - predicted) < cfg.tol_model * scale and same_pieces(
+                        prob.lateral, s_before, s_bar
                     ):
                         converged = True
                         break

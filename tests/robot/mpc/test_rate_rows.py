@@ -137,3 +137,22 @@ def test_condensed_region_rows_are_the_programs_derivatives(change_rows) -> None
     w0 = np.zeros(lay.n_vars)
     w0[:nw] = np.linalg.solve(tm, u.ravel())
     _check(qp, lay, w0, unpack, nw, change_rows)
+
+
+def test_same_pieces_sees_a_speed_cross_a_knot_of_the_change_bound() -> None:
+    """rate_rows.same_pieces (the SQP's tol_model stop): the same rollout keeps every piece;
+    a speed moved across one of r's knots does not."""
+    import numpy as np
+
+    from robot.limits import REGION
+    from robot.mpc.lateral import KAPPA, lateral_array
+    from robot.mpc.rate_rows import change_knots, same_pieces
+
+    lat = lateral_array(REGION, 0.0, 0.0)
+    v, _, _ = change_knots(REGION)
+    s = np.zeros((9, 4))
+    s[:, 3] = 0.5 * (v[1] + v[2]) / lat[KAPPA]  # mid-piece, away from the look-ahead
+    assert same_pieces(lat, s, s.copy())
+    t = s.copy()
+    t[4, 3] = 0.5 * (v[2] + v[3]) / lat[KAPPA]  # the next piece at one stage
+    assert not same_pieces(lat, s, t)
