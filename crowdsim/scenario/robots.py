@@ -95,8 +95,9 @@ class MpcSpec(StrictModel):
     # also Digit (social_force_avoiding); crowdsim/prediction.py
     prediction: str = PREDICTION_MODELS[0]  # one of crowdsim.prediction_models.PREDICTION_MODELS
     limits: LimitOverrides = Field(default_factory=LimitOverrides)
-    # MpcConfig's fields (robot/mpc/problem.py): numbers, flags, names and weight lists
-    params: dict[str, bool | int | float | str | list[float]] = Field(default_factory=dict)
+    # MpcConfig's fields (robot/mpc/config.py): numbers, flags, names, weight lists and null
+    # (e.g. slack_speed: null, no slowed re-plan in CBF slack)
+    params: dict[str, bool | int | float | str | list[float] | None] = Field(default_factory=dict)
 
     @field_validator("prediction")
     @classmethod

@@ -53,9 +53,15 @@ class MpcConfig:
     # that the inputs do not reverse at their bounds from step to step while someone is
     # inside the barrier's disc (docs/scenarios.md, issue 14 fourth round)
     change_rows: str = "always"
-    # m/s; with change_rows "slack": the re-plan's end-of-step speeds at most this (None: the
-    # limits' top), where the change bounds are wider (robot/mpc/slack_replan.py)
-    slack_speed: float | None = None
+    # m/s: a plan that needs CBF slack (someone it cannot keep out of the barrier's disc) is
+    # re-planned with its end-of-step speeds at most this (robot/mpc/slack_replan.py; None:
+    # not re-planned, or with change_rows "slack" at the limits' top).  The L1-penalised slack
+    # is least when the plan hurries past the person: on the demo (MuJoCo, REGION) such plans
+    # sped up to 1.1 m/s at people 0.7 m ahead and walked into them (seeds 10 and 14, the
+    # stop walked a step late).  0.34 m/s end-of-step is REGION's 0.3 m/s mean speed, below
+    # which its change bounds are widest (0.3 rad and m/s per step); demo 16/18 -> 18/18
+    # (docs/scenarios.md, issue 14 sixth round)
+    slack_speed: float | None = 0.34
     gamma: float = 0.3  # CBF decay (FACTS.md: 0.2-0.7 in related code)
     pedestrian_radius: float = PEDESTRIAN_RADIUS  # m (robot.limits)
     robot_radius: float = ROBOT_RADIUS  # m (robot.limits)

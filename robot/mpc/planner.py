@@ -9,9 +9,10 @@ lateral command sets the drift one step later (:mod:`robot.mpc.lateral`), so the
 the last two it gave (:attr:`StepPlanner.lateral`) and assumes they are walked.  With
 ``MpcConfig(sagittal_lag=True)`` (MuJoCo Digit, :mod:`robot.mpc.sagittal_lag`) the sagittal
 command lags alike: ``v_sag_cmd`` is xdot_2 and xdot_1 is :attr:`StepPlanner.sagittal`, the
-command sent last.  With ``MpcConfig(change_rows="slack")`` the limits' change bounds
-(:mod:`robot.mpc.rate_rows`) hold only in a step whose plan without them needs CBF slack: that
-step is re-planned with them, and with ``slack_speed`` slower (:mod:`robot.mpc.slack_replan`).
+command sent last.  A plan that needs CBF slack is re-planned with its speeds at most
+``MpcConfig.slack_speed`` (it brakes rather than hurry past the person); with
+``MpcConfig(change_rows="slack")`` the limits' change bounds (:mod:`robot.mpc.rate_rows`) hold
+only in such a step, in its re-plan (:mod:`robot.mpc.slack_replan`).
 The solve is the sequential QP of :mod:`robot.mpc.sqp`, with the
 restart rules of :mod:`robot.mpc.restarts`; ``MpcConfig(rti=True)``: one QP per call
 (real-time iteration).  If the QP solver fails the result is a safe-stop plan (decelerate
@@ -80,8 +81,9 @@ class StepPlanner:
         # a failed QP drops everything learnt: warm start, restart memory, solver state
         self.sqp = SequentialQp(self.config, limits, on_failure=self.reset)
         self.restarts = Restarts(self.config, self.sqp)
-        # MpcConfig.change_rows "slack": each step's first plan without the change bounds, a
-        # plan that needs slack re-planned with them (robot/mpc/slack_replan.py)
+        # a plan that needs slack re-planned slower (MpcConfig.slack_speed) and, with
+        # change_rows "slack", with the change bounds that its first plan goes without
+        # (robot/mpc/slack_replan.py)
         self.slack_replan = SlackReplan(self.config, limits)
         self.reset()
 

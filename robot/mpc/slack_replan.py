@@ -1,4 +1,13 @@
-"""Re-planning a step whose plan needs CBF slack (``MpcConfig.change_rows = "slack"``).
+"""Re-planning a step whose plan needs CBF slack: slower (``MpcConfig.slack_speed``) and, with
+``MpcConfig.change_rows = "slack"``, with the limits' change bounds.
+
+A plan that needs slack cannot keep someone out of the barrier's disc, and its L1-penalised
+slack is least when it gets past the person fast: on the demo (MuJoCo, REGION) such plans sped
+up to the region's top (1.1 m/s) towards people 0.7 m ahead, and Digit, which walks a stop a
+step late (robot/mpc/sagittal_lag.py), walked into them (docs/scenarios.md, issue 14 sixth
+round).  With ``slack_speed`` (default 0.34 m/s) a plan that needs slack is re-planned from
+itself with its end-of-step speeds at most that: it brakes instead, and its slack is mostly
+smaller (the fast plan is a local minimum the SQP walked into from the last step's plan).
 
 In MuJoCo Digit fell without any contact after plans in CBF slack whose turn and lateral
 commands reversed between their bounds from one step to the next at the box's top speed
@@ -6,11 +15,10 @@ commands reversed between their bounds from one step to the next at the box's to
 takes (robot/limits.py change bounds: 0.3 rad and m/s per step up to 0.3 m/s mean speed, 0.13
 up to 0.6, 0.065 up to 0.8).  With ``change_rows="slack"`` each step is planned first with the
 change rows free (they stay in the layout); a plan that needs slack is re-planned from it with
-the change bounds, and with ``MpcConfig.slack_speed`` also with its end-of-step speeds at most
-that (a slow-down: the SQP takes the change bounds at the iterate's speeds and so does not see
-the agility slower steps would buy, the measured bound being a staircase in speed).  The
-slowed re-plan has its own :class:`SequentialQp` (the speed bound is a bound of the QP); its
-plan becomes the main SQP's warm start.
+the change bounds (and the slow-down: the SQP takes the change bounds at the iterate's speeds
+and so does not see the agility slower steps would buy, the measured bound being a staircase
+in speed).  The slowed re-plan has its own :class:`SequentialQp` (the speed bound is a bound
+of the QP); its plan becomes the main SQP's warm start.
 
 Example:
     >>> from dataclasses import replace
@@ -21,6 +29,10 @@ Example:
     >>> rp = SlackReplan(MpcConfig(change_rows="slack", slack_speed=0.34), box)
     >>> rp.active, rp.first_limits.dth_change_bound is None, rp.slow_limits.v_sag_max
     (True, True, 0.34)
+    >>> SlackReplan(MpcConfig(), REGION).slow_limits.v_sag_max  # the default: slowed, always
+    0.34
+    >>> SlackReplan(MpcConfig(slack_speed=None), REGION).active
+    False
 """
 
 from __future__ import annotations
@@ -49,14 +61,14 @@ class SlackReplan:
         self.slow: SequentialQp | None = None
         if config.change_rows == "slack" and has_rate_rows(limits):
             self.first_limits = replace(limits, dth_change_bound=None, v_lat_change_bound=None)
-            if config.slack_speed is not None:
-                top = min(float(limits.v_sag_max), float(config.slack_speed))
-                self.slow_limits = replace(limits, v_sag_max=top)
-                self.slow = SequentialQp(config, self.slow_limits)
+        if config.slack_speed is not None:  # with the change bounds held always, too
+            top = min(float(limits.v_sag_max), float(config.slack_speed))
+            self.slow_limits = replace(limits, v_sag_max=top)
+            self.slow = SequentialQp(config, self.slow_limits)
 
     @property
     def active(self) -> bool:
-        return self.first_limits is not self.limits
+        return self.first_limits is not self.limits or self.slow is not None
 
     def reset(self) -> None:
         if self.slow is not None:
@@ -69,7 +81,7 @@ class SlackReplan:
         sqp: SequentialQp,
         restarts: Restarts,
     ) -> MpcResult:
-        """``res`` if it needs no slack (or the option is off), else its re-plan; ``problem``
+        """``res`` if it needs no slack (or neither option is on), else its re-plan; ``problem``
         builds the step's problem under given limits."""
         if not self.active or res.status != "slack":
             return res

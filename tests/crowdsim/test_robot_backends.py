@@ -326,7 +326,9 @@ def test_digit_side_steps_a_pedestrian_head_on_in_a_2_m_corridor(backend) -> Non
     ped = np.array([[7.0, 0.4, -1.0, 0.0]])
     closest, lateral, ys, side_error = np.inf, [], [], []
     planned = None
-    for _ in range(18):  # the pedestrian passes Digit after about 14 steps
+    # the pedestrian passes Digit after about 14 steps (LIP: 16, Digit backs off while it is in
+    # the barrier's disc, robot/mpc/slack_replan.py); 4 steps more to walk on
+    for _ in range(22):
         here = robot.low.lip_state()  # where the next plan starts: was it the planned S_1?
         if planned is not None:
             side_error.append(float((np.array([here.x, here.y]) - planned[0][:2]) @ planned[1]))
@@ -345,7 +347,7 @@ def test_digit_side_steps_a_pedestrian_head_on_in_a_2_m_corridor(backend) -> Non
     assert not robot.fell and robot.contacts == []
     assert closest > robot.radius + robot.ped_radius + rb.CONTACT_SLACK
     assert max(np.abs(lateral)) > 0.2 and min(ys) < -0.2  # it stepped aside (to the right)
-    assert robot.state().x > ped[0, 0] + 2.0 and robot.state().x > 1.5  # passed, walking on
+    assert robot.state().x > ped[0, 0] + 2.0 and robot.state().x > 1.8  # passed, walking on
     # the MPC's model of the step is what is walked sideways (benchmarks/lateral_tracking.py:
     # MuJoCo 9 mm median, 26 mm p95 over 25 steps)
     side_error = np.abs(side_error)

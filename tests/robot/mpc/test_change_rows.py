@@ -23,7 +23,9 @@ GOAL = np.array([5.0, 0.0])
 
 
 def _plan(limits, mode: str, peds: np.ndarray):  # noqa: ANN202 - MpcResult
-    return StepPlanner(MpcConfig(change_rows=mode), limits).solve(STATE, PATH, GOAL, peds)
+    """The change bounds alone: no slowed re-plan in slack (tests/robot/mpc/test_slack_speed.py)."""
+    cfg = MpcConfig(change_rows=mode, slack_speed=None)
+    return StepPlanner(cfg, limits).solve(STATE, PATH, GOAL, peds)
 
 
 def test_in_slack_the_commands_change_by_at_most_the_bound() -> None:
