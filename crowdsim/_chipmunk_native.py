@@ -25,6 +25,7 @@ that never sleeps, where the sleep timers are never read. Anything else takes th
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -98,6 +99,7 @@ def _offsets_of(raw, value: tuple[float, float], words: int) -> list[int]:
     return [8 * k for k in range(words - 1) if (raw[k], raw[k + 1]) == value]
 
 
+@functools.lru_cache(maxsize=1)
 def body_layout() -> tuple[int, int, int, int] | None:
     """Byte offsets in ``cpBody`` of (position, transform's translation, velocity, force),
     found on a probe body and checked by writing other values there and reading them through
@@ -158,6 +160,7 @@ class NativeSpace:
     addresses: np.ndarray
     set_values: np.ndarray
     _keep: tuple  # cffi objects that must outlive the addresses
+    body_ids: np.ndarray | None = None  # Body.id of each row, in the space's iteration order
 
     @staticmethod
     def create(space: pymunk.Space, n_bodies: int, direct: bool = True) -> NativeSpace:
@@ -208,7 +211,8 @@ class NativeSpace:
         )
         assert ffi.offsetof("pmFloatArray", "num") == 0 and ffi.offsetof("pmFloatArray", "arr") == 8
         assert ffi.offsetof("pmIntArray", "num") == 0 and ffi.offsetof("pmIntArray", "arr") == 8
-        return NativeSpace(addresses, values, (space, set_buf, get_buf, arb_buf, data, bodies))
+        keep = (space, set_buf, get_buf, arb_buf, data, bodies)
+        return NativeSpace(addresses, values, keep, ids.copy())
 
     @property
     def direct(self) -> bool:

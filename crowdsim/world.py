@@ -251,7 +251,8 @@ class World:
         self._rows_robot_index = index[self._rows_robot]
         self._n_rows = ids.size
         self._park = np.stack([_PARK + np.arange(self.crowd.n), np.full(self.crowd.n, _PARK)], 1)
-        self._native = NativeSpace.create(self.space, ids.size)  # the rows' cpBody addresses
+        if self._native is None or not np.array_equal(self._native.body_ids, ids):
+            self._native = NativeSpace.create(self.space, ids.size)  # the rows' cpBody addresses
         self._got = np.zeros((ids.size, 4))
         self._order_dirty = False
         self._table = None

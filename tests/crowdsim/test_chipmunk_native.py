@@ -8,7 +8,11 @@ import pymunk
 import pymunk.batch as pb
 import pytest
 
+from crowdsim import world as world_module
 from crowdsim._chipmunk_native import NativeSpace, body_layout, step_space
+from crowdsim.pedestrians import CrowdState
+from crowdsim.pedestrians.base import Clock, Drive, PedestrianModel, Surroundings
+from crowdsim.world import Obstacles, World
 
 
 def _space(n: int, moment: float = float("inf")) -> pymunk.Space:
@@ -68,3 +72,38 @@ def test_bodies_the_write_would_misplace_take_the_setters() -> None:
     assert not NativeSpace.create(offset, len(offset.bodies) + 1).direct
     short = _space(4)
     assert not NativeSpace.create(short, 3).direct  # not the space's body count
+
+
+class Switching(PedestrianModel):
+    """Pushes everyone to the centre; every third substep a changing third of the crowd
+    follows a target kinematically (body types switch back and forth, as in mixed scenes)."""
+
+    def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
+        d = np.array([2.0, 2.0]) - crowd.position
+        velocity = 1.5 * d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        kinematic = (np.arange(crowd.n) + clock.tick // 3) % 3 == 0
+        target = crowd.position + clock.dt * velocity
+        return Drive(velocity, kinematic, target, crowd.active.copy())
+
+
+_CREATE = NativeSpace.create
+
+
+def _switching_run(monkeypatch, direct: bool) -> list[bytes]:
+    create = _CREATE
+    monkeypatch.setattr(world_module.NativeSpace, "create",
+                        staticmethod(lambda space, n: create(space, n, direct=direct)))  # fmt: skip
+    start = 0.5 + 0.52 * np.stack(np.meshgrid(np.arange(6), np.arange(6)), -1).reshape(-1, 2)
+    world = World(CrowdState.create(start, start[::-1]), Switching(), Obstacles.box(0, 0, 4, 4),
+                  n_robots=1)  # fmt: skip
+    world.reset(np.random.default_rng(0), robot_positions=np.array([[2.0, 3.5]]))
+    out = []
+    for k in range(60):
+        world.substep(np.array([[2.0, 3.5 - 0.01 * k, 0.0, -0.2]]))
+        out.append(world.crowd.position.tobytes() + world.crowd.velocity.tobytes())
+    assert world._native.direct is direct
+    return out
+
+
+def test_body_type_switches_keep_the_direct_writes_bitwise(monkeypatch) -> None:
+    assert _switching_run(monkeypatch, True) == _switching_run(monkeypatch, False)
