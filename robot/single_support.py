@@ -201,7 +201,9 @@ class SingleSupportControl:
         cap = p.foot_yaw_friction * fz
         mz = float(w.last_force[5])
         wrench = None
+        self.single_support_ticks += 1
         if abs(mz) > cap:
+            self.foot_yaw_limited_ticks += 1
             wrench = (self._mz_index, np.array([math.copysign(cap, mz)]))
             tau = solve(relief, passive, self._zero2, wrench)
         hy = self._hip_yaw_dof[stance]

@@ -72,7 +72,8 @@ class WalkingController(SingleSupportControl):
         self.map = rmap
         self.params = params or WalkerParams()
         self.wbc = TaskSpaceController(
-            model, rmap.actuated_dofs, rmap.torque_limit, backend=backend
+            model, rmap.actuated_dofs, rmap.torque_limit, backend=backend,
+            stance_yaw_moment_cost=self.params.stance_yaw_moment_cost,
         )
         self.nv = model.nv
         self.alip = AlipParams(mass=rmap.mass, height=0.93, step_time=self.params.step_time)
@@ -80,6 +81,10 @@ class WalkingController(SingleSupportControl):
         self.state = GaitState()
         self.footsteps: list[Footstep] = []
         self.yaw_error_pp: list[float] = []  # per finished walking step, rad
+        # Single-support ticks, and those whose stance foot yaw moment was pinned at its
+        # friction limit (robot/single_support.py: the yaw relief)
+        self.single_support_ticks = 0
+        self.foot_yaw_limited_ticks = 0
         self.q_nominal = np.zeros(model.nq)
         # Preallocated Jacobian buffers.
         self._jp = np.zeros((3, self.nv))
@@ -136,6 +141,7 @@ class WalkingController(SingleSupportControl):
         self.state.stand_com = mid.copy()
         self.footsteps = []
         self.yaw_error_pp = []
+        self.single_support_ticks = self.foot_yaw_limited_ticks = 0
         self._pending = Command()
 
     def set_command(self, v_sag: float, dth: float, v_lat: float = 0.0) -> None:

@@ -63,6 +63,7 @@ class TaskSpaceController:
         eps_force: float = 1e-7,
         kd_contact: float = 30.0,
         backend: str = "numba",
+        stance_yaw_moment_cost: float | None = None,
     ) -> None:
         self.model = model
         self.nv = model.nv
@@ -73,6 +74,11 @@ class TaskSpaceController:
         self.eps_force = eps_force
         self.kd_contact = kd_contact
         self.wrench_cost = eps_force * np.array([1.0, 1.0, 1.0, 1e4, 1e4, 1e4])
+        # One stance foot: its yaw moment may cost more (the arms and torso then carry the
+        # swing leg's yaw reaction before the foot reaches its friction limit).
+        self.stance_wrench_cost = self.wrench_cost.copy()
+        if stance_yaw_moment_cost is not None:
+            self.stance_wrench_cost[5] = stance_yaw_moment_cost
         if backend not in ("numba", "numpy"):
             raise ValueError(f"backend must be 'numba' or 'numpy', not {backend!r}")
         self.backend = backend
@@ -93,6 +99,9 @@ class TaskSpaceController:
         self._act64 = self.actuated.astype(np.int64)
         self.last_qdd = np.zeros(self.nv)
         self.last_force = np.zeros(0)
+
+    def _wrench_cost(self, n_contacts: int) -> np.ndarray:
+        return self.stance_wrench_cost if n_contacts == 1 else self.wrench_cost
 
     def mass_matrix(self, data: mujoco.MjData) -> np.ndarray:
         mujoco.mj_fullM(self.model, data, self.M)
@@ -162,7 +171,7 @@ class TaskSpaceController:
         # Contact moments cost far more than forces: a foot can only carry small moments
         # (its half-width is 4 cm), so load shifts between feet go through the forces.
         idx = np.arange(nv, n)
-        H[idx, idx] += np.tile(self.wrench_cost, len(contact_jacs))
+        H[idx, idx] += np.tile(self._wrench_cost(len(contact_jacs)), len(contact_jacs))
 
         m = C.shape[0]
         K = np.zeros((n + m, n + m))
@@ -213,8 +222,8 @@ class TaskSpaceController:
             M, h, data.qvel, Jc, cb, self.task_jac[:nt], self.task_accel[:nt],
             self.task_weight[:nt],
             self._base64, passive, tau_p, np.asarray(fix_i, np.int64), np.asarray(fix_v, float),
-            self.wrench_cost, self.eps_qdd, self.kd_contact, self._act64, self.torque_limit, sol,
-            self.raw_torque,
+            self._wrench_cost(len(contact_jacs)), self.eps_qdd, self.kd_contact, self._act64,
+            self.torque_limit, sol, self.raw_torque,
         )  # fmt: skip
         self.last_qdd = sol[: self.nv].copy()
         self.last_force = sol[self.nv : self.nv + nc].copy()
@@ -244,7 +253,7 @@ class TaskSpaceController:
         tau = kkt_torques(
             M, h, qvel, contact_jac, contact_bias, self.task_jac[:n_rows],
             self.task_accel[:n_rows], self.task_weight[:n_rows], self._base64, passive_dofs,
-            passive_torque, fix_i, fix_v, self.wrench_cost, self.eps_qdd, self.kd_contact,
+            passive_torque, fix_i, fix_v, self.stance_wrench_cost, self.eps_qdd, self.kd_contact,
             self._act64, self.torque_limit, self._sol, self.raw_torque,
         )  # fmt: skip
         self.last_qdd = self._sol[: self.nv]

@@ -50,6 +50,37 @@ def test_fast_walking_keeps_joint_speeds_and_pelvis_yaw() -> None:
     assert r.pelvis_yaw_pp <= math.radians(5.0)
 
 
+@pytest.mark.parametrize("cost", [1e-3, None])
+def test_the_stance_foot_yaw_moment_costs_enough_to_walk_changing_commands_at_1_3(
+    cost: float | None,
+) -> None:
+    """The falls above 1.15 m/s: the swing leg's yaw reaction held the stance foot at its
+    yaw-friction limit, and the re-solve with that moment pinned gave up pelvis height until
+    the stance foot lifted off. With the foot's yaw moment costed (WalkerParams.
+    stance_yaw_moment_cost) the arms and torso carry it first: the changing-command trial
+    that fell (1.3 m/s, dth +-0.065, v_lat +-0.075 flipped at 0.03 per step, seed 2) holds,
+    with the moment pinned in few ticks; with the old cost (1e-3) it falls."""
+    from dataclasses import replace
+
+    from robot.envelope import trial_commands
+    from robot.gait import WalkerParams
+    from robot.trials import run_trial
+
+    params = WalkerParams()
+    if cost is not None:
+        params = replace(params, stance_yaw_moment_cost=cost)
+    sim = DigitSim(seed=2, n_pedestrian_slots=1, params=params)
+    commands = trial_commands(1.3, 0.065, 0.075, "flipped", 6.0, (0.03, 0.03), seed=2)
+    r = run_trial(commands, seed=2, sim=sim)
+    limited = sim.controller.foot_yaw_limited_ticks / sim.controller.single_support_ticks
+    if cost is not None:
+        assert r.fell
+        return
+    assert not r.fell, r.fall_reason
+    assert limited < 0.15
+    assert r.max_joint_speed_ratio < 1.0, r.joint_speed_ratio
+
+
 def test_far_outside_the_envelope_falls() -> None:
     fast = DigitSim(seed=0, n_pedestrian_slots=1)
     _walk(fast, 2.5, 0.0, 8.0, ramp=0.5)
@@ -154,6 +185,42 @@ def test_measured_region_matches_the_stored_trials() -> None:
         trials = saved[key]
         assert len(trials) >= 20 and not any(t["fell"] for t in trials)
         assert min(t["seed"] for t in trials) >= first  # seeds never used for measuring
+
+
+def test_the_current_controllers_region_reaches_1_3_m_s() -> None:
+    """docs/digit_envelope_next.json (crowdsim envelope --seeds 2 --validate 20, on the
+    controller whose stance foot yaw moment is costed; not yet robot.limits.REGION, which was
+    measured before it): the region derived from its trials, with every speed's corner shrunk
+    where all changing trials fell (and the smaller corner's trials in the file), holds the
+    issue's three commands, 1.3 m/s straight among them, and no validation trial fell."""
+    import json
+    from pathlib import Path
+
+    from robot.envelope import EnvelopeGrid, consistency_problems, safe_region
+    from robot.envelope_changes import change_cells, shrink_corners, with_change_bounds
+    from robot.envelope_ramps import ramp_cells, with_ramp_bounds
+    from robot.limits import REGION
+
+    path = Path(__file__).parents[2] / "docs" / "digit_envelope_next.json"
+    saved = json.loads(path.read_text())
+    grid = EnvelopeGrid(**{k: tuple(v) if isinstance(v, list) else v
+                           for k, v in saved["grid"].items()})  # fmt: skip
+    held = safe_region(saved["rows"], grid)
+    corners = shrink_corners(held, saved["changes"], saved["rows"], grid)
+    assert corners != held  # 1.3 and 1.45 m/s kept smaller corners
+    assert change_cells(corners, grid, saved["changes"]) == []  # every corner's trials ran
+    changing = with_change_bounds(corners, saved["changes"], grid)
+    assert len(saved["ramps"]) >= len(ramp_cells(changing))
+    region = with_ramp_bounds(changing, saved["ramps"])
+    assert json.loads(json.dumps(region.as_dict())) == saved["limits"]
+    assert consistency_problems(region) == []
+    for v, dth, v_lat in ((1.3, 0.0, 0.0), (1.0, 0.2617, 0.0), (0.6, 0.0, 0.3)):
+        assert region.contains(v, dth, v_lat)
+    assert region.v_sag_max > REGION.v_sag_max
+    for key, first in (("validation", 1000), ("validation_changing", 2000)):
+        trials = saved[key]
+        assert len(trials) >= 20 and not any(t["fell"] for t in trials)
+        assert min(t["seed"] for t in trials) >= first
 
 
 def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
