@@ -80,6 +80,9 @@ class EnvelopeGrid:
     change_rates: tuple[float, ...] | None = None
     change_modes: tuple[str, ...] = ("flipped", "random")
     change_seeds: tuple[int, ...] = (2, 3)
+    # Where every candidate rate fell at a speed's corner, walk the next smaller safe corner
+    # there (robot/envelope_changes.py: shrink_corners); False: the speed leaves the region
+    smaller_corners: bool = False
 
     def pairs(self) -> list[tuple[float, float]]:
         """(heading change, lateral speed) combinations tried at every speed."""
@@ -124,6 +127,7 @@ REGION_GRID = EnvelopeGrid(
     ),  # fmt: skip
     paired=True,
     change_rates=CHANGE_RATES,
+    smaller_corners=True,
 )
 
 QUICK_GRID = EnvelopeGrid(

@@ -82,7 +82,12 @@ def run(args: argparse.Namespace) -> int:
         validate,
         write_limits,
     )
-    from robot.envelope_changes import change_cells, measure_changes, with_change_bounds
+    from robot.envelope_changes import (
+        change_cells,
+        measure_changes,
+        shrink_corners,
+        with_change_bounds,
+    )
     from robot.envelope_ramps import measure_ramps, ramp_cells, ramp_scales, with_ramp_bounds
     from robot.limits import PUBLISHED
 
@@ -121,10 +126,17 @@ def run(args: argparse.Namespace) -> int:
             changes = []
             if grid.change_rates is None:
                 grid = replace(grid, change_rates=REGION_GRID.change_rates)
-        if limits is not None and grid.change_rates is not None and not changes:
-            n = len(change_cells(limits, grid))
+        while limits is not None and grid.change_rates is not None:
+            # every corner's changing trials; where all fell, the next smaller corner's
+            if grid.smaller_corners:
+                limits = shrink_corners(limits, changes, rows, grid)
+            n = len(change_cells(limits, grid, changes))
+            if not n:
+                break
             with tqdm(total=n, desc="changing-command trials", unit="trial") as bar:
-                changes = measure_changes(limits, grid, args.workers, lambda _r: bar.update(1))
+                changes = changes + measure_changes(
+                    limits, grid, args.workers, lambda _r: bar.update(1), changes
+                )
         if limits is not None and changes:
             box = limits = with_change_bounds(limits, changes, grid)
         if args.ramps and args.from_json is not None:

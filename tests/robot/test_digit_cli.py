@@ -255,3 +255,35 @@ def test_change_bounds_take_each_speeds_largest_rate_that_held(tmp_path: Path) -
     finally:
         del sys.modules["limits_copy2"]
     assert module.REGION.as_dict() == region.as_dict()
+
+
+def test_a_speed_whose_changing_trials_all_fell_takes_its_next_smaller_corner() -> None:
+    """Where the changing trials fell under every candidate rate at a speed's corner, that
+    speed keeps a smaller safe corner of the held and stepped trials (measured there in turn)
+    instead of leaving the region."""
+    from dataclasses import replace
+
+    from robot.envelope import safe_region
+    from robot.envelope_changes import change_cells, shrink_corners, with_change_bounds
+
+    corners = ((0.0, 0.0), (0.065, 0.075), (0.13, 0.3))
+    grid = replace(REGION_GRID, speeds=(0.0, 0.3), corners=corners, change_rates=(0.13, 0.03))
+    rows = [{"v_sag": v, "dth": d, "v_lat": vl, "falls": 0} for v in grid.speeds
+            for d, vl in corners]  # fmt: skip
+    held = safe_region(rows, grid, cap=None)
+    assert (held.dth_limit(0.3), held.v_lat_limit(0.3)) == (0.13, 0.3)
+
+    def trials(limits, fell):  # noqa: ANN001, ANN202
+        return [{"v_sag": c[0], "dth": c[1], "v_lat": c[2], "rate": c[5], "mode": c[3],
+                 "fell": fell(c)} for c in change_cells(limits, grid)]  # fmt: skip
+
+    changes = trials(held, lambda c: c[0] == 0.3)  # every rate fell at 0.3's corner
+    assert with_change_bounds(held, changes, grid).v_sag_max == 0.0
+    shrunk = shrink_corners(held, changes, rows, grid)
+    assert (shrunk.dth_limit(0.3), shrunk.v_lat_limit(0.3)) == (0.065, 0.075)
+    todo = change_cells(shrunk, grid, changes)
+    assert todo and {c[0] for c in todo} == {0.3}  # only the new corner is walked
+    changes += [t for t in trials(shrunk, lambda c: c[5] > 0.03) if t["v_sag"] == 0.3]
+    assert shrink_corners(shrunk, changes, rows, grid) == shrunk  # 0.03 held: it stays
+    region = with_change_bounds(shrunk, changes, grid)
+    assert region.v_sag_max == 0.3 and region.dth_change_limit(0.3) == 0.03
