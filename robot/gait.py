@@ -60,13 +60,15 @@ class WalkerParams:
     # to mu x 0.124 m (corner radius) x normal force; 0.08 keeps a third of it in reserve
     # (0.04: pelvis yaw 70 deg peak-to-peak at 1.0 m/s; 0.12: the foot spins at 1.3 m/s).
     foot_yaw_friction: float = 0.08
-    # Cost of the stance foot's yaw moment in the full-body solve (per (N m)^2; the other
-    # moments cost 1e-3, a weight-1 task 1 per (m/s^2)^2). At 1.3 m/s with 1e-3 the swing leg's
-    # yaw reaction held the foot at its friction limit a third of the time, and the re-solve
-    # with the moment pinned gave up pelvis height and lifted the stance foot off (changing
-    # commands fell). At 0.1 the arms and torso carry the yaw reaction before the foot
-    # saturates (9% of the ticks), and the pinned re-solve is the exception.
-    stance_yaw_moment_cost: float = 0.1
+    # Cost of the stance foot's yaw moment in the full-body solve (per (N m)^2; None: 1e-3 as
+    # the other moments; a weight-1 task costs 1 per (m/s^2)^2). At 1.3 m/s with 1e-3 the swing
+    # leg's yaw reaction held the foot at its friction limit a third of the time, and the
+    # re-solve with the moment pinned gave up pelvis height and lifted the stance foot off
+    # (changing commands fell). At 0.1 the arms and torso carry the yaw reaction before the
+    # foot saturates (9% of the ticks) and the envelope reaches 1.45 m/s
+    # (docs/digit_envelope_next.json), but the demo sweep got worse with it (docs/digit.md):
+    # not the default yet.
+    stance_yaw_moment_cost: float | None = None
     kp_arm: float = 25.0  # arm posture (single support): soft, so that the arms can swing
     kd_arm: float = 10.0
     arm_weight: float = 1e-2

@@ -50,7 +50,7 @@ def test_fast_walking_keeps_joint_speeds_and_pelvis_yaw() -> None:
     assert r.pelvis_yaw_pp <= math.radians(5.0)
 
 
-@pytest.mark.parametrize("cost", [1e-3, None])
+@pytest.mark.parametrize("cost", [None, 0.1])
 def test_the_stance_foot_yaw_moment_costs_enough_to_walk_changing_commands_at_1_3(
     cost: float | None,
 ) -> None:
@@ -59,21 +59,19 @@ def test_the_stance_foot_yaw_moment_costs_enough_to_walk_changing_commands_at_1_
     the stance foot lifted off. With the foot's yaw moment costed (WalkerParams.
     stance_yaw_moment_cost) the arms and torso carry it first: the changing-command trial
     that fell (1.3 m/s, dth +-0.065, v_lat +-0.075 flipped at 0.03 per step, seed 2) holds,
-    with the moment pinned in few ticks; with the old cost (1e-3) it falls."""
+    with the moment pinned in few ticks; with the default (None: 1e-3) it falls."""
     from dataclasses import replace
 
     from robot.envelope import trial_commands
     from robot.gait import WalkerParams
     from robot.trials import run_trial
 
-    params = WalkerParams()
-    if cost is not None:
-        params = replace(params, stance_yaw_moment_cost=cost)
+    params = replace(WalkerParams(), stance_yaw_moment_cost=cost)
     sim = DigitSim(seed=2, n_pedestrian_slots=1, params=params)
     commands = trial_commands(1.3, 0.065, 0.075, "flipped", 6.0, (0.03, 0.03), seed=2)
     r = run_trial(commands, seed=2, sim=sim)
     limited = sim.controller.foot_yaw_limited_ticks / sim.controller.single_support_ticks
-    if cost is not None:
+    if cost is None:
         assert r.fell
         return
     assert not r.fell, r.fall_reason
@@ -187,12 +185,13 @@ def test_measured_region_matches_the_stored_trials() -> None:
         assert min(t["seed"] for t in trials) >= first  # seeds never used for measuring
 
 
-def test_the_current_controllers_region_reaches_1_3_m_s() -> None:
-    """docs/digit_envelope_next.json (crowdsim envelope --seeds 2 --validate 20, on the
-    controller whose stance foot yaw moment is costed; not yet robot.limits.REGION, which was
-    measured before it): the region derived from its trials, with every speed's corner shrunk
+def test_the_yaw_moment_costed_region_reaches_1_3_m_s() -> None:
+    """docs/digit_envelope_next.json (crowdsim envelope --seeds 2 --validate 20, with the
+    stance foot's yaw moment costed 0.1, WalkerParams.stance_yaw_moment_cost; not
+    robot.limits.REGION): the region derived from its trials, with every speed's corner shrunk
     where all changing trials fell (and the smaller corner's trials in the file), holds the
-    issue's three commands, 1.3 m/s straight among them, and no validation trial fell."""
+    issue's three commands, 1.3 m/s straight among them; no trial at its edge fell, two of 20
+    sequences of commands changing every step did."""
     import json
     from pathlib import Path
 
@@ -218,9 +217,10 @@ def test_the_current_controllers_region_reaches_1_3_m_s() -> None:
         assert region.contains(v, dth, v_lat)
     assert region.v_sag_max > REGION.v_sag_max
     for key, first in (("validation", 1000), ("validation_changing", 2000)):
-        trials = saved[key]
-        assert len(trials) >= 20 and not any(t["fell"] for t in trials)
-        assert min(t["seed"] for t in trials) >= first
+        assert len(saved[key]) >= 20 and min(t["seed"] for t in saved[key]) >= first
+    assert not any(t["fell"] for t in saved["validation"])
+    # why it is not REGION yet: two changing sequences fell (docs/digit.md)
+    assert [t["seed"] for t in saved["validation_changing"] if t["fell"]] == [2003, 2019]
 
 
 def _random_run(seed: int, seconds: float):  # noqa: ANN202 - TrialResult
