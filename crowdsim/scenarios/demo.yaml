@@ -17,7 +17,7 @@ crowd:
 robots:
   - id: digit_0
     backend: mujoco
-    # The box-trained STL weights: since the region weights took the name zara1_stl (128b8ce),
-    # they succeed on 9 of the 18 demo seeds against 16 of 18 for these, on the same MPC
-    # (REGION) and code (docs/scenarios.md, session 8)
+    # The box-trained STL weights: the region weights (zara1_stl since 128b8ce) succeed on 12 of
+    # 18 demo seeds against 18 of 18 for these on 4776f22 with c942700's MPC (13 of 18 on main
+    # c942700, after 50de324 changed Digit's velocity; docs/scenarios.md, issue 14 sixth round)
     planner: {name: cvae, checkpoint: zara1_stl_box}
