@@ -63,9 +63,10 @@ def advance(
             if r in others:
                 others[r](world.robot_state)
             state = backends[r].advance(dt, peds)
-            if not np.isfinite(state.as_array()).all():
+            row = state.as_array()
+            if not np.isfinite(row).all():
                 raise CrowdsimError(f"robot backend of robot {r} returned a non-finite state")
-            robots[r] = state
+            robots.array[r] = row  # (RobotStates.__setitem__'s row, built once)
             nxt[r] = (state.x, state.y, state.vx, state.vy)  # its proxy's [x, y, vx, vy]
         world.substep(nxt)
         peds = world.pedestrians()
