@@ -274,23 +274,33 @@ class CondensedQp(QpBuffers):
         if c is None:
             self.load(arrays, s, u, y, soft)
             return self.solve(y)
-        lay, cfg = self.layout, self.config
+        fused = getattr(self, "_fused", None)
+        if fused is None or fused[0] is not self.backend:
+            fused = self._fused = (self.backend, *self._fused_arguments())
         y_in = y if y is not None else self._zero_y
         self.convex, ok, iters, dz, y_out, model = load_solve_daqp(
             np.ascontiguousarray(s), np.ascontiguousarray(u), y_in, y is not None, soft,
-            *arrays, self.bounds, self.coef4, cfg.cbf_margin, cfg.cbf_soft_below,
-            cfg.condensed_floor, self.dmat, self.dxd, self.t_index, self.t_value,
-            float(cfg.slack_l2), self.p_pos, self.a_var_pos,
-            int(lay.cbf_rows[0, 0]) if lay.n_pedestrians else lay.n_rows,
-            int(lay.input_rows[0, 0]), int(lay.lateral_rows[0, 0]), self.a_lat_pos,
-            self.p_values, self.a_values, self.q, self.lo, self.hi, self.h_raw,
-            self.turn_planes, self._turn_rows, self._rate_rows, self.a_rate_pos,
-            self._linear_rows if self._relax else self._no_rows,
-            *self.backend.dense_buffers(), c.address, c.settings, *self.backend.answer_buffers(),
+            *arrays, *fused[1], c.address, c.settings, *fused[2],
         )  # fmt: skip
         if not ok:
             return QpSolution(QpStatus.FAILED, int(iters), dz, y_out)
         return QpSolution(QpStatus.SOLVED, int(iters), dz, y_out, model)
+
+    def _fused_arguments(self) -> tuple[tuple, tuple]:
+        """load_solve_daqp's arguments that stay the same between calls (this QP's buffers,
+        the settings, the back end's buffers), before and after DAQP's C entry point, built
+        once per back end."""
+        lay, cfg = self.layout, self.config
+        head = (
+            self.bounds, self.coef4, cfg.cbf_margin, cfg.cbf_soft_below, cfg.condensed_floor,
+            self.dmat, self.dxd, self.t_index, self.t_value, float(cfg.slack_l2), self.p_pos,
+            self.a_var_pos, int(lay.cbf_rows[0, 0]) if lay.n_pedestrians else lay.n_rows,
+            int(lay.input_rows[0, 0]), int(lay.lateral_rows[0, 0]), self.a_lat_pos,
+            self.p_values, self.a_values, self.q, self.lo, self.hi, self.h_raw,
+            self.turn_planes, self._turn_rows, self._rate_rows, self.a_rate_pos,
+            self._linear_rows if self._relax else self._no_rows, *self.backend.dense_buffers(),
+        )  # fmt: skip
+        return head, tuple(self.backend.answer_buffers())
 
     def input_step(self, dz: np.ndarray) -> np.ndarray:
         """The inputs' step (N, 3) in a QP answer: du = T dw."""
