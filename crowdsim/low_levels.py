@@ -113,6 +113,10 @@ class LipLowLevel:
     def com(self) -> np.ndarray:
         return self.position_velocity()[0]
 
+    def walking_velocity(self) -> np.ndarray:
+        """The velocity contacts are attributed with: the LIP's own (it has no sway)."""
+        return self.position_velocity()[1]
+
     def position_velocity(self) -> tuple[np.ndarray, np.ndarray, float]:
         """CoM ground position, velocity and heading now (continuous LIP flow in the step)."""
         s = self.state
@@ -308,21 +312,27 @@ class MujocoLowLevel:
         return self.sim.com_position()[:2]
 
     def position_velocity(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """Pelvis ground position (drives the Pymunk proxy), walking velocity, heading.
+        """Pelvis ground position (drives the Pymunk proxy), CoM velocity, heading.
 
-        The walking velocity is what the robot's motion is without its gait's sway, as a
-        pedestrian's disc velocity is (and as the LIP low level's, which has no sway): along
-        the heading the CoM velocity now (it varies by about 0.03 m/s over a step), across
-        it the CoM's mean velocity over the last ``GAIT_STEPS`` steps (:meth:`walking_lateral`).
-        Pedestrians perceive it, contacts are attributed with it and the planner observes it.
+        The velocity is the body's, its gait's sway included: the proxy's velocity stays the
+        rate of the position it is given (the pelvis sways too), and it is what pedestrians
+        perceive and the planner observes. Contacts are attributed with
+        :meth:`walking_velocity` instead.
         """
         sim = self.sim
-        p = sim.pelvis_position()[:2]
+        return sim.pelvis_position()[:2], sim.com_velocity()[:2], sim.heading()
+
+    def walking_velocity(self) -> np.ndarray:
+        """The robot's motion without its gait's sway, as a pedestrian's disc velocity is (and
+        as the LIP low level's, which has no sway): along the heading the CoM velocity now (it
+        varies by about 0.03 m/s over a step), across it the CoM's mean velocity over the last
+        ``GAIT_STEPS`` steps (:meth:`walking_lateral`). Contacts are attributed with it."""
+        sim = self.sim
         th = sim.heading()
         e = np.array([math.cos(th), math.sin(th)])
         side = np.array([-e[1], e[0]])
         v_sag = float(sim.com_velocity()[:2] @ e)
-        return p, v_sag * e + self.walking_lateral(th) * side, th
+        return v_sag * e + self.walking_lateral(th) * side
 
     def walking_lateral(self, heading: float) -> float:
         """The CoM's mean velocity across ``heading`` over the last ``GAIT_STEPS`` steps (over

@@ -383,9 +383,10 @@ class RobotStack:
         free = (pos, vel)
         if self._segments.shape[0]:
             pos, vel = self._obstacle_step(pos, vel)
-        self._detect_contacts(pos, vel, peds, ids)
+        walk = self.low.walking_velocity() if pos is free[0] else vel  # attribution: no sway
+        self._detect_contacts(pos, walk, peds, ids)
         if self._robots.shape[0]:
-            self._detect_robot_contacts(pos, vel)
+            self._detect_robot_contacts(pos, walk)
         if pos is not free[0]:  # stopped at an obstacle: the low level's state moved
             return self.state()
         return RobotState(  # = self.state(), without computing the pose a second time

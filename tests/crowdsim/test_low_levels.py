@@ -84,9 +84,8 @@ def test_the_lag_model_brings_the_planned_speed_closer_to_what_mujoco_digit_walk
 
 def test_mujoco_digit_stepping_in_place_reports_no_sway_as_its_velocity() -> None:
     """Stepping in place, Digit's CoM sways sideways at up to about 0.4 m/s, alternating each
-    step; the velocity the low level reports (what pedestrians perceive, what contacts are
-    attributed with) is its walking velocity, near zero, as the LIP low level's is; walking
-    sideways, it is the drift."""
+    step; the walking velocity the low level reports (what contacts are attributed with) is
+    near zero, as the LIP low level's is; walking sideways, it is the drift."""
     low = MujocoLowLevel(DEFAULT_LIMITS, seed=0, n_slots=0)
     low.reset(np.zeros(2), 0.0)
     sway, reported = [], []
@@ -96,7 +95,7 @@ def test_mujoco_digit_stepping_in_place_reports_no_sway_as_its_velocity() -> Non
             low.advance(DEFAULT_LIMITS.step_time / 8)
             if k >= 3:  # the first steps from standing still shift the weight
                 sway.append(abs(low.sim.com_velocity()[1]))
-                reported.append(np.hypot(*low.position_velocity()[1]))
+                reported.append(np.hypot(*low.walking_velocity()))
         low.end_step()
     assert not low.fell
     assert max(sway) > 0.25  # the sway is there
