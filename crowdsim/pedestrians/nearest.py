@@ -105,3 +105,40 @@ def nearest(i, px, py, sources, rank, origin, nx, ny, start, order, reach, kmax,
                 gy += 1 if full else gap
         ring += 1
     return cnt
+
+
+@numba.njit(cache=True)
+def nearest_3x3(i, px, py, sources, origin, nx, ny, start, order, reach, kmax, nb_idx, nb_d2):
+    """The ``kmax`` sources closest to (px, py) within ``reach`` among the 3 x 3 cells around
+    it (cells at least ``reach`` wide), nearest first (insertion into the sorted buffers
+    ``nb_idx`` / ``nb_d2``), without source ``i``: the search of a sparse crowd; returns how
+    many."""
+    reach2 = reach * reach
+    cnt = 0
+    cx, cy = cell_of(px, py, origin, nx, ny)
+    for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+        for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            g = gx * ny + gy
+            for idx in range(start[g], start[g + 1]):
+                j = order[idx]
+                if j == i:
+                    continue
+                ddx = sources[j, 0] - px
+                ddy = sources[j, 1] - py
+                d2 = ddx * ddx + ddy * ddy
+                if d2 > reach2:
+                    continue
+                if cnt < kmax:
+                    pos = cnt
+                    cnt += 1
+                elif d2 < nb_d2[kmax - 1]:
+                    pos = kmax - 1
+                else:
+                    continue
+                while pos > 0 and nb_d2[pos - 1] > d2:
+                    nb_d2[pos] = nb_d2[pos - 1]
+                    nb_idx[pos] = nb_idx[pos - 1]
+                    pos -= 1
+                nb_d2[pos] = d2
+                nb_idx[pos] = j
+    return cnt

@@ -46,11 +46,15 @@ from crowdsim.pedestrians.base import (
 from crowdsim.pedestrians.grid import (
     beyond_reach,
     build_grid,
-    cell_of,
     closest_on_segment,
     planned_position_and_goal_velocity,
 )
-from crowdsim.pedestrians.nearest import dense_enough, nearest, ranked_fine_grid
+from crowdsim.pedestrians.nearest import (
+    dense_enough,
+    nearest,
+    nearest_3x3,
+    ranked_fine_grid,
+)
 
 
 @dataclass(frozen=True)
@@ -204,7 +208,6 @@ def _orca(
     nb_idx = np.empty(kmax, np.int64)
     nb_d2 = np.empty(kmax)
     nb_rank = np.empty(kmax, np.int64)
-    nd2 = ndist * ndist
     opt = np.empty(2)
     stats = np.zeros(2)  # [pedestrians that needed the fall-back, largest remaining violation]
     for i in range(n):
@@ -238,33 +241,8 @@ def _orca(
             cnt = nearest(i, px, py, sources, rank, f_origin, f_nx, f_ny, f_start, f_order, ndist,
                           kmax, nb_idx, nb_d2, nb_rank)  # fmt: skip
         else:
-            cnt = 0
-            cx, cy = cell_of(px, py, origin, nx, ny)
-            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-                    g = gx * ny + gy
-                    for idx in range(start[g], start[g + 1]):
-                        j = order[idx]
-                        if j == i:
-                            continue
-                        ddx = sources[j, 0] - px
-                        ddy = sources[j, 1] - py
-                        d2 = ddx * ddx + ddy * ddy
-                        if d2 > nd2:
-                            continue
-                        if cnt < kmax:
-                            pos_ = cnt
-                            cnt += 1
-                        elif d2 < nb_d2[kmax - 1]:
-                            pos_ = kmax - 1
-                        else:
-                            continue
-                        while pos_ > 0 and nb_d2[pos_ - 1] > d2:
-                            nb_d2[pos_] = nb_d2[pos_ - 1]
-                            nb_idx[pos_] = nb_idx[pos_ - 1]
-                            pos_ -= 1
-                        nb_d2[pos_] = d2
-                        nb_idx[pos_] = j
+            cnt = nearest_3x3(i, px, py, sources, origin, nx, ny, start, order, ndist, kmax,
+                              nb_idx, nb_d2)  # fmt: skip
         for q in range(cnt):
             j = nb_idx[q]
             rpx = sources[j, 0] - px

@@ -4,46 +4,11 @@ exactly tied distances, sparse and dense, with robots among the sources and abse
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 import pytest
 
-from crowdsim.pedestrians.grid import build_grid, cell_of
-from crowdsim.pedestrians.nearest import nearest, ranked_fine_grid
-
-
-@numba.njit(cache=True)
-def _scan_3x3(i, px, py, sources, origin, nx, ny, start, order, reach, kmax, nb_idx, nb_d2):
-    """ORCA's neighbour search before issue 20's third round (a copy of its loop)."""
-    nd2 = reach * reach
-    cnt = 0
-    cx, cy = cell_of(px, py, origin, nx, ny)
-    for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-        for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-            g = gx * ny + gy
-            for idx in range(start[g], start[g + 1]):
-                j = order[idx]
-                if j == i:
-                    continue
-                ddx = sources[j, 0] - px
-                ddy = sources[j, 1] - py
-                d2 = ddx * ddx + ddy * ddy
-                if d2 > nd2:
-                    continue
-                if cnt < kmax:
-                    pos_ = cnt
-                    cnt += 1
-                elif d2 < nb_d2[kmax - 1]:
-                    pos_ = kmax - 1
-                else:
-                    continue
-                while pos_ > 0 and nb_d2[pos_ - 1] > d2:
-                    nb_d2[pos_] = nb_d2[pos_ - 1]
-                    nb_idx[pos_] = nb_idx[pos_ - 1]
-                    pos_ -= 1
-                nb_d2[pos_] = d2
-                nb_idx[pos_] = j
-    return cnt
+from crowdsim.pedestrians.grid import build_grid
+from crowdsim.pedestrians.nearest import nearest, nearest_3x3, ranked_fine_grid
 
 
 def _sources(kind: str, n: int, side: float, rng: np.random.Generator) -> np.ndarray:
@@ -76,7 +41,7 @@ def test_ring_search_keeps_the_3x3_scans_neighbours_in_its_order(kind, n, side, 
     found = 0
     for i in np.flatnonzero(valid[:n]):
         px, py = sources[i, 0], sources[i, 1]
-        want = _scan_3x3(i, px, py, sources, origin, nx, ny, start, order, reach, kmax,
+        want = nearest_3x3(i, px, py, sources, origin, nx, ny, start, order, reach, kmax,
                          want_idx, want_d2)  # fmt: skip
         got = nearest(i, px, py, sources, rank, f_origin, f_nx, f_ny, f_start, f_order, reach,
                       kmax, got_idx, got_d2, got_rank)  # fmt: skip
