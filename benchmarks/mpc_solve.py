@@ -35,7 +35,12 @@ the straight-to-goal path (m/s).  The envelope and avoidance set is
 to 0.26 rad between 0.6 and 1.0 m/s, so the rows bind).
 
 Every problem is built as the planner builds its own, with the lateral velocities already
-commanded (``StepPlanner.lateral``), so IPOPT solves the same program.
+commanded (``StepPlanner.lateral``), so IPOPT solves the same program.  A plan that needed CBF
+slack is re-planned by the planner (``MpcConfig.slack_speed``: its speeds capped; robot/mpc/
+slack_replan.py), and the plan it returns answers that re-plan's program: there IPOPT solves
+the re-plan's program too, from the plan the re-plan starts from, its cost is the one the
+gap compares with, and its time is the sum of IPOPT's two solves (as the planner's is of its
+two).
 
 Keys of OUT: ``rows``, one per loop and QP back end (``loop``, ``qp_solver`` and the keys
 below without prefix); ``median_ms_by_qp_solver`` / ``cpu_median_ms_by_qp_solver`` /
@@ -47,10 +52,16 @@ below without prefix); ``median_ms_by_qp_solver`` / ``cpu_median_ms_by_qp_solver
   cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup  thread CPU time (steadier when the
                                       machine is shared)
   cost_gap, cost_gap_median           95th percentile / median of
-                                      (J_sqp - J_ipopt) / max(J_ipopt, 1)
+                                      (J_sqp - J_ipopt) / max(J_ipopt, 1), IPOPT on the
+                                      program the plan answers (a re-plan's where one was made)
+  cost_gap_first_program              95th percentile with IPOPT on the first program always
+                                      (a re-planned plan on that program's objective: what
+                                      the re-plan's cap costs is in it)
+  replanned                           plans re-planned in CBF slack (slack_speed)
   h_min_plan_feasible                 smallest planned h over the feasible problems that
                                       start outside every disc, h(S_0) >= 0 (the paper's case)
   feasible_violations                 feasible problems whose SQP plan needed CBF slack
+  feasible_first_plan_violations      ... whose first plan (before a re-plan) needed it
   infeasible_problems                 problems IPOPT also needs slack for (non-reactive
                                       pedestrians walking into the robot)
   h_min                               smallest h of the executed path against every
@@ -139,8 +150,19 @@ def run(
 ):
     cfg = MpcConfig.from_settings({"rti": rti, **kw})
     planner = StepPlanner(cfg, limits)
+    replan = planner.slack_replan
+    # IPOPT on the program each plan answers: the first plan's limits (without the change
+    # bounds with change_rows "slack"), and a re-plan's (slack_speed's cap) where one was made
+    peers = {limits: ipopt}
+
+    def peer(lim: LocomotionLimits) -> IpoptStepPlanner:
+        if lim not in peers:
+            peers[lim] = IpoptStepPlanner(ipopt.config, lim)
+        return peers[lim]
+
     rec = {"ms": [], "ipopt_ms": [], "cpu": [], "ipopt_cpu": [], "gap": [], "status": {}}
-    rec.update(viol=0, h_min=np.inf, h_plan=np.inf, infeasible=0, iters=[])
+    rec.update(viol=0, h_min=np.inf, h_plan=np.inf, infeasible=0, iters=[], replanned=0)
+    rec.update(gap_first=[], first_viol=0)
     bar = tqdm(total=scenes * steps, desc=desc, leave=False)
     for k in range(scenes):
         state, goal, peds = scene(seed + k)
@@ -148,22 +170,43 @@ def run(
         for _ in range(steps):
             path = straight_path(state, goal, cfg.horizon, speed, limits)
             # the planner's own problem: with the lateral velocities it has commanded
-            prob = build_problem(
-                state, path, goal, peds, cfg, limits, lateral=planner.lateral,
-                turn=planner.turn, sagittal=planner.sagittal,
-            )
+            commanded = {"lateral": planner.lateral, "turn": planner.turn,
+                         "sagittal": planner.sagittal}  # fmt: skip
+            prob = build_problem(state, path, goal, peds, cfg, replan.first_limits, **commanded)
             init = planner.peek_initial_inputs(prob)
             c0 = time.thread_time()
             res = planner.solve(state, path, goal, peds)
             c1 = time.thread_time()
-            ref = ipopt.solve(prob, init)
+            ref = peer(replan.first_limits).solve(prob, init)
             c2 = time.thread_time()
+            ipopt_cpu, ipopt_ms, first = c2 - c1, ref.solve_time, res
+            answered = ref
+            if replan.replanned_with is not None:
+                # the plan answers the re-plan's program, solved from the plan it replaced
+                # (as the planner's re-plan starts): IPOPT solves that program too, and the
+                # planner's two solves are compared with IPOPT's two
+                rec["replanned"] += 1
+                first = replan.replaced
+                slow = build_problem(state, path, goal, peds, cfg, replan.replanned_with,
+                                     **commanded)  # fmt: skip
+                c2 = time.thread_time()
+                answered = peer(replan.replanned_with).solve(slow, first.inputs)
+                ipopt_cpu += time.thread_time() - c2
+                ipopt_ms += answered.solve_time
             rec["cpu"].append(1e3 * (c1 - c0))
-            rec["ipopt_cpu"].append(1e3 * (c2 - c1))
+            rec["ipopt_cpu"].append(1e3 * ipopt_cpu)
             rec["ms"].append(1e3 * res.solve_time)
-            rec["ipopt_ms"].append(1e3 * ref.solve_time)
+            rec["ipopt_ms"].append(1e3 * ipopt_ms)
             rec["iters"].append(res.iterations)
-            rec["gap"].append((res.cost - ref.cost) / max(abs(ref.cost), 1.0))
+            rec["gap"].append((res.cost - answered.cost) / max(abs(answered.cost), 1.0))
+            # the plan against IPOPT on the first program (until the re-plan was compared with
+            # its own program, the only comparison): a re-planned plan, on the first program's
+            # objective, then carries what the cap costs
+            cost = res.cost
+            if answered is not ref:
+                u = res.inputs
+                cost = planner.sqp.evaluate(prob, planner.sqp.rollout(prob, u), u)[0]
+            rec["gap_first"].append((cost - ref.cost) / max(abs(ref.cost), 1.0))
             rec["status"][res.status] = rec["status"].get(res.status, 0) + 1
             ref_feasible = float(np.max(ref.slack, initial=0.0)) <= 1e-6
             h0 = float(np.min(prob.h_values(prob.s0[None])[0], initial=np.inf))
@@ -171,6 +214,8 @@ def run(
                 rec["h_plan"] = min(rec["h_plan"], res.min_h)
                 if res.max_slack > cfg.slack_tol:
                     rec["viol"] += 1
+                if first.max_slack > cfg.slack_tol:
+                    rec["first_viol"] += 1  # (re-planned without slack or not)
             else:
                 rec["infeasible"] += 1
             state = apply_first_step(state, res, limits)
@@ -194,12 +239,15 @@ def summarise(rec: dict, prefix: str = "") -> dict:
         f"{prefix}speedup": float(np.median(ip) / np.median(ms)),
         f"{prefix}cost_gap": float(np.percentile(gap, 95)),
         f"{prefix}cost_gap_median": float(np.median(gap)),
+        f"{prefix}cost_gap_first_program": float(np.percentile(rec["gap_first"], 95)),
         f"{prefix}cpu_median_ms": float(np.median(cpu)),
         f"{prefix}ipopt_cpu_median_ms": float(np.median(ipc)),
         f"{prefix}cpu_speedup": float(np.median(ipc) / np.median(cpu)),
         f"{prefix}h_min": float(rec["h_min"]),
         f"{prefix}h_min_plan_feasible": float(rec["h_plan"]),
         f"{prefix}feasible_violations": int(rec["viol"]),
+        f"{prefix}feasible_first_plan_violations": int(rec["first_viol"]),
+        f"{prefix}replanned": int(rec["replanned"]),
         f"{prefix}infeasible_problems": int(rec["infeasible"]),
         f"{prefix}mean_sqp_iterations": float(np.mean(rec["iters"])),
         f"{prefix}statuses": rec["status"],
@@ -288,6 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
     keys += ("cpu_median_ms", "ipopt_cpu_median_ms", "mean_sqp_iterations")
     print(f"load average (1 min) at start / end: {load[0]:.2f} / {load[1]:.2f}")
+    keys += ("cost_gap_first_program", "replanned")
     for key in keys + ("h_min_plan_feasible", "feasible_violations"):
         cells = [f"{r['loop']}/{r['qp_solver']} {r[key]:.4g}" for r in out["rows"]]
         print(f"{key:>20}: " + "   ".join(cells))

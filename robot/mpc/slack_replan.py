@@ -59,6 +59,10 @@ class SlackReplan:
         self.first_limits = limits  # the change bounds held in every plan (change_rows always)
         self.slow_limits = limits
         self.slow: SequentialQp | None = None
+        # the last call's re-plan: the limits of the program its plan answers and the plan it
+        # replaced (None: not re-planned), for benchmarks that solve the same program
+        self.replanned_with: LocomotionLimits | None = None
+        self.replaced: MpcResult | None = None
         if config.change_rows == "slack" and has_rate_rows(limits):
             self.first_limits = replace(limits, dth_change_bound=None, v_lat_change_bound=None)
         if config.slack_speed is not None:  # with the change bounds held always, too
@@ -71,6 +75,7 @@ class SlackReplan:
         return self.first_limits is not self.limits or self.slow is not None
 
     def reset(self) -> None:
+        self.replanned_with, self.replaced = None, None
         if self.slow is not None:
             self.slow.reset()
 
@@ -83,14 +88,19 @@ class SlackReplan:
     ) -> MpcResult:
         """``res`` if it needs no slack (or neither option is on), else its re-plan; ``problem``
         builds the step's problem under given limits."""
+        self.replanned_with, self.replaced = None, None
         if not self.active or res.status != "slack":
             return res
+        self.replaced = res
         if self.slow is None:  # the change bounds at the limits' own speeds
+            self.replanned_with = self.limits
             prob = problem(self.limits)
             return restarts.apply(prob, sqp.solve(prob), fresh=True)
         u = np.column_stack([res.u_f, res.u_dth, res.u_lat])
         slowed = self.slow.solve(problem(self.slow_limits), (u, None), candidate=True)
         if slowed.status == "safe_stop":  # its first QP failed: the plan as it was
+            self.replaced = None
             return res
+        self.replanned_with = self.slow_limits
         sqp.warm = (np.column_stack([slowed.u_f, slowed.u_dth, slowed.u_lat]), None)
         return slowed

@@ -56,3 +56,26 @@ def test_outside_slack_the_speed_is_not_capped() -> None:
     res = planner.solve(state, _path(state), np.array([GOAL_AHEAD, 0.0]), np.zeros((0, 4)))
     assert res.status in ("solved", "max_iter")
     assert res.v_sag_cmd > MpcConfig().slack_speed + 0.2
+
+
+def test_the_replan_says_which_program_its_plan_answers() -> None:
+    """benchmarks/mpc_solve.py has IPOPT solve the program a re-planned plan answers (the
+    capped one) from the plan it replaced: the planner records both."""
+    planner = StepPlanner(MpcConfig(**STACK), REGION)
+    record = planner.slack_replan
+    state = LipState(0.0, 0.0, 0.0, 0.7)
+    for _ in range(5):  # _slow_person_ahead's scene
+        res = planner.solve(state, _path(state), np.array([state.x + GOAL_AHEAD, 0.0]),
+                            np.zeros((0, 4)))  # fmt: skip
+        assert record.replanned_with is None and record.replaced is None
+        state = apply_first_step(state, res, REGION)
+    state = LipState(state.x, state.y, state.theta, 0.73)
+    person = np.array([[state.x + 0.7, -0.27, -0.15, 0.2]])
+    res = planner.solve(state, _path(state), np.array([state.x + GOAL_AHEAD, 0.0]), person)
+    assert np.array_equal(res.inputs, _slow_person_ahead()[1].inputs)
+    assert record.replanned_with is not None
+    assert record.replanned_with.v_sag_max == MpcConfig().slack_speed
+    assert record.replaced is not None and record.replaced.status == "slack"
+    assert record.replaced.states[1:, 3].max() > MpcConfig().slack_speed  # the uncapped plan
+    planner.reset()
+    assert record.replanned_with is None and record.replaced is None
