@@ -27,6 +27,7 @@ Example:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -143,7 +144,8 @@ class LipLowLevel:
 class MujocoLowLevel:
     """Digit in MuJoCo (:class:`robot.sim.DigitSim`) as the low level.
 
-    ``qpos_rate`` (Hz) sets how often the full MuJoCo state is recorded for playback.
+    ``qpos_rate`` (Hz) sets how often the full MuJoCo state is recorded for playback;
+    ``walker`` holds walking-controller settings over their defaults (robot.gait.walker_params).
     """
 
     name = "mujoco"
@@ -154,12 +156,15 @@ class MujocoLowLevel:
         seed: int = 0,
         n_slots: int = 16,
         qpos_rate: float = 50.0,
+        walker: Mapping[str, float | None] | None = None,
     ) -> None:
+        from robot.gait import walker_params
         from robot.sim import DigitSim
 
         self.limits = limits
         self.seed = seed
-        self.sim = DigitSim(seed=seed, n_pedestrian_slots=n_slots)
+        self.params = walker_params(walker)
+        self.sim = DigitSim(seed=seed, n_pedestrian_slots=n_slots, params=self.params)
         self.n_slots = n_slots
         self.qpos_every = max(1, int(round(1.0 / (qpos_rate * self.sim.model.opt.timestep))))
         self.fell = False
@@ -176,7 +181,7 @@ class MujocoLowLevel:
         if segs.shape[0] == 0 and not polygons:
             return
         self.sim = DigitSim(
-            seed=self.seed, n_pedestrian_slots=self.n_slots,
+            seed=self.seed, n_pedestrian_slots=self.n_slots, params=self.params,
             obstacle_segments=segs, obstacle_polygons=tuple(polygons),
         )  # fmt: skip
 

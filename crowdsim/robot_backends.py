@@ -584,11 +584,12 @@ def mujoco_backend(
     yielding: bool = False,
     prediction: str = "constant_velocity",
     lateral_check: bool = False,
+    walker: dict[str, float | None] | None = None,
     **_: Any,
 ) -> RobotStack:
-    """``mujoco``: planner path -> MPC -> Digit in MuJoCo (ALIP + full-body control)."""
+    """``mujoco``: planner path -> MPC -> Digit in MuJoCo (ALIP + full-body control: walker)."""
     lim, cfg = _limits_and_config(limits, mpc)
-    low = MujocoLowLevel(lim, seed=seed, n_slots=n_slots, qpos_rate=qpos_rate)
+    low = MujocoLowLevel(lim, seed=seed, n_slots=n_slots, qpos_rate=qpos_rate, walker=walker)
     return RobotStack(low, cfg, lim, robot_id=robot_id, ped_radius=ped_radius,
                       yielding=yielding, prediction=prediction, lateral_check=lateral_check)
 

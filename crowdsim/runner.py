@@ -137,6 +137,7 @@ def _make_stack(robot: RobotSpec, rid: str, backend: str, seed: int, sc: Scenari
             yielding=robot.mpc.yield_rule,
             prediction=robot.mpc.prediction,
             lateral_check=robot.mpc.lateral_check,
+            walker=robot.walker,
         )
     return rb.mpc_lip_backend(limits=limits, mpc=cfg, robot_id=rid, ped_radius=sc.crowd.radius,
                               yielding=robot.mpc.yield_rule, prediction=robot.mpc.prediction,

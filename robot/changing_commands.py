@@ -25,6 +25,7 @@ from multiprocessing import get_context
 import numpy as np
 
 from robot.envelope import BASELINE_SPEED, BASELINE_STEPS
+from robot.gait import WalkerParams
 from robot.limits import LocomotionLimits
 from robot.trials import STEP, run_trial
 
@@ -67,12 +68,12 @@ def changing_commands(
     return out
 
 
-def _run(args: tuple[LocomotionLimits, int, float]) -> dict:
-    limits, seed, duration = args
+def _run(args: tuple[LocomotionLimits, int, float, WalkerParams | None]) -> dict:
+    limits, seed, duration, params = args
     commands = changing_commands(limits, np.random.default_rng(seed), int(round(duration / STEP)))
     # from steady walking, as the envelope's trials (2 s at 0.3 m/s after the weight shift)
     baseline = np.tile([BASELINE_SPEED, 0.0, 0.0], (BASELINE_STEPS, 1))
-    r = run_trial(np.vstack([baseline, commands]), seed=seed)
+    r = run_trial(np.vstack([baseline, commands]), seed=seed, params=params)
     return {
         "mode": "changing",
         "seed": seed,
@@ -96,9 +97,11 @@ def validate_changing(
     workers: int = 1,
     progress: Callable[[dict], None] | None = None,
     seed: int = CHANGING_SEED,
+    params: WalkerParams | None = None,
 ) -> list[dict]:
-    """``n`` trials of :func:`changing_commands` of ``duration`` s, seeds ``seed`` on."""
-    jobs = [(limits, seed + i, duration) for i in range(n)]
+    """``n`` trials of :func:`changing_commands` of ``duration`` s, seeds ``seed`` on, walked
+    with ``params`` (None: WalkerParams())."""
+    jobs = [(limits, seed + i, duration, params) for i in range(n)]
     out: list[dict] = []
     if workers <= 1:
         for job in jobs:

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robot.gait import WalkerParams, walker_params
 from robot.limits import PUBLISHED, LocomotionLimits, SpeedBound
 from robot.trials import STEP, run_trial
 
@@ -83,6 +84,18 @@ class EnvelopeGrid:
     # Where every candidate rate fell at a speed's corner, walk the next smaller safe corner
     # there (robot/envelope_changes.py: shrink_corners); False: the speed leaves the region
     smaller_corners: bool = False
+    # The walking controller's settings over WalkerParams()' defaults, (name, value) pairs
+    # (robot.gait.walker_params): every trial of the grid walks with them
+    walker: tuple[tuple[str, float | None], ...] = ()
+
+    def __post_init__(self) -> None:
+        pairs = self.walker.items() if isinstance(self.walker, dict) else self.walker
+        object.__setattr__(self, "walker", tuple((str(k), v) for k, v in pairs))
+        walker_params(dict(self.walker))  # ValueError for an unknown setting or bad value
+
+    def params(self) -> WalkerParams:
+        """The walking controller's settings of the trials."""
+        return walker_params(dict(self.walker))
 
     def pairs(self) -> list[tuple[float, float]]:
         """(heading change, lateral speed) combinations tried at every speed."""
@@ -180,13 +193,15 @@ def trial_commands(
 
 
 def run_cell(args: tuple) -> dict:
-    """One trial: (v, dth, v_lat, mode, seed, duration[, step_change]) -> its record (odd
-    seeds mirror the turn and the lateral speed)."""
+    """One trial: (v, dth, v_lat, mode, seed, duration[, step_change[, params]]) -> its record
+    (odd seeds mirror the turn and the lateral speed; params: the WalkerParams, None: the
+    defaults)."""
     v, dth, vl, mode, seed, duration, *rest = args
     step_change = rest[0] if rest else None
+    params = rest[1] if len(rest) > 1 else None
     sign = -1.0 if seed % 2 else 1.0
     commands = trial_commands(v, sign * dth, sign * vl, mode, duration, step_change, seed)
-    result = run_trial(commands, seed=seed)
+    result = run_trial(commands, seed=seed, params=params)
     baseline = BASELINE_STEPS * STEP
     return {
         "v_sag": v,
@@ -211,7 +226,7 @@ def measure(
     progress: Callable[[dict], None] | None = None,
 ) -> tuple[list[dict], list[dict]]:
     """Run every (cell, mode, seed) trial; return per-cell rows and per-trial records."""
-    jobs = [(*c, grid.duration) for c in grid.cells()]
+    jobs = [(*c, grid.duration, None, grid.params()) for c in grid.cells()]
     trials: list[dict] = []
     if workers <= 1:
         for job in jobs:
@@ -525,9 +540,11 @@ def validate(
     duration: float = 8.0,
     workers: int = 1,
     progress: Callable[[dict], None] | None = None,
+    params: WalkerParams | None = None,
 ) -> list[dict]:
-    """Trials of :func:`validation_commands` (odd seeds mirror the turn and lateral speed)."""
-    jobs = [(*c, duration) for c in validation_commands(limits, n)]
+    """Trials of :func:`validation_commands` (odd seeds mirror the turn and lateral speed),
+    walked with ``params`` (None: WalkerParams())."""
+    jobs = [(*c, duration, None, params) for c in validation_commands(limits, n)]
     out: list[dict] = []
     if workers <= 1:
         for job in jobs:

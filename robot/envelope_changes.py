@@ -123,7 +123,7 @@ def measure_changes(
     """Run :func:`change_cells` (with ``changes``: the corners not measured yet); one record
     per trial, with its ``rate``."""
     cells = change_cells(limits, grid, changes)
-    jobs = [(v, d, vl, mode, seed, grid.duration, (rate, rate))
+    jobs = [(v, d, vl, mode, seed, grid.duration, (rate, rate), grid.params())
             for v, d, vl, mode, seed, rate in cells]  # fmt: skip
     out: list[dict] = []
     if workers <= 1:

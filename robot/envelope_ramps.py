@@ -32,6 +32,7 @@ from multiprocessing import get_context
 import numpy as np
 
 from robot.envelope import BASELINE_SPEED, BASELINE_STEPS
+from robot.gait import WalkerParams
 from robot.limits import LocomotionLimits, SpeedBound
 from robot.trials import run_trial
 
@@ -106,10 +107,11 @@ def ramp_cells(
 
 
 def run_ramp(args: tuple) -> dict:
-    """One ramp trial: (limits, v0, v1, scale, seed) -> its record (odd seeds mirrored)."""
-    limits, v0, v1, scale, seed = args
+    """One ramp trial: (limits, v0, v1, scale, seed[, params]) -> its record (odd seeds
+    mirrored; params: the WalkerParams, None: the defaults)."""
+    limits, v0, v1, scale, seed, *rest = args
     commands = ramp_commands_from(limits, v0, v1, scale, -1.0 if seed % 2 else 1.0)
-    r = run_trial(commands, seed=seed)
+    r = run_trial(commands, seed=seed, params=rest[0] if rest else None)
     return {
         "v0": v0, "v1": v1, "scale": scale, "seed": seed, "fell": r.fell,
         "fall_time": r.fall_time, "fall_reason": r.fall_reason,
@@ -119,15 +121,19 @@ def run_ramp(args: tuple) -> dict:
 
 
 def measure_ramps(
-    limits: LocomotionLimits, workers: int = 1, progress: Callable[[dict], None] | None = None
+    limits: LocomotionLimits,
+    workers: int = 1,
+    progress: Callable[[dict], None] | None = None,
+    params: WalkerParams | None = None,
 ) -> list[dict]:
     """Run :func:`ramp_cells` on ``limits``, then the smaller scales one by one at the slow
-    speeds where every scale so far had a fall; one record per trial."""
+    speeds where every scale so far had a fall; one record per trial (walked with ``params``,
+    None: WalkerParams())."""
     pool = get_context("spawn").Pool(workers) if workers > 1 else None
     out: list[dict] = []
 
     def run(cells: list[tuple]) -> None:
-        jobs = [(limits, *cell) for cell in cells]
+        jobs = [(limits, *cell, params) for cell in cells]
         for rec in pool.imap(run_ramp, jobs) if pool else map(run_ramp, jobs):
             out.append(rec)
             if progress:

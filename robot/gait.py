@@ -12,7 +12,8 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 
 import mujoco
 import numpy as np
@@ -69,12 +70,58 @@ class WalkerParams:
     # (docs/digit_envelope_next.json), but the demo sweep got worse with it (docs/digit.md):
     # not the default yet.
     stance_yaw_moment_cost: float | None = None
+    # Weight of the pelvis height task in single support (the other tasks weigh 1 per
+    # (m/s^2)^2). With the foot's yaw moment costed, a turn at 1.3 m/s that asks the stance
+    # foot for more yaw moment than friction gives is paid for in pelvis height at weight 1:
+    # the pelvis rose 1.00 -> 1.11 m, the foot unloaded and lifted (the changing validation
+    # falls of docs/digit_envelope_next.json, seeds 2003 and 2019); at 10 the height holds and
+    # the pelvis yaw, arms and swing foot give (docs/digit.md). Not the default yet.
+    height_weight: float = 1.0
     kp_arm: float = 25.0  # arm posture (single support): soft, so that the arms can swing
     kd_arm: float = 10.0
     arm_weight: float = 1e-2
     kp_posture: float = 100.0
     kd_posture: float = 20.0
     posture_weight: float = 1e-2
+
+
+# Settings a user may change (crowdsim walk / envelope --walker, a scenario's robots.N.walker):
+# the scalar ones; step_time and step_width stay the MPC's (robot/limits.py).
+FIXED_SETTINGS = ("step_time", "step_width")
+
+
+def walker_settings() -> dict[str, bool]:
+    """The settable fields of :class:`WalkerParams`, each with whether it may be None."""
+    out = {}
+    for f in fields(WalkerParams):
+        if f.name not in FIXED_SETTINGS and f.type in ("float", "float | None"):
+            out[f.name] = f.type == "float | None"
+    return out
+
+
+def walker_params(settings: Mapping[str, float | None] | None = None) -> WalkerParams:
+    """:class:`WalkerParams` with ``settings`` (field name -> value) over the defaults.
+
+    ValueError, naming the allowed fields, for an unknown name; for a value that is not a
+    finite number >= 0 (None only where the field's default may be None).
+
+        >>> walker_params({"stance_yaw_moment_cost": 0.1}).stance_yaw_moment_cost
+        0.1
+    """
+    allowed = walker_settings()
+    changes: dict[str, float | None] = {}
+    for name, value in (settings or {}).items():
+        if name not in allowed:
+            raise ValueError(f"{name!r} is not a walker setting; allowed: {', '.join(allowed)}")
+        if value is None and allowed[name]:
+            changes[name] = None
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"{name}: {value!r} is not a number")
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{name}: {value!r} must be a finite number >= 0")
+        changes[name] = float(value)
+    return replace(WalkerParams(), **changes)
 
 
 @dataclass

@@ -143,6 +143,20 @@ class LocomotionLimits:
     def as_dict(self) -> dict[str, float | str]:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, values: dict) -> LocomotionLimits:
+        """The limits of :meth:`as_dict` (e.g. an envelope --json file's ``limits``).
+
+            >>> LocomotionLimits.from_dict(REGION.as_dict()) == REGION
+            True
+        """
+        bounds = ("dth_bound", "v_lat_bound", "dth_change_bound", "v_lat_change_bound")
+        out = dict(values)
+        for k in bounds:
+            if out.get(k) is not None:
+                out[k] = SpeedBound(tuple(out[k]["speeds"]), tuple(out[k]["values"]))
+        return cls(**out)
+
     def with_updates(self, **changes: float) -> LocomotionLimits:
         return replace(self, **changes)
 

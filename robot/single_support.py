@@ -68,6 +68,7 @@ class SingleSupportControl:
         Jst, bst = self._sole_jacobians(data, stance)
         passive = m.ankle_dofs["left" if stance == LEFT else "right"]
         tasks = self._pelvis_tasks(data, *tasks_ref)
+        tasks[2] = Task(tasks[2].jac, tasks[2].accel, p.height_weight)
         foot = data.site_xpos[m.soles[swing]]
         vfoot = Jsw[:3] @ data.qvel
         a_pos = acc + p.kp_swing * (pos - foot) + p.kd_swing * (vel - vfoot) - bsw[:3]
@@ -169,6 +170,7 @@ class SingleSupportControl:
             Jsw, bsw, data.site_xpos[m.soles[swing]], data.site_xmat[m.soles[swing]],
             yaw_quat(yaw_d), ref, self._sw_gains, w.task_jac, w.task_accel, w.task_weight,
         )  # fmt: skip
+        w.task_weight[3] = p.height_weight  # row 3 is the pelvis height task
         na = len(self._arm_dofs)
         if na:  # arm posture rows after the 10 of the kernel
             w.task_jac[nt : nt + na] = self._arm_jac

@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from robot.gait import WalkerParams
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import wrap_angle
 from robot.sim import DigitSim
@@ -144,16 +145,18 @@ def run_trial(
     progress: Callable[[int], None] | None = None,
     record_bodies: bool = False,
     heading: float | None = None,
+    params: WalkerParams | None = None,
 ) -> TrialResult:
     """Walk ``commands`` (n_steps x [v_sag, dth, v_lat]) from standing; stop at a fall.
 
     ``push`` = (time after walking starts, force N, duration s) applies one external push at
     the pelvis (disturbance tests only). ``progress(k)`` is called after each step;
     ``record_bodies`` keeps the robot's body positions at every step end (for filmstrips);
-    ``heading`` fixes the initial heading (default: drawn from the seed).
+    ``heading`` fixes the initial heading (default: drawn from the seed); ``params`` are the
+    walking controller's settings when no ``sim`` is given (default: WalkerParams()).
     """
     commands = np.asarray(commands, dtype=float).reshape(-1, 3)
-    sim = sim or DigitSim(seed=seed, n_pedestrian_slots=1)
+    sim = sim or DigitSim(seed=seed, n_pedestrian_slots=1, params=params)
     rng = np.random.default_rng(seed)
     heading0 = float(rng.uniform(-math.pi, math.pi))  # drawn always: same stream either way
     if heading is not None:

@@ -17,6 +17,12 @@ region). ``--validate N`` walks N commands at the region's
 edge (a random speed, the turn and lateral bounds there) on seeds never used for measuring:
 
     crowdsim envelope --from-json docs/digit_envelope.json --write
+
+``--walker NAME=VALUE`` (repeatable) walks every trial with that setting of the walking
+controller (robot.gait.WalkerParams) over its default; the --json file's grid records them
+(``walker``), and a --from-json run takes the file's unless --walker is given:
+
+    crowdsim envelope --walker stance_yaw_moment_cost=0.1 --json env.json
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import sys
 from pathlib import Path
 
 from crowdsim.commands._outputs import check_output_file
+from crowdsim.commands._walker import add_walker_argument, walker_settings_of
 from crowdsim.errors import UserError
 
 
@@ -64,6 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--uncapped", action="store_true", help="limits = the safe box, not capped at published"
     )
+    add_walker_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -97,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
             "--seeds, --workers, --duration and --validate-duration must be positive, "
             "--validate >= 0"
         )
+    walker = walker_settings_of(args.walker)
     check_output_file(args.json, args.force, "--json")
     check_output_file(args.plot, args.force, "--plot")
     if args.from_json is not None:
@@ -111,10 +120,17 @@ def run(args: argparse.Namespace) -> int:
             ramps = saved.get("ramps", [])
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UserError(f"--from-json {args.from_json}: not an envelope file ({exc})") from exc
+        if args.walker:
+            grid = replace(grid, walker=tuple(walker.items()))
     else:
         grid = QUICK_GRID if args.quick else replace(REGION_GRID, duration=args.duration)
         if not args.quick:
             grid = replace(grid, seeds=tuple(range(args.seeds)))
+        grid = replace(grid, walker=tuple(walker.items()))
+    if grid.walker:
+        told = ", ".join(f"{k}={v}" for k, v in grid.walker)
+        print(f"walking controller: {told} (over robot.gait.WalkerParams' defaults)")
+    if args.from_json is None:
         n = len(grid.cells())
         with tqdm(total=n, desc="envelope trials", unit="trial") as bar:
             rows, trials = measure(grid, workers=args.workers, progress=lambda _r: bar.update(1))
@@ -144,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
         if limits is not None and grid.change_rates is not None and not ramps:
             n = len(ramp_cells(limits))
             with tqdm(total=n, desc="speeding-up trials", unit="trial") as bar:
-                ramps = measure_ramps(limits, args.workers, lambda _r: bar.update(1))
+                ramps = measure_ramps(limits, args.workers, lambda _r: bar.update(1),
+                                      grid.params())  # fmt: skip
         if limits is not None and ramps:
             box = limits = with_ramp_bounds(limits, ramps)
             told = ", ".join(f"x{s:g} at {v:g}" for v, s in ramp_scales(ramps).items())
@@ -177,15 +194,15 @@ def run(args: argparse.Namespace) -> int:
                 print(f"region {name} {knots} (m/s; linear between)")
     if args.validate and limits is not None:
         with tqdm(total=args.validate, desc="validation trials", unit="trial") as bar:
-            validation = validate(
-                limits, args.validate, grid.duration, args.workers, lambda _r: bar.update(1)
-            )
+            validation = validate(limits, args.validate, grid.duration, args.workers,
+                                  lambda _r: bar.update(1), grid.params())  # fmt: skip
     if args.validate and limits is not None:
         from robot.changing_commands import validate_changing
 
         with tqdm(total=args.validate, desc="changing-command trials", unit="trial") as bar:
             changing = validate_changing(limits, args.validate, args.validate_duration,
-                                         args.workers, lambda _r: bar.update(1))  # fmt: skip
+                                         args.workers, lambda _r: bar.update(1),
+                                         params=grid.params())  # fmt: skip
     if changing:
         falls = [t for t in changing if t["fell"]]
         print(

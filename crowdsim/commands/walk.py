@@ -2,6 +2,7 @@
 
     crowdsim walk --speed 0.6 --turn 0.1 --duration 20
     crowdsim walk --random --duration 60 --seed 3 --json walk.json --plot walk.png
+    crowdsim walk --speed 1.3 --walker stance_yaw_moment_cost=0.1   # a controller setting
 
 Reports fell, fall_time, mean_speed, speed_error, heading_error, pelvis_yaw_pp (rad),
 max_joint_speed_ratio and real_time_factor (see robot/trials.py for their definitions). The
@@ -17,6 +18,7 @@ import sys
 from pathlib import Path
 
 from crowdsim.commands._outputs import check_output_file
+from crowdsim.commands._walker import add_walker_argument, walker_settings_of
 from crowdsim.errors import UserError
 from robot.checks import check_int, check_number
 
@@ -47,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, default=None, help="write the report here")
     parser.add_argument("--plot", type=Path, default=None, help="write a figure of the walk")
     parser.add_argument("--force", action="store_true", help="overwrite --json/--plot files")
+    add_walker_argument(parser)
 
 
 # Hard caps of the flags (the envelope, robot/limits.py, only warns): beyond them a command
@@ -73,11 +76,13 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
+    from robot.gait import walker_params
     from robot.limits import DEFAULT_LIMITS, MEASURED, PUBLISHED, REGION
     from robot.sim import DigitSim
     from robot.trials import STEP, ramp_commands, random_commands, run_trial
 
     check_arguments(args)
+    params = walker_params(walker_settings_of(args.walker))
     if args.model is not None and not args.model.is_file():
         raise UserError(f"--model {args.model}: no such file")
     check_output_file(args.json, args.force, "--json")
@@ -97,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         commands = ramp_commands(args.speed, args.turn, args.lateral, n)
     try:
-        sim = DigitSim(model_path=args.model, seed=args.seed, n_pedestrian_slots=1)
+        sim = DigitSim(model_path=args.model, seed=args.seed, n_pedestrian_slots=1,
+                       params=params)
     except ValueError as exc:
         raise UserError(f"--model {args.model}: {exc}") from exc
     with tqdm(total=n, desc="walking", unit="step", leave=False) as bar:

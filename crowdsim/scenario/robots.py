@@ -17,6 +17,7 @@ from pydantic import Field, field_validator, model_validator
 from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.scenario.base import Point, StrictModel
 from planners import PLANNERS
+from robot.gait import walker_params
 from robot.limits import ENVELOPE_NAMES
 
 BACKENDS = ("mujoco", "lip")  # the robot stacks crowdsim.runner builds
@@ -119,6 +120,10 @@ class RobotSpec(StrictModel):
         default_factory=lambda: PlannerSpec(name="cvae", checkpoint=DEFAULT_CHECKPOINT)
     )
     mpc: MpcSpec = Field(default_factory=MpcSpec)
+    # the MuJoCo walking controller's settings over their defaults (robot.gait.WalkerParams'
+    # scalar fields, e.g. stance_yaw_moment_cost: 0.1; null where the default may be None);
+    # the mujoco backend walks with them, the lip backend has no walker
+    walker: dict[str, float | None] = Field(default_factory=dict)
     goal_tolerance: float = Field(default=0.5, gt=0)  # m
 
     @field_validator("backend")
@@ -126,6 +131,12 @@ class RobotSpec(StrictModel):
     def _known_backend(cls, value: str) -> str:
         if value not in BACKENDS:
             raise ValueError(f"not a robot backend; allowed: {', '.join(BACKENDS)}")
+        return value
+
+    @field_validator("walker")
+    @classmethod
+    def _known_walker_settings(cls, value: dict[str, float | None]) -> dict[str, float | None]:
+        walker_params(value)  # ValueError naming the allowed settings
         return value
 
     @field_validator("id")

@@ -348,3 +348,23 @@ def test_best_of_k_is_one_ranked_call_per_step(tmp_path: Path, monkeypatch) -> N
     spec = "robots.0.planner={name: 'ranking_planner_mod:Ranking', samples: 4, select: best_of_k}"
     run_episode(load_scenario(builtin_scenario_path("demo"), [spec]), duration=0.8, backend="lip")
     assert importlib.import_module("ranking_planner_mod").CALLS == [(4, "best_of_k")] * 2
+
+
+def test_walker_settings_reach_the_mujoco_controller() -> None:
+    """robots.N.walker: WalkerParams' settings over the defaults (robot.gait.walker_params);
+    the mujoco backend's DigitSim walks with them; an unknown name or a bad value is one line
+    naming the allowed settings."""
+    from crowdsim.errors import UserError
+    from crowdsim.runner import _make_stack
+
+    sc = demo("robots.0.walker={stance_yaw_moment_cost: 0.1, yaw_relief_weight: null}")
+    stack = _make_stack(sc.robots[0], "digit_0", "mujoco", 0, sc)
+    params = stack.low.sim.controller.params
+    assert params.stance_yaw_moment_cost == 0.1 and params.yaw_relief_weight is None
+    assert stack.low.sim.controller.wbc.stance_wrench_cost[5] == 0.1
+    default = _make_stack(demo().robots[0], "digit_0", "mujoco", 0, demo())
+    assert default.low.sim.controller.params.stance_yaw_moment_cost is None
+    for bad in ("{nope: 1}", "{step_time: 0.5}", "{kp_arm: -1}", "{kp_arm: null}"):
+        with pytest.raises(UserError, match="walker") as err:
+            demo(f"robots.0.walker={bad}")
+        assert "\n" not in str(err.value).strip()

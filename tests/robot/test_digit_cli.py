@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import sys
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,7 @@ from robot.envelope import (
     safe_region,
     write_limits,
 )
+from robot.gait import WalkerParams
 from robot.limits import PUBLISHED
 
 
@@ -126,6 +128,33 @@ def test_envelope_separates_safe_from_fatal_commands(tmp_path: Path) -> None:
     assert main(["envelope", "--from-json", str(out), "--plot", str(plot)]) == 0
     assert plot.stat().st_size > 0
     assert main(["envelope", "--from-json", str(tmp_path / "nope.json")]) == 2
+
+
+def test_envelope_trials_walk_with_the_walker_settings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """EnvelopeGrid.walker (crowdsim envelope --walker NAME=VALUE): every trial walks with
+    those WalkerParams settings, the --json file's grid keeps them and --from-json takes them
+    (--walker over them); a bad setting is one line and exit 2."""
+    grid = EnvelopeGrid(speeds=(0.6,), turns=(0.2,), laterals=(0.0,), modes=("stepped",),
+                        seeds=(0,), duration=0.8)  # fmt: skip
+    costed = replace(grid, walker={"stance_yaw_moment_cost": 0.1, "height_weight": 10.0})
+    assert costed.walker == (("stance_yaw_moment_cost", 0.1), ("height_weight", 10.0))
+    assert costed.params().height_weight == 10.0 and grid.params() == WalkerParams()
+    plain, walked = measure(grid)[1][0], measure(costed)[1][0]
+    assert plain["mean_speed"] != walked["mean_speed"]  # another controller walked it
+    out = tmp_path / "env.json"
+    out.write_text(json.dumps({"grid": asdict(costed), "rows": [], "trials": []}))
+    assert main(["envelope", "--from-json", str(out)]) == 0
+    assert "stance_yaw_moment_cost=0.1, height_weight=10.0" in capsys.readouterr().out
+    assert main(["envelope", "--from-json", str(out), "--walker", "height_weight=3"]) == 0
+    told = capsys.readouterr().out
+    assert "height_weight=3.0" in told and "stance_yaw_moment_cost" not in told
+    for bad in ("nope=1", "height_weight", "height_weight=-1", "height_weight=x"):
+        assert main(["envelope", "--from-json", str(out), "--walker", bad]) == 2
+    assert main(["walk", "--duration", "0.4", "--walker", "step_time=0.5"]) == 2
+    with pytest.raises(ValueError, match="allowed: .*stance_yaw_moment_cost"):
+        EnvelopeGrid(walker=(("nope", 1.0),))
 
 
 def test_envelope_cli_prints_the_box_and_the_capped_limits(

@@ -79,6 +79,43 @@ def test_the_stance_foot_yaw_moment_costs_enough_to_walk_changing_commands_at_1_
     assert r.max_joint_speed_ratio < 1.0, r.joint_speed_ratio
 
 
+@pytest.mark.parametrize("height_weight", [1.0, 10.0])
+def test_the_pelvis_height_is_held_first_where_the_foot_cannot_hold_the_yaw(
+    height_weight: float,
+) -> None:
+    """Changing validation seed 2019 of docs/digit_envelope_next.json's region (cost 0.1):
+    at 1.3 m/s, then slowing while the turn grows, the turn asks the stance foot for more yaw
+    moment than friction gives. With the pelvis height task weighted as the others (1), the
+    solve trades pelvis height for that moment: the pelvis rises above 1.05 m, the foot
+    unloads and it falls at 11.2 s; weighted 10 (WalkerParams.height_weight) the height holds
+    and it walks on."""
+    import json
+    from dataclasses import replace
+    from pathlib import Path
+
+    from robot.changing_commands import changing_commands
+    from robot.envelope import BASELINE_SPEED, BASELINE_STEPS
+    from robot.gait import WalkerParams
+    from robot.limits import LocomotionLimits
+    from robot.trials import run_trial
+
+    saved = json.loads((Path(__file__).parents[2] / "docs/digit_envelope_next.json").read_text())
+    region = LocomotionLimits.from_dict(saved["limits"])
+    commands = changing_commands(region, np.random.default_rng(2019), 24)
+    commands = np.vstack([np.tile([BASELINE_SPEED, 0.0, 0.0], (BASELINE_STEPS, 1)), commands])
+    params = replace(WalkerParams(), stance_yaw_moment_cost=0.1, height_weight=height_weight)
+    sim = DigitSim(seed=2019, n_pedestrian_slots=1, params=params)
+    z = []  # pelvis height at the step ends
+    pelvis = sim.map.pelvis
+    r = run_trial(commands, seed=2019, sim=sim,
+                  progress=lambda _k: z.append(float(sim.data.xpos[pelvis][2])))  # fmt: skip
+    if height_weight == 1.0:
+        assert r.fell and 11.0 < r.fall_time < 11.4 and max(z) > 1.05
+        return
+    assert not r.fell, r.fall_reason
+    assert max(z) < 1.03
+
+
 def test_far_outside_the_envelope_falls() -> None:
     fast = DigitSim(seed=0, n_pedestrian_slots=1)
     _walk(fast, 2.5, 0.0, 8.0, ramp=0.5)
