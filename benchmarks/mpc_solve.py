@@ -14,7 +14,7 @@ the real-time-iteration mode, one QP per step ("rti_*"), and the SQP on the spar
                                    [--envelope default|published|measured|region]
                                    [--cbf default|stack] [--speed 0.7]
                                    [--loops sqp,binding,rti,sparse] [--qp-solvers osqp,daqp]
-                                   [--mpc KEY=VALUE ...]
+                                   [--mpc KEY=VALUE ...] [--basins N]
 
 Every loop runs once per QP back end of ``--qp-solvers`` (default: all of
 robot.mpc.qp.QP_BACKENDS), on the same scenes, each with IPOPT on its own problems in the
@@ -67,6 +67,9 @@ below without prefix); ``median_ms_by_qp_solver`` / ``cpu_median_ms_by_qp_solver
   h_min                               smallest h of the executed path against every
                                       pedestrian, infeasible encounters included
   mean_sqp_iterations, statuses, n_problems, command
+  basins (with --basins N)            the N largest gaps re-solved: the SQP from its own plan
+                                      (3x the iterations) and from IPOPT's answer, IPOPT from
+                                      the SQP's plan; both staying put: separate local minima
 """
 
 from __future__ import annotations
@@ -162,7 +165,7 @@ def run(
 
     rec = {"ms": [], "ipopt_ms": [], "cpu": [], "ipopt_cpu": [], "gap": [], "status": {}}
     rec.update(viol=0, h_min=np.inf, h_plan=np.inf, infeasible=0, iters=[], replanned=0)
-    rec.update(gap_first=[], first_viol=0)
+    rec.update(gap_first=[], first_viol=0, answered=[])
     bar = tqdm(total=scenes * steps, desc=desc, leave=False)
     for k in range(scenes):
         state, goal, peds = scene(seed + k)
@@ -180,7 +183,7 @@ def run(
             ref = peer(replan.first_limits).solve(prob, init)
             c2 = time.thread_time()
             ipopt_cpu, ipopt_ms, first = c2 - c1, ref.solve_time, res
-            answered = ref
+            answered, answered_prob, answered_lim = ref, prob, replan.first_limits
             if replan.replanned_with is not None:
                 # the plan answers the re-plan's program, solved from the plan it replaced
                 # (as the planner's re-plan starts): IPOPT solves that program too, and the
@@ -191,6 +194,7 @@ def run(
                                      **commanded)  # fmt: skip
                 c2 = time.thread_time()
                 answered = peer(replan.replanned_with).solve(slow, first.inputs)
+                answered_prob, answered_lim = slow, replan.replanned_with
                 ipopt_cpu += time.thread_time() - c2
                 ipopt_ms += answered.solve_time
             rec["cpu"].append(1e3 * (c1 - c0))
@@ -199,6 +203,8 @@ def run(
             rec["ipopt_ms"].append(1e3 * ipopt_ms)
             rec["iters"].append(res.iterations)
             rec["gap"].append((res.cost - answered.cost) / max(abs(answered.cost), 1.0))
+            # (for --basins: the program, the plan and IPOPT's answer)
+            rec["answered"].append((answered_prob, answered_lim, res, answered))
             # the plan against IPOPT on the first program (until the re-plan was compared with
             # its own program, the only comparison): a re-planned plan, on the first program's
             # objective, then carries what the cap costs
@@ -226,6 +232,32 @@ def run(
             bar.update()
     bar.close()
     return rec
+
+
+def basins(rec: dict, count: int, settings: dict) -> list[dict]:
+    """The ``count`` problems with the largest cost gaps: whether the SQP stopped early or
+    at a stationary point of its own (a separate local minimum).  Each is solved again by a
+    fresh SQP (``settings``, no RTI, no restarts) from its plan with 3x the iterations and from
+    IPOPT's answer, and by IPOPT from the SQP's plan (costs on the program the plan answers)."""
+    out, peers = [], {}
+    cfg = MpcConfig.from_settings({**settings, "rti": False, "restarts": "never"})
+    for i in np.argsort(rec["gap"])[::-1][:count]:
+        prob, lim, res, ref = rec["answered"][i]
+        if lim not in peers:
+            peers[lim] = (StepPlanner(cfg, lim).sqp, IpoptStepPlanner(cfg, lim))
+        sqp, peer = peers[lim]
+        sqp.reset()
+        own = sqp.solve(prob, (res.inputs, None), max_iter=3 * cfg.max_iter)
+        sqp.reset()
+        theirs = sqp.solve(prob, (ref.inputs, None))
+        ipopt = peer.solve(prob, res.inputs)
+        out.append({
+            "problem": int(i), "gap": float(rec["gap"][i]), "sqp_cost": res.cost,
+            "ipopt_cost": ref.cost, "sqp_from_its_plan": own.cost,
+            "sqp_from_its_plan_qps": own.iterations, "sqp_from_ipopt": theirs.cost,
+            "ipopt_from_sqp_plan": ipopt.cost,
+        })  # fmt: skip
+    return out
 
 
 def summarise(rec: dict, prefix: str = "") -> dict:
@@ -280,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--loops", default=",".join(LOOPS), help="comma-separated: " + ",".join(LOOPS))
     ap.add_argument("--qp-solvers", default=",".join(QP_BACKENDS),
                     help="comma-separated QP back ends: " + ",".join(QP_BACKENDS))  # fmt: skip
+    ap.add_argument("--basins", type=int, default=0, metavar="N",
+                    help="re-solve the N largest cost gaps (stopped early?)")  # fmt: skip
     ap.add_argument("--mpc", action="append", default=[], metavar="KEY=VALUE",
                     help="an MpcConfig setting for every loop (repeat)")  # fmt: skip
     args = ap.parse_args(argv)
@@ -319,6 +353,14 @@ def main(argv: list[str] | None = None) -> int:
             rec = run(*common, rti, ipopt, f"{name} {solver}", lim, args.speed,
                       **{**settings, **kw, "qp_solver": solver})  # fmt: skip
             row = summarise(rec)
+            if args.basins > 0:
+                row["basins"] = basins(rec, args.basins, {**settings, **kw, "qp_solver": solver})
+                for b in row["basins"]:
+                    print(f"{name}/{solver} problem {b['problem']}: gap {b['gap']:.2%}, SQP "
+                          f"{b['sqp_cost']:.4g} -> {b['sqp_from_its_plan']:.4g} from its plan "
+                          f"({b['sqp_from_its_plan_qps']} QPs), {b['sqp_from_ipopt']:.4g} from "
+                          f"IPOPT's {b['ipopt_cost']:.4g}; IPOPT from the SQP's plan "
+                          f"{b['ipopt_from_sqp_plan']:.4g}")  # fmt: skip
             out["rows"].append({"loop": name, "qp_solver": solver, **row})
             if solver == default or (default not in solvers and solver == solvers[0]):
                 out.update(summarise(rec, prefix))
