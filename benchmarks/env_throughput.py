@@ -7,22 +7,27 @@ issue measured), a reset whenever the episode ends (its time included), after a 
 process's CPU time (what one core delivers, less inflated by other jobs on a shared machine);
 ``--repeats`` runs interleaved, medians.
 
-Vectorised: ``supersuit.concat_vec_envs_v1`` over ``pettingzoo_env_to_vec_env_v1`` of the
-flat-observation env, ``--procs`` worker processes with k envs each (one row per
-``--envs-per-proc`` k) against one process stepping k envs in itself (no inter-process
-traffic), measured in the same run, interleaved; steps = env steps summed over the envs. The
-ratio is what the second process buys (ideal: the number of processes, on that many idle
-cores). On a shared machine the wall-clock ratio measures the other jobs as much as the env,
-so the run also reports figures from CPU clocks, which other jobs inflate far less:
-steps per CPU second of the busiest process (this one or a worker, from /proc: the rate with
-a core per process); the lock step SuperSuit runs, from each worker's CPU clock at the end of
-each of its env steps (each vector step costs its slower worker's CPU plus this process's),
-with the shares of it spent waiting for the slower worker and in this process; CPU per env
-step of all processes together. The ceiling for any vector env: ``--procs`` independent
-processes, each stepping its own k envs, against one.
+Vectorised, two routes (``--routes``): ``supersuit`` = ``concat_vec_envs_v1`` over
+``pettingzoo_env_to_vec_env_v1`` of the flat-observation env (the PettingZoo tutorial's SB3
+route: ``--procs`` worker processes, the parent idle meanwhile) and ``crowdsim`` =
+``crowdsim.vec_env`` (``--procs`` processes, the parent one of them). Per ``--envs-per-proc``
+k, ``procs * k`` envs stepped by ``procs`` processes against the same ``procs * k`` envs
+stepped by one process, with the same seeds per env and the same actions for the same
+``--env-steps`` env steps (after a warm-up; resets included): the same work, which the run
+checks by hashing every observation, reward and done of both (``same work``). Interleaved,
+medians of ``--repeats``. The ratio is what the second process buys (ideal: the number of
+processes, on that many idle cores). On a shared machine the wall-clock ratio measures the
+other jobs as much as the env, so the run also reports figures from CPU clocks, which other
+jobs inflate far less: steps per CPU second of the busiest process (from /proc: the rate
+with a core per process); the lock step from each process's CPU clock at the end of its part
+of each vector step (each vector step costs its slowest process's CPU plus what the parent
+does alone), with the shares of it spent waiting for the slower process and in the parent
+alone; CPU per env step of all processes together. The ceiling for any vector env:
+``--procs`` independent processes, each stepping its own k envs, against one.
 
     python benchmarks/env_throughput.py [--backends lip lip_direct mujoco] [--peds 4 12 32]
         [--seconds 6] [--repeats 3] [--procs 2] [--envs-per-proc 1 4] [--json OUT]
+    python -m benchmarks.env_throughput --vector-only --envs-per-proc 1 4  # vector rows only
     python benchmarks/env_throughput.py --reward-terms 500   # reward scales, random actions
     python -m benchmarks.env_throughput --breakdown 1000       # where a lip step's CPU goes
 
@@ -76,13 +81,15 @@ def single_env(backend: str, peds: int, seconds: float, seed: int = 0) -> dict[s
     return {"wall": steps / wall, "cpu": steps / cpu}
 
 
+LEARNING = {"flatten_observation": True, "normalize_actions": True, "reward_scale": "bounded"}
+
+
 def _flat_env(backend: str, peds: int, clock_dir: str | None = None):  # noqa: ANN202
     """The flat-observation env of the SB3 route (a pettingzoo ParallelEnv); with
     ``clock_dir``, wrapped in :class:`_StepClock`."""
     import crowdsim
 
-    env = crowdsim.parallel_env(backend=backend, n_pedestrians=peds, flatten_observation=True,
-                                normalize_actions=True, reward_scale="bounded")  # fmt: skip
+    env = crowdsim.parallel_env(backend=backend, n_pedestrians=peds, **LEARNING)
     return env if clock_dir is None else _StepClock(env, clock_dir)
 
 
@@ -114,59 +121,112 @@ def _cpu_seconds(pid: int) -> float:
 
 
 WARM_UP = 5  # vector steps before the window (first QP set-ups)
+ROUTES = ("supersuit", "crowdsim")  # concat_vec_envs_v1 (the SB3 tutorial route), crowdsim.vec_env
 
 
 def vectorised(
-    backend: str, peds: int, procs: int, seconds: float, per_proc: int = 1
-) -> dict[str, float]:
-    """Env steps per second (summed over envs) of ``procs`` worker processes with
-    ``per_proc`` envs each, SuperSuit's ``concat_vec_envs_v1(vec, procs * per_proc,
-    num_cpus=procs)`` (``procs=1``: SuperSuit steps the envs in this process, no
-    inter-process traffic). Reported: ``wall``; ``capacity`` = steps over the largest CPU time
+    route: str, backend: str, peds: int, procs: int, per_proc: int, in_procs: int,
+    env_steps: int, seed: int = 0,
+) -> dict[str, float]:  # fmt: skip
+    """One run of ``procs * per_proc`` envs stepped by ``in_procs`` processes (1 or ``procs``)
+    through ``route``: ``supersuit`` = ``concat_vec_envs_v1(vec, procs * per_proc,
+    num_cpus=in_procs)`` (``in_procs=1``: SuperSuit steps all envs in this process),
+    ``crowdsim`` = ``crowdsim.vec_env(procs * per_proc, n_procs=in_procs)``. Both layouts of
+    a route get the same seeds per env and the same actions, and step ``env_steps`` env steps
+    (summed over envs) after the warm-up, resets included, so they do the same work:
+    ``digest`` hashes every observation, reward and done, and equal digests show it.
+    Reported: ``wall`` env steps per second; ``capacity`` = steps over the largest CPU time
     any one process (this one or a worker) spent in the window, the rate if each had a core
-    of its own; ``cpu_us`` = CPU microseconds of all processes together per env step; and
-    with workers, ``synchronous`` = the rate on ``procs`` cores of their own from the CPU
-    clocks: every vector step costs its slowest worker's CPU for it plus this process's CPU
-    for it (the lock step as SuperSuit runs it, none of it overlapped, other jobs' time
-    left out)."""
+    of its own; ``cpu_us`` = CPU microseconds of all processes together per env step; with
+    workers, ``synchronous`` = the lock step's rate from the CPU clocks (:func:`_lock_step`)."""
+    import hashlib
     import tempfile
 
-    import supersuit as ss
-
+    n_envs = procs * per_proc
     with tempfile.TemporaryDirectory() as clock_dir:
-        vec = ss.pettingzoo_env_to_vec_env_v1(_flat_env(backend, peds, clock_dir))
-        vec = ss.concat_vec_envs_v1(vec, procs * per_proc, num_cpus=procs,
-                                    base_class="stable_baselines3")  # fmt: skip
-        workers = [p.pid for p in getattr(vec.venv, "procs", [])]
+        vec, workers, first = _make_vector(route, backend, peds, procs, per_proc, in_procs,
+                                           seed, clock_dir)  # fmt: skip
         try:
-            vec.reset()
-            n_act = vec.action_space.shape
-            rng = np.random.default_rng(0)
+            digest = hashlib.blake2b(digest_size=8)
+            digest.update(np.ascontiguousarray(first).tobytes())
+            shape = (vec.num_envs, *vec.action_space.shape)
+            rng = np.random.default_rng(seed)
+
+            def step() -> None:
+                obs, rew, done, _ = vec.step(rng.uniform(-1, 1, shape).astype(np.float32))
+                for a in (obs, rew, done):
+                    digest.update(np.ascontiguousarray(a).tobytes())
+
             for _ in range(WARM_UP):
-                vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
+                step()
             cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
-            steps, parent, t0 = 0, [], time.perf_counter()
-            while time.perf_counter() - t0 < seconds:
+            parent, clocks, t0 = [], [], time.perf_counter()
+            for _ in range(env_steps // n_envs):
                 c = time.process_time()
-                vec.step(rng.uniform(-1, 1, (vec.num_envs, *n_act)).astype(np.float32))
-                parent.append(time.process_time() - c)
-                steps += vec.num_envs
+                step()
+                parent.append((c, time.process_time()))
+                if route == "crowdsim":
+                    clocks.append(vec.process_clocks)
             wall = time.perf_counter() - t0
             cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in workers]
         finally:
             vec.close()
+        steps = len(parent) * n_envs
         used = [b - a for a, b in zip(cpu0, cpu1, strict=True)]
         out = {"wall": steps / wall, "capacity": steps / max(used),
-               "cpu_us": sum(used) / steps * 1e6}  # fmt: skip
+               "cpu_us": sum(used) / steps * 1e6, "digest": digest.hexdigest()}  # fmt: skip
         if workers:
-            per_worker = _worker_steps(Path(clock_dir), workers, len(parent))
-            slowest, mean, serial = per_worker.max(axis=0), per_worker.mean(axis=0), sum(parent)
-            lock_step = float(slowest.sum()) + serial
-            out["synchronous"] = steps / lock_step
-            # of the lock step's time: waiting for the slower worker, this process's part
-            out["straggler_share"] = float((slowest - mean).sum()) / lock_step
-            out["parent_share"] = serial / lock_step
+            out.update(_lock_step(route, np.array(parent), np.array(clocks), clock_dir,
+                                  workers, steps))  # fmt: skip
     return out
+
+
+def _lock_step(route, parent, clocks, clock_dir, workers, steps) -> dict[str, float]:  # noqa: ANN001
+    """The rate on cores of their own from the CPU clocks, each vector step costing
+    SuperSuit: its slowest worker's CPU for it, then this process's (idle meanwhile);
+    crowdsim: the larger of this process's CPU up to the end of its own envs' step and each
+    worker's CPU for the step, then this process's CPU after it. None of it overlapped, other
+    jobs' time left out; with the shares of it spent waiting for the slower process and in
+    this process alone."""
+    start, end = parent[:, 0], parent[:, 1]
+    if route == "supersuit":
+        busy = _worker_steps(Path(clock_dir), workers, len(parent))  # (workers, steps)
+        alone = end - start
+    else:  # the window's first step has no worker clock before it: left out
+        own = clocks[1:, 0] - start[1:]  # this process: its message, its own envs' step
+        busy = np.vstack([own, np.diff(clocks[:, 1:], axis=0).T])  # (processes, steps - 1)
+        alone = end[1:] - clocks[1:, 0]
+    slowest, mean = busy.max(axis=0), busy.mean(axis=0)
+    lock_step = float(slowest.sum() + alone.sum())
+    n = steps * busy.shape[1] / len(parent)  # env steps in the steps counted
+    return {"synchronous": n / lock_step,
+            "straggler_share": float((slowest - mean).sum()) / lock_step,
+            "parent_share": float(alone.sum()) / lock_step}  # fmt: skip
+
+
+def _make_vector(route, backend, peds, procs, per_proc, in_procs, seed, clock_dir):  # noqa: ANN001, ANN202
+    """(the SB3-style vector env, its worker pids, the observations of its reset): env j of
+    process i (the ``procs`` layout) gets SuperSuit's seed + i + j on both of that route's
+    layouts; env e gets crowdsim's seed + e."""
+    n_envs = procs * per_proc
+    if route == "crowdsim":
+        import crowdsim
+
+        vec = crowdsim.vec_env(n_envs, in_procs, seed=seed, backend=backend, n_pedestrians=peds,
+                               **LEARNING)  # fmt: skip
+        return vec, vec.worker_pids, vec.reset()
+    import supersuit as ss
+
+    vec = ss.pettingzoo_env_to_vec_env_v1(_flat_env(backend, peds, clock_dir))
+    vec = ss.concat_vec_envs_v1(vec, n_envs, num_cpus=in_procs,
+                                base_class="stable_baselines3")  # fmt: skip
+    seeds = [seed + i + j for i in range(procs) for j in range(per_proc)]
+    if in_procs > 1:
+        first, _ = vec.venv.reset(seed=seed)  # worker i: seed + i, its env j: seed + i + j
+    else:
+        first = np.concatenate([env.reset(seed=s)[0] for env, s in
+                                zip(vec.venv.vec_envs, seeds, strict=True)])  # fmt: skip
+    return vec, [p.pid for p in getattr(vec.venv, "procs", [])], first
 
 
 def _worker_steps(clock_dir: Path, workers: list[int], steps: int) -> np.ndarray:
@@ -191,7 +251,7 @@ def independent(
 
     queue, start = mp.Queue(), mp.Barrier(procs)
     args = (backend, peds, per_proc, seconds, start, queue)
-    runs = [mp.Process(target=_independent_run, args=args) for _ in range(procs)]
+    runs = [mp.Process(target=_independent_run, args=(i, *args)) for i in range(procs)]
     for r in runs:
         r.start()
     got = [queue.get() for _ in runs]
@@ -201,13 +261,13 @@ def independent(
             "capacity": procs * min(g["cpu"] for g in got)}  # fmt: skip
 
 
-def _independent_run(backend, peds, per_proc, seconds, start, queue) -> None:  # noqa: ANN001
+def _independent_run(index, backend, peds, per_proc, seconds, start, queue) -> None:  # noqa: ANN001
     envs = [_flat_env(backend, peds) for _ in range(per_proc)]
     spaces = []
-    for j, env in enumerate(envs):
-        env.reset(seed=os.getpid() * per_proc + j)
+    for j, env in enumerate(envs):  # seeds: process i's env j gets i * per_proc + j
+        env.reset(seed=index * per_proc + j)
         spaces.append(env.action_space(env.possible_agents[0]))
-        spaces[-1].seed(os.getpid() * per_proc + j)
+        spaces[-1].seed(index * per_proc + j)
     steps, cpu0, t0 = 0, 0.0, 0.0
     for i in range(WARM_UP + 1_000_000):
         if i == WARM_UP:
@@ -305,44 +365,78 @@ def breakdown(steps: int, peds: int = 12, seed: int = 0) -> dict[str, float]:
 
 
 def vector_rows(args: argparse.Namespace) -> dict:
-    """The vectorised measurements, each against one process in the same run, interleaved:
-    per ``--envs-per-proc`` k, ``procs`` workers with k envs each against one process
-    stepping k envs; and ``procs`` independent processes of k envs against one."""
-    backend, peds, procs, secs = args.vector_backend, args.vector_peds, args.procs, args.seconds
-    rows: dict = {"backend": backend, "peds": peds, "procs": procs, "per_proc": {},
-                  "independent": {}}  # fmt: skip
+    """The vectorised measurements, per route and per ``--envs-per-proc`` k: ``procs``
+    processes stepping k envs each against one process stepping the same ``procs * k`` envs
+    (same seeds, same actions, same env steps: the digests must agree), interleaved; and
+    ``procs`` independent processes of k envs against one (the ceiling)."""
+    backend, peds, procs = args.vector_backend, args.vector_peds, args.procs
+    rows: dict = {"backend": backend, "peds": peds, "procs": procs, "env_steps": args.env_steps,
+                  "routes": {r: {} for r in args.routes}, "independent": {}}  # fmt: skip
     med = statistics.median
     for k in args.envs_per_proc:
-        one, many = [], []
+        runs: dict[str, tuple[list, list]] = {r: ([], []) for r in args.routes}
         for _ in range(args.repeats):
-            one.append(vectorised(backend, peds, 1, secs, per_proc=k))
-            many.append(vectorised(backend, peds, procs, secs, per_proc=k))
-        pairs = list(zip(many, one, strict=True))
-        rows["per_proc"][str(k)] = {
-            "one_process": med(o["wall"] for o in one),
-            "n_processes": med(m["wall"] for m in many),
-            "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
-            "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
-            "synchronous": med(m["synchronous"] for m in many),
-            # the one process's rate per CPU second: what it does on a core of its own
-            "synchronous_ratio": med(m["synchronous"] / o["capacity"] for m, o in pairs),
-            "straggler_share": med(m["straggler_share"] for m in many),
-            "parent_share": med(m["parent_share"] for m in many),
-            "cpu_us_one": med(o["cpu_us"] for o in one),
-            "cpu_us_n": med(m["cpu_us"] for m in many),
-            "runs_one": one, "runs_n": many,
-        }  # fmt: skip
-        ind_one, ind_many = [], []
-        for _ in range(args.repeats):
-            ind_one.append(independent(backend, peds, 1, secs, per_proc=k))
-            ind_many.append(independent(backend, peds, procs, secs, per_proc=k))
-        pairs = list(zip(ind_many, ind_one, strict=True))
-        rows["independent"][str(k)] = {
-            "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
-            "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
-            "runs_one": ind_one, "runs_n": ind_many,
-        }  # fmt: skip
+            for route in args.routes:
+                for in_procs, into in ((1, runs[route][0]), (procs, runs[route][1])):
+                    into.append(vectorised(route, backend, peds, procs, k, in_procs,
+                                           args.env_steps))  # fmt: skip
+        for route, (one, many) in runs.items():
+            pairs = list(zip(many, one, strict=True))
+            row = {
+                "one_process": med(o["wall"] for o in one),
+                "n_processes": med(m["wall"] for m in many),
+                "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
+                "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
+                "cpu_us_one": med(o["cpu_us"] for o in one),
+                "cpu_us_n": med(m["cpu_us"] for m in many),
+                "same_work": all(m["digest"] == o["digest"] for m, o in pairs),
+                "runs_one": one, "runs_n": many,
+            }  # fmt: skip
+            if "synchronous" in many[0]:
+                row.update({
+                    "synchronous": med(m["synchronous"] for m in many),
+                    # the one process's rate per CPU second: what it does on a core of its own
+                    "synchronous_ratio": med(m["synchronous"] / o["capacity"] for m, o in pairs),
+                    "straggler_share": med(m["straggler_share"] for m in many),
+                    "parent_share": med(m["parent_share"] for m in many),
+                })  # fmt: skip
+            rows["routes"][route][str(k)] = row
+        if args.independent:
+            ind_one, ind_many = [], []
+            for _ in range(args.repeats):
+                ind_one.append(independent(backend, peds, 1, args.seconds, per_proc=k))
+                ind_many.append(independent(backend, peds, procs, args.seconds, per_proc=k))
+            pairs = list(zip(ind_many, ind_one, strict=True))
+            rows["independent"][str(k)] = {
+                "ratio": med(m["wall"] / o["wall"] for m, o in pairs),
+                "capacity_ratio": med(m["capacity"] / o["capacity"] for m, o in pairs),
+                "runs_one": ind_one, "runs_n": ind_many,
+            }  # fmt: skip
     return rows
+
+
+def print_vector(rows: dict) -> None:
+    procs = rows["procs"]
+    for route, by_k in rows["routes"].items():
+        for k, v in by_k.items():
+            line = (
+                f"{route} {rows['backend']} {rows['peds']} peds, {procs} x {k} env(s): 1 process "
+                f"{v['one_process']:.1f}, {procs} processes {v['n_processes']:.1f} steps/s wall, "
+                f"ratio {v['ratio']:.2f}; per busiest-process CPU second {v['capacity_ratio']:.2f}"
+                f"; CPU us per env step {v['cpu_us_one']:.0f} vs {v['cpu_us_n']:.0f} (all "
+                f"processes); same work (digests equal): {v['same_work']}"
+            )
+            if "synchronous" in v:
+                line += (
+                    f"; lock step from CPU clocks ratio {v['synchronous_ratio']:.2f}, slower "
+                    f"worker waited {v['straggler_share']:.1%}, parent {v['parent_share']:.1%}"
+                )
+            print(line)
+    for k, v in rows["independent"].items():
+        print(
+            f"{procs} independent processes of {k} env(s) (no vector env): ratio "
+            f"{v['ratio']:.2f} wall, {v['capacity_ratio']:.2f} per busiest-process CPU second"
+        )
 
 
 def main() -> None:
@@ -354,6 +448,13 @@ def main() -> None:
     ap.add_argument("--procs", type=int, default=2)
     ap.add_argument("--envs-per-proc", nargs="+", type=int, default=[1, 4],
                     help="envs each vector env process steps (one row each)")  # fmt: skip
+    ap.add_argument("--routes", nargs="+", choices=ROUTES, default=list(ROUTES),
+                    help="supersuit: concat_vec_envs_v1; crowdsim: crowdsim.vec_env")  # fmt: skip
+    ap.add_argument("--env-steps", type=int, default=2400,
+                    help="env steps (over all envs) in each vectorised run")  # fmt: skip
+    ap.add_argument("--no-independent", dest="independent", action="store_false",
+                    help="skip the independent processes' rows")  # fmt: skip
+    ap.add_argument("--vector-only", action="store_true", help="skip the single-env rows")
     ap.add_argument("--vector-backend", default="lip")
     ap.add_argument("--vector-peds", type=int, default=12)
     ap.add_argument("--json", type=Path)
@@ -377,7 +478,7 @@ def main() -> None:
         return
     load0 = os.getloadavg()
     single: dict[str, dict[str, list[dict]]] = {}
-    for _ in range(args.repeats):
+    for _ in range(0 if args.vector_only else args.repeats):
         for backend in args.backends:
             secs = args.seconds * (2 if backend == "mujoco" else 1)
             for n in args.peds:
@@ -393,26 +494,13 @@ def main() -> None:
         out["vector"] = vector_rows(args)
     out["load_after"] = os.getloadavg()
     print(f"load average before {load0[0]:.2f}, after {out['load_after'][0]:.2f}")
-    print(f"{'backend':<12}{'peds':>6}{'steps/s wall':>14}{'steps/s CPU':>13}")
+    if single:
+        print(f"{'backend':<12}{'peds':>6}{'steps/s wall':>14}{'steps/s CPU':>13}")
     for backend, by_n in out["single"].items():
         for n, r in by_n.items():
             print(f"{backend:<12}{n:>6}{r['wall']:>14.1f}{r['cpu']:>13.1f}")
-    for k, v in out.get("vector", {}).get("per_proc", {}).items():
-        print(
-            f"vectorised {args.vector_backend} {args.vector_peds} peds, {k} env(s) a process: "
-            f"1 process {v['one_process']:.1f}, {args.procs} processes {v['n_processes']:.1f} "
-            f"steps/s wall, ratio {v['ratio']:.2f}; per busiest-process CPU second ratio "
-            f"{v['capacity_ratio']:.2f}; lock step from CPU clocks {v['synchronous']:.1f} "
-            f"steps/s, ratio {v['synchronous_ratio']:.2f}; CPU us per env step "
-            f"{v['cpu_us_one']:.0f} vs {v['cpu_us_n']:.0f} (all processes); of the lock "
-            f"step: slower worker waited for {v['straggler_share']:.1%}, parent "
-            f"{v['parent_share']:.1%}"
-        )
-    for k, v in out.get("vector", {}).get("independent", {}).items():
-        print(
-            f"{args.procs} independent processes of {k} env(s) (no vector env): ratio "
-            f"{v['ratio']:.2f} wall, {v['capacity_ratio']:.2f} per busiest-process CPU second"
-        )
+    if "vector" in out:
+        print_vector(out["vector"])
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
 

@@ -19,6 +19,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CrowdsimError", "DataFormatError", "UserError", "__version__", "gym_env", "parallel_env",
+    "vec_env",
 ]  # fmt: skip
 
 
@@ -35,3 +36,11 @@ def gym_env(**config):  # noqa: ANN003, ANN201 - thin lazy re-export
 
     return _gym_env(**config)
 
+
+
+def vec_env(n_envs=2, n_procs=2, **kwargs):  # noqa: ANN001, ANN003, ANN201 - lazy re-export
+    """Several envs as one Stable-Baselines3 VecEnv stepped by ``n_procs`` processes (see
+    :mod:`crowdsim.vector_env`; needs the ``rl`` extra)."""
+    from crowdsim.vector_env import vec_env as _vec_env
+
+    return _vec_env(n_envs, n_procs, **kwargs)
