@@ -8,6 +8,12 @@ rejoins the replay when within ``rejoin_tolerance`` of it. Reactive pedestrians 
 recording has ended leave at their goal. ``switch_radius=inf`` makes every pedestrian reactive
 from its first frame (a dataset scene with a reactive model).
 
+A replayed pedestrian whose first recorded position overlaps a robot's disc waits outside the
+world until its recorded position is clear of every robot, and enters there (as crowd
+simulators' sources spawn into free space only, e.g. Vadere's ``useFreeSpaceOnly``): in a
+substitution the robot walks where the replaced pedestrian was not, and a person who in the
+recording enters the camera's view there would otherwise appear inside the robot.
+
 Example:
     >>> import numpy as np
     >>> from crowdsim.data.reader import Tracks
@@ -62,12 +68,18 @@ class MixedModel(PedestrianModel):
         self.back_radius = float(back_radius if back_radius is not None else 1.5 * switch_radius)
         self.rejoin_tolerance = float(rejoin_tolerance)
         self.is_reactive = np.zeros(replay.ids.size, bool)
+        self.seen = np.zeros(replay.ids.size, bool)  # has been in the world
+        self.waiting = np.zeros(replay.ids.size, bool)  # first frame inside a robot: held out
+        self._robots = np.zeros((0, 5))
 
     def initial_crowd(self) -> CrowdState:
         return self.replay.initial_crowd()
 
     def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
         self.is_reactive = np.zeros(crowd.n, bool)
+        self.seen = np.zeros(crowd.n, bool)
+        self.waiting = np.zeros(crowd.n, bool)
+        self._robots = np.zeros((0, 5))
         self.replay.reset(crowd, rng)
         self.reactive.reset(crowd, rng)
 
@@ -81,15 +93,31 @@ class MixedModel(PedestrianModel):
         pos, present = self.replay.at(clock)
         replayed = ~self.is_reactive
         crowd.position[replayed & present] = pos[replayed & present]
+        self._hold_entries(crowd, present)
         # reactive pedestrians stay until they reach their goal, replayed ones follow the data
         done = self.is_reactive & arrived(crowd, GOAL_TOLERANCE)
-        crowd.active[:] = np.where(self.is_reactive, crowd.active & ~done, present)
+        crowd.active[:] = np.where(self.is_reactive, crowd.active & ~done, present & ~self.waiting)
+
+    def _hold_entries(self, crowd: CrowdState, present: np.ndarray) -> None:
+        """Of those present for the first time, who enters now: those whose recorded position
+        is clear of every robot's disc (the robots as the last drive saw them; none before
+        the first substep); the others wait (``waiting``) and are asked again next substep."""
+        fresh = present & ~self.seen & ~self.is_reactive
+        self.waiting[:] = False
+        robots = self._robots
+        if fresh.any() and robots.shape[0]:
+            gap = np.linalg.norm(crowd.position[:, None, :] - robots[None, :, :2], axis=-1)
+            gap -= robots[None, :, 4] + crowd.radius[:, None]
+            self.waiting[:] = fresh & (gap.min(axis=1) <= 0.0)
+        self.seen |= fresh & ~self.waiting
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:
+        self._robots = surroundings.agents.copy()  # where the next sync's entries look
+        entering = crowd.active  # sync left out those waiting to enter
         dist = self._robot_distance(crowd, surroundings)
         if np.isinf(self.switch_radius):  # everybody reactive from the first frame
-            self.is_reactive |= crowd.active
-        self.is_reactive |= crowd.active & (dist < self.switch_radius)
+            self.is_reactive |= entering
+        self.is_reactive |= entering & (dist < self.switch_radius)
         rep = self.replay.drive(crowd, surroundings, clock)  # also sets replayed velocities
         view = crowd
         if self.switch_back:
@@ -114,5 +142,5 @@ class MixedModel(PedestrianModel):
             velocity=velocity,
             kinematic=~self.is_reactive,
             target=np.where(reactive[:, None], crowd.position, rep.target),
-            active=np.where(self.is_reactive, crowd.active, rep.active),
+            active=np.where(self.is_reactive, crowd.active, rep.active & ~self.waiting),
         )
