@@ -74,8 +74,9 @@ class WalkerParams:
     # (m/s^2)^2). With the foot's yaw moment costed, a turn at 1.3 m/s that asks the stance
     # foot for more yaw moment than friction gives is paid for in pelvis height at weight 1:
     # the pelvis rose 1.00 -> 1.11 m, the foot unloaded and lifted (the changing validation
-    # falls of docs/digit_envelope_next.json, seeds 2003 and 2019); at 10 the height holds and
-    # the pelvis yaw, arms and swing foot give (docs/digit.md). Not the default yet.
+    # falls of docs/digit_envelope_next.json, seeds 2003 and 2019); at 3 or 10 the height holds
+    # and the pelvis yaw, arms and swing foot give. Cost 0.1 with 3: demo 18/18 and 0 of 20
+    # changing validation falls (docs/digit.md); not the default yet (its checks are not run).
     height_weight: float = 1.0
     kp_arm: float = 25.0  # arm posture (single support): soft, so that the arms can swing
     kd_arm: float = 10.0
