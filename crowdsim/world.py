@@ -69,6 +69,11 @@ ROBOT_PUSH_FORCE = 0.8 * ROBOT_MASS * 9.81
 PEDESTRIAN_PUSH_FORCE = 225.0
 ROBOT_CATCH_UP = 2.0  # m/s: the fastest the robot's disc closes a gap to the robot's pose
 _WALL_CATEGORY, _PED_CATEGORY, _ROBOT_CATEGORY = 0b100, 0b001, 0b010
+# m: the robot's radius in the models' agents (ORCA keeps people this far plus their own radius
+# off a robot; Helbing & Molnar's social force has no body radius): the reach of Digit's legs,
+# thighs and shins 0.3-0.45 m from the pelvis while walking, where people who walk into it push
+# (MuJoCo, docs/scenarios.md), wider than the 0.3 m disc contacts are resolved and counted with
+ROBOT_SEEN_RADIUS = 0.45
 _PARK = 1.0e5  # m: inactive pedestrians wait here, 1 m apart, far from everything
 
 
@@ -82,6 +87,7 @@ class WorldConfig:
     collision_slop: float = 0.005  # m of overlap Pymunk tolerates before correcting
     wall_radius: float = 0.05  # m, half thickness of wall segments
     robot_radius: float = ROBOT_RADIUS
+    robot_seen_radius: float = ROBOT_SEEN_RADIUS  # m, the robots' radius in the models' agents
     robots_visible: bool = True  # pedestrians see and avoid robots (models' "agents")
     leave_at_goal: bool = False  # reactive pedestrians leave the world when they arrive
     # N, cap of a reactive pedestrian's drive force while it touches a robot (inf: none)
@@ -100,6 +106,7 @@ class WorldConfig:
             )
         check_int("world: iterations", self.iterations, low=1, error=UserError)
         check_number("world: robot_radius", self.robot_radius, 0.0, low_open=True, error=UserError)
+        check_number("world: robot_seen_radius", self.robot_seen_radius, 0.0, error=UserError)
         check_number("world: wall_radius", self.wall_radius, 0.0, error=UserError)
         if not self.max_drive_force > 0:
             raise UserError(f"world: max_drive_force {self.max_drive_force} must be > 0 N")
@@ -216,7 +223,7 @@ class World:
         self._walls = np.zeros(2 * n + 16, np.int64)
         self._hits = np.zeros((max(self.n_robots * n, 1), 2), np.int64)
         self._agents = np.zeros((self.n_robots, 5))
-        self._agents[:, 4] = cfg.robot_radius
+        self._agents[:, 4] = cfg.robot_seen_radius
         self._wall_gap = np.zeros(self.n_robots)  # robots' wall clearance less their radius
         self._counts = np.zeros(len(_world_step.COUNTS), np.int64)
         settings = {
@@ -329,7 +336,7 @@ class World:
     def _surroundings_at(self, robots: np.ndarray) -> Surroundings:
         if self.config.robots_visible and self.n_robots:
             agents = np.concatenate(
-                [robots, np.full((self.n_robots, 1), self.config.robot_radius)], 1
+                [robots, np.full((self.n_robots, 1), self.config.robot_seen_radius)], 1
             )
         else:
             agents = np.zeros((0, 5))
