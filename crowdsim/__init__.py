@@ -18,8 +18,8 @@ drop_stale_caches(Path(__file__).parent, extra=(f"pymunk {version('pymunk')}",))
 __version__ = "0.1.0"
 
 __all__ = [
-    "CrowdsimError", "DataFormatError", "UserError", "__version__", "gym_env", "parallel_env",
-    "vec_env",
+    "CrowdsimError", "DataFormatError", "UserError", "__version__", "async_vec_env", "gym_env",
+    "parallel_env", "vec_env",
 ]  # fmt: skip
 
 
@@ -44,3 +44,11 @@ def vec_env(n_envs=2, n_procs=2, **kwargs):  # noqa: ANN001, ANN003, ANN201 - la
     from crowdsim.vector_env import vec_env as _vec_env
 
     return _vec_env(n_envs, n_procs, **kwargs)
+
+
+def async_vec_env(n_envs=4, n_procs=2, batch_size=None, **kwargs):  # noqa: ANN001, ANN003, ANN201
+    """Envs stepped asynchronously by ``n_procs`` worker processes, EnvPool's send / recv (see
+    :mod:`crowdsim.async_vector_env`)."""
+    from crowdsim.async_vector_env import async_vec_env as _async_vec_env
+
+    return _async_vec_env(n_envs, n_procs, batch_size, **kwargs)

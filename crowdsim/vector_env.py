@@ -34,129 +34,25 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import pickle
-import time
 import traceback
 from collections.abc import Sequence
 from typing import Any
 
-import gymnasium
 import numpy as np
-from gymnasium.vector.utils import create_shared_memory, read_from_shared_memory
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from crowdsim.env import CrowdEnv, parallel_env
+from crowdsim.env import parallel_env
 from crowdsim.errors import CrowdsimError, UserError
+from crowdsim.vector_groups import EnvGroup, SharedBuffers
 
 _STEP = b"s"  # the only message a worker gets per step
 
 
-class _Buffers:
-    """The shared arrays of every slot: actions in; observations, rewards, dones out."""
-
-    def __init__(self, obs_space: gymnasium.Space, act_space: gymnasium.spaces.Box,
-                 slots: int, procs: int, ctx: Any) -> None:  # fmt: skip
-        self.spaces, self.slots = (obs_space, act_space), slots
-        self.shared = (
-            create_shared_memory(obs_space, n=slots, ctx=ctx),
-            create_shared_memory(act_space, n=slots, ctx=ctx),
-            ctx.RawArray("f", slots),  # rewards, float32 as SB3's and SuperSuit's buffers
-            ctx.RawArray("b", 2 * slots),  # terminated, truncated
-            ctx.RawArray("d", procs),  # each process's CPU clock at the end of its last step
-        )
-        self.attach()
-
-    def attach(self) -> None:
-        """Numpy views of the shared arrays (again in each process)."""
-        obs_shm, act_shm, rew_shm, done_shm, clock_shm = self.shared
-        obs_space, act_space = self.spaces
-        self.obs = read_from_shared_memory(obs_space, obs_shm, n=self.slots)
-        self.actions = read_from_shared_memory(act_space, act_shm, n=self.slots)
-        self.rewards = np.frombuffer(rew_shm, np.float32)
-        self.ends = np.frombuffer(done_shm, np.int8).reshape(2, self.slots).view(bool)
-        self.clocks = np.frombuffer(clock_shm, np.float64)
-
-    def __getstate__(self) -> dict:
-        return {"spaces": self.spaces, "slots": self.slots, "shared": self.shared}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self.attach()
-
-
-def _write_obs(space: gymnasium.Space, views: Any, slot: int, value: Any) -> None:
-    if isinstance(space, gymnasium.spaces.Dict):
-        for key, sub in space.spaces.items():
-            _write_obs(sub, views[key], slot, value[key])
-    else:
-        views[slot] = value
-
-
-class _Group:
-    """The envs one process steps, slots ``first ...`` of the buffers."""
-
-    def __init__(self, config: dict, env_ids: range, agents: int, buffers: _Buffers,
-                 index: int) -> None:  # fmt: skip
-        self.envs: list[CrowdEnv] = [parallel_env(**config) for _ in env_ids]
-        self.first, self.agents, self.buffers = env_ids.start * agents, agents, buffers
-        self.index = index  # of the process, 0 = the parent
-        self.space = buffers.spaces[0]
-
-    def _slots(self, e: int) -> range:
-        start = self.first + e * self.agents
-        return range(start, start + self.agents)
-
-    def _write(self, e: int, obs: dict) -> None:
-        env = self.envs[e]
-        for slot, agent in zip(self._slots(e), env.possible_agents, strict=True):
-            _write_obs(self.space, self.buffers.obs, slot, obs[agent])
-
-    def reset(self, seeds: Sequence[int | None], options: Sequence[dict]) -> list[dict]:
-        infos = []
-        for e, env in enumerate(self.envs):
-            obs, env_infos = env.reset(seed=seeds[e], options=options[e] or None)
-            self._write(e, obs)
-            infos += [env_infos.get(a, {}) for a in env.possible_agents]
-        return infos
-
-    def step(self) -> list[dict]:
-        buf = self.buffers
-        infos = []
-        for e, env in enumerate(self.envs):
-            slots = self._slots(e)
-            live = set(env.agents)
-            # copied: the env keeps its actions (it pickles by replaying them)
-            pairs = zip(slots, env.possible_agents, strict=True)
-            actions = {a: buf.actions[s].copy() for s, a in pairs if a in live}
-            obs, rew, term, trunc, env_infos = env.step(actions)
-            step_infos = []
-            for s, a in zip(slots, env.possible_agents, strict=True):
-                buf.rewards[s] = rew.get(a, 0.0)
-                buf.ends[0, s], buf.ends[1, s] = term.get(a, False), trunc.get(a, False)
-                info = env_infos.get(a, {})
-                info["TimeLimit.truncated"] = bool(buf.ends[1, s] and not buf.ends[0, s])
-                step_infos.append(info)
-            if env.agents:
-                self._write(e, obs)
-            else:  # the episode is over: reset now (SB3's convention), last observation kept
-                for info, a in zip(step_infos, env.possible_agents, strict=True):
-                    info["terminal_observation"] = obs[a]
-                obs, _ = env.reset()
-                self._write(e, obs)
-            infos += step_infos
-        buf.clocks[self.index] = time.process_time()
-        return infos
-
-    def call(self, e: int, name: str, args: tuple, kwargs: dict | None) -> Any:
-        """Attribute ``name`` of env e (``kwargs is None``), or its method called."""
-        value = getattr(self.envs[e], name)
-        return value if kwargs is None else value(*args, **kwargs)
-
-
-def _worker(conn: Any, config: dict, env_ids: range, agents: int, buffers: _Buffers,
+def _worker(conn: Any, config: dict, env_ids: range, agents: int, buffers: SharedBuffers,
             index: int) -> None:  # fmt: skip
     """A worker process: builds its envs, then answers the parent's messages until closed."""
     try:
-        group = _Group(config, env_ids, agents, buffers, index)
+        group = EnvGroup(config, env_ids, agents, buffers, index)
         conn.send(None)
         while True:
             msg = conn.recv_bytes()
@@ -206,11 +102,11 @@ class CrowdVecEnv(VecEnv):
         probe.close()
         self.n_agents, self.n_envs = len(agents), n_envs
         ctx = mp.get_context(start_method or "forkserver")
-        self._buffers = _Buffers(obs_space, act_space, n_envs * len(agents), n_procs, ctx)
+        self._buffers = SharedBuffers(obs_space, act_space, n_envs * len(agents), n_procs, ctx)
         sizes = [n_envs // n_procs + (p < n_envs % n_procs) for p in range(n_procs)]
         bounds = np.concatenate([[0], np.cumsum(sizes)]).tolist()
         self._ranges = [range(bounds[p], bounds[p + 1]) for p in range(n_procs)]
-        self._local = _Group(config, self._ranges[0], self.n_agents, self._buffers, 0)
+        self._local = EnvGroup(config, self._ranges[0], self.n_agents, self._buffers, 0)
         self._conns, self._procs = [], []
         for p, env_ids in enumerate(self._ranges[1:], 1):
             mine, theirs = ctx.Pipe()

@@ -38,6 +38,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
              "crowdsim.proximity", "crowdsim.episode_stream",
              "crowdsim.actions", "crowdsim.lockstep", "crowdsim.obs_spec", "crowdsim.outcome",
              "crowdsim.gymnasium_env", "crowdsim.crowdsim_v0", "crowdsim.vector_env",
+             "crowdsim.vector_groups", "crowdsim.async_vector_env",
              # the env renders (Gymnasium's render_mode) and the recorder writes playback
              "crowdsim.render")),
     ("app", ("crowdsim.scenario",
