@@ -78,6 +78,14 @@ class WalkerParams:
     # and the pelvis yaw, arms and swing foot give. Cost 0.1 with 3: demo 18/18 and 0 of 20
     # changing validation falls (docs/digit.md); not the default yet (its checks are not run).
     height_weight: float = 1.0
+    # The joint-speed bound of the full-body solve (single support): a joint whose speed
+    # joint_speed_horizon s on at the solve's acceleration, qdot + qdd horizon, would exceed
+    # this fraction of its limit (the motor's no-load speed, robot/robot_map.py) has its
+    # acceleration pinned to reach it instead, and the tasks give way (robot/wbc.py:
+    # speed_pins). None: no bound.
+    joint_speed_margin: float | None = None
+    joint_speed_horizon: float = 0.001  # s: one tick (longer horizons over-constrained the swing)
+    joint_speed_weight: float | None = 100.0  # task rows of this weight; None: hard rows (fell)
     kp_arm: float = 25.0  # arm posture (single support): soft, so that the arms can swing
     kd_arm: float = 10.0
     arm_weight: float = 1e-2

@@ -86,9 +86,9 @@ class SingleSupportControl:
         if len(self._arm_dofs):
             tasks.append(Task(self._arm_jac, self._arm_accel(data), p.arm_weight))
 
-        def solve(weight: float, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
+        def solve(weight: float, fixed, tau_fixed, wrench, pins=None):  # noqa: ANN001, ANN202
             tasks[1] = Task(tasks[1].jac, tasks[1].accel, weight)
-            return self.wbc.solve(data, [Jst], [bst], tasks, fixed, tau_fixed, wrench)
+            return self.wbc.solve(data, [Jst], [bst], tasks, fixed, tau_fixed, wrench, pins)
 
         return self._with_yaw_relief(solve, Jst, passive)
 
@@ -180,9 +180,11 @@ class SingleSupportControl:
         M = w.mass_matrix(data)
         h = data.qfrc_bias - data.qfrc_passive
 
-        def solve(weight: float, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
+        def solve(weight: float, fixed, tau_fixed, wrench, pins=None):  # noqa: ANN001, ANN202
             w.task_weight[2] = weight  # row 2 is the pelvis yaw task
-            return w.solve_single_support(M, h, data.qvel, Jst, bst, nt, fixed, tau_fixed, wrench)
+            return w.solve_single_support(
+                M, h, data.qvel, Jst, bst, nt, fixed, tau_fixed, wrench, pins
+            )
 
         return self._with_yaw_relief(solve, Jst, passive)
 
@@ -203,10 +205,12 @@ class SingleSupportControl:
         cap = p.foot_yaw_friction * fz
         mz = float(w.last_force[5])
         wrench = None
+        weight, fixed, tau_fixed = 1.0, passive, self._zero2
         self.single_support_ticks += 1
         if abs(mz) > cap:
             self.foot_yaw_limited_ticks += 1
             wrench = (self._mz_index, np.array([math.copysign(cap, mz)]))
+            weight = relief
             tau = solve(relief, passive, self._zero2, wrench)
         hy = self._hip_yaw_dof[stance]
         if w.backend == "numba":
@@ -217,7 +221,31 @@ class SingleSupportControl:
         if abs(raw) > lim:
             fixed = np.append(passive, hy)
             tau_fixed = np.array([0.0, 0.0, math.copysign(lim, raw)])
+            weight = relief
             tau = solve(relief, fixed, tau_fixed, wrench)
+        if p.joint_speed_margin is not None:
+            tau = self._speed_bounded(solve, tau, weight, fixed, tau_fixed, wrench)
+        return tau
+
+    def _speed_bounded(self, solve, tau, weight, fixed, tau_fixed, wrench):  # noqa: ANN001, ANN202
+        """Active-set rounds of the joint-speed bound (WalkerParams.joint_speed_margin): the
+        swing leg's joints that would run faster than the bound get their accelerations pinned
+        on it (task rows of joint_speed_weight) and the tick is solved again. The stance leg is
+        left alone: its joints follow the pelvis over the planted foot, and pinning them fought
+        the pelvis tasks and the unactuated base (hard rows made the solve singular). So are
+        the arms: their motors' curves hold them at their no-load speed, and bounding them
+        took the yaw reaction from them (docs/digit.md, "Joint speeds")."""
+        w, p, pins = self.wbc, self.params, None
+        exclude = self._speed_free_dofs[self.state.stance]
+        for _ in range(3):
+            new = w.speed_pins(self._data.qvel, p.joint_speed_margin, p.joint_speed_horizon,
+                               exclude, pins)  # fmt: skip
+            if new is None:
+                break
+            pins = new
+            tau = solve(weight, fixed, tau_fixed, wrench, pins)
+        if pins is not None:
+            self.speed_bound_ticks += 1
         return tau
 
     def _alip_target(self, data: mujoco.MjData, t_remaining: float) -> np.ndarray:

@@ -72,9 +72,15 @@ class WalkingController(SingleSupportControl):
         self.map = rmap
         self.params = params or WalkerParams()
         self.wbc = TaskSpaceController(
-            model, rmap.actuated_dofs, rmap.torque_limit, backend=backend,
+            model,
+            rmap.actuated_dofs,
+            rmap.torque_limit,
+            backend=backend,
             stance_yaw_moment_cost=self.params.stance_yaw_moment_cost,
+            speed_limit=rmap.speed_limit,
         )
+        if self.params.joint_speed_weight is not None:
+            self.wbc.pin_weight = self.params.joint_speed_weight
         self.nv = model.nv
         self.alip = AlipParams(mass=rmap.mass, height=0.93, step_time=self.params.step_time)
         self._pending = Command()
@@ -85,6 +91,7 @@ class WalkingController(SingleSupportControl):
         # friction limit (robot/single_support.py: the yaw relief)
         self.single_support_ticks = 0
         self.foot_yaw_limited_ticks = 0
+        self.speed_bound_ticks = 0  # single-support ticks the joint-speed bound re-solved
         self.q_nominal = np.zeros(model.nq)
         # Preallocated Jacobian buffers.
         self._jp = np.zeros((3, self.nv))
@@ -114,6 +121,12 @@ class WalkingController(SingleSupportControl):
         self._mz_index = np.array([5], dtype=np.int64)  # yaw moment in the stance wrench
         self._hip_yaw_dof = [rmap.dof_adr[f"{side}_hip_yaw"] for side in ("left", "right")]
         act = {int(dof): a for a, dof in enumerate(rmap.actuated_dofs)}
+        # The joints the joint-speed bound leaves alone, by stance side: the stance leg's and
+        # the arms' (robot/single_support.py: _speed_bounded)
+        self._speed_free_dofs = [
+            np.concatenate([rmap.leg_dofs[side], rmap.arm_dofs]).astype(np.int64)
+            for side in ("left", "right")
+        ]
         self._hip_yaw_limit = [float(rmap.torque_limit[act[d]]) for d in self._hip_yaw_dof]
         self._hip_yaw_act = [act[d] for d in self._hip_yaw_dof]
         p = self.params
@@ -141,7 +154,7 @@ class WalkingController(SingleSupportControl):
         self.state.stand_com = mid.copy()
         self.footsteps = []
         self.yaw_error_pp = []
-        self.single_support_ticks = self.foot_yaw_limited_ticks = 0
+        self.single_support_ticks = self.foot_yaw_limited_ticks = self.speed_bound_ticks = 0
         self._pending = Command()
 
     def set_command(self, v_sag: float, dth: float, v_lat: float = 0.0) -> None:

@@ -51,6 +51,8 @@ class TaskSpaceController:
         base_dofs: qvel indices of the floating base (default 0..5).
         backend: "numba" (compiled KKT assembly and solve, robot/wbc_kernel.py) or "numpy"
             (the same in plain numpy: the reference and the benchmark's peer).
+        speed_limit: |joint speed| limits per actuated joint (same order), for the joint-speed
+            bound (:meth:`speed_pins`); default none.
     """
 
     def __init__(
@@ -64,13 +66,21 @@ class TaskSpaceController:
         kd_contact: float = 30.0,
         backend: str = "numba",
         stance_yaw_moment_cost: float | None = None,
+        speed_limit: np.ndarray | None = None,
     ) -> None:
         self.model = model
         self.nv = model.nv
         self.actuated = np.asarray(actuated_dofs, dtype=int)
         self.base = np.arange(6) if base_dofs is None else np.asarray(base_dofs, dtype=int)
         self.torque_limit = np.asarray(torque_limit, dtype=float)
+        # |qdot| limits per actuated joint (same order; inf: none), for :meth:`speed_pins`
+        self.speed_limit = (
+            np.full(len(self.actuated), np.inf)
+            if speed_limit is None
+            else np.asarray(speed_limit, dtype=float)
+        )
         self.eps_qdd = eps_qdd
+        self.pin_weight = 0.0  # > 0: the joint-speed bound's pins are task rows of this weight
         self.eps_force = eps_force
         self.kd_contact = kd_contact
         self.wrench_cost = eps_force * np.array([1.0, 1.0, 1.0, 1e4, 1e4, 1e4])
@@ -116,6 +126,7 @@ class TaskSpaceController:
         passive_dofs: np.ndarray | None = None,
         passive_torque: np.ndarray | None = None,
         fixed_wrench: tuple[np.ndarray, np.ndarray] | None = None,
+        pinned_qdd: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Return saturated actuator torques for the current state (after mj_step1/mj_forward).
 
@@ -123,11 +134,19 @@ class TaskSpaceController:
         ``Jdot qd`` terms; ``passive_dofs`` are qvel indices whose torque is fixed to
         ``passive_torque`` (zero by default: the ALIP's passive ankles); ``fixed_wrench`` =
         (indices into the stacked contact wrenches, values) pins those components (a foot's
-        yaw moment at its friction limit).
+        yaw moment at its friction limit); ``pinned_qdd`` = (qvel indices, accelerations) pins
+        those joints' accelerations (the joint-speed bound, :meth:`speed_pins`).
         """
         if self.backend == "numba":
             return self._solve_compiled(
-                data, contact_jacs, contact_bias, tasks, passive_dofs, passive_torque, fixed_wrench
+                data,
+                contact_jacs,
+                contact_bias,
+                tasks,
+                passive_dofs,
+                passive_torque,
+                fixed_wrench,
+                pinned_qdd,
             )
         nv = self.nv
         M = self.mass_matrix(data)
@@ -157,6 +176,12 @@ class TaskSpaceController:
             rows[np.arange(len(idx_w)), nv + np.asarray(idx_w)] = 1.0
             rows_c.append(rows)
             rhs_c.append(np.asarray(val_w, dtype=float))
+        if pinned_qdd is not None and len(pinned_qdd[0]) and self.pin_weight <= 0:
+            idx_q, val_q = pinned_qdd
+            rows = np.zeros((len(idx_q), n))
+            rows[np.arange(len(idx_q)), np.asarray(idx_q)] = 1.0
+            rows_c.append(rows)
+            rhs_c.append(np.asarray(val_q, dtype=float))
         C = np.vstack(rows_c)
         d = np.concatenate(rhs_c)
 
@@ -168,6 +193,10 @@ class TaskSpaceController:
             H[:nv, :nv] += w * (task.jac.T @ task.jac)
             g[:nv] += w * (task.jac.T @ task.accel)
         H[np.arange(nv), np.arange(nv)] += self.eps_qdd
+        if pinned_qdd is not None and len(pinned_qdd[0]) and self.pin_weight > 0:
+            idx_q = np.asarray(pinned_qdd[0])
+            H[idx_q, idx_q] += self.pin_weight
+            g[idx_q] += self.pin_weight * np.asarray(pinned_qdd[1], dtype=float)
         # Contact moments cost far more than forces: a foot can only carry small moments
         # (its half-width is 4 cm), so load shifts between feet go through the forces.
         idx = np.arange(nv, n)
@@ -196,6 +225,7 @@ class TaskSpaceController:
         passive_dofs: np.ndarray | None,
         passive_torque: np.ndarray | None,
         fixed_wrench: tuple[np.ndarray, np.ndarray] | None = None,
+        pinned_qdd: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         from robot.wbc_kernel import kkt_torques
 
@@ -217,13 +247,15 @@ class TaskSpaceController:
         passive = self._no_dofs if passive_dofs is None else np.asarray(passive_dofs, np.int64)
         tau_p = np.zeros(len(passive)) if passive_torque is None else passive_torque
         fix_i, fix_v = (self._no_dofs, self._no_vals) if fixed_wrench is None else fixed_wrench
+        pin_i, pin_v = (self._no_dofs, self._no_vals) if pinned_qdd is None else pinned_qdd
         sol = self._sol
         tau = kkt_torques(
             M, h, data.qvel, Jc, cb, self.task_jac[:nt], self.task_accel[:nt],
             self.task_weight[:nt],
             self._base64, passive, tau_p, np.asarray(fix_i, np.int64), np.asarray(fix_v, float),
-            self._wrench_cost(len(contact_jacs)), self.eps_qdd, self.kd_contact, self._act64,
-            self.torque_limit, sol, self.raw_torque,
+            np.asarray(pin_i, np.int64), np.asarray(pin_v, float),
+            self.pin_weight, self._wrench_cost(len(contact_jacs)), self.eps_qdd, self.kd_contact,
+            self._act64, self.torque_limit, sol, self.raw_torque,
         )  # fmt: skip
         self.last_qdd = sol[: self.nv].copy()
         self.last_force = sol[self.nv : self.nv + nc].copy()
@@ -240,6 +272,7 @@ class TaskSpaceController:
         passive_dofs: np.ndarray,
         passive_torque: np.ndarray,
         fixed_wrench: tuple[np.ndarray, np.ndarray] | None = None,
+        pinned_qdd: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Compiled solve of one stance foot with the first ``n_rows`` rows of ``task_jac``,
         ``task_accel`` and ``task_weight`` (filled by the caller) and a precomputed mass matrix
@@ -250,12 +283,49 @@ class TaskSpaceController:
         from robot.wbc_kernel import kkt_torques
 
         fix_i, fix_v = (self._no_dofs, self._no_vals) if fixed_wrench is None else fixed_wrench
+        pin_i, pin_v = (self._no_dofs, self._no_vals) if pinned_qdd is None else pinned_qdd
         tau = kkt_torques(
             M, h, qvel, contact_jac, contact_bias, self.task_jac[:n_rows],
             self.task_accel[:n_rows], self.task_weight[:n_rows], self._base64, passive_dofs,
-            passive_torque, fix_i, fix_v, self.stance_wrench_cost, self.eps_qdd, self.kd_contact,
-            self._act64, self.torque_limit, self._sol, self.raw_torque,
+            passive_torque, fix_i, fix_v, pin_i, pin_v, self.pin_weight, self.stance_wrench_cost,
+            self.eps_qdd, self.kd_contact, self._act64, self.torque_limit, self._sol,
+            self.raw_torque,
         )  # fmt: skip
         self.last_qdd = self._sol[: self.nv]
         self.last_force = self._sol[self.nv : self.nv + 6]
         return tau
+
+    def speed_pins(
+        self,
+        qvel: np.ndarray,
+        margin: float,
+        horizon: float,
+        exclude: np.ndarray,
+        pinned: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The joint-speed bound's active set after the last solve: the actuated joints (qvel
+        indices not in ``exclude``, e.g. those whose torque is pinned) whose speed ``horizon``
+        s on at the last solve's acceleration, ``qdot + qdd horizon``, would exceed ``margin`` x
+        their limit, with the acceleration that puts them on it, added to ``pinned`` (the pins
+        of an earlier round); None when none is new. Solving again with them (``pinned_qdd``)
+        is one active-set step of the bound ``|qdot + qdd horizon| <= margin x limit`` (a
+        velocity damper: with a horizon of a few ticks a joint brakes before it reaches its
+        limit instead of at it, and the bound does not chatter); the tasks give way, the
+        physics does not.
+        """
+        bound = margin * self.speed_limit
+        qd = qvel[self.actuated]
+        ahead = qd + self.last_qdd[self.actuated] * horizon
+        over = np.abs(ahead) > bound + 1e-9
+        if not over.any():  # the common tick: nothing to check further
+            return None
+        if pinned is not None:
+            over[np.isin(self.actuated, pinned[0])] = False
+        over[np.isin(self.actuated, exclude)] = False
+        if not over.any():
+            return None
+        dofs = self.actuated[over].astype(np.int64)
+        qdd = (np.copysign(bound[over], ahead[over]) - qd[over]) / horizon
+        if pinned is not None:
+            dofs, qdd = np.concatenate([pinned[0], dofs]), np.concatenate([pinned[1], qdd])
+        return dofs, qdd

@@ -26,6 +26,9 @@ def kkt_torques(
     tau_passive: np.ndarray,
     fix_idx: np.ndarray,
     fix_val: np.ndarray,
+    pin_dofs: np.ndarray,
+    pin_qdd: np.ndarray,
+    pin_weight: float,
     wrench_cost: np.ndarray,
     eps_qdd: float,
     kd_contact: float,
@@ -35,7 +38,9 @@ def kkt_torques(
     raw_out: np.ndarray,
 ) -> np.ndarray:
     """Torques (saturated); ``sol_out[:nv + nc]`` gets the accelerations and wrenches and
-    ``raw_out`` the torques before saturation."""
+    ``raw_out`` the torques before saturation. ``pin_dofs`` get the accelerations ``pin_qdd``
+    (the joint-speed bound's active joints): hard rows, or with ``pin_weight`` > 0 task rows
+    of that weight."""
     nv = M.shape[0]
     nc = Jc.shape[0]
     nt = Jt.shape[0]
@@ -43,7 +48,9 @@ def kkt_torques(
     nb = base.shape[0]
     npas = passive.shape[0]
     nfix = fix_idx.shape[0]
-    m = nb + nc + npas + nfix
+    npin = pin_dofs.shape[0]
+    nhard = npin if pin_weight <= 0.0 else 0
+    m = nb + nc + npas + nfix + nhard
     size = n + m
     K = np.zeros((size, size))
     r = np.zeros(size)
@@ -62,6 +69,10 @@ def kkt_torques(
         r[i] = g
     for c in range(nc):
         K[nv + c, nv + c] = wrench_cost[c % 6]
+    if nhard == 0:
+        for f in range(npin):
+            K[pin_dofs[f], pin_dofs[f]] += pin_weight
+            r[pin_dofs[f]] += pin_weight * pin_qdd[f]
     # Constraint rows.
     row = n
     for b in range(nb):
@@ -96,6 +107,11 @@ def kkt_torques(
         K[row, nv + fix_idx[f]] = 1.0
         K[nv + fix_idx[f], row] = 1.0
         r[row] = fix_val[f]
+        row += 1
+    for f in range(nhard):
+        K[row, pin_dofs[f]] = 1.0
+        K[pin_dofs[f], row] = 1.0
+        r[row] = pin_qdd[f]
         row += 1
     sol = np.linalg.solve(K, r)
     for i in range(n):
