@@ -24,6 +24,7 @@ import numpy as np
 from robot.gait import LEFT, RIGHT, mat_quat, min_jerk, yaw_of, yaw_quat
 from robot.lip import wrap_angle
 from robot.wbc import Task
+from robot.wbc_kernel import any_too_fast
 
 
 class SingleSupportControl:
@@ -223,7 +224,10 @@ class SingleSupportControl:
             tau_fixed = np.array([0.0, 0.0, math.copysign(lim, raw)])
             weight = relief
             tau = solve(relief, fixed, tau_fixed, wrench)
-        if p.joint_speed_margin is not None:
+        margin = p.joint_speed_margin
+        if margin is not None and any_too_fast(
+            self._data.qvel, w.last_qdd, w._act64, w.speed_limit, margin, p.joint_speed_horizon
+        ):
             tau = self._speed_bounded(solve, tau, weight, fixed, tau_fixed, wrench)
         return tau
 

@@ -313,12 +313,15 @@ class TaskSpaceController:
         limit instead of at it, and the bound does not chatter); the tasks give way, the
         physics does not.
         """
+        from robot.wbc_kernel import any_too_fast
+
+        # the common tick: nothing near the bound (one compiled loop, no temporaries)
+        if not any_too_fast(qvel, self.last_qdd, self._act64, self.speed_limit, margin, horizon):
+            return None
         bound = margin * self.speed_limit
         qd = qvel[self.actuated]
         ahead = qd + self.last_qdd[self.actuated] * horizon
         over = np.abs(ahead) > bound + 1e-9
-        if not over.any():  # the common tick: nothing to check further
-            return None
         if pinned is not None:
             over[np.isin(self.actuated, pinned[0])] = False
         over[np.isin(self.actuated, exclude)] = False

@@ -132,6 +132,24 @@ def kkt_torques(
 
 
 @njit(cache=True)
+def any_too_fast(
+    qvel: np.ndarray,
+    qdd: np.ndarray,
+    actuated: np.ndarray,
+    limit: np.ndarray,
+    margin: float,
+    horizon: float,
+) -> bool:
+    """Whether any actuated joint's ``qvel + qdd horizon`` exceeds ``margin`` x its limit (the
+    joint-speed bound's every-tick check, robot/wbc.py speed_pins, without numpy temporaries)."""
+    for a in range(actuated.shape[0]):
+        q = actuated[a]
+        if abs(qvel[q] + qdd[q] * horizon) > margin * limit[a] + 1e-9:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _quat_error_world(qd: np.ndarray, q: np.ndarray, out: np.ndarray, o: int) -> None:
     """out[o:o+3] = axis * angle of qd * conj(q) (world frame), the shortest way round."""
     w1, x1, y1, z1 = qd[0], qd[1], qd[2], qd[3]

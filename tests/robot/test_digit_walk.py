@@ -103,7 +103,10 @@ def test_the_pelvis_height_is_held_first_where_the_foot_cannot_hold_the_yaw(
     region = LocomotionLimits.from_dict(saved["limits"])
     commands = changing_commands(region, np.random.default_rng(2019), 24)
     commands = np.vstack([np.tile([BASELINE_SPEED, 0.0, 0.0], (BASELINE_STEPS, 1)), commands])
-    params = replace(WalkerParams(), stance_yaw_moment_cost=0.1, height_weight=height_weight)
+    # the mechanism of the controller without the joint-speed bound (with it, on by default,
+    # height 1 falls too, at 10.96 s, by torso tilt before the pelvis has risen)
+    params = replace(WalkerParams(), stance_yaw_moment_cost=0.1, height_weight=height_weight,
+                     joint_speed_margin=None)  # fmt: skip
     sim = DigitSim(seed=2019, n_pedestrian_slots=1, params=params)
     z = []  # pelvis height at the step ends
     pelvis = sim.map.pelvis
