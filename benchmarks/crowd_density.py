@@ -85,8 +85,8 @@ def _model_call(world):
     if model.name == "social_force":
         noise, k = np.zeros((crowd.n, 2)), model._kernel_params()
         return lambda: social_force.plan_velocities(
-            crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.active, agents,
-            world._segments4, True, dt, noise, k, out,
+            crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
+            agents, world._segments4, True, dt, noise, k, out,
         )  # fmt: skip
     draws, k, stats = np.zeros((2, crowd.n)), model._kernel_params(), np.zeros(2)
     return lambda: orca.plan_velocities(

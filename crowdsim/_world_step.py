@@ -394,8 +394,8 @@ def substep_social_force(tab, robot_now, robot_next, min_clearance, noise, k):
     speed, mass, radius = _f1(tab, _SPEED), _f1(tab, _MASS), _f1(tab, _RADIUS)
     ids, active = _i1(tab, _IDS), _b1(tab, _ACTIVE)
     agents = _visible_agents(tab, robot_next)
-    social_force_velocities(position, velocity, goal, speed, active, agents, _f2(tab, _SEG),
-                            True, _f1(tab, _SCALARS)[_S_DT], noise, k,
+    social_force_velocities(position, velocity, radius, goal, speed, active, agents,
+                            _f2(tab, _SEG), True, _f1(tab, _SCALARS)[_S_DT], noise, k,
                             _f2(tab, _COMMAND))  # fmt: skip
     return _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot_now,
                         robot_next, min_clearance)  # fmt: skip

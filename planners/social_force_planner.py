@@ -52,8 +52,9 @@ class SocialForcePlanner:
         self.substep = float(substep)
         self.substeps = int(round(steps))
         # Helbing-Molnar's V0 = 2.1 lets a 0.3 m robot disc graze 0.25 m people; the robot uses
-        # a stronger potential by default so its plans keep the discs apart.
-        merged = {"v0": ROBOT_V0, **params}
+        # a stronger potential by default so its plans keep the discs apart. Its neighbours
+        # are HM95 sources (the crowd's anticipation of robots is not this planner's).
+        merged = {"v0": ROBOT_V0, "robot_avoidance": "hm95", **params}
         self.model = SocialForce(SocialForceParams(**merged))
 
     def plan(

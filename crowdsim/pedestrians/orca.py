@@ -80,7 +80,10 @@ class OrcaParams:
             raise UserError(
                 f"unknown ORCA parameter {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}"
             )
-        values = {k: (int(v) if k == "max_neighbours" else float(v)) for k, v in values.items()}
+        try:
+            values = {k: (int(v) if k == "max_neighbours" else float(v)) for k, v in values.items()}
+        except (TypeError, ValueError):
+            raise UserError("ORCA parameters are numbers") from None
         params = cls(**values)
         for f in fields(params):
             value = getattr(params, f.name)

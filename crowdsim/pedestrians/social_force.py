@@ -13,13 +13,26 @@ Acceleration of pedestrian a (unit mass, as in the paper):
 * The speed is capped at v_max = vmax_factor * v0_a (Helbing & Molnar use 1.3).
 * A small Gaussian fluctuation force (HM95's "fluctuations" term, seeded) breaks exact
   symmetries such as perfectly head-on pairs.
+* Robots (``robot_avoidance``): with ``"hm95"`` a robot is one more HM95 source, seen like a
+  pedestrian. With ``"power_law"`` (the default) a person also anticipates it, as people do a
+  large machine walking at them: Karamouzas, Skinner & Guy's time-to-collision energy
+  E(tau) = k tau^-2 exp(-tau / tau0) (k = 1.5 m^2/s^2, tau0 = 3 s, their fit to outdoor
+  crowds), tau the time until the discs (the person's radius plus the robot's seen radius)
+  touch at the current velocities; its force -grad_x E = k (2/tau + 1/tau0) exp(-tau/tau0) /
+  (tau^2 d) (x + v tau), x and v the relative position and velocity, d = sqrt(b^2 - a c) of the
+  quadratic |x + v t| = R, points along the normal at the predicted contact and is truncated at
+  ``ttc_max_force``. Why: HM95's potential of a standing source, 7 exp(-r / 0.3) m/s^2, balances
+  a person's drive at r = 0.29 m, inside the 0.55 m at which a person touches Digit's disc, so an
+  HM95 person walks into a robot it is heading at; the power law makes it slow and step aside
+  seconds before (docs/scenarios.md, session 11).
 
 Neighbours are found on a uniform grid with cell = cutoff; robots are sources of repulsion
 like pedestrians (they are visible by default). The returned velocity v_a + dt dv_a/dt is
 the pedestrian's desired velocity for the substep; Pymunk resolves actual contacts.
 
-Reference: D. Helbing and P. Molnar, "Social force model for pedestrian dynamics",
-Phys. Rev. E 51(5), 4282 (1995).
+References: D. Helbing and P. Molnar, "Social force model for pedestrian dynamics",
+Phys. Rev. E 51(5), 4282 (1995); I. Karamouzas, B. Skinner and S. J. Guy, "Universal power law
+governing pedestrian interactions", Phys. Rev. Lett. 113, 238701 (2014).
 
 Example:
     >>> import numpy as np
@@ -74,6 +87,11 @@ class SocialForceParams:
     fluctuation: float = 0.1  # m/s^2, std of the random force (HM95's fluctuation term; it
     # breaks the exact symmetries, e.g. perfectly head-on pairs, that a deterministic model
     # cannot resolve)
+    robot_avoidance: str = "power_law"  # how people see robots: "hm95" or "power_law" (above)
+    ttc_k: float = 1.5  # m^2/s^2, k of the power law (Karamouzas et al. 2014)
+    ttc_tau0: float = 3.0  # s, its interaction time horizon tau0 (Karamouzas et al. 2014)
+    ttc_max_force: float = 10.0  # m/s^2, its force is truncated here (project choice: a
+    # person's hard braking or side step; the energy diverges as tau -> 0)
 
     @classmethod
     def from_dict(cls, values: dict | None) -> SocialForceParams:
@@ -85,13 +103,30 @@ class SocialForceParams:
                 f"unknown social-force parameter {unknown[0]!r}; "
                 f"allowed: {', '.join(sorted(allowed))}"
             )
-        params = cls(**{k: float(v) for k, v in values.items()})
+        avoidance = values.pop("robot_avoidance", cls.robot_avoidance)
+        if avoidance not in ROBOT_AVOIDANCE:
+            raise UserError(
+                f"social-force parameter robot_avoidance must be one of "
+                f"{', '.join(ROBOT_AVOIDANCE)}, got {avoidance!r}"
+            )
+        try:
+            numbers = {k: float(v) for k, v in values.items()}
+        except (TypeError, ValueError):
+            raise UserError(
+                "social-force parameters are numbers (robot_avoidance a name)"
+            ) from None
+        params = cls(robot_avoidance=avoidance, **numbers)
         for f in fields(params):
+            if f.name == "robot_avoidance":
+                continue
             value = getattr(params, f.name)
             may_be_zero = f.name in ("c_behind", "fluctuation")
             if not math.isfinite(value) or value < 0 or (value == 0 and not may_be_zero):
                 raise UserError(f"social-force parameter {f.name} must be a positive number")
         return params
+
+
+ROBOT_AVOIDANCE = ("hm95", "power_law")  # SocialForceParams.robot_avoidance, by kernel code
 
 
 # Only the fast-math flags that change no finite result: with contract, reassoc, arcp or afn
@@ -212,8 +247,33 @@ def sources_of(crowd: CrowdState, surroundings: Surroundings) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([peds, surroundings.agents[:, :4]], axis=0))
 
 
+@numba.njit(cache=True, fastmath=KERNEL_FASTMATH, error_model="numpy")
+def _ttc_force(xx, xy, vx, vy, r_sum, k, tau0, max_force):
+    """Karamouzas et al. (2014)'s anticipatory force -grad_x E(tau) on a person at x (relative
+    to the other disc) moving at v relative to it, the discs' radii summing to ``r_sum``; zero
+    unless they touch in the future at these velocities (already touching: zero, the HM95 term
+    and the contact act)."""
+    a = vx * vx + vy * vy
+    b = xx * vx + xy * vy  # < 0: closing
+    c = xx * xx + xy * xy - r_sum * r_sum  # > 0: apart now
+    if c <= 0.0 or b >= 0.0:
+        return 0.0, 0.0
+    disc = b * b - a * c
+    if disc <= 0.0:  # the relative path misses the disc
+        return 0.0, 0.0
+    d = math.sqrt(disc)
+    tau = c / (d - b)  # the smaller root of a t^2 + 2 b t + c, stable for small a
+    # grad_x tau = (x + v tau) / d, of length r_sum / d; E'(tau) = -k (2/tau + 1/tau0) e^... / tau^2
+    scale = k * (2.0 / tau + 1.0 / tau0) * math.exp(-tau / tau0) / (tau * tau * d)
+    if scale * r_sum > max_force:
+        scale = max_force / r_sum
+    return scale * (xx + vx * tau), scale * (xy + vy * tau)
+
+
 @numba.njit(cache=True)
-def plan_velocities(position, velocity, goal, speed, active, agents, seg, ahead, dt, noise, k, out):
+def plan_velocities(
+    position, velocity, radius, goal, speed, active, agents, seg, ahead, dt, noise, k, out,
+):  # fmt: skip
     """Velocities after one explicit step of dt into ``out`` (n, 2), zero when absent.
 
     With ``ahead`` the model plans from where every present pedestrian is after dt at its
@@ -225,6 +285,7 @@ def plan_velocities(position, velocity, goal, speed, active, agents, seg, ahead,
     tau, v0, sigma, step_time, u0, r_wall = k[0], k[1], k[2], k[3], k[4], k[5]
     cos_phi, c_behind, cutoff, wall_cutoff = k[6], k[7], k[8], k[9]
     fluctuation, vmax_factor, tolerance = k[10], k[11], k[12]
+    power_law, ttc_k, ttc_tau0, ttc_max = k[13] != 0.0, k[14], k[15], k[16]
     n = position.shape[0]
     m = agents.shape[0]
     pos = np.empty((n, 2))
@@ -244,6 +305,17 @@ def plan_velocities(position, velocity, goal, speed, active, agents, seg, ahead,
         pos, velocity, pref, active, sources, seg, tau, v0, sigma, step_time, u0, r_wall,
         cos_phi, c_behind, cutoff, wall_cutoff,
     )  # fmt: skip
+    if power_law:
+        for i in range(n):
+            if active[i]:
+                for j in range(m):
+                    fx, fy = _ttc_force(
+                        pos[i, 0] - agents[j, 0], pos[i, 1] - agents[j, 1],
+                        velocity[i, 0] - agents[j, 2], velocity[i, 1] - agents[j, 3],
+                        radius[i] + agents[j, 4], ttc_k, ttc_tau0, ttc_max,
+                    )  # fmt: skip
+                    acc[i, 0] += fx
+                    acc[i, 1] += fy
     for i in range(n):
         if not active[i]:
             out[i, 0] = 0.0
@@ -299,6 +371,7 @@ class SocialForce(PedestrianModel):
                 p.tau, p.v0, p.sigma, p.step_time, p.u0, p.r_wall,
                 math.cos(math.radians(p.phi_deg)), p.c_behind, p.cutoff, p.wall_cutoff,
                 p.fluctuation, p.vmax_factor, GOAL_TOLERANCE,
+                float(p.robot_avoidance == "power_law"), p.ttc_k, p.ttc_tau0, p.ttc_max_force,
             ])  # fmt: skip
             self._packed = (p, packed)
         return self._packed[1]
@@ -316,8 +389,8 @@ class SocialForce(PedestrianModel):
     def _velocities(self, crowd, agents, segments4, dt, ahead, out) -> None:
         noise, k = self.kernel_inputs(crowd.n)
         plan_velocities(
-            crowd.position, crowd.velocity, crowd.goal, crowd.speed, crowd.active, agents,
-            segments4, ahead, dt, noise, k, out,
+            crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
+            agents, segments4, ahead, dt, noise, k, out,
         )  # fmt: skip
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:

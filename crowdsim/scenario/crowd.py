@@ -122,7 +122,8 @@ class ReactiveCrowd(StrictModel):
     model: str = "social_force"  # a reactive model (crowdsim.pedestrians.REACTIVE_MODELS)
     flows: list[Flow] = Field(default_factory=list)
     see_robots: bool = True  # pedestrians avoid the robots (default on)
-    params: dict[str, float] = Field(default_factory=dict)  # model parameters (see docs)
+    # model parameters (see docs): numbers, and names such as social force's robot_avoidance
+    params: dict[str, float | str] = Field(default_factory=dict)
 
     @field_validator("model")
     @classmethod

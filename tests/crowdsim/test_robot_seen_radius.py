@@ -29,8 +29,17 @@ def test_orca_people_keep_the_legs_reach_off_the_robot() -> None:
     assert disc < seen - 0.1  # seen as the disc, they pass closer
 
 
-def test_the_social_force_potential_has_no_radius() -> None:
+def test_the_hm95_potential_has_no_radius() -> None:
     # Helbing & Molnar's potential is of the centres' distance: the seen radius changes nothing
-    a = _closest(SocialForce({"fluctuation": 0.0}), WorldConfig())
-    b = _closest(SocialForce({"fluctuation": 0.0}), WorldConfig(robot_seen_radius=0.3))
+    hm95 = {"fluctuation": 0.0, "robot_avoidance": "hm95"}
+    a = _closest(SocialForce(hm95), WorldConfig())
+    b = _closest(SocialForce(hm95), WorldConfig(robot_seen_radius=0.3))
     assert a == b
+
+
+def test_social_force_people_anticipate_the_seen_radius() -> None:
+    # the power law's time to collision is to the discs' touching: the legs' reach counts
+    seen = _closest(SocialForce({"fluctuation": 0.0}), WorldConfig())
+    disc = _closest(SocialForce({"fluctuation": 0.0}), WorldConfig(robot_seen_radius=0.3))
+    assert seen >= ROBOT_SEEN_RADIUS + 0.25 - 0.02
+    assert disc < seen - 0.1

@@ -97,6 +97,29 @@ def test_kernel_matches_an_all_pairs_reference(seed) -> None:
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
 
 
+def _reference_power_law(pos, vel, radius, agents, p: SocialForceParams) -> np.ndarray:
+    """Karamouzas et al. (2014)'s force -dE/dtau grad_x tau of every robot, all pairs in numpy,
+    with grad_x tau differentiated from tau = (-b - d) / a term by term (the kernel uses the
+    simplified (x + v tau) / d)."""
+    x = pos[:, None, :] - agents[None, :, :2]
+    v = vel[:, None, :] - agents[None, :, 2:4]
+    r_sum = radius[:, None] + agents[None, :, 4]
+    a = (v * v).sum(-1)
+    b = (x * v).sum(-1)
+    c = (x * x).sum(-1) - r_sum**2
+    disc = b * b - a * c
+    use = (c > 0) & (b < 0) & (disc > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.sqrt(disc)
+        tau = (-b - d) / a
+        grad = -(v + (b[..., None] * v - a[..., None] * x) / d[..., None]) / a[..., None]
+        de = p.ttc_k * (2 / tau + 1 / p.ttc_tau0) * np.exp(-tau / p.ttc_tau0) / tau**2
+        f = de[..., None] * grad
+    size = np.linalg.norm(f, axis=-1, keepdims=True)
+    f = f * np.minimum(1.0, p.ttc_max_force / np.maximum(size, 1e-300))
+    return np.where(use[..., None], f, 0.0).sum(1)
+
+
 class _ReferenceSocialForce(PedestrianModel):
     """Social force through the all-pairs numpy reference (seeded noise drawn alike)."""
 
@@ -115,6 +138,9 @@ class _ReferenceSocialForce(PedestrianModel):
         )
         seg = surroundings.segments.reshape(-1, 4)
         acc = _reference_accelerations(crowd.position, crowd.velocity, pref, sources, seg, p)
+        acc += _reference_power_law(
+            crowd.position, crowd.velocity, crowd.radius, surroundings.agents, p
+        )
         acc += p.fluctuation * self._rng.standard_normal(acc.shape)
         v = crowd.velocity + clock.dt * acc
         cap = p.vmax_factor * crowd.speed / np.maximum(np.linalg.norm(v, axis=1), 1e-12)
@@ -139,8 +165,11 @@ def test_world_trajectories_match_the_reference_model() -> None:
         world = World(crowd, model, Obstacles.box(0, 0, 8, 8), n_robots=1)
         world.reset(np.random.default_rng(0), robot_positions=np.array([[4.0, 0.5]]))
         out = []
-        for _ in range(3):
-            world.step(None)
+        for _ in range(3):  # the robot walks north into them at 0.4 m/s (the power-law term)
+            ticks = world.clock.tick + 1 + np.arange(world.config.substeps)
+            y = 0.5 + 0.4 * ticks * world.config.substep
+            path = np.stack([np.full_like(y, 4.0), y, 0 * y, 0.4 + 0 * y], 1)[:, None]
+            world.step(path)
             out.append(world.crowd.position.copy())
         trajectories.append(np.array(out))
     fast, reference = trajectories
