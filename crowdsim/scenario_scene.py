@@ -50,9 +50,11 @@ def scenario_scene(sc: Scenario, seed: int, n_steps: int) -> Scene:
     """The Scene of ``sc`` for an episode of ``n_steps`` steps; ``seed`` draws its flows (and
     a random substitute)."""
     reactive = sc.crowd.reactive
+    synthetic = reactive is not None and sc.crowd.dataset is None
     world = WorldConfig(
-        substep=sc.world.substep, leave_at_goal=False, max_drive_force=sc.crowd.push_force,
-        robots_visible=reactive.see_robots if reactive and sc.crowd.dataset is None else True,
+        substep=sc.world.substep, max_drive_force=sc.crowd.push_force,
+        leave_at_goal=synthetic and reactive.leave_at_goal,
+        robots_visible=reactive.see_robots if synthetic else True,
     )  # fmt: skip
     if sc.crowd.dataset is not None:
         return _dataset_scene(sc, seed, n_steps, world)

@@ -122,6 +122,9 @@ class ReactiveCrowd(StrictModel):
     model: str = "social_force"  # a reactive model (crowdsim.pedestrians.REACTIVE_MODELS)
     flows: list[Flow] = Field(default_factory=list)
     see_robots: bool = True  # pedestrians avoid the robots (default on)
+    # pedestrians leave the world on reaching their goal (the env's stream flows do); off,
+    # they stand there for the rest of the episode
+    leave_at_goal: bool = False
     # model parameters (see docs): numbers, and names such as social force's robot_avoidance
     params: dict[str, float | str] = Field(default_factory=dict)
 

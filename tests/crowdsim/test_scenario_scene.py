@@ -26,6 +26,7 @@ def test_a_flow_scenario_draws_its_people_with_the_seed_and_places_its_robot() -
     assert scene.crowd.n == 6 and scene.max_steps == 7 and scene.redraw is None
     assert scene.robot_start.tolist() == [[1.0, 6.5]] and scene.robot_goal.tolist() == [[11.0, 6.5]]
     assert not scene.world_config.robots_visible  # see_robots: false
+    assert not scene.world_config.leave_at_goal  # scenarios keep people at their goals
     again, other = scenario_scene(sc, 3, 7), scenario_scene(sc, 4, 7)
     assert np.array_equal(again.crowd.position, scene.crowd.position)
     assert not np.array_equal(other.crowd.position, scene.crowd.position)
@@ -62,3 +63,9 @@ def test_a_recording_is_cut_at_start_frame_in_memory(tmp_path: Path) -> None:
     late = _scenario(tmp_path, 300)
     with pytest.raises(UserError, match=r"start_frame 300 is after the last frame of .*walk\.txt"):
         scenario_scene(late, seed=0, n_steps=4)
+
+
+def test_leave_at_goal_lets_a_flow_scenarios_people_leave_at_their_goals() -> None:
+    raw = _synthetic(start=[1.0, 6.5], goal=[11.0, 6.5])
+    raw["crowd"]["reactive"]["leave_at_goal"] = True
+    assert scenario_scene(validate_scenario(raw), seed=3, n_steps=7).world_config.leave_at_goal
