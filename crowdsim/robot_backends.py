@@ -49,7 +49,7 @@ import numpy as np
 
 from crowdsim.backend import RobotState, register_backend
 from crowdsim.errors import interrupt_behind
-from crowdsim.final_approach import approach_path
+from crowdsim.final_approach import approach_path, goalward_path
 from crowdsim.low_levels import LipLowLevel, MujocoLowLevel
 from crowdsim.metrics import (
     PUSH_WINDOW,
@@ -274,8 +274,8 @@ class RobotStack:
         # correction, 0.524 with this one, 0.516 with this and the LIP-equivalent velocity.
         anchor = self.low.position_velocity()[0]
         path = np.asarray(path_world, float).reshape(-1, 2) + (here - anchor)
-        # the last APPROACH_RADIUS to the goal straight (the planners wander near their goal)
-        path = approach_path(here, path, self.goal, self.limits.step_time)
+        st = self.limits.step_time  # straight to the goal near it, or where the path leads away
+        path = approach_path(here, goalward_path(here, path, self.goal, st), self.goal, st)
         peds = _as_peds(pedestrians)
         if peds.shape[0]:
             peds = peds[np.linalg.norm(peds[:, :2] - here, axis=1) < SENSING_RADIUS]

@@ -7,7 +7,7 @@ import pytest
 
 import crowdsim.robot_backends  # noqa: F401 - registers the stacks
 from crowdsim.backend import make_backend
-from crowdsim.final_approach import APPROACH_RADIUS, APPROACH_SPEED, approach_path
+from crowdsim.final_approach import APPROACH_RADIUS, APPROACH_SPEED, approach_path, goalward_path
 
 
 def test_the_line_ends_at_the_goal_and_keeps_a_walking_pace() -> None:
@@ -45,3 +45,32 @@ def test_lip_stack_reaches_a_goal_its_planner_walks_past() -> None:
             closest = min(closest, float(np.hypot(s.x - goal[0], s.y - goal[1])))
         robot.end_step()
     assert closest < 0.2
+
+
+def test_a_path_leading_away_from_the_goal_is_turned_towards_it() -> None:
+    here, goal = np.array([1.0, 1.0]), np.array([6.0, 1.0])
+    back = here - np.column_stack([0.25 * np.arange(1, 9), np.zeros(8)])
+    line = goalward_path(here, back, goal, 0.4)
+    np.testing.assert_allclose(line[:, 1], 1.0)
+    np.testing.assert_allclose(np.diff(np.concatenate([[here[0]], line[:, 0]])), 0.25)
+    ahead = here + np.column_stack([0.1 * np.arange(1, 9), -0.3 * np.arange(1, 9)])
+    np.testing.assert_array_equal(goalward_path(here, ahead, goal, 0.4), ahead)
+
+
+def test_lip_stack_walks_to_its_goal_while_its_planner_leads_back() -> None:
+    """The planner keeps leading Digit back the way it came (as the CVAE does after the
+    barrier has turned Digit round in a head-on stream): the stack walks to the goal."""
+    robot = make_backend("lip")
+    robot.reset(np.zeros(2), 0.0)
+    goal = np.array([3.0, 0.0])
+    closest = np.inf
+    for _ in range(25):
+        s = robot.state()
+        here = np.array([s.x, s.y])
+        path = here - np.column_stack([0.2 * np.arange(1, 9), np.zeros(8)])
+        robot.begin_step(path, goal, np.zeros((0, 4)))
+        for _ in range(8):
+            s = robot.advance(0.05, np.zeros((0, 4)))
+            closest = min(closest, float(np.hypot(s.x - goal[0], s.y - goal[1])))
+        robot.end_step()
+    assert closest < 0.5
