@@ -11,9 +11,8 @@ Pymunk world substeps in lock-step:
   :class:`crowdsim.low_levels.LipLowLevel`.
 - ``mujoco``: :class:`robot.sim.DigitSim`, the Digit-like robot under ALIP foot placement and
   full-body control at 1 kHz, commanded with the MPC's mean sagittal speed, heading change and
-  lateral velocity, :class:`crowdsim.low_levels.MujocoLowLevel`. Every substep the
-  pedestrians near the robot are placed as MuJoCo mocap capsules (contacts are physical) and
-  the pelvis drives the robot's Pymunk proxy (pedestrians see and avoid it).
+  lateral velocity, :class:`crowdsim.low_levels.MujocoLowLevel`; the pedestrians are bodies of
+  its scene (robot/crowd_bodies.py), and the pelvis drives the robot's Pymunk proxy.
 
 Contacts are detected on both sides every substep (Pymunk: the robot proxy's disc touching a
 pedestrian's; MuJoCo: a capsule touching a robot geom) and each onset is attributed by
@@ -60,6 +59,7 @@ from crowdsim.metrics import (
 )
 from crowdsim.obstacle_gap import ObstacleGap
 from crowdsim.prediction_models import PREDICTION_MODELS
+from crowdsim.tracked_velocity import StepVelocities
 from crowdsim.world import WorldConfig
 from robot.limits import DEFAULT_LIMITS, PEDESTRIAN_RADIUS, ROBOT_RADIUS, LocomotionLimits
 from robot.lip import LipState, wrap_angle
@@ -106,8 +106,6 @@ class StepReport:
     mpc_ms: float
     min_h: float
 
-
-# ------------------------------------------------------------------------------ the stack
 
 
 class RobotStack:
@@ -159,6 +157,7 @@ class RobotStack:
                 robot_repels=prediction == "social_force_avoiding",
             )
         self.ids_provider: Callable[[], np.ndarray] | None = None
+        self.tracks = StepVelocities(limits.step_time)  # what the barrier takes as velocities
         self.contacts: list[ContactEvent] = []
         self._last_touch: dict[int, float] = {}
         self._open: dict[int, ContactEvent] = {}
@@ -181,6 +180,7 @@ class RobotStack:
     ) -> RobotState:
         self.mpc.reset()
         self.low.reset(np.asarray(position, float), float(heading))
+        self.tracks.reset()
         self.contacts = []
         self._last_touch: dict[int, float] = {}
         self._open: dict[int, ContactEvent] = {}
@@ -276,7 +276,7 @@ class RobotStack:
         path = np.asarray(path_world, float).reshape(-1, 2) + (here - anchor)
         st = self.limits.step_time  # straight to the goal near it, or where the path leads away
         path = approach_path(here, goalward_path(here, path, self.goal, st), self.goal, st)
-        peds = _as_peds(pedestrians)
+        peds = self.tracks.seen(_as_peds(pedestrians), self.ids_provider, here, self.goal)
         if peds.shape[0]:
             peds = peds[np.linalg.norm(peds[:, :2] - here, axis=1) < SENSING_RADIUS]
         if self.predictor is not None and peds.shape[0]:

@@ -31,7 +31,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
              "crowdsim.low_levels", "crowdsim.aggregate", "crowdsim.env", "crowdsim.yield_rule",
              "crowdsim.final_approach", "crowdsim.prediction", "crowdsim.prediction_models",
              "crowdsim.env_config", "crowdsim.env_scene", "crowdsim.env_infos",
-             "crowdsim.lateral_check",
+             "crowdsim.lateral_check", "crowdsim.tracked_velocity",
              "crowdsim.substitution", "crowdsim.scene", "crowdsim.scene_builders",
              "crowdsim.env_history",
              "crowdsim.metrics", "crowdsim.recording", "crowdsim.recorder", "crowdsim.rewards",
