@@ -91,6 +91,10 @@ def episode(sc: Any, seed: int) -> dict[str, Any]:
         "time_to_goal": m.get("time_to_goal"),
         "pedestrian_speed": ground_truth_speed(gt),
         "plan_speed": med("plan_speed"),
+        # the first plan is made from the pedestrian's recorded past, the later ones from the
+        # robot's own: their difference is what continuing the robot's past costs
+        "first_plan_speed": rows[0]["plan_speed"] if rows else float("nan"),
+        "robot_speed": float(m["mean_speed"]),
         "v_cmd": med("v_cmd"),
         "v_cmd_alone": med("v_cmd_alone"),
         "brake_steps": int(brakes),
@@ -120,9 +124,10 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"seed {seed:2d} ped {r['pedestrian']}: ADE {r['ade']:.2f} FDE {r['fde']:.2f} "
             f"goal {'yes' if r['reached_goal'] else 'no '} | pedestrian "
-            f"{r['pedestrian_speed']:.2f} m/s, plan {r['plan_speed']:.2f}, MPC {r['v_cmd']:.2f} "
+            f"{r['pedestrian_speed']:.2f} m/s, first plan {r['first_plan_speed']:.2f}, plan "
+            f"{r['plan_speed']:.2f}, MPC {r['v_cmd']:.2f} "
             f"(alone {r['v_cmd_alone']:.2f}) "
-            f"brakes {r['brake_steps']}/{r['steps']}",
+            f"brakes {r['brake_steps']}/{r['steps']}, robot {r['robot_speed']:.2f}",
             flush=True,
         )
     med = lambda k: statistics.median(r[k] for r in rows)  # noqa: E731
@@ -132,7 +137,9 @@ def main(argv: list[str] | None = None) -> int:
         "median_ade": med("ade"),
         "goals_reached": sum(r["reached_goal"] for r in rows),
         "median_pedestrian_speed": med("pedestrian_speed"),
+        "median_first_plan_speed": med("first_plan_speed"),
         "median_plan_speed": med("plan_speed"),
+        "median_robot_speed": med("robot_speed"),
         "median_v_cmd": med("v_cmd"),
         "median_v_cmd_alone": med("v_cmd_alone"),
         "brake_steps": sum(r["brake_steps"] for r in rows),
@@ -141,10 +148,11 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{args.checkpoint}: median ADE {summary['median_ade']:.2f} m, goals "
         f"{summary['goals_reached']}/{len(rows)}; medians: pedestrian "
-        f"{summary['median_pedestrian_speed']:.2f} m/s, plan {summary['median_plan_speed']:.2f}, "
+        f"{summary['median_pedestrian_speed']:.2f} m/s, first plan "
+        f"{summary['median_first_plan_speed']:.2f}, plan {summary['median_plan_speed']:.2f}, "
         f"MPC end velocity {summary['median_v_cmd']:.2f} (alone "
         f"{summary['median_v_cmd_alone']:.2f}); brake steps {summary['brake_steps']}/"
-        f"{summary['steps']}"
+        f"{summary['steps']}; robot {summary['median_robot_speed']:.2f}"
     )
     if args.json:
         Path(args.json).write_text(json.dumps({"summary": summary, "episodes": rows}, indent=1))

@@ -4,8 +4,10 @@ E_ped encodes each neighbour's past 8 positions (and which frames were observed)
 features of all present neighbours are summed. E_goal encodes the goal G. F_env is their
 concatenation, plus (beyond the paper, on by default) E_ego's code of the robot's own past 8
 positions and its current heading: without it the network cannot know the heading the STL
-heading spec is measured from. E_traj encodes the ground-truth future (training only); E_latent maps
-[F_env, E_traj] to (mu, logvar); D_latent maps [F_env, z] to the 8 future positions. All
+heading spec is measured from (``ego_past=False``: the heading only, so that the plan's pace
+does not continue a robot's own lag; the shipped ``univ_stl`` / ``zara1_stl``). E_traj
+encodes the ground-truth future (training only); E_latent maps [F_env, E_traj] to (mu,
+logvar); D_latent maps [F_env, z] to the 8 future positions. All
 sub-networks are ReLU MLPs; their sizes live in :class:`CVAEConfig`, which is stored inside
 every checkpoint.
 
@@ -39,6 +41,10 @@ class CVAEConfig:
     """Sizes and options of the network (plain numbers/lists: checkpoint-safe)."""
 
     ego_history: bool = True  # beyond the paper: encode the robot's own past 8 positions
+    # False: E_ego sees the current heading only, not the past positions.  In closed loop the
+    # past is the robot's own, which its start from rest and every stop slow down; a planner
+    # that reads its pace from that past continues the robot's lag (docs/planner.md)
+    ego_past: bool = True
     ped_hidden: tuple[int, ...] = (128, 64)
     ped_dim: int = 32
     goal_hidden: tuple[int, ...] = (16,)  # PECNet's destination encoder [8, 16]
@@ -90,8 +96,9 @@ class CVAEConfig:
                     _check_width(f.name, width)
             elif f.name.endswith("_dim"):
                 _check_width(f.name, value)
-        if not isinstance(self.ego_history, bool):
-            raise CheckpointError(f"model config ego_history {self.ego_history!r}: expected bool")
+        for name in ("ego_history", "ego_past"):
+            if not isinstance(getattr(self, name), bool):
+                raise CheckpointError(f"model config {name} {getattr(self, name)!r}: expected bool")
         if (self.past_len, self.future_len) != (PAST_LEN, FUTURE_LEN):
             raise CheckpointError(
                 f"model config past_len/future_len {self.past_len}/{self.future_len}: "
@@ -138,7 +145,10 @@ class CVAE(nn.Module):
         self.e_ped = mlp((3 * c.past_len, *c.ped_hidden, c.ped_dim), last_relu=True)
         self.e_goal = mlp((2, *c.goal_hidden, c.goal_dim), last_relu=True)
         self.e_ego = (
-            mlp((2 * c.past_len + 2, *c.ego_hidden, c.ego_dim), last_relu=True)
+            mlp(
+                ((2 * c.past_len if c.ego_past else 0) + 2, *c.ego_hidden, c.ego_dim),
+                last_relu=True,
+            )
             if c.ego_history
             else None
         )
@@ -160,11 +170,9 @@ class CVAE(nn.Module):
             # the current heading explicitly: from positions alone it is ill-conditioned when
             # the robot moves slowly, and the STL heading spec is measured from it
             h = obs["heading"]
-            ego_in = [
-                obs["ego_past"].reshape(b, -1) * s,
-                torch.cos(h)[:, None],
-                torch.sin(h)[:, None],
-            ]
+            ego_in = [torch.cos(h)[:, None], torch.sin(h)[:, None]]
+            if self.config.ego_past:
+                ego_in.insert(0, obs["ego_past"].reshape(b, -1) * s)
             parts.append(run_mlp(self.e_ego, torch.cat(ego_in, -1)))
         return torch.cat(parts, -1)
 

@@ -124,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         "test_files": [Path(f).name for f in files],
         "stl": is_stl,
         "ego_history": planner.config.ego_history,
+        "ego_past": planner.config.ego_past,
         **result.report,
     }
     if args.json:

@@ -26,6 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the paper's inputs only (no encoder of the robot's own past positions)",
     )
     parser.add_argument(
+        "--no-ego-past",
+        action="store_true",
+        help="the robot's own encoder sees its current heading only, not its past positions "
+        "(the plan's pace does not continue the robot's own lag)",
+    )
+    parser.add_argument(
         "--robustness",
         choices=["exact", "logsumexp"],
         default="exact",
@@ -128,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
         changes["epochs"] = args.epochs
     if args.no_ego_history:
         changes["model"] = {**config.model, "ego_history": False}
+    if args.no_ego_past:
+        changes["model"] = {**changes.get("model", config.model), "ego_past": False}
     config = TrainConfig.from_dict({**config.to_dict(), **changes})
 
     data_dir = resolve_data_dir(args.data, source="--data")
@@ -137,7 +145,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"training on {len(windows.train)} windows, selecting on {len(windows.val)} val windows "
         f"(test scene {scene.name} unseen); {'STL' if stl else 'no STL'}, "
-        f"ego history {'on' if config.model_config.ego_history else 'off'}",
+        f"ego history {'on' if config.model_config.ego_history else 'off'}"
+        f"{'' if config.model_config.ego_past else ' (heading only)'}",
         file=sys.stderr,
     )
     bar = tqdm(total=config.epochs, unit="epoch", file=sys.stderr)

@@ -5,7 +5,7 @@ import torch
 import planners
 from crowdsim.errors import CheckpointError, UserError
 from planners.checkpoint import FORMAT, VERSION, load_checkpoint, save_checkpoint
-from planners.cvae import CVAE, CVAEConfig
+from planners.cvae import CVAE, CVAEConfig, example_inputs
 from planners.planner import CVAEPlanner
 
 SMALL = CVAEConfig(
@@ -31,6 +31,22 @@ def test_ego_history_option_changes_the_inputs():
     with_ego, without = CVAE(SMALL), CVAE(CVAEConfig(**{**SMALL.__dict__, "ego_history": False}))
     assert with_ego.e_ego is not None and without.e_ego is None
     assert with_ego.config.env_dim == without.config.env_dim + SMALL.ego_dim
+
+
+def test_heading_only_ego_encoder_ignores_the_past_positions():
+    torch.manual_seed(0)
+    net = CVAE(CVAEConfig(**{**SMALL.__dict__, "ego_past": False}))
+    assert net.e_ego[0].in_features == 2  # cos, sin of the heading
+    obs = {k: torch.as_tensor(v) for k, v in example_inputs(2).items()}
+    slowed = dict(obs, ego_past=obs["ego_past"] * 0.1)  # the same robot, lagging
+    assert torch.equal(net.environment(obs), net.environment(slowed))
+    turned = dict(obs, heading=obs["heading"] + 1.0)
+    assert not torch.equal(net.environment(obs), net.environment(turned))
+    with pytest.raises(CheckpointError, match="ego_past"):
+        CVAEConfig.from_dict({**CVAEConfig().to_dict(), "ego_past": 1})
+    # checkpoints written before the option load as before (past positions encoded)
+    old = {k: v for k, v in CVAEConfig().to_dict().items() if k != "ego_past"}
+    assert CVAEConfig.from_dict(old).ego_past is True
 
 
 def test_plan_shapes_determinism_and_zero_latent():
@@ -141,10 +157,22 @@ def test_shipped_stl_weights_are_trained_for_a_region_and_the_box_ones_for_the_b
 
     limits = torch.load(planners.weights_path(f"{scene}_stl"), weights_only=True)["train_config"]
     assert limits["limits"]["dth_bound"] is not None  # a speed-dependent region
-    if scene != "univ":  # retrained for today's region (univ_stl: docs/planner.md)
-        assert limits["limits"] == DEFAULT_LIMITS.as_dict()
+    assert limits["limits"] == DEFAULT_LIMITS.as_dict()  # retrained for today's region
     box = torch.load(planners.weights_path(f"{scene}_stl_box"), weights_only=True)["train_config"]
     assert {k: MEASURED.as_dict()[k] for k in box["limits"]} == box["limits"]  # the box's bounds
+
+
+@pytest.mark.parametrize("scene", ["univ", "zara1"])
+def test_shipped_substitution_weights_keep_their_pace_whatever_the_robots_past(scene):
+    # heading-only ego encoder (docs/planner.md, "Keeping pace"): a robot slowed by its start
+    # from rest or by a stop gets the plan of one walking at full speed
+    p = planners.make_planner("cvae", checkpoint=f"{scene}_stl")
+    assert p.config.ego_past is False
+    obs = p.example_observation()  # walking +x at 1 m/s, goal 8 m ahead
+    obs["neighbour_mask"][:] = False
+    slow = dict(obs, ego_past=obs["ego_past"] * 0.0)  # the same robot standing
+    np.testing.assert_array_equal(p.plan(obs), p.plan(slow))
+    assert np.linalg.norm(p.plan(slow)[0, 0, -1]) / 3.2 > 0.7  # m/s, from rest
 
 
 def test_registry():
