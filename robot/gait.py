@@ -82,9 +82,10 @@ class WalkerParams:
     # joint_speed_horizon s on at the solve's acceleration, qdot + qdd horizon, would exceed
     # this fraction of its limit (the motor's no-load speed, robot/robot_map.py) has its
     # acceleration pinned to reach it instead, and the tasks give way (robot/wbc.py:
-    # speed_pins). None: no bound. Inside REGION with the other defaults it is never active
-    # (the knee reaches 0.74 of its limit at most); at 1.3-1.45 m/s it holds the swing knee of
-    # a braking step, which reached 1.07 of its limit without it (docs/digit.md).
+    # speed_pins). None: no bound. Inside REGION with the other defaults it was never active in
+    # the slow test and the demo (the knee reaches 0.74 of its limit at most), but acts in
+    # some crowd episodes; at 1.3-1.45 m/s it holds the swing knee of a braking step, which
+    # reached 1.07 of its limit without it (docs/digit.md).
     joint_speed_margin: float | None = 0.97
     joint_speed_horizon: float = 0.001  # s: one tick (longer horizons over-constrained the swing)
     joint_speed_weight: float | None = 100.0  # task rows of this weight; None: hard rows (fell)
