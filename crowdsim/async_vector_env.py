@@ -46,9 +46,8 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from crowdsim.env import parallel_env
 from crowdsim.errors import CrowdsimError, UserError
-from crowdsim.vector_groups import EnvGroup, SharedBuffers
+from crowdsim.vector_groups import EnvGroup, SharedBuffers, WorkerFailure, probe_spaces
 
 _INDEX = struct.Struct("<I")  # a step message: the env's index within its worker
 Batch = tuple[Any, np.ndarray, np.ndarray, np.ndarray, list[dict], np.ndarray]
@@ -78,12 +77,8 @@ def _worker(conn: Any, config: dict, env_ids: list[int], agents: int, buffers: S
     except (EOFError, KeyboardInterrupt):
         return
     except BaseException:  # noqa: BLE001 - handed to the parent, which raises it
-        conn.send(_Failure(traceback.format_exc()))
+        conn.send(WorkerFailure(traceback.format_exc()))
 
-
-class _Failure:
-    def __init__(self, text: str) -> None:
-        self.text = text
 
 
 class CrowdAsyncVecEnv:
@@ -104,23 +99,13 @@ class CrowdAsyncVecEnv:
             raise UserError(f"async_vec_env: need 1 <= n_procs <= n_envs and 1 <= batch_size "
                             f"<= n_envs, got n_envs={n_envs}, n_procs={n_procs}, "
                             f"batch_size={batch_size}")  # fmt: skip
-        probe = parallel_env(**config)  # the config's errors come here, in this process
-        agents = probe.possible_agents
-        obs_space, act_space = probe.observation_space(agents[0]), probe.action_space(agents[0])
-        if any(probe.observation_space(a) != obs_space or probe.action_space(a) != act_space
-               for a in agents):  # fmt: skip
-            raise UserError("async_vec_env: every agent needs the same observation and action "
-                            "space (robots and pedestrian agents differ)")  # fmt: skip
-        if len(agents) > 1 and not probe.config.keep_agents:
-            raise UserError("async_vec_env with several agents needs keep_agents=True "
-                            "(slots are agents: they may not disappear mid-episode)")
-        probe.close()
-        self.num_envs, self.n_agents, self.batch_size = n_envs, len(agents), batch_size
+        n_agents, obs_space, act_space = probe_spaces(config, "async_vec_env")
+        self.num_envs, self.n_agents, self.batch_size = n_envs, n_agents, batch_size
         self.single_observation_space: gymnasium.Space = obs_space
         self.single_action_space: gymnasium.spaces.Box = act_space
         self._seed = seed
         ctx = mp.get_context(start_method or "forkserver")
-        self._buffers = SharedBuffers(obs_space, act_space, n_envs * len(agents), n_procs, ctx)
+        self._buffers = SharedBuffers(obs_space, act_space, n_envs * n_agents, n_procs, ctx)
         # env i lives in worker i % n_procs, as its (i // n_procs)-th env
         self._where = [(i % n_procs, i // n_procs) for i in range(n_envs)]
         self._conns, self._procs = [], []
@@ -222,7 +207,7 @@ class CrowdAsyncVecEnv:
             got = conn.recv()
         except EOFError:
             raise CrowdsimError("async_vec_env: a worker process died") from None
-        if isinstance(got, _Failure):
+        if isinstance(got, WorkerFailure):
             raise CrowdsimError(f"async_vec_env: a worker failed:\n{got.text}")
         return got
 

@@ -41,9 +41,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from crowdsim.env import parallel_env
 from crowdsim.errors import CrowdsimError, UserError
-from crowdsim.vector_groups import EnvGroup, SharedBuffers
+from crowdsim.vector_groups import EnvGroup, SharedBuffers, WorkerFailure, probe_spaces
 
 _STEP = b"s"  # the only message a worker gets per step
 
@@ -72,12 +71,8 @@ def _worker(conn: Any, config: dict, env_ids: range, agents: int, buffers: Share
     except (EOFError, KeyboardInterrupt):
         return
     except BaseException:  # noqa: BLE001 - handed to the parent, which raises it
-        conn.send(_Failure(traceback.format_exc()))
+        conn.send(WorkerFailure(traceback.format_exc()))
 
-
-class _Failure:
-    def __init__(self, text: str) -> None:
-        self.text = text
 
 
 class CrowdVecEnv(VecEnv):
@@ -89,20 +84,10 @@ class CrowdVecEnv(VecEnv):
         if n_envs < 1 or not 1 <= n_procs <= n_envs:
             raise UserError(f"vec_env: need 1 <= n_procs <= n_envs, got n_procs={n_procs}, "
                             f"n_envs={n_envs}")  # fmt: skip
-        probe = parallel_env(**config)  # the config's errors come here, in this process
-        agents = probe.possible_agents
-        obs_space, act_space = probe.observation_space(agents[0]), probe.action_space(agents[0])
-        if any(probe.observation_space(a) != obs_space or probe.action_space(a) != act_space
-               for a in agents):  # fmt: skip
-            raise UserError("vec_env: every agent needs the same observation and action space "
-                            "(robots and pedestrian agents differ)")  # fmt: skip
-        if len(agents) > 1 and not probe.config.keep_agents:
-            raise UserError("vec_env with several agents needs keep_agents=True (slots are "
-                            "agents and may not disappear before the episode ends)")  # fmt: skip
-        probe.close()
-        self.n_agents, self.n_envs = len(agents), n_envs
+        n_agents, obs_space, act_space = probe_spaces(config, "vec_env")
+        self.n_agents, self.n_envs = n_agents, n_envs
         ctx = mp.get_context(start_method or "forkserver")
-        self._buffers = SharedBuffers(obs_space, act_space, n_envs * len(agents), n_procs, ctx)
+        self._buffers = SharedBuffers(obs_space, act_space, n_envs * n_agents, n_procs, ctx)
         sizes = [n_envs // n_procs + (p < n_envs % n_procs) for p in range(n_procs)]
         bounds = np.concatenate([[0], np.cumsum(sizes)]).tolist()
         self._ranges = [range(bounds[p], bounds[p + 1]) for p in range(n_procs)]
@@ -168,7 +153,7 @@ class CrowdVecEnv(VecEnv):
                 got = conn.recv()
             except EOFError:
                 raise CrowdsimError("vec_env: a worker process died") from None
-            if isinstance(got, _Failure):
+            if isinstance(got, WorkerFailure):
                 raise CrowdsimError(f"vec_env: a worker failed:\n{got.text}")
             out.append(got)
         return out
@@ -194,7 +179,7 @@ class CrowdVecEnv(VecEnv):
             else:
                 self._conns[p - 1].send_bytes(pickle.dumps(("call", data)))
                 got = self._conns[p - 1].recv()
-                if isinstance(got, _Failure):
+                if isinstance(got, WorkerFailure):
                     raise CrowdsimError(f"vec_env: a worker failed:\n{got.text}")
                 out.append(got)
         return out

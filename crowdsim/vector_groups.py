@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium.vector.utils import create_shared_memory, read_from_shared_memory
 
 from crowdsim.env import CrowdEnv, parallel_env
+from crowdsim.errors import UserError
 
 
 class SharedBuffers:
@@ -129,3 +130,29 @@ class EnvGroup:
         """Attribute ``name`` of env e (``kwargs is None``), or its method called."""
         value = getattr(self.envs[e], name)
         return value if kwargs is None else value(*args, **kwargs)
+
+
+class WorkerFailure:
+    """What a worker sends instead of an answer when it raised: the traceback, for the parent
+    to raise."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+
+def probe_spaces(config: dict, who: str) -> tuple[int, gymnasium.Space, gymnasium.spaces.Box]:
+    """(agents per env, one slot's observation space, its action space) of
+    ``parallel_env(**config)``, built here so the config's errors come in this process;
+    UserError where the agents' spaces differ or several agents may leave mid-episode."""
+    probe = parallel_env(**config)
+    agents = probe.possible_agents
+    obs_space, act_space = probe.observation_space(agents[0]), probe.action_space(agents[0])
+    if any(probe.observation_space(a) != obs_space or probe.action_space(a) != act_space
+           for a in agents):  # fmt: skip
+        raise UserError(f"{who}: every agent needs the same observation and action space "
+                        "(robots and pedestrian agents differ)")  # fmt: skip
+    if len(agents) > 1 and not probe.config.keep_agents:
+        raise UserError(f"{who} with several agents needs keep_agents=True (slots are agents "
+                        "and may not disappear before the episode ends)")  # fmt: skip
+    probe.close()
+    return len(agents), obs_space, act_space
