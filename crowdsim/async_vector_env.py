@@ -47,7 +47,13 @@ import gymnasium
 import numpy as np
 
 from crowdsim.errors import CrowdsimError, UserError
-from crowdsim.vector_groups import EnvGroup, SharedBuffers, WorkerFailure, probe_spaces
+from crowdsim.vector_groups import (
+    EnvGroup,
+    SharedBuffers,
+    WorkerFailure,
+    probe_spaces,
+    stop_workers,
+)
 
 _INDEX = struct.Struct("<I")  # a step message: the env's index within its worker
 Batch = tuple[Any, np.ndarray, np.ndarray, np.ndarray, list[dict], np.ndarray]
@@ -216,17 +222,7 @@ class CrowdAsyncVecEnv:
         if getattr(self, "_closed", True):
             return
         self._closed = True
-        for conn in self._conns:
-            try:
-                conn.send_bytes(pickle.dumps(("close", None)))
-                while conn.recv() is not None:  # answers still in flight, then close's
-                    pass
-            except (EOFError, OSError):
-                pass
-        for proc in self._procs:
-            proc.join(timeout=10)
-            if proc.is_alive():
-                proc.terminate()
+        stop_workers(self._conns, self._procs)
 
     def __enter__(self) -> CrowdAsyncVecEnv:
         return self

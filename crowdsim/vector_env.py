@@ -42,7 +42,13 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from crowdsim.errors import CrowdsimError, UserError
-from crowdsim.vector_groups import EnvGroup, SharedBuffers, WorkerFailure, probe_spaces
+from crowdsim.vector_groups import (
+    EnvGroup,
+    SharedBuffers,
+    WorkerFailure,
+    probe_spaces,
+    stop_workers,
+)
 
 _STEP = b"s"  # the only message a worker gets per step
 
@@ -204,16 +210,7 @@ class CrowdVecEnv(VecEnv):
         if getattr(self, "_closed", True):
             return
         self._closed = True
-        for conn in self._conns:
-            try:
-                conn.send_bytes(pickle.dumps(("close", None)))
-                conn.recv()
-            except (EOFError, OSError):
-                pass
-        for proc in self._procs:
-            proc.join(timeout=10)
-            if proc.is_alive():
-                proc.terminate()
+        stop_workers(self._conns, self._procs)
         for env in self._local.envs:
             env.close()
 

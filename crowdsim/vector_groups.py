@@ -8,6 +8,7 @@ envs' agents (env i's agents are slots ``i * n_agents ...``).
 
 from __future__ import annotations
 
+import pickle
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -156,3 +157,19 @@ def probe_spaces(config: dict, who: str) -> tuple[int, gymnasium.Space, gymnasiu
                         "and may not disappear before the episode ends)")  # fmt: skip
     probe.close()
     return len(agents), obs_space, act_space
+
+
+def stop_workers(conns: list[Any], procs: list[Any]) -> None:
+    """Ask each worker to close its envs (dropping answers still in flight), then join it,
+    terminating one that has not exited after 10 s."""
+    for conn in conns:
+        try:
+            conn.send_bytes(pickle.dumps(("close", None)))
+            while conn.recv() is not None:  # answers still in flight, then close's
+                pass
+        except (EOFError, OSError):
+            pass
+    for proc in procs:
+        proc.join(timeout=10)
+        if proc.is_alive():
+            proc.terminate()
