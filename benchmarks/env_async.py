@@ -35,6 +35,7 @@ import hashlib  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -63,6 +64,17 @@ class _PerEnv:
 
     def digest(self) -> str:
         return ",".join(d.hexdigest() for d in self.digests)
+
+
+def _timed(window: Callable[[], object], pids: list[int]) -> tuple[float, float]:
+    """(wall seconds of ``window()``, the CPU seconds the busiest of this process and the
+    workers ``pids`` spent in it)."""
+    cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in pids]
+    t0 = time.perf_counter()
+    window()
+    wall = time.perf_counter() - t0
+    cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in pids]
+    return wall, max(b - a for a, b in zip(cpu0, cpu1, strict=True))
 
 
 def one_process(n_envs: int, steps: int, seed: int) -> dict:
@@ -112,17 +124,10 @@ def lock_step(n_envs: int, procs: int, steps: int, seed: int) -> dict:
 
         for _ in range(WARM_UP):
             step()
-        pids = vec.worker_pids
-        cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in pids]
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            step()
-        wall = time.perf_counter() - t0
-        cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in pids]
+        wall, busiest = _timed(lambda: [step() for _ in range(steps)], vec.worker_pids)
     finally:
         vec.close()
     n = n_envs * steps
-    busiest = max(b - a for a, b in zip(cpu0, cpu1, strict=True))
     return {"wall": n / wall, "capacity": n / busiest, "digest": per.digest()}
 
 
@@ -162,16 +167,10 @@ def asynchronous(n_envs: int, procs: int, batch: int, steps: int, seed: int) -> 
         pool.async_reset()
         run(WARM_UP)
         pool.batch_size = batch
-        pids = pool.worker_pids
-        cpu0 = [time.process_time()] + [_cpu_seconds(p) for p in pids]
-        t0 = time.perf_counter()
-        run(WARM_UP + steps)
-        wall = time.perf_counter() - t0
-        cpu1 = [time.process_time()] + [_cpu_seconds(p) for p in pids]
+        wall, busiest = _timed(lambda: run(WARM_UP + steps), pool.worker_pids)
     finally:
         pool.close()
     n = n_envs * steps
-    busiest = max(b - a for a, b in zip(cpu0, cpu1, strict=True))
     return {"wall": n / wall, "capacity": n / busiest, "digest": per.digest()}
 
 
