@@ -6,6 +6,9 @@ Measured in the same run, interleaved, median of ``--repeats``:
 - ``physics``: MuJoCo's own time inside the numba run (mj_step1 + mj_step2 only), i.e. the
   ceiling a controller of zero cost would reach.
 
+``rtf`` divides simulated time by wall time (the figure on an idle core); ``rtf_cpu`` by the
+thread's CPU time, which stays close to it when other processes share the machine.
+
     python benchmarks/digit_rtf.py --json rtf.json
 
 Each run: reset, weight shift, then walking at 0.6 m/s turning 0.05 rad per step for
@@ -40,7 +43,7 @@ def one_run(backend: str, seconds: float, slots: int = 16) -> dict:
     n = int(round(seconds / m.opt.timestep))
     physics = 0.0
     clock = time.perf_counter
-    start = clock()
+    start, cpu_start = clock(), time.thread_time()
     # The body of DigitSim.advance (pedestrian bodies, the controller on its robot-only mirror,
     # joint speed peaks, fall check), with the physics calls timed separately.
     peds, dofs, peak = sim.peds, sim.map.actuated_dofs, sim._joint_speed_peak
@@ -59,11 +62,16 @@ def one_run(backend: str, seconds: float, slots: int = 16) -> dict:
         sim._check_fall()
         physics += (t1 - t0) + (t3 - t2)
     wall = clock() - start
+    # CPU time of this thread: what one core spends, whatever else shares the machine (the
+    # wall-clock figure is the honest one on an idle core; this one is stable under load).
+    cpu = time.thread_time() - cpu_start
     return {
         "backend": backend,
         "sim_seconds": seconds,
         "wall_seconds": wall,
         "rtf": seconds / wall,
+        "cpu_seconds": cpu,
+        "rtf_cpu": seconds / cpu,
         "physics_rtf": seconds / physics,
         "us_per_tick": 1e6 * wall / n,
         "physics_us_per_tick": 1e6 * physics / n,
@@ -93,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     summary = {
         "rtf_numba": med("numba", "rtf"),
         "rtf_numpy": med("numpy", "rtf"),
+        "rtf_cpu_numba": med("numba", "rtf_cpu"),
+        "rtf_cpu_numpy": med("numpy", "rtf_cpu"),
         "rtf_physics_only": med("numba", "physics_rtf"),
         "us_per_tick_numba": med("numba", "us_per_tick"),
         "us_per_tick_numpy": med("numpy", "us_per_tick"),
