@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 import torch
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planners.baselines import StraightToGoal
@@ -52,6 +52,7 @@ def test_a_box_projects_bitwise_as_before(limits):
 
 
 @settings(max_examples=40, deadline=None, database=None)
+@example([(0.0, 0.0)] * 7 + [(-0.5, -0.5)], -2.883943946808027)
 @given(
     st.lists(st.tuples(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6)), min_size=8, max_size=8),
     st.floats(-math.pi, math.pi),
@@ -59,7 +60,10 @@ def test_a_box_projects_bitwise_as_before(limits):
 def test_region_projections_satisfy_the_regions_specs(steps, heading0):
     path = np.cumsum(np.array(steps), axis=0)[None]
     out = project_paths(path, np.array([heading0]), REGION)
-    rho = LocomotionSpecs(REGION).robustness(torch.from_numpy(out), torch.tensor([heading0]))
+    # heading0 in float64 as the projection had it: a float32 heading moves dth by up to
+    # 1e-7 rad, more than the projection's margin at a 0.46 m step (-2.88 rad, found by hypothesis)
+    heading = torch.tensor([heading0], dtype=torch.float64)
+    rho = LocomotionSpecs(REGION).robustness(torch.from_numpy(out), heading)
     assert float(rho["velocity"][0]) >= 0.0
     assert float(rho["heading"][0]) >= 0.0
 
