@@ -268,23 +268,39 @@ class CondensedQp(QpBuffers):
         """:meth:`load` then :meth:`solve` (warm-started with ``y``): in one compiled call with
         the DAQP back end where its C entry point is usable (robot/mpc/condensed_daqp.py,
         bitwise the same answers)."""
-        # (looked up through the module: a test may switch the C path off there)
-        exact = isinstance(self.backend, qp_daqp.DaqpBackend)
-        c = qp_daqp.c_solver(qp_daqp.ITER_LIMIT) if exact else None
-        if c is None:
+        fused = self.fused_call()
+        if fused is None:
             self.load(arrays, s, u, y, soft)
             return self.solve(y)
-        fused = getattr(self, "_fused", None)
-        if fused is None or fused[0] is not self.backend:
-            fused = self._fused = (self.backend, *self._fused_arguments())
+        head, address, settings, tail = fused
         y_in = y if y is not None else self._zero_y
         self.convex, ok, iters, dz, y_out, model = load_solve_daqp(
             np.ascontiguousarray(s), np.ascontiguousarray(u), y_in, y is not None, soft,
-            *arrays, *fused[1], c.address, c.settings, *fused[2],
+            *arrays, *head, address, settings, *tail,
         )  # fmt: skip
         if not ok:
             return QpSolution(QpStatus.FAILED, int(iters), dz, y_out)
         return QpSolution(QpStatus.SOLVED, int(iters), dz, y_out, model)
+
+    @property
+    def zero_duals(self) -> np.ndarray:
+        """Zero duals (read-only use): what the fused call takes for "no duals"."""
+        return self._zero_y
+
+    def fused_call(self) -> tuple[tuple, int, np.ndarray, tuple] | None:
+        """load_solve_daqp's arguments after the problem's kernel arrays (head, DAQP's C entry
+        point and settings, tail), or None where the two calls remain (another back end, or
+        DAQP's C entry point not usable here)."""
+        # (looked up through the module: a test may switch the C path off there)
+        if not isinstance(self.backend, qp_daqp.DaqpBackend):
+            return None
+        c = qp_daqp.c_solver(qp_daqp.ITER_LIMIT)
+        if c is None:
+            return None
+        fused = getattr(self, "_fused", None)
+        if fused is None or fused[0] is not self.backend:
+            fused = self._fused = (self.backend, *self._fused_arguments())
+        return fused[1], c.address, c.settings, fused[2]
 
     def _fused_arguments(self) -> tuple[tuple, tuple]:
         """load_solve_daqp's arguments that stay the same between calls (this QP's buffers,

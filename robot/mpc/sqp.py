@@ -42,6 +42,7 @@ from robot.mpc.rate_rows import same_pieces
 from robot.mpc.result import MpcResult, safe_stop_inputs
 from robot.mpc.sagittal_lag import lagged_safe_stop
 from robot.mpc.sparse import SparseQp
+from robot.mpc.sqp_kernel import FIRST_QP_FAILED, sqp_iterations
 
 # (inputs (N, 3), the QP duals that go with them or None): where an SQP starts from
 Start = tuple[np.ndarray, np.ndarray | None]
@@ -182,8 +183,24 @@ class SequentialQp:
         exact = bool(getattr(qp.backend, "exact", False))
         precise = exact
         escapes = 0  # steps along negative curvature taken (leave_saddle)
+        # DAQP on the condensed form: the iterations in one compiled call (sqp_kernel.py,
+        # bitwise this loop's); None: the loop below
+        compiled = self._compiled_iterations() if exact else None
         while True:
-            for _ in range(max_iter - iters):
+            if compiled is not None:
+                fixed, zero_y = compiled
+                (outcome, u_bar, s_bar, merit, g_bar, y_out, have_y, soft, iters, qp_iters,
+                 converged, qp.convex) = sqp_iterations(
+                    prob.s0, np.ascontiguousarray(u_bar), np.ascontiguousarray(s_bar),
+                    float(merit), np.ascontiguousarray(g_bar), zero_y if y is None else y,
+                    y is not None, soft, iters, qp_iters, max_iter, *fixed[:4], tuple(arrays),
+                    zero_y, *fixed[4:],
+                )  # fmt: skip
+                y = y_out if have_y else None
+                if outcome == FIRST_QP_FAILED:
+                    return self.safe_stop(LipState.from_array(prob.s0), prob, iters, qp_iters,
+                                          notify=not candidate)  # fmt: skip
+            for _ in range(0 if compiled is not None else max_iter - iters):
                 for _attempt in range(2):
                     if exact:  # (one compiled call with DAQP: condensed_daqp.py)
                         sol = qp.load_solve(arrays, s_bar, u_bar, y, soft)
@@ -289,6 +306,23 @@ class SequentialQp:
         res = self.result(prob, s_bar, u_bar, status, iters, qp_iters, merit, max_slack)
         res.cbf_values = g_bar
         return res
+
+    def _compiled_iterations(self) -> tuple[tuple, np.ndarray] | None:
+        """sqp_iterations' arguments that stay the same between its calls (the stopping
+        rules, the line search's, the fused QP call's), and the QP's zero duals; None where
+        the QP is not linearised and solved in one compiled call (another back end or form)."""
+        qp = self.qp
+        if not isinstance(qp, CondensedQp):
+            return None
+        fused = qp.fused_call()
+        if fused is None:
+            return None
+        c = self.config
+        rules = (c.tol_cost, c.slack_tol, c.armijo, c.tol, c.tol_taken, c.taken_match,
+                 c.tol_model, c.tol_gain)  # fmt: skip
+        rules = tuple(float(v) for v in rules)
+        fixed = (rules, int(c.line_search_steps), self.bounds, self.coef4, *fused, qp.tmat, qp.q)
+        return fixed, qp.zero_duals
 
     def leave_saddle(
         self, prob: MpcProblem, s_bar: np.ndarray, u_bar: np.ndarray, merit: float,

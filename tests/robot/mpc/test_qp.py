@@ -59,6 +59,13 @@ def test_a_failing_solver_gives_a_safe_stop(
             return convex, False, iters, np.full_like(dz, np.nan), y, 0.0
 
         monkeypatch.setattr(condensed, "load_solve_daqp", fails)
+        # and the compiled SQP iterations (robot/mpc/sqp_kernel.py), which call the fused
+        # kernel from compiled code: DAQP stops at its iteration limit (-1: at once)
+        from robot.mpc import daqp_c, qp_daqp
+
+        c = qp_daqp.c_solver(qp_daqp.ITER_LIMIT)  # (the solver the QP forms use)
+        if c is not None:
+            monkeypatch.setattr(c, "settings", daqp_c.DaqpC(iter_limit=-1).settings)
     v0 = 0.9 * LIM.v_sag_max  # 0.9 m/s published
     state = LipState(0.0, 0.0, 0.2, v0)
     res = planner.solve(state, straight_path(state, np.array([5.0, 0.0])), [5.0, 0.0],
