@@ -34,7 +34,6 @@ import numpy as np
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits
 from robot.lip import (
     LipState,
-    continuous_lip,
     mean_to_end_velocity,
     step_coefficients,
     wrap_angle,
@@ -59,8 +58,12 @@ class LipLowLevel:
         self.fall_time: float | None = None
         self.fall_reason: str | None = None
         self.time = 0.0
+        self._now: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._flow: dict[float, tuple[float, float, float]] = {}
+        self._flow_limits: LocomotionLimits | None = None
 
     def reset(self, position: np.ndarray, heading: float) -> None:
+        self._now = None
         heading = wrap_angle(float(heading))
         self.state = LipState(float(position[0]), float(position[1]), heading, 0.0)
         self._next = self.state
@@ -81,6 +84,7 @@ class LipLowLevel:
         from robot.lip import advance
         from robot.mpc.result import lateral_drift
 
+        self._now = None
         self._u_f, self._u_dth, self._tau = float(u_f), float(u_dth), 0.0
         nxt = advance(self.state, u_f, u_dth, self.limits)
         th = self.state.theta
@@ -94,6 +98,7 @@ class LipLowLevel:
         self.footsteps.append((self.time, float(foot[0]), float(foot[1])))
 
     def advance(self, dt: float) -> None:
+        self._now = None
         self._tau = min(self._tau + dt, self.limits.step_time)
         self.time += dt
 
@@ -101,11 +106,13 @@ class LipLowLevel:
         nxt = self._next
         self.state = LipState(nxt.x, nxt.y, wrap_angle(float(nxt.theta)), nxt.xdot)
         self._tau = 0.0
+        self._now = None
 
     def block(self, position: np.ndarray) -> None:
         """An obstacle stopped the CoM at ``position``: the rest of the step is a stop there
         (a perfectly inelastic impact; the LIP has no velocity across its heading to keep)."""
         _, _, th = self.position_velocity()
+        self._now = None
         self.state = LipState(float(position[0]), float(position[1]), wrap_angle(float(th)), 0.0)
         self._next = self.state
         self._u_f, self._u_dth, self._tau = 0.0, 0.0, 0.0
@@ -120,25 +127,52 @@ class LipLowLevel:
 
     def position_velocity(self) -> tuple[np.ndarray, np.ndarray, float]:
         """CoM ground position, velocity and heading now (continuous LIP flow in the step)."""
+        if self._now is None:  # once per state: a substep asks for it two or three times
+            self._now = self._flow_now()
+        pos, vel, th = self._now
+        return pos.copy(), vel.copy(), th
+
+    def _flow_now(self) -> tuple[np.ndarray, np.ndarray, float]:
         s = self.state
         th = s.theta
-        e = np.array([math.cos(th), math.sin(th)])
+        c, sn = math.cos(th), math.sin(th)
         if self._tau <= 0.0:
-            return np.array([s.x, s.y]), s.xdot * e, th
-        p, v = continuous_lip(-self._u_f, s.xdot, self._tau, self.limits)
-        pos = np.array([s.x, s.y]) + (float(p) + self._u_f) * e
-        vel = float(v) * e
+            return np.array([s.x, s.y]), np.array([s.xdot * c, s.xdot * sn]), th
+        # robot.lip.continuous_lip's closed form, its cosh and sinh taken once per time into
+        # the step (the same numpy calls on the same values; the rest in the same order)
+        ch, sh, w = self._flow_coefficients(self._tau)  # (self._step_cosh_sinh: set too)
+        p0, pdot0 = -self._u_f, s.xdot
+        along = ch * p0 + sh / w * pdot0 + self._u_f
+        v = w * sh * p0 + ch * pdot0
+        px, py, vx, vy = s.x + along * c, s.y + along * sn, v * c, v * sn
         e_start, e_end = self._lat
         if e_start or e_end:  # the lateral drift on the LIP flow from e_start to e_end
-            w, t_step = self.limits.omega, self.limits.step_time
-            y0 = (e_end - math.cosh(w * t_step) * e_start) / (w * math.sinh(w * t_step))
-            py, vy = continuous_lip(y0, e_start, self._tau, self.limits)
-            side = np.array([-e[1], e[0]])
-            pos = pos + (float(py) - y0) * side
-            vel = vel + float(vy) * side
+            cosh_step, sinh_step = self._step_cosh_sinh
+            y0 = (e_end - cosh_step * e_start) / (w * sinh_step)
+            off = ch * y0 + sh / w * e_start - y0
+            v_off = w * sh * y0 + ch * e_start
+            px, py = px + off * -sn, py + off * c
+            vx, vy = vx + v_off * -sn, vy + v_off * c
         # the heading turns at touchdown; blend it over the step for a smooth proxy
         frac = self._tau / self.limits.step_time
-        return pos, vel, wrap_angle(float(th + frac * self._u_dth))
+        return np.array([px, py]), np.array([vx, vy]), wrap_angle(float(th + frac * self._u_dth))
+
+    def _flow_coefficients(self, tau: float) -> tuple[float, float, float]:
+        """(cosh(w tau), sinh(w tau), w) as robot.lip.continuous_lip computes them."""
+        if self._flow_limits is not self.limits:
+            self._flow.clear()
+            self._flow_limits = lim = self.limits
+            w, t_step = lim.omega, lim.step_time
+            self._step_cosh_sinh = (math.cosh(w * t_step), math.sinh(w * t_step))
+        got = self._flow.get(tau)
+        if got is None:
+            w = self.limits.omega
+            t = np.asarray(tau, dtype=float)
+            got = (float(np.cosh(w * t)), float(np.sinh(w * t)), w)
+            if len(self._flow) > 256:  # the times in a step repeat: a few dozen at most
+                self._flow.clear()
+            self._flow[tau] = got
+        return got
 
 
 class MujocoLowLevel:

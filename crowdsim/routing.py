@@ -153,6 +153,10 @@ def route(
     if segs.shape[0] == 0:
         return [start, goal.copy()]
     graph = _corner_graph(obstacles, clearance, segs)
+    if graph.far_from_segments(start, goal):  # what the batch below would find, in a few calls
+        middle = 0.5 * (start[None] + goal[None])
+        if not inside_polygons(middle, *graph.polys)[0]:
+            return [start, goal.copy()]
     # the clearance a line from/to start (goal) may keep there: as close as it already is;
     # the start-to-goal line in the same batch: a goal in sight (most steps of most scenes)
     # needs no corner
@@ -216,8 +220,21 @@ class _CornerGraph:
         keep = _segment_distances(nodes, nodes, segs).min(axis=1, initial=np.inf) >= clearance
         keep &= ~inside_polygons(nodes, *self.polys)
         self.corners = nodes[keep]
+        self._box_lo, self._box_hi = segs.min(axis=1), segs.max(axis=1)
+        # the start, the goal and the line between them each keep the clearance from a segment
+        # (and so route's first test passes) when farther than this: 1e-3 is route's own
+        # allowance, 1e-6 covers the rounding of the bounding boxes' gap
+        self._far = (clearance + 1e-3 + 1e-6) ** 2
         self._rows: dict[int, list[tuple[int, float]]] = {}
         self._goals: dict[tuple[bytes, float], np.ndarray] = {}
+
+    def far_from_segments(self, start: np.ndarray, goal: np.ndarray) -> bool:
+        """Whether the line start-goal is provably farther than the clearance from every
+        segment: the gap between its bounding box and each segment's is a lower bound of
+        their distance."""
+        lo, hi = np.minimum(start, goal), np.maximum(start, goal)
+        gap = np.maximum(np.maximum(self._box_lo - hi, lo - self._box_hi), 0.0)
+        return bool((gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] > self._far).all())
 
     def lines(self, a: int) -> list[tuple[int, float]]:
         """The corners corner a sees, as (node index: corner + 2, line length), in order."""

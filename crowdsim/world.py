@@ -547,8 +547,11 @@ class World:
 
     def pedestrians(self) -> np.ndarray:
         """(n_active, 4) [x, y, vx, vy] of the pedestrians present now (ids: ``active_ids``)."""
-        a = self.crowd.active
-        return np.concatenate([self.crowd.position[a], self.crowd.velocity[a]], axis=1)
+        crowd = self.crowd
+        a = crowd.active
+        if a.all():  # the same rows, without two boolean gathers
+            return np.concatenate([crowd.position, crowd.velocity], axis=1)
+        return np.concatenate([crowd.position[a], crowd.velocity[a]], axis=1)
 
     @property
     def active_ids(self) -> np.ndarray:

@@ -24,15 +24,15 @@ class StepContacts:
         """Pedestrian id pairs (smaller id first) that touched."""
         if not self._pair_chunks:
             return set()
-        pairs = np.unique(np.concatenate(self._pair_chunks), axis=0)
-        return set(map(tuple, pairs.tolist()))
+        # the set drops the repeats (np.unique(axis=0) found the same pairs, 10x slower)
+        return set(map(tuple, np.concatenate(self._pair_chunks).tolist()))
 
     @property
     def ped_wall(self) -> set[int]:
         """Pedestrian ids that touched a wall or polygon."""
         if not self._wall_chunks:
             return set()
-        return set(np.unique(np.concatenate(self._wall_chunks)).tolist())
+        return set(np.concatenate(self._wall_chunks).tolist())
 
     def as_dict(self) -> dict:
         return {

@@ -100,3 +100,53 @@ def test_mujoco_digit_stepping_in_place_reports_no_sway_as_its_velocity() -> Non
     assert not low.fell
     assert max(sway) > 0.25  # the sway is there
     assert max(reported) < 0.05  # crowdsim.metrics.FAULT_SPEED: not moving into anyone
+
+
+def _flow_reference(low: LipLowLevel) -> tuple[np.ndarray, np.ndarray, float]:
+    """The LIP flow as robot.lip.continuous_lip gives it (the low level's formula, written
+    with the library's arrays): what the low level's memoised flow must equal bit for bit."""
+    import math
+
+    from robot.lip import continuous_lip, wrap_angle
+
+    s, lim = low.state, low.limits
+    th = s.theta
+    e = np.array([math.cos(th), math.sin(th)])
+    if low._tau <= 0.0:
+        return np.array([s.x, s.y]), s.xdot * e, th
+    p, v = continuous_lip(-low._u_f, s.xdot, low._tau, lim)
+    pos = np.array([s.x, s.y]) + (float(p) + low._u_f) * e
+    vel = float(v) * e
+    e_start, e_end = low._lat
+    if e_start or e_end:
+        w, t_step = lim.omega, lim.step_time
+        y0 = (e_end - math.cosh(w * t_step) * e_start) / (w * math.sinh(w * t_step))
+        py, vy = continuous_lip(y0, e_start, low._tau, lim)
+        side = np.array([-e[1], e[0]])
+        pos = pos + (float(py) - y0) * side
+        vel = vel + float(vy) * side
+    frac = low._tau / lim.step_time
+    return pos, vel, wrap_angle(float(th + frac * low._u_dth))
+
+
+def test_the_lip_flow_is_continuous_lip_bit_for_bit_and_its_memo_is_not_shared() -> None:
+    rng = np.random.default_rng(4)
+    low = LipLowLevel()
+    low.reset(rng.normal(size=2), float(rng.uniform(-3, 3)))
+    checked = 0
+    for step in range(60):
+        low.command(rng.uniform(-0.3, 0.1), rng.uniform(-0.2, 0.2), 0.5, 0.0,
+                    rng.uniform(-0.2, 0.2) if step % 3 else 0.0)  # fmt: skip
+        for sub in range(8):
+            if step % 7 == 3 and sub == 5:  # an obstacle stops the CoM mid-step
+                low.block(low.com() + 0.01)
+            low.advance(0.05)
+            want = _flow_reference(low)
+            for _ in range(2):  # asked again within the substep: the memo, the same bits
+                pos, vel, th = low.position_velocity()
+                assert pos.tobytes() == want[0].tobytes() and vel.tobytes() == want[1].tobytes()
+                assert th == want[2]
+                pos += 1.0  # a caller's change to its copy leaves the low level's alone
+                checked += 1
+        low.end_step()
+    assert checked == 60 * 8 * 2

@@ -188,7 +188,8 @@ def test_a_scene_graph_goes_with_its_obstacles() -> None:
 
 def test_a_goal_in_sight_is_one_line_test(monkeypatch: pytest.MonkeyPatch) -> None:
     """A goal in sight costs the start-to-goal line (in the batch of the ends' own clearance),
-    not the start against every corner; a goal behind a box still gets its route round it."""
+    not the start against every corner, and nothing when the line's bounding box keeps the
+    clearance from every segment's; a goal behind a box still gets its route round it."""
     scene = _scene()
     routing.route([0.0, 0.0], [8.0, 1.0], scene, 0.55)  # the scene's corner graph, memoised
     tested = []
@@ -201,8 +202,36 @@ def test_a_goal_in_sight_is_one_line_test(monkeypatch: pytest.MonkeyPatch) -> No
     monkeypatch.setattr(routing, "_segment_distances", counting)
     assert _equal(routing.route([0.0, 0.0], [1.0, 0.5], scene, 0.55),
                   [np.array([0.0, 0.0]), np.array([1.0, 0.5])])  # fmt: skip
-    assert tested == [3]  # start and goal (a point each), the line between them
+    assert tested == []  # 1 m from the nearest box: the bounding boxes tell
+    assert _equal(routing.route([0.0, 0.0], [1.5, 0.5], scene, 0.55),
+                  [np.array([0.0, 0.0]), np.array([1.5, 0.5])])  # fmt: skip
+    assert tested == [3]  # 0.5 m from the box: start and goal (a point each), the line
     tested.clear()
     behind = routing.route([0.0, 0.0], [4.0, 0.0], scene, 0.55)  # the box at x 2..3 between
     assert len(behind) > 2
     assert tested[:2] == [3, len(routing._GRAPHS[id(scene), 0.55].corners)]
+
+
+def test_the_bounding_box_shortcut_only_skips_what_the_full_test_finds(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Where the line's bounding box is far from every segment's, the ends and the line keep
+    the clearance (and 1e-3 more) by the exact distances, and routes are the same with the
+    shortcut turned off; lines of every length, near and far from the walls and boxes."""
+    scene, clearance = _scene(), 0.55
+    segs = scene.all_segments()
+    rng = np.random.default_rng(11)
+    starts = rng.uniform([-1.0, -3.0], [9.0, 7.0], (400, 2))
+    goals = starts + rng.normal(0.0, 1.0, (400, 1)) * rng.normal(0.0, 1.5, (400, 2))
+    graph = routing._corner_graph(scene, clearance, segs)
+    far = [graph.far_from_segments(s, g) for s, g in zip(starts, goals, strict=True)]
+    assert 40 < sum(far) < 360  # both kinds of query
+    for s, g, f in zip(starts, goals, far, strict=True):
+        if f:
+            ends = np.stack([s, g])
+            near = routing._segment_distances(ends[[0, 1, 0]], ends[[0, 1, 1]], segs).min(axis=1)
+            assert near.min() > clearance + 1e-3
+    shortcut = [routing.route(s, g, scene, clearance) for s, g in zip(starts, goals, strict=True)]
+    monkeypatch.setattr(routing._CornerGraph, "far_from_segments", lambda *_: False)
+    for s, g, want in zip(starts, goals, shortcut, strict=True):
+        assert _equal(routing.route(s, g, scene, clearance), want)
