@@ -79,19 +79,23 @@ def clean_action(
         raw = np.asarray(action)
     except (TypeError, ValueError):  # ragged nested lists
         raw = np.asarray(None)
-    wanted = " or ".join(str(s) for s in allowed)
     if raw.dtype.kind not in "iuf":  # bool, complex, strings, objects: not a command
         raise UserError(
-            f"action for {agent} must be real numbers of shape {wanted}, got dtype {raw.dtype}"
+            f"action for {agent} must be real numbers of shape {_shapes(allowed)}, got dtype "
+            f"{raw.dtype}"
         )
     if raw.shape not in allowed:  # exactly: a (4, 4) or transposed (2, 8) is a caller's bug
-        raise UserError(f"action for {agent} must have shape {wanted}, got {raw.shape}")
+        raise UserError(f"action for {agent} must have shape {_shapes(allowed)}, got {raw.shape}")
     a = raw.astype(np.float64).reshape(space.shape)
     nonfinite = not np.isfinite(a).all()
     if nonfinite:
         a = np.zeros(space.shape) if hold_on_nonfinite else np.where(np.isfinite(a), a, 0.0)
     clipped = np.clip(a, space.low, space.high)
     return clipped, bool(nonfinite), bool((clipped != a).any())
+
+
+def _shapes(allowed: tuple[tuple[int, ...], ...]) -> str:
+    return " or ".join(str(s) for s in allowed)
 
 
 def action_shapes(space: gymnasium.spaces.Box) -> tuple[tuple[int, ...], ...]:

@@ -57,7 +57,7 @@ from crowdsim.metrics import (
     attribute_contact,
     attribute_obstacle_contact,
 )
-from crowdsim.obstacle_gap import ObstacleGap
+from crowdsim.obstacle_gap import BOUND_SLACK, ObstacleGap
 from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.tracked_velocity import StepVelocities
 from crowdsim.world import WorldConfig
@@ -207,6 +207,7 @@ class RobotStack:
         self.obstacles = obstacles
         self._segments = np.asarray(obstacles.all_segments(), float).reshape(-1, 2, 2)
         self._gaps = ObstacleGap(self._segments, obstacles)
+        self._walls_far = (0.0, 0.0, -math.inf)  # x, y, the nearest wall's distance there
         self._wall_radius = float(getattr(obstacles, "wall_radius", WALL_RADIUS))
         if isinstance(self.low, MujocoLowLevel):
             self.low.set_obstacles(obstacles.segments, tuple(obstacles.polygons))
@@ -244,12 +245,16 @@ class RobotStack:
         """(k, 4) points of the ``OBSTACLE_WALLS`` nearest walls / polygon edges within
         ``OBSTACLE_RANGE``, at rest: the MPC's CBF keeps Digit out of them as out of a
         standing person (its radius, 0.7 m, holds the CoM at least 0.66 m off a wall)."""
+        x, y, far = self._walls_far  # no wall in range: the distance moves no faster than here
+        if far - math.hypot(here[0] - x, here[1] - y) > OBSTACLE_RANGE + BOUND_SLACK:
+            return np.zeros((0, 4))
         segs = self._segments
         a, b = segs[:, 0], segs[:, 1]
         ab = b - a
         t = np.clip(((here - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
         closest = a + t[:, None] * ab
         d = np.linalg.norm(closest - here, axis=1)
+        self._walls_far = (float(here[0]), float(here[1]), float(d.min()))
         order = np.argsort(d, kind="stable")[:OBSTACLE_WALLS]
         order = order[d[order] < OBSTACLE_RANGE]
         # the closest point and one either side along the wall (a disc at the closest point
@@ -443,17 +448,11 @@ class RobotStack:
         r = self.last
         info: dict[str, Any] = {"fell": self.fell}
         if r is not None:
-            info.update(
-                v_sag_cmd=r.v_sag_cmd,
-                dth_cmd=r.dth_cmd,
-                v_lat_cmd=r.v_lat_cmd,
-                v_sag_end=r.v_sag_cmd,
-                dtheta=r.dth_cmd,
-                mpc_status=r.status,
-                # no wall-clock solve time here: infos must be identical for equal seeds
-                # (PettingZoo's seed test); the runner reads it from `self.last`
-                min_h=r.min_h,
-            )
+            # no wall-clock solve time here: infos must be identical for equal seeds
+            # (PettingZoo's seed test); the runner reads it from `self.last`
+            info.update(v_sag_cmd=r.v_sag_cmd, dth_cmd=r.dth_cmd, v_lat_cmd=r.v_lat_cmd,
+                        v_sag_end=r.v_sag_cmd, dtheta=r.dth_cmd, mpc_status=r.status,
+                        min_h=r.min_h)  # fmt: skip
         return info
 
     # --- accessors --------------------------------------------------------------------
@@ -509,7 +508,6 @@ class RobotStack:
             event = ContactEvent(now, self.id, pid, who, rs, ps, source)
             self.contacts.append(event)
             self._open[pid] = event
-
 
     def _detect_robot_contacts(self, pos: np.ndarray, vel: np.ndarray) -> None:
         """Another robot's disc touching this one's (after ``CONTACT_GAP`` s without) is one

@@ -393,3 +393,27 @@ def test_a_person_standing_beside_digit_in_place_is_not_walked_into() -> None:
     assert not robot.fell
     assert len(robot.contacts) >= 3, "the sway brings the discs into touch"
     assert all(e.attribution == "person_hit_robot" for e in robot.contacts), robot.contacts
+
+
+def test_wall_points_skipped_by_the_distance_bound_are_the_ones_computed() -> None:
+    """The wall CBF points: what the bound on the nearest wall's distance skips is what the
+    sweep finds (none), bit for bit, along a walk near and far from the walls and a box."""
+    from crowdsim.world import Obstacles
+
+    box = np.array([[4.0, 4.0], [5.0, 4.0], [5.0, 5.0], [4.0, 5.0]])
+    walls = np.array([[[0.0, 0.0], [12.0, 0.0]], [[0.0, 0.0], [0.0, 12.0]]])
+    robot = rb.mpc_lip_backend()
+    robot.set_obstacles(Obstacles(segments=walls, polygons=(box,)))
+    rng = np.random.default_rng(2)
+    here, skipped, near = np.array([6.0, 6.0]), 0, 0
+    for _ in range(400):
+        here = np.clip(here + rng.normal(0.0, 0.4, 2), -1.0, 13.0)
+        got = robot._obstacle_points(here)
+        bound = robot._walls_far
+        robot._walls_far = (0.0, 0.0, -np.inf)  # no bound: the sweep
+        want = robot._obstacle_points(here)
+        skipped += bound != robot._walls_far
+        near += want.shape[0] > 0
+        robot._walls_far = bound
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+    assert skipped > 40 and near > 40  # sweeps skipped, and walls within range
