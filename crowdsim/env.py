@@ -456,6 +456,8 @@ class CrowdEnv(ParallelEnv):
     def _ped_distances(self) -> np.ndarray:
         crowd = self._scene.world.crowd
         idx = self._scene.ped_agents
+        if len(idx) == 0:  # no pedestrian agents (the norm of nothing, without its calls)
+            return np.zeros(0)
         return np.linalg.norm(crowd.goal[idx] - crowd.position[idx], axis=1)
 
     def _displacement(self, r: int) -> dict[str, Any]:

@@ -55,10 +55,12 @@ def advance(
         if r in others:
             others[r](world.robot_state)
         backends[r].begin_step(robots.position[r] + paths[r], goals[r], peds)
-    dt = world.clock.dt
-    for _ in range(world.clock.substeps):
+    dt, substeps = world.clock.dt, world.clock.substeps
+    stopped = ~alive if len(live) < len(backends) else None  # robots whose episode is over
+    for k in range(substeps):
         nxt = world.robot_state.copy()
-        nxt[~alive, 2:] = 0.0
+        if stopped is not None:
+            nxt[stopped, 2:] = 0.0
         for r in live:
             if r in others:
                 others[r](world.robot_state)
@@ -69,7 +71,8 @@ def advance(
             robots.array[r] = row  # (RobotStates.__setitem__'s row, built once)
             nxt[r] = (state.x, state.y, state.vx, state.vy)  # its proxy's [x, y, vx, vy]
         world.substep(nxt)
-        peds = world.pedestrians()
+        if k + 1 < substeps:  # the people the next substep's backends see
+            peds = world.pedestrians()
     return [backends[r].end_step() if alive[r] else {} for r in range(len(backends))]
 
 
