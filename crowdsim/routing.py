@@ -155,7 +155,7 @@ def route(
     graph = _corner_graph(obstacles, clearance, segs)
     if graph.far_from_segments(start, goal):  # what the batch below would find, in a few calls
         middle = 0.5 * (start[None] + goal[None])
-        if not inside_polygons(middle, *graph.polys)[0]:
+        if not (graph.polys[0].shape[0] and inside_polygons(middle, *graph.polys)[0]):
             return [start, goal.copy()]
     # the clearance a line from/to start (goal) may keep there: as close as it already is;
     # the start-to-goal line in the same batch: a goal in sight (most steps of most scenes)
