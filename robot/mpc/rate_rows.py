@@ -31,6 +31,11 @@ both ends), so every iterate holds them exactly unless the region's turn bound t
 tighter (it wins: the held commands' bound).  The IPOPT reference imposes the same r
 (robot/mpc/reference.py).  A box has none.
 
+Faster than the MPC commands (only a step's start, the speed walked, gets there) r is the
+measured bound, at most r at the top; a slowed re-plan (robot/mpc/slack_replan.py) keeps the
+step's r (:func:`planner_bounds`), so its first step changes the commands no more than the
+region allows from the speed walked.
+
 The per-problem data sits at the tail of the lateral array (robot.mpc.lateral.lateral_array):
 (u_dth,(-1), n, speeds (n), r_dth (n), r_lat (n)), r's knots in mean speed, n = 0 without
 bounds.
@@ -42,8 +47,11 @@ Example:
     >>> v, r_dth, _ = change_knots(REGION)
     >>> bool(np.all(r_dth <= REGION.dth_change_limit(v) + 1e-12))  # under the measured bound
     True
-    >>> bool(np.all(np.diff(np.diff(r_dth) / np.diff(v)) >= -1e-12))  # convex
+    >>> top = v <= 1.03  # the mean speeds it commands (REGION: up to 1.022 m/s)
+    >>> bool(np.all(np.diff(np.diff(r_dth[top]) / np.diff(v[top])) >= -1e-12))  # convex there
     True
+    >>> float(np.interp(1.2, v, r_dth))  # faster: the measured bound (0 above 1.15 m/s mean)
+    0.0
 """
 
 from __future__ import annotations
@@ -107,11 +115,38 @@ def change_knots(limits: LocomotionLimits) -> tuple[np.ndarray, np.ndarray, np.n
     """The planner's change bounds: speeds (mean, m/s) and r_dth, r_lat there, each the convex
     minorant of the limits' bound over the MPC's mean speeds (a missing one: inf)."""
     lo, hi = _mean_speeds(limits)
-    parts = [None if b is None else convex_minorant(b, lo, hi)
+    parts = [None if b is None else _planner_bound(b, lo, hi)
              for b in (limits.dth_change_bound, limits.v_lat_change_bound)]  # fmt: skip
     v = np.unique(np.concatenate([p[0] for p in parts if p is not None]))
     r = [np.full(v.shape, np.inf) if p is None else np.interp(v, *p) for p in parts]
     return v, r[0], r[1]
+
+
+def _planner_bound(bound: SpeedBound, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """r's knots: the convex minorant on [lo, hi], then beyond hi the measured bound, at most
+    r(hi).  Beyond hi only a step's start is met, the speed walked when the plan starts (a
+    slowed re-plan caps its speeds at 0.34 m/s while Digit may walk 1 m/s): held flat at r(hi)
+    there, the 0.34 m/s bound (0.26) let such a re-plan's first step turn 0.26 rad more than
+    the step before at 0.85 m/s, where the measured bound is 0.03 (univ_fig5 seed 6 fell)."""
+    v, r = convex_minorant(bound, lo, hi)
+    above = np.array([s for s in bound.speeds if s > hi], float)
+    return np.r_[v, above], np.r_[r, np.minimum(r[-1], np.asarray(bound(above), float))]
+
+
+def planner_bounds(limits: LocomotionLimits) -> tuple[SpeedBound | None, SpeedBound | None]:
+    """The planner's change bounds r (:func:`change_knots`) of ``limits`` as SpeedBounds: the
+    change bounds of limits that cap the speed lower (a slowed re-plan, slack_replan.py), so
+    that the re-plan keeps the bounds of ``limits``' plans (r is convex: its minorant over
+    fewer speeds is r itself there)."""
+    lo, hi = _mean_speeds(limits)
+    out = []
+    for b in (limits.dth_change_bound, limits.v_lat_change_bound):
+        if b is None:
+            out.append(None)
+            continue
+        v, r = _planner_bound(b, lo, hi)
+        out.append(SpeedBound(tuple(map(float, v)), tuple(map(float, r))))
+    return out[0], out[1]
 
 
 def rate_tail(limits: LocomotionLimits, turn: float = 0.0) -> list[float]:

@@ -19,7 +19,9 @@ from robot.mpc.sparse import SparseQp
 def test_the_planners_change_bound_is_the_convex_minorant_of_the_measured_one() -> None:
     """Below the measured staircase at every speed the MPC commands, convex (so each QP's
     tangent is below it too), and equal to it at the staircase's lower corners."""
-    v, r_dth, r_lat = change_knots(REGION)
+    v_all, r_dth_all, r_lat_all = change_knots(REGION)
+    inside = v_all <= _kappa() * REGION.v_sag_max + 1e-12  # the mean speeds it commands
+    v, r_dth, r_lat = v_all[inside], r_dth_all[inside], r_lat_all[inside]
     speeds = np.linspace(v[0], v[-1], 2001)
     for r, measured in ((r_dth, REGION.dth_change_bound), (r_lat, REGION.v_lat_change_bound)):
         at = np.interp(speeds, v, r)
@@ -32,6 +34,43 @@ def test_the_planners_change_bound_is_the_convex_minorant_of_the_measured_one() 
         assert np.allclose(r[1:-1], measured(v[1:-1]))  # through the staircase's corners
     # REGION: 0.13 rad from 0.31 m/s, 0.065 from 0.61, 0.03 from 0.81 (mean speeds)
     assert np.interp([0.31, 0.61, 0.81], v, r_dth) == pytest.approx([0.13, 0.065, 0.03])
+
+
+def _kappa() -> float:
+    from robot.mpc.lateral import KAPPA, lateral_array
+
+    return float(lateral_array(REGION)[KAPPA])
+
+
+def test_beyond_the_commanded_speeds_the_change_bound_is_the_measured_one() -> None:
+    """Faster than the MPC commands (a step's start only: the speed walked) r is the measured
+    bound, at most r at the top speed: REGION's change bound is 0 above 1.15 m/s mean."""
+    v, r_dth, r_lat = change_knots(REGION)
+    top = _kappa() * REGION.v_sag_max
+    beyond = v > top + 1e-12
+    assert beyond.any()
+    for r, measured in ((r_dth, REGION.dth_change_bound), (r_lat, REGION.v_lat_change_bound)):
+        at_top = float(np.interp(top, v, r))
+        assert np.allclose(r[beyond], np.minimum(at_top, measured(v[beyond])))
+    assert float(np.interp(1.2, v, r_dth)) == 0.0
+
+
+def test_a_slowed_replans_change_bounds_are_the_step_plans_at_every_speed() -> None:
+    """slack_replan's slowed limits (top 0.34 m/s) keep the change bounds of the plans at
+    REGION's top (planner_bounds): at 0.3 m/s and at 1 m/s, not the slow speeds' minorant
+    held flat beyond 0.34 m/s (0.26 rad at every faster speed: univ_fig5 seed 6 fell)."""
+    from dataclasses import replace
+
+    from robot.mpc.rate_rows import planner_bounds
+
+    dth, lat = planner_bounds(REGION)
+    slow = replace(REGION, v_sag_max=0.34, dth_change_bound=dth, v_lat_change_bound=lat)
+    v, r_dth, r_lat = change_knots(REGION)
+    vs, rs_dth, rs_lat = change_knots(slow)
+    speeds = np.linspace(-0.1, 1.3, 281)
+    assert np.allclose(np.interp(speeds, vs, rs_dth), np.interp(speeds, v, r_dth))
+    assert np.allclose(np.interp(speeds, vs, rs_lat), np.interp(speeds, v, r_lat))
+    assert float(np.interp(0.8, vs, rs_dth)) <= 0.04  # walking 0.9 m/s (mean 0.8)
 
 
 def test_a_convex_bound_is_its_own_minorant() -> None:

@@ -79,3 +79,29 @@ def test_the_replan_says_which_program_its_plan_answers() -> None:
     assert record.replaced.states[1:, 3].max() > MpcConfig().slack_speed  # the uncapped plan
     planner.reset()
     assert record.replanned_with is None and record.replaced is None
+
+
+
+def test_a_replan_keeps_the_change_bounds_at_the_speed_walked() -> None:
+    """The slowed re-plan's first heading change differs from the last one by no more than
+    the region allows at the speed Digit walks when the step starts (univ_fig5 seed 6: walking
+    0.85 m/s, its re-plan turned 0.28 rad after 0.02, the change bound of 0.34 m/s taken at
+    every speed, and Digit fell): the bounds of the step's plans (rate_rows.change_knots)."""
+    from robot.mpc.lateral import KAPPA, lateral_array
+    from robot.mpc.rate_rows import change_knots
+
+    planner = StepPlanner(MpcConfig(**STACK), REGION)
+    state = LipState(0.0, 0.0, 0.0, 0.9)
+    for _ in range(5):  # straight at about 0.9 m/s, nobody near
+        res = planner.solve(state, _path(state), np.array([state.x + GOAL_AHEAD, 0.0]),
+                            np.zeros((0, 4)))  # fmt: skip
+        state = apply_first_step(state, res, REGION)
+    state = LipState(state.x, state.y, state.theta, 0.9)
+    turn = planner.turn
+    person = np.array([[state.x + 0.9, -0.2, -0.3, 0.25]])  # close ahead, crossing
+    res = planner.solve(state, _path(state), np.array([state.x + GOAL_AHEAD, 0.0]), person)
+    assert planner.slack_replan.replanned_with is not None  # the re-plan ran
+    assert res.states[1, 3] <= MpcConfig().slack_speed + 1e-7  # and braked
+    v, r_dth, _ = change_knots(REGION)
+    walked = float(lateral_array(REGION)[KAPPA]) * state.xdot  # mean speed
+    assert abs(res.u_dth[0] - turn) <= float(np.interp(walked, v, r_dth)) + 1e-6
