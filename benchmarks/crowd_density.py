@@ -82,16 +82,17 @@ def _model_call(world):
     crowd, model, dt = world.crowd, world.model, world.config.substep
     out = np.empty((crowd.n, 2))
     agents = world._agents[:0]
+    arrived_at = np.full((crowd.n, 2), np.nan)  # scratch: the calls leave the model alone
     if model.name == "social_force":
         noise, k = np.zeros((crowd.n, 2)), model._kernel_params()
         return lambda: social_force.plan_velocities(
             crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
-            agents, world._segments4, True, dt, noise, k, out,
+            agents, world._segments4, True, dt, noise, k, out, arrived_at,
         )  # fmt: skip
     draws, k, stats = np.zeros((2, crowd.n)), model._kernel_params(), np.zeros(2)
     return lambda: orca.plan_velocities(
         crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
-        crowd.active, agents, world._segments4, True, dt, draws, k, out, stats,
+        crowd.active, agents, world._segments4, True, dt, draws, k, out, stats, arrived_at,
     )  # fmt: skip
 
 

@@ -388,29 +388,31 @@ def _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot
 
 
 @numba.njit(cache=True)
-def substep_social_force(tab, robot_now, robot_next, min_clearance, noise, k):
-    """One substep of a social-force crowd (``SocialForce.kernel_inputs``: noise, k)."""
+def substep_social_force(tab, robot_now, robot_next, min_clearance, noise, k, arrived_at):
+    """One substep of a social-force crowd (``SocialForce.kernel_inputs``: noise, k and the
+    arrival state)."""
     position, velocity, goal = _f2(tab, _POSITION), _f2(tab, _VELOCITY), _f2(tab, _GOAL)
     speed, mass, radius = _f1(tab, _SPEED), _f1(tab, _MASS), _f1(tab, _RADIUS)
     ids, active = _i1(tab, _IDS), _b1(tab, _ACTIVE)
     agents = _visible_agents(tab, robot_next)
     social_force_velocities(position, velocity, radius, goal, speed, active, agents,
                             _f2(tab, _SEG), True, _f1(tab, _SCALARS)[_S_DT], noise, k,
-                            _f2(tab, _COMMAND))  # fmt: skip
+                            _f2(tab, _COMMAND), arrived_at)  # fmt: skip
     return _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot_now,
                         robot_next, min_clearance)  # fmt: skip
 
 
 @numba.njit(cache=True)
-def substep_orca(tab, robot_now, robot_next, min_clearance, draws, k, stats):
-    """One substep of an ORCA crowd (``Orca.kernel_inputs``: draws, k, stats)."""
+def substep_orca(tab, robot_now, robot_next, min_clearance, draws, k, stats, arrived_at):
+    """One substep of an ORCA crowd (``Orca.kernel_inputs``: draws, k, stats and the arrival
+    state)."""
     position, velocity, goal = _f2(tab, _POSITION), _f2(tab, _VELOCITY), _f2(tab, _GOAL)
     speed, mass, radius = _f1(tab, _SPEED), _f1(tab, _MASS), _f1(tab, _RADIUS)
     ids, active = _i1(tab, _IDS), _b1(tab, _ACTIVE)
     agents = _visible_agents(tab, robot_next)
     orca_velocities(position, velocity, radius, goal, speed, active, active, agents,
                     _f2(tab, _SEG), True, _f1(tab, _SCALARS)[_S_DT], draws, k,
-                    _f2(tab, _COMMAND), stats)  # fmt: skip
+                    _f2(tab, _COMMAND), stats, arrived_at)  # fmt: skip
     return _after_model(tab, position, velocity, goal, mass, radius, ids, active, robot_now,
                         robot_next, min_clearance)  # fmt: skip
 

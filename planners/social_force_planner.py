@@ -53,8 +53,9 @@ class SocialForcePlanner:
         self.substeps = int(round(steps))
         # Helbing-Molnar's V0 = 2.1 lets a 0.3 m robot disc graze 0.25 m people; the robot uses
         # a stronger potential by default so its plans keep the discs apart. Its neighbours
-        # are HM95 sources (the crowd's anticipation of robots is not this planner's).
-        merged = {"v0": ROBOT_V0, "robot_avoidance": "hm95", **params}
+        # are HM95 sources (the crowd's anticipation of robots is not this planner's), and
+        # its goal is a point (how arrived people wait is not this planner's either).
+        merged = {"v0": ROBOT_V0, "robot_avoidance": "hm95", "arrival": "hold", **params}
         self.model = SocialForce(SocialForceParams(**merged))
 
     def plan(

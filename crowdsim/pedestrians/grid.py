@@ -95,14 +95,26 @@ def beyond_reach(x0, y0, x1, y1, seg, reach):
     )
 
 
+ARRIVAL = ("hold", "wait", "yield")  # what a person does at its goal (both models' ``arrival``)
+
+
 @numba.njit(cache=True)
 def planned_position_and_goal_velocity(
-    i: int, position, velocity, goal, speed, active, ahead: bool, dt: float, tolerance: float
-):
+    i: int, position, velocity, goal, speed, active, ahead: bool, dt: float, tolerance: float,
+    arrived_at, wait_radius: float,
+):  # fmt: skip
     """Pedestrian i's position one substep ahead (if ``ahead``) and its goal-seeking velocity.
 
     The desired speed tapers inside 1 m of the goal and is zero within ``tolerance`` of it;
     both reactive models plan from these (crowdsim.pedestrians.social_force and .orca).
+
+    ``wait_radius`` 0 is the ``"hold"`` arrival: the goal is a point, a displaced person walks
+    back to it. ``wait_radius`` > 0 is ``"wait"`` (docs/crowd.md, "Arrived people"): once
+    within ``tolerance`` of its goal a person waits there, its goal a zone of that radius; it
+    has no drive inside it (others' forces move it, it does not return) and walks back to the
+    zone's edge, tapering as before, when pushed out. ``arrived_at`` (n, 2) holds the goal at
+    which each person arrived (NaN: not yet), written here; a person whose goal has changed
+    since (the mixed model's way back to its recording) seeks the new one.
     """
     px, py = position[i, 0], position[i, 1]
     if ahead and active[i]:
@@ -111,8 +123,60 @@ def planned_position_and_goal_velocity(
     dx = goal[i, 0] - px
     dy = goal[i, 1] - py
     dist = math.sqrt(dx * dx + dy * dy)
+    if wait_radius > 0.0 and active[i]:
+        waiting = arrived_at[i, 0] == goal[i, 0] and arrived_at[i, 1] == goal[i, 1]
+        if not waiting and dist <= tolerance:
+            arrived_at[i, 0] = goal[i, 0]
+            arrived_at[i, 1] = goal[i, 1]
+            waiting = True
+        if waiting:
+            out = dist - wait_radius
+            scale = speed[i] * min(1.0, out) / max(dist, 1e-9) if out > 0.0 else 0.0
+            return px, py, dx * scale, dy * scale
     scale = speed[i] * min(1.0, dist) / max(dist, 1e-9) if dist > tolerance else 0.0
     return px, py, dx * scale, dy * scale
+
+
+@numba.njit(cache=True)
+def waiting(i: int, goal, arrived_at) -> bool:
+    """Pedestrian i has arrived at its current goal (the ``"wait"`` / ``"yield"`` state)."""
+    return arrived_at[i, 0] == goal[i, 0] and arrived_at[i, 1] == goal[i, 1]
+
+
+@numba.njit(cache=True)
+def make_room_velocity(
+    px: float, py: float, radius: float, speed: float, agents, personal: float, look: float
+):  # fmt: skip
+    """The ``"yield"`` arrival's step aside: the velocity a waiting person at (px, py) adds to
+    keep the way of robots (``agents`` rows [x, y, vx, vy, radius]) clear. A robot's way is
+    the segment it walks over the next ``look`` s at its velocity; against each robot whose
+    way comes within a surface gap of ``personal`` m, the person steps away from the way's
+    nearest point (sideways off its line, or straight away from a robot standing still) at up
+    to ``speed``, growing linearly as the gap closes."""
+    vx = 0.0
+    vy = 0.0
+    for j in range(agents.shape[0]):
+        ax, ay = agents[j, 0], agents[j, 1]
+        wx, wy = look * agents[j, 2], look * agents[j, 3]
+        ww = wx * wx + wy * wy
+        t = 0.0
+        if ww > 0.0:
+            t = min(1.0, max(0.0, ((px - ax) * wx + (py - ay) * wy) / ww))
+        rx = px - (ax + t * wx)
+        ry = py - (ay + t * wy)
+        d = math.sqrt(rx * rx + ry * ry)
+        gap = d - radius - agents[j, 4]
+        if gap >= personal:
+            continue
+        if d < 1e-9:  # on the line itself: to its left
+            if ww == 0.0:
+                continue
+            w = math.sqrt(ww)
+            rx, ry, d = -wy / w, wx / w, 1.0
+        want = speed * min(1.0, (personal - gap) / personal)
+        vx += want * rx / d
+        vy += want * ry / d
+    return vx, vy
 
 
 @numba.njit(cache=True)

@@ -28,6 +28,8 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from crowdsim.errors import UserError
@@ -63,6 +65,11 @@ class MixedModel(PedestrianModel):
             raise UserError("mixed model: switch_radius must be > 0")
         self.replay = replay
         self.reactive = reactive if reactive is not None else SocialForce()
+        params = getattr(self.reactive, "params", None)
+        if getattr(params, "arrival", "hold") != "hold":
+            # its people leave at their goal and rejoin their recording at a moving point:
+            # nobody waits there ("hold", crowdsim.pedestrians.grid), as before session 12
+            self.reactive.params = dataclasses.replace(params, arrival="hold")
         self.switch_radius = float(switch_radius)
         self.switch_back = bool(switch_back)
         self.back_radius = float(back_radius if back_radius is not None else 1.5 * switch_radius)

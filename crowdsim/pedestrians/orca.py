@@ -11,7 +11,9 @@ to the preferred velocity inside the speed disc (a 2D incremental linear program
 pedestrian constraints are infeasible, the velocity that minimises the largest violation of
 them while keeping the wall constraints is taken (the paper's Sec. 5.3 fall-back).
 
-Everything runs in one numba loop over pedestrians: no RVO2 build is needed.
+Everything runs in one numba loop over pedestrians: no RVO2 build is needed. What people do at
+their goal is ``arrival``, as for social force (crowdsim.pedestrians.grid; docs/crowd.md,
+"Arrived people").
 
 Reference: J. van den Berg, S. J. Guy, M. Lin, D. Manocha, "Reciprocal n-body collision
 avoidance", Robotics Research (ISRR 2009), Springer STAR 70, pp. 3-19, 2011.
@@ -44,10 +46,13 @@ from crowdsim.pedestrians.base import (
     Surroundings,
 )
 from crowdsim.pedestrians.grid import (
+    ARRIVAL,
     beyond_reach,
     build_grid,
     closest_on_segment,
+    make_room_velocity,
     planned_position_and_goal_velocity,
+    waiting,
 )
 from crowdsim.pedestrians.nearest import (
     dense_enough,
@@ -70,6 +75,13 @@ class OrcaParams:
     # overlap-free despite the infeasible-LP fall-back)
     perturbation: float = 0.05  # m/s, random jitter of the preferred velocity (breaks the
     # symmetric deadlocks of exact head-on and circle set-ups, as RVO2's examples do)
+    arrival: str = "yield"  # what a person does at its goal: "hold", "wait" or "yield"
+    # (crowdsim.pedestrians.grid, docs/crowd.md "Arrived people")
+    wait_radius: float = 2.0  # m, the zone an arrived person waits in ("wait", "yield")
+    personal_space: float = 1.2  # m, the surface gap a waiting person keeps robots at
+    # ("yield"; Hall's personal distance)
+    yield_look: float = 3.0  # s, how far ahead a waiting person sees a robot's way ("yield";
+    # Karamouzas et al.'s tau0)
 
     @classmethod
     def from_dict(cls, values: dict | None) -> OrcaParams:
@@ -80,12 +92,19 @@ class OrcaParams:
             raise UserError(
                 f"unknown ORCA parameter {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}"
             )
+        arrival = values.pop("arrival", cls.arrival)
+        if arrival not in ARRIVAL:
+            raise UserError(
+                f"ORCA parameter arrival must be one of {', '.join(ARRIVAL)}, got {arrival!r}"
+            )
         try:
             values = {k: (int(v) if k == "max_neighbours" else float(v)) for k, v in values.items()}
         except (TypeError, ValueError):
-            raise UserError("ORCA parameters are numbers") from None
-        params = cls(**values)
+            raise UserError("ORCA parameters are numbers (arrival a name)") from None
+        params = cls(arrival=arrival, **values)
         for f in fields(params):
+            if f.name == "arrival":
+                continue
             value = getattr(params, f.name)
             if (
                 not math.isfinite(value)
@@ -308,7 +327,7 @@ def _orca(
 @numba.njit(cache=True)
 def plan_velocities(
     position, velocity, radius, goal, speed, active, responsive, agents, seg, ahead, dt, draws,
-    k, out, stats,
+    k, out, stats, arrived_at,
 ):  # fmt: skip
     """ORCA velocities into ``out`` (n, 2) and the fall-back statistics into ``stats`` (2,);
     with ``ahead`` planned from where every present pedestrian is after dt at its current
@@ -316,10 +335,13 @@ def plan_velocities(
     the preferred velocity, size * (cos, sin)(angle) with angle = -pi + 2 pi draws[0] and
     size = perturbation * draws[1]: numpy's ``uniform(-pi, pi)`` and ``uniform(0, 1)``
     arithmetic (low + (high - low) u), so one draw of 2n numbers gives those two calls' values
-    bit for bit. ``k`` the parameters packed by ``Orca._kernel_params``. The same arithmetic,
-    in the same order, as ``preferred_velocity`` and the numpy glue did before."""
+    bit for bit. ``k`` the parameters packed by ``Orca._kernel_params``, ``arrived_at`` (n, 2)
+    the arrival state (:func:`~crowdsim.pedestrians.grid.planned_position_and_goal_velocity`,
+    updated in place). The same arithmetic, in the same order, as ``preferred_velocity`` and
+    the numpy glue did before."""
     vmax_factor, tau, tau_o, ndist = k[0], k[1], k[2], k[3]
     kmax, margin, tolerance, perturbation = int(k[4]), k[5], k[6], k[7]
+    wait_radius, personal, look = k[8], k[9], k[10]  # 0: "hold"; 0: no stepping aside
     n = position.shape[0]
     m = agents.shape[0]
     pos = np.empty((n, 2))
@@ -328,8 +350,13 @@ def plan_velocities(
     sources = np.empty((n + m, 5))
     for i in range(n):
         px, py, qx, qy = planned_position_and_goal_velocity(
-            i, position, velocity, goal, speed, active, ahead, dt, tolerance
-        )
+            i, position, velocity, goal, speed, active, ahead, dt, tolerance, arrived_at,
+            wait_radius,
+        )  # fmt: skip
+        if personal > 0.0 and m > 0 and active[i] and waiting(i, goal, arrived_at):
+            yx, yy = make_room_velocity(px, py, radius[i], speed[i], agents, personal, look)
+            qx += yx
+            qy += yy
         pos[i, 0], pos[i, 1] = px, py
         angle = 0.0
         size = 0.0
@@ -372,6 +399,7 @@ class Orca(PedestrianModel):
         self._rng = np.random.default_rng(0)
         self._draws = np.zeros((2, 0))  # reused buffer of the jitter draws
         self._stats = np.zeros(2)  # [fall-backs, largest violation] of the last call
+        self._arrived_at = np.zeros((0, 2))  # goal each person arrived at, NaN: not yet
         self._packed: tuple[OrcaParams, np.ndarray] | None = None
 
     @property
@@ -386,6 +414,7 @@ class Orca(PedestrianModel):
 
     def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
         self._rng = rng
+        self._arrived_at = np.full((crowd.n, 2), np.nan)
 
     def velocities(
         self,
@@ -415,27 +444,31 @@ class Orca(PedestrianModel):
             packed = np.array([
                 p.vmax_factor, p.time_horizon, p.obstacle_horizon, p.neighbour_dist,
                 int(p.max_neighbours), p.safety_margin, GOAL_TOLERANCE, p.perturbation,
+                p.wait_radius if p.arrival != "hold" else 0.0,
+                p.personal_space if p.arrival == "yield" else 0.0, p.yield_look,
             ], dtype=np.float64)  # fmt: skip
             self._packed = (p, packed)
         return self._packed[1]
 
-    def kernel_inputs(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """This substep's jitter draws (2, n), the packed parameters and the statistics array:
-        what :func:`plan_velocities` takes besides the crowd (the world's fused substep calls
-        it once per substep, as :meth:`velocities` does)."""
+    def kernel_inputs(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """This substep's jitter draws (2, n), the packed parameters, the statistics array and
+        the arrival state (n, 2): what :func:`plan_velocities` takes besides the crowd (the
+        world's fused substep calls it once per substep, as :meth:`velocities` does)."""
         if self._draws.shape[1] != n:
             self._draws = np.zeros((2, n))
+        if self._arrived_at.shape[0] != n:  # a crowd of another size: nobody has arrived
+            self._arrived_at = np.full((n, 2), np.nan)
         if self.params.perturbation > 0:
             self._rng.random(out=self._draws)  # angles, then sizes (see plan_velocities)
-        return self._draws, self._kernel_params(), self._stats
+        return self._draws, self._kernel_params(), self._stats, self._arrived_at
 
     def _velocities(self, crowd, agents, segments4, dt, ahead, responsive, out) -> None:
         responsive = crowd.active if responsive is None else responsive
-        draws, k, stats = self.kernel_inputs(crowd.n)
+        draws, k, stats, arrived_at = self.kernel_inputs(crowd.n)
         plan_velocities(
             crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
             responsive, np.ascontiguousarray(agents, dtype=np.float64), segments4, ahead, dt,
-            draws, k, out, stats,
+            draws, k, out, stats, arrived_at,
         )  # fmt: skip
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:

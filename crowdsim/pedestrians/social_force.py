@@ -25,6 +25,10 @@ Acceleration of pedestrian a (unit mass, as in the paper):
   a person's drive at r = 0.29 m, inside the 0.55 m at which a person touches Digit's disc, so an
   HM95 person walks into a robot it is heading at; the power law makes it slow and step aside
   seconds before (docs/scenarios.md, session 11).
+* People at their goal (``arrival``, shared with ORCA: crowdsim.pedestrians.grid): ``"yield"``
+  (the default) lets an arrived person wait in a zone of ``wait_radius`` round its goal, with
+  no drive inside it, and step out of a robot's way; ``"hold"`` (before session 12) pulls a
+  displaced person back to its goal point (docs/crowd.md, "Arrived people").
 
 Neighbours are found on a uniform grid with cell = cutoff; robots are sources of repulsion
 like pedestrians (they are visible by default). The returned velocity v_a + dt dv_a/dt is
@@ -62,10 +66,13 @@ from crowdsim.pedestrians.base import (
     Surroundings,
 )
 from crowdsim.pedestrians.grid import (
+    ARRIVAL,
     build_grid,
     cell_of,
     closest_on_segment,
+    make_room_velocity,
     planned_position_and_goal_velocity,
+    waiting,
 )
 
 
@@ -92,6 +99,13 @@ class SocialForceParams:
     ttc_tau0: float = 3.0  # s, its interaction time horizon tau0 (Karamouzas et al. 2014)
     ttc_max_force: float = 10.0  # m/s^2, its force is truncated here (project choice: a
     # person's hard braking or side step; the energy diverges as tau -> 0)
+    arrival: str = "yield"  # what a person does at its goal: "hold", "wait" or "yield"
+    # (crowdsim.pedestrians.grid, docs/crowd.md "Arrived people")
+    wait_radius: float = 2.0  # m, the zone an arrived person waits in ("wait", "yield")
+    personal_space: float = 1.2  # m, the surface gap a waiting person keeps robots at
+    # ("yield"; Hall's personal distance)
+    yield_look: float = 3.0  # s, how far ahead a waiting person sees a robot's way ("yield";
+    # Karamouzas et al.'s tau0)
 
     @classmethod
     def from_dict(cls, values: dict | None) -> SocialForceParams:
@@ -109,15 +123,21 @@ class SocialForceParams:
                 f"social-force parameter robot_avoidance must be one of "
                 f"{', '.join(ROBOT_AVOIDANCE)}, got {avoidance!r}"
             )
+        arrival = values.pop("arrival", cls.arrival)
+        if arrival not in ARRIVAL:
+            raise UserError(
+                f"social-force parameter arrival must be one of {', '.join(ARRIVAL)}, "
+                f"got {arrival!r}"
+            )
         try:
             numbers = {k: float(v) for k, v in values.items()}
         except (TypeError, ValueError):
             raise UserError(
-                "social-force parameters are numbers (robot_avoidance a name)"
+                "social-force parameters are numbers (robot_avoidance and arrival names)"
             ) from None
-        params = cls(robot_avoidance=avoidance, **numbers)
+        params = cls(robot_avoidance=avoidance, arrival=arrival, **numbers)
         for f in fields(params):
-            if f.name == "robot_avoidance":
+            if f.name in ("robot_avoidance", "arrival"):
                 continue
             value = getattr(params, f.name)
             may_be_zero = f.name in ("c_behind", "fluctuation")
@@ -273,19 +293,23 @@ def _ttc_force(xx, xy, vx, vy, r_sum, k, tau0, max_force):
 @numba.njit(cache=True)
 def plan_velocities(
     position, velocity, radius, goal, speed, active, agents, seg, ahead, dt, noise, k, out,
+    arrived_at,
 ):  # fmt: skip
     """Velocities after one explicit step of dt into ``out`` (n, 2), zero when absent.
 
     With ``ahead`` the model plans from where every present pedestrian is after dt at its
     current velocity (the world's lock-step, see World.substep). ``noise`` (n, 2) standard
     normal draws, ``k`` the parameters packed by ``SocialForce._pack`` (fewer arguments: a
-    small crowd's substep is dominated by the call itself). The same arithmetic, in the same
-    order, as ``preferred_velocity``, the speed cap and the numpy glue did before.
+    small crowd's substep is dominated by the call itself), ``arrived_at`` (n, 2) the arrival
+    state (:func:`~crowdsim.pedestrians.grid.planned_position_and_goal_velocity`, updated in
+    place). The same arithmetic, in the same order, as ``preferred_velocity``, the speed cap
+    and the numpy glue did before.
     """
     tau, v0, sigma, step_time, u0, r_wall = k[0], k[1], k[2], k[3], k[4], k[5]
     cos_phi, c_behind, cutoff, wall_cutoff = k[6], k[7], k[8], k[9]
     fluctuation, vmax_factor, tolerance = k[10], k[11], k[12]
     power_law, ttc_k, ttc_tau0, ttc_max = k[13] != 0.0, k[14], k[15], k[16]
+    wait_radius, personal, look = k[17], k[18], k[19]  # 0: "hold"; 0: no stepping aside
     n = position.shape[0]
     m = agents.shape[0]
     pos = np.empty((n, 2))
@@ -293,8 +317,13 @@ def plan_velocities(
     sources = np.empty((n + m, 4))
     for i in range(n):
         px, py, pref[i, 0], pref[i, 1] = planned_position_and_goal_velocity(
-            i, position, velocity, goal, speed, active, ahead, dt, tolerance
-        )
+            i, position, velocity, goal, speed, active, ahead, dt, tolerance, arrived_at,
+            wait_radius,
+        )  # fmt: skip
+        if personal > 0.0 and m > 0 and active[i] and waiting(i, goal, arrived_at):
+            yx, yy = make_room_velocity(px, py, radius[i], speed[i], agents, personal, look)
+            pref[i, 0] += yx
+            pref[i, 1] += yy
         pos[i, 0], pos[i, 1] = px, py
         sources[i, 0], sources[i, 1] = px, py
         sources[i, 2], sources[i, 3] = velocity[i, 0], velocity[i, 1]
@@ -343,10 +372,12 @@ class SocialForce(PedestrianModel):
         )
         self._rng = np.random.default_rng(0)
         self._noise = np.zeros((0, 2))  # reused buffer of the fluctuation draws
+        self._arrived_at = np.zeros((0, 2))  # goal each person arrived at, NaN: not yet
         self._packed: tuple[SocialForceParams, np.ndarray] | None = None
 
     def reset(self, crowd: CrowdState, rng: np.random.Generator) -> None:
         self._rng = rng
+        self._arrived_at = np.full((crowd.n, 2), np.nan)
 
     def velocities(self, crowd: CrowdState, surroundings: Surroundings, dt: float) -> np.ndarray:
         """(n, 2) velocity after one explicit step of dt (zero for inactive pedestrians)."""
@@ -372,25 +403,29 @@ class SocialForce(PedestrianModel):
                 math.cos(math.radians(p.phi_deg)), p.c_behind, p.cutoff, p.wall_cutoff,
                 p.fluctuation, p.vmax_factor, GOAL_TOLERANCE,
                 float(p.robot_avoidance == "power_law"), p.ttc_k, p.ttc_tau0, p.ttc_max_force,
+                p.wait_radius if p.arrival != "hold" else 0.0,
+                p.personal_space if p.arrival == "yield" else 0.0, p.yield_look,
             ])  # fmt: skip
             self._packed = (p, packed)
         return self._packed[1]
 
-    def kernel_inputs(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """This substep's fluctuation draws (n, 2) and the packed parameters: what
-        :func:`plan_velocities` takes besides the crowd (the world's fused substep calls it
-        once per substep, as :meth:`velocities` does)."""
+    def kernel_inputs(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This substep's fluctuation draws (n, 2), the packed parameters and the arrival
+        state (n, 2): what :func:`plan_velocities` takes besides the crowd (the world's fused
+        substep calls it once per substep, as :meth:`velocities` does)."""
         if self._noise.shape[0] != n:
             self._noise = np.zeros((n, 2))
+        if self._arrived_at.shape[0] != n:  # a crowd of another size: nobody has arrived
+            self._arrived_at = np.full((n, 2), np.nan)
         if self.params.fluctuation > 0:
             self._rng.standard_normal(out=self._noise)
-        return self._noise, self._kernel_params()
+        return self._noise, self._kernel_params(), self._arrived_at
 
     def _velocities(self, crowd, agents, segments4, dt, ahead, out) -> None:
-        noise, k = self.kernel_inputs(crowd.n)
+        noise, k, arrived_at = self.kernel_inputs(crowd.n)
         plan_velocities(
             crowd.position, crowd.velocity, crowd.radius, crowd.goal, crowd.speed, crowd.active,
-            agents, segments4, ahead, dt, noise, k, out,
+            agents, segments4, ahead, dt, noise, k, out, arrived_at,
         )  # fmt: skip
 
     def drive(self, crowd: CrowdState, surroundings: Surroundings, clock: Clock) -> Drive:

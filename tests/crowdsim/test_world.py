@@ -78,8 +78,9 @@ def test_reported_contacts_touch_in_their_substep(model) -> None:
 
 def test_robot_contacts_are_attributed_and_the_robot_pushes() -> None:
     crowd = CrowdState.create([[2.0, 0.0]], [[2.0, 0.0]], ids=np.array([42]))
-    # HM95 alone: the person does not anticipate the robot (the power law would step back)
-    model = SocialForce({"fluctuation": 0.0, "robot_avoidance": "hm95"})
+    # HM95 alone: the person does not anticipate the robot (the power law would step back),
+    # and holds its goal (a waiting person who yields would step aside)
+    model = SocialForce({"fluctuation": 0.0, "robot_avoidance": "hm95", "arrival": "hold"})
     world = World(crowd, model, n_robots=1)
     world.reset(np.random.default_rng(0), robot_positions=np.array([[1.2, 0.0]]))
     hit, clearance = False, np.inf
