@@ -50,7 +50,7 @@ below without prefix); ``median_ms_by_qp_solver`` / ``cpu_median_ms_by_qp_solver
 (``default_qp_solver``):
   median_ms, p95_ms, ipopt_median_ms  wall time per solve; speedup = IPOPT / SQP medians
   cpu_median_ms, ipopt_cpu_median_ms, cpu_speedup  thread CPU time (steadier when the
-                                      machine is shared)
+                                      machine is shared); cpu_p95_ms its 95th percentile
   cost_gap, cost_gap_median           95th percentile / median of
                                       (J_sqp - J_ipopt) / max(J_ipopt, 1), IPOPT on the
                                       program the plan answers (a re-plan's where one was made)
@@ -273,6 +273,7 @@ def summarise(rec: dict, prefix: str = "") -> dict:
         f"{prefix}cost_gap_median": float(np.median(gap)),
         f"{prefix}cost_gap_first_program": float(np.percentile(rec["gap_first"], 95)),
         f"{prefix}cpu_median_ms": float(np.median(cpu)),
+        f"{prefix}cpu_p95_ms": float(np.percentile(cpu, 95)),
         f"{prefix}ipopt_cpu_median_ms": float(np.median(ipc)),
         f"{prefix}cpu_speedup": float(np.median(ipc) / np.median(cpu)),
         f"{prefix}h_min": float(rec["h_min"]),
@@ -376,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
     out["envelope_name"], out["cbf"], out["path_speed"] = args.envelope, args.cbf, args.speed
     out["command"] = "python -m benchmarks.mpc_solve " + " ".join(argv or sys.argv[1:])
     keys = ("median_ms", "p95_ms", "ipopt_median_ms", "speedup", "cpu_speedup", "cost_gap")
-    keys += ("cpu_median_ms", "ipopt_cpu_median_ms", "mean_sqp_iterations")
+    keys += ("cpu_median_ms", "cpu_p95_ms", "ipopt_cpu_median_ms", "mean_sqp_iterations")
     print(f"load average (1 min) at start / end: {load[0]:.2f} / {load[1]:.2f}")
     keys += ("cost_gap_first_program", "replanned")
     for key in keys + ("h_min_plan_feasible", "feasible_violations"):
