@@ -35,12 +35,12 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import torch
 from stlcgpp.formula import Always, Predicate
 
+from planners import stl_array
 from robot.limits import DEFAULT_LIMITS, LocomotionLimits, SpeedBound
 
 MIN_STEP = 1e-3  # m: a displacement shorter than this carries no heading (held)
@@ -219,22 +219,11 @@ def speed_bound(bound: SpeedBound, v: torch.Tensor) -> torch.Tensor:
     return out
 
 
-@lru_cache(maxsize=64)
-def _segments(bound: SpeedBound, dtype: np.dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(v0, v1, slope) of each segment of ``bound``, in ``dtype`` (the values a Python float
-    takes in arithmetic with an array of that dtype)."""
-    v0 = [bound.speeds[i] for i in range(len(bound.speeds) - 1)]
-    v1 = [bound.speeds[i + 1] for i in range(len(bound.speeds) - 1)]
-    slope = [(bound.values[i + 1] - bound.values[i]) / (b - a)
-             for i, (a, b) in enumerate(zip(v0, v1, strict=True))]  # fmt: skip
-    return tuple(np.array(x, dtype=dtype) for x in (v0, v1, slope))
-
-
 def _speed_bound_array(bound: SpeedBound, v: np.ndarray) -> np.ndarray:
     """speed_bound's loop for arrays in a few calls, the same bits: every segment's term
     slope * (clip(v, v0, v1) - v0) at once, then summed onto b(v_0) one segment after the
     other (np.add.accumulate adds in order, as the loop does)."""
-    v0, v1, slope = _segments(bound, v.dtype)
+    v0, v1, slope = stl_array.bound_segments(bound, v.dtype)
     terms = np.empty((*v.shape, v0.size + 1), v.dtype)
     terms[..., 0] = bound.values[0]
     np.multiply(slope, np.minimum(np.maximum(v[..., None], v0), v1) - v0, out=terms[..., 1:])
@@ -281,6 +270,8 @@ def path_margins(
         >>> bool(rho["velocity"][0] > 0), bool(rho["heading"][0] > 0)
         (True, True)
     """
+    if type(path) is np.ndarray and stl_array.usable(path, heading0):  # the env's: one batch
+        return stl_array.margins(path, heading0, limits)
     lim = limits
     sig = path_signals(path, heading0, lim.step_time)
     xp = _ops(path)

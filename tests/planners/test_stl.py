@@ -235,3 +235,34 @@ def test_margins_of_arrays_and_tensors_are_the_same_bits(name, dtype) -> None:
         for key in ("velocity", "heading"):
             assert got[key].dtype == dtype and got[key].shape == paths.shape[:-2]
             np.testing.assert_array_equal(got[key], want[key].numpy())
+
+
+@pytest.mark.parametrize("name", [None, *ENVELOPE_NAMES])
+def test_the_compiled_margins_of_one_batch_are_the_general_codes_bits(name, monkeypatch) -> None:
+    """planners.stl_array (finite float64 (m, 8, 2), the env's STL term) against the general
+    NumPy code of path_margins, which other arrays keep taking."""
+    from planners import stl_array
+
+    limits = envelope(name)
+    rng = np.random.default_rng(1)
+    batches = [_random_paths(rng, 2 * trial + 1) for trial in range(200)]  # (m,) batches
+    headings = [rng.uniform(-4.0, 4.0, p.shape[:1]) for p in batches]
+    assert all(stl_array.usable(p, h) for p, h in zip(batches, headings, strict=True))
+    fast = [path_margins(p, h, limits) for p, h in zip(batches, headings, strict=True)]
+    monkeypatch.setattr(stl_array, "usable", lambda *_: False)
+    for p, h, got in zip(batches, headings, fast, strict=True):
+        want = path_margins(p, h, limits)
+        for key in ("velocity", "heading"):
+            assert got[key].dtype == np.float64 and got[key].tobytes() == want[key].tobytes()
+
+
+def test_only_finite_float64_batches_take_the_compiled_margins() -> None:
+    from planners.stl_array import usable
+
+    p, h = np.cumsum(np.full((2, 8, 2), 0.1), axis=1), np.zeros(2)
+    assert usable(p, h)
+    bad = p.copy()
+    bad[1, 3, 0] = np.nan
+    assert not usable(bad, h) and not usable(p, np.array([0.0, np.inf]))
+    assert not usable(p.astype(np.float32), h.astype(np.float32))
+    assert not usable(p[None], h[None]) and not usable(torch.from_numpy(p), torch.zeros(2))
