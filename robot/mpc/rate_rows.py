@@ -32,13 +32,13 @@ tighter (it wins: the held commands' bound).  The IPOPT reference imposes the sa
 (robot/mpc/reference.py).  A box has none.
 
 Faster than the MPC commands (only a step's start, the speed walked, gets there) r is the
-measured bound, at most r at the top; a slowed re-plan (robot/mpc/slack_replan.py) keeps the
-step's r (:func:`planner_bounds`), so its first step changes the commands no more than the
-region allows from the speed walked.
+measured bound, at most r at the top, and no row looks ahead past the top: a slowed re-plan
+(robot/mpc/slack_replan.py, top 0.34 m/s) keeps its own r at its speeds, and its first step
+changes the commands no more than the region allows from the speed walked.
 
 The per-problem data sits at the tail of the lateral array (robot.mpc.lateral.lateral_array):
-(u_dth,(-1), n, speeds (n), r_dth (n), r_lat (n)), r's knots in mean speed, n = 0 without
-bounds.
+(u_dth,(-1), n, speeds (n), r_dth (n), r_lat (n), top), r's knots in mean speed and the
+fastest mean speed commanded, n = 0 (and no top) without bounds.
 
 Example:
     >>> from robot.limits import MEASURED, REGION
@@ -133,22 +133,6 @@ def _planner_bound(bound: SpeedBound, lo: float, hi: float) -> tuple[np.ndarray,
     return np.r_[v, above], np.r_[r, np.minimum(r[-1], np.asarray(bound(above), float))]
 
 
-def planner_bounds(limits: LocomotionLimits) -> tuple[SpeedBound | None, SpeedBound | None]:
-    """The planner's change bounds r (:func:`change_knots`) of ``limits`` as SpeedBounds: the
-    change bounds of limits that cap the speed lower (a slowed re-plan, slack_replan.py), so
-    that the re-plan keeps the bounds of ``limits``' plans (r is convex: its minorant over
-    fewer speeds is r itself there)."""
-    lo, hi = _mean_speeds(limits)
-    out = []
-    for b in (limits.dth_change_bound, limits.v_lat_change_bound):
-        if b is None:
-            out.append(None)
-            continue
-        v, r = _planner_bound(b, lo, hi)
-        out.append(SpeedBound(tuple(map(float, v)), tuple(map(float, r))))
-    return out[0], out[1]
-
-
 def rate_tail(limits: LocomotionLimits, turn: float = 0.0) -> list[float]:
     """The lateral array's tail: the last heading change commanded, then both change bounds
     (:func:`change_knots`) on common speed knots (a missing one: NO_BOUND)."""
@@ -164,7 +148,8 @@ def _knot_tail(limits: LocomotionLimits) -> tuple[float, ...]:
     v, r_dth, r_lat = change_knots(limits)
     r_dth = np.where(np.isfinite(r_dth), r_dth, NO_BOUND)
     r_lat = np.where(np.isfinite(r_lat), r_lat, NO_BOUND)
-    return (float(v.size), *map(float, v), *map(float, r_dth), *map(float, r_lat))
+    top = _mean_speeds(limits)[1]  # the fastest mean speed the MPC commands (change_segments)
+    return (float(v.size), *map(float, v), *map(float, r_dth), *map(float, r_lat), float(top))
 
 
 @njit(cache=True)
@@ -199,8 +184,9 @@ def last_turn(lat):  # pragma: no cover - compiled
 def change_segments(lat, xdot, ahead=0.0):  # pragma: no cover - compiled
     """(r_dth, dr_dth/dxdot, r_lat, dr_lat/dxdot) at the end-of-step velocity ``xdot`` (r at
     the mean speed kappa xdot); NO_BOUND and 0 without bounds.  With ``ahead`` > 0: the
-    piece of r that holds ``ahead`` m/s faster, its line at kappa xdot (r is convex, so each
-    of its pieces lies below it)."""
+    piece of r that holds ``ahead`` m/s faster, its line at kappa xdot (r is convex up to
+    the top speed the MPC commands, so each of its pieces lies below it there), at most the
+    piece that ends at that top: beyond it r is the measured bound, for the speed walked."""
     at = rate_start(lat)
     if lat.shape[0] < at + 2 or lat[at + 1] == 0.0:
         return NO_BOUND, 0.0, NO_BOUND, 0.0
@@ -208,9 +194,14 @@ def change_segments(lat, xdot, ahead=0.0):  # pragma: no cover - compiled
     xs = lat[at + 2 : at + 2 + n]
     kappa = lat[3]  # the mean-speed factor
     v = kappa * xdot
-    rd, sd = _segment(v + ahead, xs, lat[at + 2 + n : at + 2 + 2 * n])
-    rl, sl = _segment(v + ahead, xs, lat[at + 2 + 2 * n : at + 2 + 3 * n])
-    return rd - sd * ahead, kappa * sd, rl - sl * ahead, kappa * sl
+    x, reach = v + ahead, ahead
+    top = lat[at + 2 + 3 * n]
+    if ahead > 0.0 and v <= top <= x:  # no look-ahead past the commanded speeds
+        x = top - 1.0e-9
+        reach = x - v
+    rd, sd = _segment(x, xs, lat[at + 2 + n : at + 2 + 2 * n])
+    rl, sl = _segment(x, xs, lat[at + 2 + 2 * n : at + 2 + 3 * n])
+    return rd - sd * reach, kappa * sd, rl - sl * reach, kappa * sl
 
 
 @njit(cache=True)

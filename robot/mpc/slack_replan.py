@@ -17,10 +17,10 @@ up to 0.6, 0.065 up to 0.8).  With ``change_rows="slack"`` each step is planned 
 change rows free (they stay in the layout); a plan that needs slack is re-planned from it with
 the change bounds (and the slow-down: the SQP takes the change bounds at the iterate's speeds
 and so does not see the agility slower steps would buy, the measured bound being a staircase
-in speed).  The slowed re-plan keeps the change bounds of the step's plans at every speed
-(robot/mpc/rate_rows.py planner_bounds), not their minorant over its slow speeds alone: held
-flat beyond 0.34 m/s, that one let a re-plan's first step, from 0.85 m/s walked, turn 0.26 rad
-more than the step before and step 0.26 m/s sideways (the region: 0.03), and Digit fell
+in speed).  Above its top speed the slowed re-plan takes the measured change bounds
+(robot/mpc/rate_rows.py), for its first step's start at the speed walked: its minorant over
+the slow speeds alone, held flat beyond 0.34 m/s, let a re-plan's first step, from 0.85 m/s
+walked, turn 0.26 rad more than the step before (the region: 0.065), and Digit fell
 (univ_fig5 seed 6, issue 14 session 12).  The slowed re-plan has its own
 :class:`SequentialQp` (the speed bound is a bound of the QP); its plan becomes the main SQP's
 warm start.
@@ -50,7 +50,7 @@ import numpy as np
 from robot.limits import LocomotionLimits
 from robot.mpc.config import MpcConfig
 from robot.mpc.problem import MpcProblem
-from robot.mpc.rate_rows import has_rate_rows, planner_bounds
+from robot.mpc.rate_rows import has_rate_rows
 from robot.mpc.restarts import Restarts
 from robot.mpc.result import MpcResult
 from robot.mpc.sqp import SequentialQp
@@ -72,10 +72,7 @@ class SlackReplan:
             self.first_limits = replace(limits, dth_change_bound=None, v_lat_change_bound=None)
         if config.slack_speed is not None:  # with the change bounds held always, too
             top = min(float(limits.v_sag_max), float(config.slack_speed))
-            # the change bounds of the step's plans (see the module docstring)
-            dth_change, v_lat_change = planner_bounds(limits)
-            self.slow_limits = replace(limits, v_sag_max=top, dth_change_bound=dth_change,
-                                       v_lat_change_bound=v_lat_change)  # fmt: skip
+            self.slow_limits = replace(limits, v_sag_max=top)
             self.slow = SequentialQp(config, self.slow_limits)
 
     @property

@@ -55,22 +55,27 @@ def test_beyond_the_commanded_speeds_the_change_bound_is_the_measured_one() -> N
     assert float(np.interp(1.2, v, r_dth)) == 0.0
 
 
-def test_a_slowed_replans_change_bounds_are_the_step_plans_at_every_speed() -> None:
-    """slack_replan's slowed limits (top 0.34 m/s) keep the change bounds of the plans at
-    REGION's top (planner_bounds): at 0.3 m/s and at 1 m/s, not the slow speeds' minorant
-    held flat beyond 0.34 m/s (0.26 rad at every faster speed: univ_fig5 seed 6 fell)."""
+def test_a_slowed_replans_change_bounds_beyond_its_top_are_the_measured_ones() -> None:
+    """slack_replan's slowed limits (top 0.34 m/s) keep their own r at their speeds (0.26 at
+    the top) and the measured bound faster, where only the speed walked at a step's start
+    gets (0.065 walking 0.85 m/s), not r at 0.34 m/s held flat (univ_fig5 seed 6 fell); and no
+    row of a speed at the top looks ahead past it."""
     from dataclasses import replace
 
-    from robot.mpc.rate_rows import planner_bounds
+    from robot.mpc.lateral import lateral_array
+    from robot.mpc.rate_rows import LOOK_AHEAD, change_segments
 
-    dth, lat = planner_bounds(REGION)
-    slow = replace(REGION, v_sag_max=0.34, dth_change_bound=dth, v_lat_change_bound=lat)
-    v, r_dth, r_lat = change_knots(REGION)
-    vs, rs_dth, rs_lat = change_knots(slow)
-    speeds = np.linspace(-0.1, 1.3, 281)
-    assert np.allclose(np.interp(speeds, vs, rs_dth), np.interp(speeds, v, r_dth))
-    assert np.allclose(np.interp(speeds, vs, rs_lat), np.interp(speeds, v, r_lat))
-    assert float(np.interp(0.8, vs, rs_dth)) <= 0.04  # walking 0.9 m/s (mean 0.8)
+    slow = replace(REGION, v_sag_max=0.34)
+    v, r_dth, _ = change_knots(slow)
+    top = _kappa() * 0.34
+    assert float(np.interp(top, v, r_dth)) == pytest.approx(0.2625, abs=1e-3)
+    walked = _kappa() * 0.85
+    assert float(np.interp(walked, v, r_dth)) == pytest.approx(
+        float(REGION.dth_change_limit(walked)))
+    lat = lateral_array(slow)
+    r_top, slope, _, _ = change_segments(lat, 0.34, LOOK_AHEAD)  # the row at the cap
+    assert r_top == pytest.approx(0.2625, abs=1e-3) and slope <= 0.0
+    assert change_segments(lat, 0.85, LOOK_AHEAD)[0] <= float(REGION.dth_change_limit(walked))
 
 
 def test_a_convex_bound_is_its_own_minorant() -> None:

@@ -86,9 +86,8 @@ def test_a_replan_keeps_the_change_bounds_at_the_speed_walked() -> None:
     """The slowed re-plan's first heading change differs from the last one by no more than
     the region allows at the speed Digit walks when the step starts (univ_fig5 seed 6: walking
     0.85 m/s, its re-plan turned 0.28 rad after 0.02, the change bound of 0.34 m/s taken at
-    every speed, and Digit fell): the bounds of the step's plans (rate_rows.change_knots)."""
+    every speed, and Digit fell): the region's measured bound there (rate_rows.change_knots)."""
     from robot.mpc.lateral import KAPPA, lateral_array
-    from robot.mpc.rate_rows import change_knots
 
     planner = StepPlanner(MpcConfig(**STACK), REGION)
     state = LipState(0.0, 0.0, 0.0, 0.9)
@@ -102,6 +101,5 @@ def test_a_replan_keeps_the_change_bounds_at_the_speed_walked() -> None:
     res = planner.solve(state, _path(state), np.array([state.x + GOAL_AHEAD, 0.0]), person)
     assert planner.slack_replan.replanned_with is not None  # the re-plan ran
     assert res.states[1, 3] <= MpcConfig().slack_speed + 1e-7  # and braked
-    v, r_dth, _ = change_knots(REGION)
     walked = float(lateral_array(REGION)[KAPPA]) * state.xdot  # mean speed
-    assert abs(res.u_dth[0] - turn) <= float(np.interp(walked, v, r_dth)) + 1e-6
+    assert abs(res.u_dth[0] - turn) <= float(REGION.dth_change_limit(walked)) + 1e-6
