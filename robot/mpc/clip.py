@@ -28,9 +28,46 @@ from numba import njit
 
 
 @njit(cache=True)
+def _sym_dot4(a, j0, x, l):  # pragma: no cover - compiled
+    """(S x)_j for j = j0 .. j0 + 3 (all <= l), S the symmetric matrix whose lower triangle
+    ``a`` holds (S[j, k] = a[j, k] for k <= j, a[k, j] above), summed over k = 0 .. l in order:
+    each sum is the serial loop's, bit for bit; four of them side by side let the CPU overlap
+    their additions (a 24 x 24 clip is latency-bound, not flop-bound)."""
+    g0 = g1 = g2 = g3 = 0.0
+    for k in range(j0 + 1):  # below every row's diagonal
+        xk = x[k]
+        g0 += a[j0, k] * xk
+        g1 += a[j0 + 1, k] * xk
+        g2 += a[j0 + 2, k] * xk
+        g3 += a[j0 + 3, k] * xk
+    x1, x2, x3 = x[j0 + 1], x[j0 + 2], x[j0 + 3]  # the 4 x 4 diagonal block's upper part
+    g0 += a[j0 + 1, j0] * x1
+    g1 += a[j0 + 1, j0 + 1] * x1
+    g2 += a[j0 + 2, j0 + 1] * x1
+    g3 += a[j0 + 3, j0 + 1] * x1
+    g0 += a[j0 + 2, j0] * x2
+    g1 += a[j0 + 2, j0 + 1] * x2
+    g2 += a[j0 + 2, j0 + 2] * x2
+    g3 += a[j0 + 3, j0 + 2] * x2
+    g0 += a[j0 + 3, j0] * x3
+    g1 += a[j0 + 3, j0 + 1] * x3
+    g2 += a[j0 + 3, j0 + 2] * x3
+    g3 += a[j0 + 3, j0 + 3] * x3
+    for k in range(j0 + 4, l + 1):  # above every row's diagonal: a's columns
+        xk = x[k]
+        g0 += a[k, j0] * xk
+        g1 += a[k, j0 + 1] * xk
+        g2 += a[k, j0 + 2] * xk
+        g3 += a[k, j0 + 3] * xk
+    return g0, g1, g2, g3
+
+
+@njit(cache=True)
 def tridiagonalise(a, d, e):  # pragma: no cover - compiled
     """Householder reduction of the symmetric ``a`` (overwritten by Q) to T = Q' a Q with
-    diagonal ``d`` and sub-diagonal ``e[1:]`` (e[0] = 0) (the tred2 algorithm)."""
+    diagonal ``d`` and sub-diagonal ``e[1:]`` (e[0] = 0) (the tred2 algorithm).  The
+    independent dot products are taken four at a time (_sym_dot4, and the accumulation of Q):
+    the same sums in the same order as the one-at-a-time loops, so the same bits."""
     n = a.shape[0]
     for i in range(n - 1, 0, -1):
         l = i - 1  # noqa: E741
@@ -50,15 +87,24 @@ def tridiagonalise(a, d, e):  # pragma: no cover - compiled
                 e[i] = scale * g
                 h -= f * g
                 a[i, l] = f - g
-                f = 0.0
-                for j in range(l + 1):
-                    a[j, i] = a[i, j] / h
+                # e[j] = (S a[i, :l+1])_j / h: no sum reads column i, which the loop writes
+                x = a[i]
+                j = 0
+                while j + 3 <= l:
+                    g0, g1, g2, g3 = _sym_dot4(a, j, x, l)
+                    e[j], e[j + 1], e[j + 2], e[j + 3] = g0 / h, g1 / h, g2 / h, g3 / h
+                    j += 4
+                while j <= l:
                     g = 0.0
                     for k in range(j + 1):
                         g += a[j, k] * a[i, k]
                     for k in range(j + 1, l + 1):
                         g += a[k, j] * a[i, k]
                     e[j] = g / h
+                    j += 1
+                f = 0.0
+                for j in range(l + 1):
+                    a[j, i] = a[i, j] / h
                     f += e[j] * a[i, j]
                 hh = f / (h + h)
                 for j in range(l + 1):
@@ -75,12 +121,37 @@ def tridiagonalise(a, d, e):  # pragma: no cover - compiled
     for i in range(n):  # accumulate Q
         l = i - 1  # noqa: E741
         if d[i] != 0.0:
-            for j in range(l + 1):
-                g = 0.0
+            # g_j = a[i, :l+1] . a[:l+1, j], then column j -= g_j a[:l+1, i]: no g reads a
+            # column the updates write (j <= l < i), so four g at a time, then their updates
+            j = 0
+            while j <= l:
+                w = min(4, l + 1 - j)
+                g0 = g1 = g2 = g3 = 0.0
+                if w == 4:
+                    for k in range(l + 1):
+                        aik = a[i, k]
+                        g0 += aik * a[k, j]
+                        g1 += aik * a[k, j + 1]
+                        g2 += aik * a[k, j + 2]
+                        g3 += aik * a[k, j + 3]
+                else:
+                    for k in range(l + 1):
+                        aik = a[i, k]
+                        g0 += aik * a[k, j]
+                        if w > 1:
+                            g1 += aik * a[k, j + 1]
+                        if w > 2:
+                            g2 += aik * a[k, j + 2]
                 for k in range(l + 1):
-                    g += a[i, k] * a[k, j]
-                for k in range(l + 1):
-                    a[k, j] -= g * a[k, i]
+                    aki = a[k, i]
+                    a[k, j] -= g0 * aki
+                    if w > 1:
+                        a[k, j + 1] -= g1 * aki
+                    if w > 2:
+                        a[k, j + 2] -= g2 * aki
+                    if w > 3:
+                        a[k, j + 3] -= g3 * aki
+                j += w
         d[i] = a[i, i]
         a[i, i] = 1.0
         for j in range(l + 1):
@@ -185,6 +256,32 @@ def _inverse_iteration(d, e, shift, x, tiny, u0, u1, u2, mult, swap):  # pragma:
 
 
 @njit(cache=True)
+def _matvec(m, x, out, shift, c):  # pragma: no cover - compiled
+    """out[i] = sum_j m[i, j] x[j] (``shift``: c x[i] + that sum), summed from the first term
+    in j order as the serial loop does (its bits), four rows side by side."""
+    n = m.shape[0]
+    i = 0
+    while i + 4 <= n:
+        a0 = a1 = a2 = a3 = 0.0
+        if shift:
+            a0, a1, a2, a3 = c * x[i], c * x[i + 1], c * x[i + 2], c * x[i + 3]
+        for j in range(n):
+            xj = x[j]
+            a0 += m[i, j] * xj
+            a1 += m[i + 1, j] * xj
+            a2 += m[i + 2, j] * xj
+            a3 += m[i + 3, j] * xj
+        out[i], out[i + 1], out[i + 2], out[i + 3] = a0, a1, a2, a3
+        i += 4
+    while i < n:
+        acc = c * x[i] if shift else 0.0
+        for j in range(n):
+            acc += m[i, j] * x[j]
+        out[i] = acc
+        i += 1
+
+
+@njit(cache=True)
 def _clip_partial(h, floor, out):  # pragma: no cover - compiled
     """``out`` = h clipped at ``floor`` from the eigenpairs below it only; False if a check
     failed (out is then unusable)."""
@@ -214,6 +311,7 @@ def _clip_partial(h, floor, out):  # pragma: no cover - compiled
     u0, u1, u2, mult = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     swap = np.zeros(n, dtype=np.bool_)
     v = np.empty(n)
+    resid = np.empty(n)
     for k in range(r):
         x = z[k]
         for i in range(n):
@@ -234,18 +332,13 @@ def _clip_partial(h, floor, out):  # pragma: no cover - compiled
                 return False
             for i in range(n):
                 x[i] /= nrm
-        # the eigenvector of h: v = Q x; checked by its residual
-        for i in range(n):
-            acc = 0.0
-            for j in range(n):
-                acc += q[i, j] * x[j]
-            v[i] = acc
+        # the eigenvector of h: v = Q x; checked by its residual (four rows at a time: the
+        # same sums, overlapped)
+        _matvec(q, x, v, False, 0.0)
+        _matvec(h, v, resid, True, -low[k])
         res = 0.0
         for i in range(n):
-            acc = -low[k] * v[i]
-            for j in range(n):
-                acc += h[i, j] * v[j]
-            res = max(res, abs(acc))
+            res = max(res, abs(resid[i]))
         if not res <= 1e-9 * max(norm, 1.0):
             return False
         gap = floor - low[k]
