@@ -216,9 +216,9 @@ def tridiagonal_eigenvalues(d, e):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _inverse_iteration(d, e, shift, x, tiny, u0, u1, u2, mult, swap):  # pragma: no cover
-    """x <- (T - shift I)^-1 x, T = (d, e[1:]), by LU with partial pivoting (the factors in
-    the scratch arrays); zero pivots are replaced by ``tiny``."""
+def _factor(d, e, shift, tiny, u0, u1, u2, mult, swap):  # pragma: no cover
+    """T - shift I = L U, T = (d, e[1:]), by Gaussian elimination with partial pivoting (the
+    factors in the scratch arrays); zero pivots are replaced by ``tiny``."""
     n = d.shape[0]
     c0 = d[0] - shift
     c1 = e[1] if n > 1 else 0.0
@@ -242,6 +242,13 @@ def _inverse_iteration(d, e, shift, x, tiny, u0, u1, u2, mult, swap):  # pragma:
     if c0 == 0.0:
         c0 = tiny
     u0[n - 1], u1[n - 1], u2[n - 1] = c0, 0.0, 0.0
+
+
+@njit(cache=True)
+def _solve_factored(x, u0, u1, u2, mult, swap):  # pragma: no cover
+    """x <- (T - shift I)^-1 x from _factor's factors (one factorisation serves every
+    inverse iteration of a shift: the same factors each time, so the same bits)."""
+    n = x.shape[0]
     for i in range(n - 1):
         if swap[i]:
             x[i], x[i + 1] = x[i + 1], x[i]
@@ -316,8 +323,9 @@ def _clip_partial(h, floor, out):  # pragma: no cover - compiled
         x = z[k]
         for i in range(n):
             x[i] = 1.0 + 0.01 * ((i * 7 + k * 3) % 11)  # a fixed start off any symmetry
+        _factor(d, e, low[k], tiny, u0, u1, u2, mult, swap)
         for _it in range(3):
-            _inverse_iteration(d, e, low[k], x, tiny, u0, u1, u2, mult, swap)
+            _solve_factored(x, u0, u1, u2, mult, swap)
             for kk in range(k):  # re-orthogonalise against the vectors found before
                 dot = 0.0
                 for i in range(n):
