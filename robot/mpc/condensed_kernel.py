@@ -257,7 +257,7 @@ def load_condensed(  # pragma: no cover - compiled
                 m += 1
     write_bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 0, lo, hi)
     write_lateral_rows(s, u, lat, r_input0, r_lat0, lat_pos, ax, lo, hi)
-    write_lag_rows(lat, u.shape[0], active.shape[0], r_input0, lo, hi)
+    write_lag_rows(lat, s, u.shape[0], active.shape[0], r_input0, lo, hi)
     return convex
 
 

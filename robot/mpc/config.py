@@ -48,6 +48,12 @@ class MpcConfig:
     # command sent is xdot_2.  Off by default on both stacks: on MuJoCo it halves the planned-
     # vs-walked speed error but the demo's 18 seeds got worse (16/18 -> 13/18; docs/mpc.md)
     sagittal_lag: bool = False
+    # m/s of mean speed: the commanded speed changes at most this from the command sent last
+    # (robot/mpc/sagittal_lag.py).  MuJoCo Digit's walker takes no larger change per step
+    # (robot/gait.py WalkerParams.max_speed_step, 0.4): plans that braked deeper were walked
+    # at the clipped command while the next plan started from a brake that never happened
+    # (corridor_sf, docs/scenarios.md session 13).  None: no bound (the seed paper's LIP)
+    sagittal_step: float | None = 0.4
     # when the limits' change bounds (robot/mpc/rate_rows.py) hold: "always"; "slack": only in
     # a step whose plan without them needs CBF slack (that step is re-planned with them), so
     # that the inputs do not reverse at their bounds from step to step while someone is
@@ -190,6 +196,8 @@ class MpcConfig:
         check_number(key("lateral_weight"), self.lateral_weight, 0.0)
         check_choice(key("qp_solver"), self.qp_solver, QP_BACKENDS)
         check_choice(key("change_rows"), self.change_rows, ("always", "slack"))
+        if self.sagittal_step is not None:
+            check_number(key("sagittal_step"), self.sagittal_step, 0.0, low_open=True, unit="m/s")
         if self.slack_speed is not None:
             check_number(key("slack_speed"), self.slack_speed, 0.0, low_open=True, unit="m/s")
         check_choice(key("restarts"), self.restarts, ("never", "slack", "active", "binding"))

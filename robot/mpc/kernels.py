@@ -20,7 +20,7 @@ from numba import njit
 
 from robot.mpc.lateral import DRIFT, E0, project_lateral
 from robot.mpc.rate_rows import change_limits, last_turn
-from robot.mpc.sagittal_lag import fixed_foot, lagged
+from robot.mpc.sagittal_lag import command_speeds, command_stage, fixed_foot, lagged
 
 
 @njit(cache=True)
@@ -50,11 +50,15 @@ def project_rollout(s0, u_in, lims, coef4, lat, u_out, s_out):  # pragma: no cov
     e_prev = lat[E0]
     h = lat[DRIFT]
     th_prev = last_turn(lat)  # a region's change bounds (rate_rows.py)
+    q_cmd = command_stage(lat)  # the commanded speed's change per step (sagittal_lag.py)
     for i in range(4):
         s_out[0, i] = s0[i]
     for q in range(n):
         lo, hi = u_f_min, u_f_max
-        vlo, vhi = (v_max - c * xdot) / d, (v_min - c * xdot) / d
+        v_lo, v_hi = v_min, v_max
+        if q == q_cmd:  # the walker's change per step from the command before (sagittal_lag.py)
+            v_lo, v_hi = command_speeds(lat, v_min, v_max)
+        vlo, vhi = (v_hi - c * xdot) / d, (v_lo - c * xdot) / d
         if max(lo, vlo) <= min(hi, vhi):
             lo, hi = max(lo, vlo), min(hi, vhi)
         clo, chi = (a * xdot - com_max) / c, (a * xdot + com_max) / c

@@ -56,12 +56,16 @@ def lateral_array(
     enabled: bool = True,
     turn: float = 0.0,
     sagittal: float | None = None,
+    previous: float | None = None,
+    step: float | None = None,
 ) -> np.ndarray:
     """The kernels' lateral data of one problem (see the module docstring); ``enabled=False``:
     no lateral motion (v_lat_max 0, e_0 = e_1 = 0).  Its tail holds the region's change
     bounds and ``turn``, the heading change commanded last (robot/mpc/rate_rows.py), then
     the sagittal lag's (flag, xdot_1): ``sagittal`` is the end-of-step speed already
-    commanded for this step, None without the lag (robot/mpc/sagittal_lag.py)."""
+    commanded for this step, None without the lag, and the bound on the commanded speed's
+    change, ``step`` (end-of-step m/s) from ``previous`` (the command sent last; either None:
+    no bound; robot/mpc/sagittal_lag.py)."""
     from robot.mpc.rate_rows import rate_tail
     from robot.mpc.sagittal_lag import lag_tail
 
@@ -72,7 +76,7 @@ def lateral_array(
     vmax = float(limits.v_lat_max) if enabled else 0.0
     return np.array(
         [*head, vmax, math.tanh(half) / half, math.tanh(half) / limits.omega,
-         *(knots or [0]), *rate_tail(limits, turn), *lag_tail(sagittal)]
+         *(knots or [0]), *rate_tail(limits, turn), *lag_tail(sagittal, previous, step)]
     )  # fmt: skip
 
 

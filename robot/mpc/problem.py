@@ -163,8 +163,10 @@ def build_problem(
     rows with non-finite entries are ignored.  ``lateral`` = (e_0, e_1): the lateral drift
     velocities at the start and end of this step, both already commanded (robot.mpc.lateral);
     ``turn``: the heading change commanded last (a region's change rows, rate_rows.py);
-    ``sagittal``: with ``config.sagittal_lag``, the end-of-step speed already commanded for
-    this step (None: the state's own speed, as after a reset; robot/mpc/sagittal_lag.py).
+    ``sagittal``: the end-of-step speed commanded last (None: nothing sent since a reset);
+    with ``config.sagittal_lag`` it is this step's xdot_1 (None: the state's own speed), and
+    with ``config.sagittal_step`` the command sent now stays within that of it
+    (robot/mpc/sagittal_lag.py).
     """
     n = config.horizon
     coef = _coefficients(limits)
@@ -213,7 +215,8 @@ def build_problem(
         coef=coef,
         limits=limits,
         ped_index=order[:n_chosen].astype(int),
-        lateral=_lateral(limits, config, lateral, turn, _sagittal(config, sagittal, s0)),
+        lateral=_lateral(limits, config, lateral, turn, _sagittal(config, sagittal, s0),
+                         _command_step(config, limits, sagittal)),
         r_lat=float(config.lateral_weight),
     )
 
@@ -224,12 +227,27 @@ def _lateral(
     lateral: tuple[float, float],
     turn: float,
     sagittal: float | None = None,
+    command_step: tuple[float, float] | None = None,
 ) -> np.ndarray:
     e0, e1 = (float(v) if math.isfinite(float(v)) else 0.0 for v in lateral)
     turn = float(turn) if math.isfinite(float(turn)) else 0.0
+    previous, step = command_step if command_step is not None else (None, None)
     return lateral_array(
-        limits, e0, e1, enabled=bool(config.lateral), turn=turn, sagittal=sagittal
-    )
+        limits, e0, e1, enabled=bool(config.lateral), turn=turn, sagittal=sagittal,
+        previous=previous, step=step,
+    )  # fmt: skip
+
+
+def _command_step(
+    config: MpcConfig, limits: LocomotionLimits, sagittal: float | None
+) -> tuple[float, float] | None:
+    """(the command sent last, the largest change of the end-of-step speed commanded now):
+    ``config.sagittal_step`` is in mean speed (the walker's), the MPC commands end-of-step
+    velocities (mean = kappa xdot); None without a bound or a command before."""
+    if config.sagittal_step is None or sagittal is None or not math.isfinite(float(sagittal)):
+        return None
+    half = 0.5 * limits.omega * limits.step_time
+    return float(sagittal), float(config.sagittal_step) * half / math.tanh(half)
 
 
 def _sagittal(config: MpcConfig, sagittal: float | None, s0: np.ndarray) -> float | None:

@@ -33,7 +33,7 @@ from robot.mpc.config import MpcConfig
 from robot.mpc.layout import NU, NX
 from robot.mpc.problem import MpcProblem
 from robot.mpc.rate_rows import change_knots, last_turn
-from robot.mpc.sagittal_lag import fix_first_foot, lagged
+from robot.mpc.sagittal_lag import command_speeds, command_stage, fix_first_foot, lagged
 from robot.mpc.turn_rows import turn_planes
 
 # m/s over which the reference rounds the kinks of a region's lateral bound g (see
@@ -219,6 +219,12 @@ class IpoptStepPlanner:
             lbx[self._iS[0, 3]], ubx[self._iS[0, 3]] = -np.inf, np.inf
             lbg, ubg = lbg.copy(), ubg.copy()
             lbg[NX], ubg[NX] = -np.inf, np.inf  # step 0's CoM offset: only u_f,0 moves it
+        q = command_stage(prob.lateral)  # the commanded speed near the one before (same file)
+        if 0 <= q < n:
+            lim = self.limits
+            lbx[self._iS[q, 3]], ubx[self._iS[q, 3]] = command_speeds(
+                prob.lateral, float(lim.v_sag_min), float(lim.v_sag_max)
+            )
         t0 = time.perf_counter()
         out = self._solver(x0=x0, p=pvec, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0

@@ -406,4 +406,4 @@ def load_sparse(  # pragma: no cover - compiled
 
     write_bounds(s, u, g, soft_rows, s_bar, active, lims, coef4, margin, 4 * n, lo, hi)
     write_lateral_rows(s, u, lat, r_input0, r_lat0, lat_pos, ax, lo, hi)
-    write_lag_rows(lat, u.shape[0], active.shape[0], r_input0, lo, hi)
+    write_lag_rows(lat, s, u.shape[0], active.shape[0], r_input0, lo, hi)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from benchmarks.mpc_plan_digest import plan_digest
 
-PLAN_DIGEST = "6a9567f3159923b1"  # python -m benchmarks.mpc_plan_digest
+PLAN_DIGEST = "8bc45abf2b630c45"  # python -m benchmarks.mpc_plan_digest
 
 
 def test_plans_of_the_benchmark_scene_set_are_pinned() -> None:

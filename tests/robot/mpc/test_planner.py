@@ -118,7 +118,9 @@ def test_bounds_hold_on_random_problems(
 def test_closed_loop_head_on_encounter_keeps_h_nonnegative(
     ped0, qp_solver, straight_path
 ) -> None:
-    planner = StepPlanner(MpcConfig(qp_solver=qp_solver))
+    # the LIP's own bounds: without the walker's per-step speed change (MpcConfig.sagittal_step)
+    # the encounters are feasible for them
+    planner = StepPlanner(MpcConfig(qp_solver=qp_solver, sagittal_step=None))
     state = LipState(0.0, 0.0, 0.0, 0.5)
     goal = np.array([10.0, 0.0])
     ped = np.array(ped0)
@@ -260,7 +262,8 @@ def test_deterministic_and_reset(qp_solver, capfd, straight_path) -> None:
 @pytest.mark.parametrize("qp_solver", SOLVERS)
 @pytest.mark.parametrize("form", ["condensed", "sparse"])
 def test_both_qp_forms_pass_a_pedestrian(form, qp_solver, straight_path, check_bounds) -> None:
-    planner = StepPlanner(MpcConfig(qp_form=form, qp_solver=qp_solver))
+    # the LIP's own bounds (as the head-on encounters above)
+    planner = StepPlanner(MpcConfig(qp_form=form, qp_solver=qp_solver, sagittal_step=None))
     state = LipState(0.0, 0.0, 0.0, 0.5)
     goal = np.array([8.0, 0.0])
     ped = np.array([5.0, 0.15, -0.5, 0.0])

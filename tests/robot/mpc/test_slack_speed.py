@@ -7,6 +7,8 @@ speeds at most ``slack_speed`` (robot/mpc/slack_replan.py)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from robot.limits import REGION
@@ -96,10 +98,13 @@ def test_a_replan_keeps_the_change_bounds_at_the_speed_walked() -> None:
                             np.zeros((0, 4)))  # fmt: skip
         state = apply_first_step(state, res, REGION)
     state = LipState(state.x, state.y, state.theta, 0.9)
-    turn = planner.turn
+    turn, planner_last = planner.turn, planner.sagittal
     person = np.array([[state.x + 0.9, -0.2, -0.3, 0.25]])  # close ahead, crossing
     res = planner.solve(state, _path(state), np.array([state.x + GOAL_AHEAD, 0.0]), person)
     assert planner.slack_replan.replanned_with is not None  # the re-plan ran
-    assert res.states[1, 3] <= MpcConfig().slack_speed + 1e-7  # and braked
+    # and braked, as far as the walker takes from the last command (MpcConfig.sagittal_step)
+    half = 0.5 * REGION.omega * REGION.step_time
+    deepest = planner_last - MpcConfig().sagittal_step * half / math.tanh(half)
+    assert res.states[1, 3] <= max(MpcConfig().slack_speed, deepest) + 1e-7
     walked = float(lateral_array(REGION)[KAPPA]) * state.xdot  # mean speed
     assert abs(res.u_dth[0] - turn) <= float(REGION.dth_change_limit(walked)) + 1e-6
