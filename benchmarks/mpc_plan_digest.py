@@ -15,12 +15,22 @@ benchmarks/ first on the path and import the installed ``robot`` package, not th
 Prints one line per loop (its digest and status counts) and the digest of all of them.
 tests/robot/mpc/test_plan_digest.py pins the digest (in CI): a behaviour change of the
 planner updates the pin there in its own commit.
+
+The digest is a property of the code *and* the platform: numpy's SIMD kernels (its
+transcendental functions differ in the last bit between AVX2 and AVX-512 builds of the same
+version) and the libraries' versions change rounding, and the closed loop amplifies one ulp
+into a different plan within a few steps (a 1e-15 relative shift of the people moves some
+plans by metres). So the pin carries :func:`platform_key`, and the test checks it only on
+the platform it was recorded on (CI runs on the session's own machine).
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.metadata
+import os
+import platform
 
 import numpy as np
 
@@ -64,6 +74,31 @@ def loop_digest(
     return digest.hexdigest(), statuses
 
 
+# what changes a plan's last bits: the libraries on the plan's path and their versions
+_VERSIONED = ("numpy", "scipy", "numba", "llvmlite", "daqp", "osqp")
+
+
+def platform_key() -> str:
+    """16 hex digits naming what a plan's rounding depends on besides the code: CPU
+    architecture, numpy's SIMD dispatch targets found on this CPU, the OpenBLAS core type
+    forced by the environment, Python and the versions of ``_VERSIONED``."""
+    import numpy as np
+
+    try:  # numpy >= 2: the dispatch targets this CPU runs (e.g. X86_V3 vs X86_V4)
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # pragma: no cover - numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_features__ as features
+    parts = [platform.machine(), platform.python_version(), np.__version__,
+             ",".join(sorted(k for k, on in features.items() if on)),
+             os.environ.get("OPENBLAS_CORETYPE", "")]  # fmt: skip
+    for name in _VERSIONED:
+        try:
+            parts.append(f"{name}={importlib.metadata.version(name)}")
+        except importlib.metadata.PackageNotFoundError:
+            parts.append(f"{name}=-")
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
+
+
 def plan_digest(
     scenes: int = 12, steps: int = 25, seed: int = 0,
     limits: LocomotionLimits = DEFAULT_LIMITS, loops: tuple[str, ...] = tuple(LOOPS),
@@ -95,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         counts = " ".join(f"{k}={v}" for k, v in sorted(statuses.items()))
         print(f"{name:>8}: {hexd[:16]}  {counts}")
     print(f"mpc plan digest: {digest}")
+    print(f"platform key: {platform_key()}")
     return 0
 
 
