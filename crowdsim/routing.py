@@ -34,6 +34,11 @@ import numpy as np
 
 from crowdsim.obstacles import inside_polygons, padded_polygons
 
+# m a line out of a start inside the clearance may come closer than the start is, per retry,
+# when no route keeps the start's own clearance (ZARA2 bench seed 3's doorway: 1-20 mm)
+START_GIVE = 0.05
+START_RETRIES = 2
+
 
 def _segment_distances(p: np.ndarray, q: np.ndarray, segs: np.ndarray) -> np.ndarray:
     """(m, k) distance between each segment p[i] q[i] (p, q: (m, 2)) and each of ``segs``
@@ -147,7 +152,8 @@ def route(
     clearance: float,
 ) -> list[np.ndarray]:
     """The shortest route [start, corner, ..., goal] (just [start, goal] when in sight or
-    when no route is found)."""
+    when no route is found). Lines from a start inside the clearance keep the start's own;
+    when no route does, they may come ``START_GIVE`` closer, up to ``START_RETRIES`` times."""
     start, goal = np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)
     segs = np.asarray(obstacles.all_segments(), float).reshape(-1, 2, 2)
     if segs.shape[0] == 0:
@@ -167,9 +173,35 @@ def route(
     if near[2] >= min(first, last) and not inside_polygons(middle, *graph.polys)[0]:
         return [start, goal.copy()]
     nodes = np.concatenate([ends, graph.corners])  # start, goal, corners
+    to_goal = graph.to_goal(goal, last)
+    # no route keeps the start's clearance (a start in a doorway: every line out passes the
+    # other side's corner a little closer): lines from start may give up to START_GIVE more
+    inside_middle = bool(inside_polygons(middle, *graph.polys)[0])
+    for k in range(START_RETRIES + 1):
+        tight = first - k * START_GIVE
+        if k and (tight <= 0.0 or first >= clearance):
+            break  # nothing left to give, or a start clear of everything: no line closer
+        if k and near[2] >= min(tight, last) and not inside_middle:
+            return [start, goal.copy()]
+        found = _search(start, goal, nodes, graph, segs, tight, to_goal)
+        if found is not None:
+            return found
+    return [start, goal.copy()]
+
+
+def _search(
+    start: np.ndarray,
+    goal: np.ndarray,
+    nodes: np.ndarray,
+    graph: _CornerGraph,
+    segs: np.ndarray,
+    first: float,
+    to_goal: np.ndarray,
+) -> list[np.ndarray] | None:
+    """Dijkstra from start (lines out of it keep ``first``) over the corners to the goal:
+    the route, or None when there is none."""
     n = nodes.shape[0]
     from_start = _visible(np.broadcast_to(start, (n - 2, 2)), nodes[2:], first, segs, graph.polys)
-    to_goal = graph.to_goal(goal, last)
     best = [math.inf] * n
     prev = [-1] * n
     best[0] = 0.0
@@ -196,7 +228,7 @@ def route(
                 best[j], prev[j] = nd, i
                 heapq.heappush(heap, (nd, j))
     if prev[1] < 0:
-        return [start, goal.copy()]
+        return None
     chain = [1]
     while prev[chain[-1]] != 0:
         chain.append(prev[chain[-1]])

@@ -81,33 +81,41 @@ def _straight_route(
         ]
     corners = seen["corners"]
     nodes = [start, goal, *corners]
-    best, prev, heap = [math.inf] * len(nodes), [-1] * len(nodes), [(0.0, 0)]
-    best[0] = 0.0
-    while heap:
-        d, i = heapq.heappop(heap)
-        if d > best[i]:
-            continue
-        if i == 1:
+    for k in range(routing.START_RETRIES + 1):  # a start inside the clearance may give some
+        tight = first - k * routing.START_GIVE
+        if k and (tight <= 0.0 or first >= clearance):
             break
-        for j in range(1, len(nodes)):
-            if j == i:
+        if k and visible(start, goal, min(tight, last)):
+            return [start, goal]
+        best, prev, heap = [math.inf] * len(nodes), [-1] * len(nodes), [(0.0, 0)]
+        best[0] = 0.0
+        while heap:
+            d, i = heapq.heappop(heap)
+            if d > best[i]:
                 continue
-            if i >= 2 and j >= 2:
-                if not corner_sees(i, j):
+            if i == 1:
+                break
+            for j in range(1, len(nodes)):
+                if j == i:
                     continue
-            elif not visible(nodes[i], nodes[j], min(first if i == 0 else clearance,
-                                                     last if j == 1 else clearance)):  # fmt: skip
-                continue
-            nd = d + float(np.linalg.norm(nodes[j] - nodes[i]))
-            if nd < best[j]:
-                best[j], prev[j] = nd, i
-                heapq.heappush(heap, (nd, j))
-    if prev[1] < 0:
-        return [start, goal]
-    chain = [1]
-    while prev[chain[-1]] != 0:
-        chain.append(prev[chain[-1]])
-    return [start] + [nodes[j] for j in reversed(chain)]
+                if i >= 2 and j >= 2:
+                    if not corner_sees(i, j):
+                        continue
+                elif not visible(nodes[i], nodes[j],
+                                 min(tight if i == 0 else clearance,
+                                     last if j == 1 else clearance)):  # fmt: skip
+                    continue
+                nd = d + float(np.linalg.norm(nodes[j] - nodes[i]))
+                if nd < best[j]:
+                    best[j], prev[j] = nd, i
+                    heapq.heappush(heap, (nd, j))
+        if prev[1] < 0:
+            continue
+        chain = [1]
+        while prev[chain[-1]] != 0:
+            chain.append(prev[chain[-1]])
+        return [start] + [nodes[j] for j in reversed(chain)]
+    return [start, goal]
 
 
 def _equal(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
