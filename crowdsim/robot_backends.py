@@ -60,6 +60,9 @@ from crowdsim.metrics import (
 from crowdsim.obstacle_gap import BOUND_SLACK, ObstacleGap
 from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.tracked_velocity import StepVelocities
+from crowdsim.wall_rows import N_WALLS as WALL_SIDES
+from crowdsim.wall_rows import RANGE as WALL_RANGE
+from crowdsim.wall_rows import wall_points
 from crowdsim.world import WorldConfig
 from robot.limits import DEFAULT_LIMITS, PEDESTRIAN_RADIUS, ROBOT_RADIUS, LocomotionLimits
 from robot.lip import LipState, wrap_angle
@@ -87,10 +90,9 @@ CBF_ROWS = 12
 # velocity: none, 0.66 m, neither reached its goal in 30 s; with 0.4 and the velocity over
 # the last step (_robot_points): none, 1.19 m, goals at 18.4 and 27.6 s
 ROBOT_CLEARANCE = 0.4
-OBSTACLE_WALLS = 2  # the nearest walls / obstacle edges get CBF rows, three each
+OBSTACLE_WALLS = WALL_SIDES  # walls (one per side) that get CBF rows, three each
 OBSTACLE_ROWS = 3 * OBSTACLE_WALLS
-OBSTACLE_SPACING = 0.45  # m between a wall's CBF points (discs of 0.55 m: >= 0.50 m off it)
-OBSTACLE_RANGE = 2.0  # m: walls farther than this from the CoM get no CBF row
+OBSTACLE_RANGE = WALL_RANGE  # m: walls farther than this from the CoM get no CBF row
 
 
 @dataclass
@@ -242,27 +244,17 @@ class RobotStack:
         return np.column_stack([others[:, :2] + (shift / d)[:, None] * rel, others[:, 2:4]])
 
     def _obstacle_points(self, here: np.ndarray) -> np.ndarray:
-        """(k, 4) points of the ``OBSTACLE_WALLS`` nearest walls / polygon edges within
-        ``OBSTACLE_RANGE``, at rest: the MPC's CBF keeps Digit out of them as out of a
-        standing person (its radius, 0.7 m, holds the CoM at least 0.66 m off a wall)."""
+        """(k, 4) barrier points of the nearest walls / polygon edges within
+        ``OBSTACLE_RANGE``, at rest, one set per side and with margins that fit a passage
+        (crowdsim.wall_rows): the MPC's CBF keeps Digit out of them as out of a standing
+        person (its radius, 0.7 m), or centred in a passage narrower than that disc."""
         x, y, far = self._walls_far  # no wall in range: the distance moves no faster than here
         if far - math.hypot(here[0] - x, here[1] - y) > OBSTACLE_RANGE + BOUND_SLACK:
             return np.zeros((0, 4))
-        segs = self._segments
-        a, b = segs[:, 0], segs[:, 1]
-        ab = b - a
-        t = np.clip(((here - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
-        closest = a + t[:, None] * ab
-        d = np.linalg.norm(closest - here, axis=1)
-        self._walls_far = (float(here[0]), float(here[1]), float(d.min()))
-        order = np.argsort(d, kind="stable")[:OBSTACLE_WALLS]
-        order = order[d[order] < OBSTACLE_RANGE]
-        # the closest point and one either side along the wall (a disc at the closest point
-        # alone lets a robot sliding along the wall in by the side)
-        e = ab[order] / np.maximum(np.linalg.norm(ab[order], axis=1, keepdims=True), 1e-12)
-        pts = [closest[order] + off * e for off in (0.0, -OBSTACLE_SPACING, OBSTACLE_SPACING)]
-        pts = np.concatenate(pts)
-        return np.concatenate([pts, np.zeros((pts.shape[0], 2))], axis=1)
+        pts, nearest = wall_points(here, self._segments, float(self.mpc.config.radius),
+                                   self.radius + self._wall_radius, OBSTACLE_WALLS)  # fmt: skip
+        self._walls_far = (float(here[0]), float(here[1]), nearest)
+        return pts
 
     def begin_step(
         self, path_world: np.ndarray, goal_world: np.ndarray, pedestrians: np.ndarray

@@ -25,7 +25,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("crowd", ("crowdsim.pedestrians", "crowdsim.world", "crowdsim.world_contacts",
                "crowdsim._world_step",
                "crowdsim._chipmunk_native", "crowdsim.routing", "crowdsim.obstacle_outline",
-               "crowdsim.obstacles", "crowdsim.obstacle_gap")),
+               "crowdsim.obstacles", "crowdsim.obstacle_gap", "crowdsim.wall_rows")),
     ("planners", ("planners",)),
     ("sim", ("crowdsim.flows", "crowdsim.backend", "crowdsim.robot_backends",
              "crowdsim.low_levels", "crowdsim.aggregate", "crowdsim.env", "crowdsim.yield_rule",
