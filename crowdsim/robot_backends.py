@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from crowdsim.backend import RobotState, register_backend
+from crowdsim.dwell import DwellVelocities
 from crowdsim.errors import interrupt_behind
 from crowdsim.final_approach import approach_path, goalward_path
 from crowdsim.low_levels import LipLowLevel, MujocoLowLevel
@@ -60,6 +61,7 @@ from crowdsim.metrics import (
 from crowdsim.obstacle_gap import BOUND_SLACK, ObstacleGap
 from crowdsim.prediction_models import PREDICTION_MODELS
 from crowdsim.tracked_velocity import StepVelocities
+from crowdsim.wall_motion import along_walls
 from crowdsim.wall_rows import N_WALLS as WALL_SIDES
 from crowdsim.wall_rows import RANGE as WALL_RANGE
 from crowdsim.wall_rows import wall_points
@@ -93,6 +95,7 @@ ROBOT_CLEARANCE = 0.4
 OBSTACLE_WALLS = WALL_SIDES  # walls (one per side) that get CBF rows, three each
 OBSTACLE_ROWS = 3 * OBSTACLE_WALLS
 OBSTACLE_RANGE = WALL_RANGE  # m: walls farther than this from the CoM get no CBF row
+WALL_POINTS_MOVE = True  # the wall points move along their wall with Digit
 
 
 @dataclass
@@ -107,7 +110,6 @@ class StepReport:
     status: str
     mpc_ms: float
     min_h: float
-
 
 
 class RobotStack:
@@ -160,6 +162,7 @@ class RobotStack:
             )
         self.ids_provider: Callable[[], np.ndarray] | None = None
         self.tracks = StepVelocities(limits.step_time)  # what the barrier takes as velocities
+        self.dwell = DwellVelocities(limits.step_time)  # ... and for people jostling in place
         self.contacts: list[ContactEvent] = []
         self._last_touch: dict[int, float] = {}
         self._open: dict[int, ContactEvent] = {}
@@ -183,6 +186,7 @@ class RobotStack:
         self.mpc.reset()
         self.low.reset(np.asarray(position, float), float(heading))
         self.tracks.reset()
+        self.dwell.reset()
         self.contacts = []
         self._last_touch: dict[int, float] = {}
         self._open: dict[int, ContactEvent] = {}
@@ -273,7 +277,10 @@ class RobotStack:
         path = np.asarray(path_world, float).reshape(-1, 2) + (here - anchor)
         st = self.limits.step_time  # straight to the goal near it, or where the path leads away
         path = approach_path(here, goalward_path(here, path, self.goal, st), self.goal, st)
-        peds = self.tracks.seen(_as_peds(pedestrians), self.ids_provider, here, self.goal)
+        seen = _as_peds(pedestrians)
+        peds = self.tracks.seen(seen, self.ids_provider, here, self.goal)
+        ids = self.ids_provider() if self.ids_provider is not None else None
+        peds = self.dwell.near_goal(seen, ids, peds, here, self.goal)  # crowdsim.dwell
         if peds.shape[0]:
             peds = peds[np.linalg.norm(peds[:, :2] - here, axis=1) < SENSING_RADIUS]
         if self.predictor is not None and peds.shape[0]:
@@ -286,6 +293,9 @@ class RobotStack:
         people, drift = peds, self.mpc.lateral  # (e_0, e_1) walked in this step
         if self._segments.shape[0]:
             walls = self._obstacle_points(here)
+            if WALL_POINTS_MOVE:  # along their walls with Digit (crowdsim.wall_motion)
+                v = state.xdot * np.array([math.cos(state.theta), math.sin(state.theta)])
+                walls = along_walls(walls, self._segments, v, st * self.mpc.config.horizon)
             peds = np.concatenate([peds, walls]) if walls.shape[0] else peds
         t0 = time.perf_counter()
         try:

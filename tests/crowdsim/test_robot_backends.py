@@ -417,3 +417,67 @@ def test_wall_points_skipped_by_the_distance_bound_are_the_ones_computed() -> No
         robot._walls_far = bound
         assert got.shape == want.shape and got.tobytes() == want.tobytes()
     assert skipped > 40 and near > 40  # sweeps skipped, and walls within range
+
+
+def _walk_along_a_wall(backend: str, offset: float, steps: int = 20) -> tuple[float, float]:
+    """The stack on a path parallel to a wall ``offset`` m beside it at 0.75 m/s: the CoM's
+    mean speed over the last 10 steps and its smallest distance to the wall."""
+    from crowdsim.world import Obstacles
+
+    robot = make_backend(backend)
+    robot.set_obstacles(Obstacles(segments=np.array([[[-5.0, offset], [40.0, offset]]])))
+    robot.reset(np.zeros(2), 0.0)
+    xs, nearest = [], np.inf
+    for _ in range(steps):
+        s = robot.state()
+        path = np.column_stack([s.x + 0.3 * np.arange(1, 9), np.zeros(8)])
+        robot.begin_step(path, np.array([30.0, 0.0]), np.zeros((0, 4)))
+        for _ in range(8):
+            s = robot.advance(0.05, np.zeros((0, 4)))
+            nearest = min(nearest, offset - s.y)
+        robot.end_step()
+        xs.append(s.x)
+        assert robot.contacts == [] and not robot.fell
+    return (xs[-1] - xs[-11]) / (10 * 0.4), nearest
+
+
+@pytest.mark.parametrize("backend", ["lip", "mujoco"])
+def test_digit_walks_its_pace_along_a_wall_beside_it(backend, monkeypatch) -> None:
+    """A wall 0.8 m beside the path (the barrier keeps 0.7 m off its points): Digit walks the
+    path's 0.75 m/s along it. Points at rest ahead of it close in as it walks, and the
+    barrier's decay held it to about a third of that (corridor_sf, docs/scenarios.md session
+    13); the wall's points move along it with Digit (crowdsim.wall_motion)."""
+    speed, nearest = _walk_along_a_wall(backend, 0.8)
+    assert speed > 0.65 and nearest > 0.6
+    monkeypatch.setattr(rb, "WALL_POINTS_MOVE", False)
+    slow, _ = _walk_along_a_wall(backend, 0.8)
+    assert slow < 0.5
+
+
+def test_wall_points_move_with_digit_along_their_wall_and_stay_on_it() -> None:
+    """Each point moves along the segment it lies on with Digit's speed along that segment,
+    no faster than keeps it on the segment over the horizon (3.2 s): no wall beyond its end."""
+    from crowdsim.wall_motion import along_walls
+    from crowdsim.world import Obstacles
+
+    robot = rb.mpc_lip_backend()
+    walls = np.array([[[-5.0, 0.8], [1.0, 0.8]], [[1.0, 0.8], [1.0, 5.0]]])  # a corner ahead
+    robot.set_obstacles(Obstacles(segments=walls))
+    pts = robot._obstacle_points(np.zeros(2))
+    horizon = robot.mpc.config.horizon * robot.limits.step_time
+    segs = robot._segments
+
+    def moving(v):
+        return along_walls(pts, segs, np.array(v), horizon)
+
+    moving_ = moving([0.8, 0.1])
+    np.testing.assert_array_equal(moving_[:, :2], pts[:, :2])
+    on_wall = np.isclose(pts[:, 1], 0.8) & (pts[:, 0] < 1.0 - 1e-9)
+    assert on_wall.sum() == 3
+    np.testing.assert_allclose(moving_[on_wall, 3], 0.0)  # along the wall only
+    # 0.8 m/s, or what reaches the wall's end at the horizon's
+    want = np.minimum(0.8, (1.0 - pts[on_wall, 0]) / horizon)
+    np.testing.assert_allclose(moving_[on_wall, 2], want)
+    far = moving([-0.3, 0.0])  # walking back: 6 m of wall behind
+    np.testing.assert_allclose(far[on_wall, 2], -0.3)
+    np.testing.assert_array_equal(moving([0.0, 0.0])[:, 2:], 0.0)
