@@ -44,9 +44,17 @@ OnRow = Callable[[dict[str, Any]], None]
 
 
 def real_episode(spec: Any, seed: int, backend: str | None) -> Mapping[str, Any]:
-    """One episode through the runner (no output folder, no progress bar): its metrics."""
+    """One episode through the runner (no output folder, no progress bar): its metrics.
+
+    torch runs on one thread, as in ``crowdsim run`` and in Ray's workers (which start with
+    OMP_NUM_THREADS=1): the planner's sums round by the thread count, and the closed loop
+    makes one ulp a different episode (corridor_sf seed 15, MuJoCo: a contact on Ray, none
+    in-process on two threads), so ``--workers 1`` and ``--workers 2`` give the same rows."""
+    import torch
+
     from crowdsim.runner import run_episode
 
+    torch.set_num_threads(1)
     return run_episode(spec, seed=seed, backend=backend, progress=False).metrics
 
 

@@ -34,3 +34,25 @@ def test_failing_episode_is_a_row_with_one_line_error() -> None:
     assert row["error"].startswith("RuntimeError: MPC diverged (at test_execute.py:")
     assert "\n" not in row["error"]
     assert one_line_error(ValueError()) == "ValueError"
+
+
+def test_an_episode_in_process_runs_torch_on_one_thread_as_in_ray_workers(monkeypatch) -> None:
+    """--workers 1 and Ray's workers (OMP_NUM_THREADS=1) must round the planner's sums alike:
+    on two threads corridor_sf seed 15 (MuJoCo) was a different episode in-process."""
+    torch = pytest.importorskip("torch")
+    import crowdsim.runner
+    from crowdsim.sweep.execute import real_episode
+
+    class Done:
+        metrics = {"ok": 1}
+
+    seen = []
+    monkeypatch.setattr(crowdsim.runner, "run_episode",
+                        lambda *a, **k: seen.append(torch.get_num_threads()) or Done())  # fmt: skip
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert real_episode(object(), 0, "lip") == {"ok": 1}
+    finally:
+        torch.set_num_threads(before)
+    assert seen == [1]
