@@ -52,14 +52,21 @@ class Obstacles:
         segs = self.all_segments()
         if segs.shape[0] == 0:
             return np.full(points.shape[0], np.inf)
-        a, b = segs[None, :, 0], segs[None, :, 1]
-        ab = b - a
-        t = np.clip(
-            ((points[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1
-        )
-        d = np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
+        d = segment_distance(points, segs)
         # inside any polygon (touching pieces both hold their shared edge)
         return np.where(inside_polygons(points, *self._padded), -d, d)
+
+
+def segment_distance(points: np.ndarray, segs: np.ndarray) -> np.ndarray:
+    """(n,) distance of each of ``points`` (n, 2) to the nearest of ``segs`` (m, 2, 2), m > 0.
+
+    >>> segment_distance(np.array([[5.0, 2.0], [-3.0, 4.0]]), np.array([[[0.0, 0.0], [10.0, 0.0]]]))
+    array([2., 5.])
+    """
+    a, b = segs[None, :, 0], segs[None, :, 1]
+    ab = b - a
+    t = np.clip(((points[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1)
+    return np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
 
 
 def padded_polygons(polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:

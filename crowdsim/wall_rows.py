@@ -35,6 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from crowdsim.obstacles import segment_distance
+
 N_WALLS = 2  # walls (sides) that get rows, three points each
 SPACING = 0.45  # m between a wall's points along it
 RANGE = 2.0  # m: walls farther than this from the CoM get no row
@@ -129,15 +131,9 @@ def _margins(
         passage = 0.5 * gap - CENTRE_BAND
         across = _ramp(u[others] @ u[i], ACROSS_FROM, ACROSS_FULL)
         mid = 0.5 * (closest[others] + closest[i])
-        free = _ramp(_clearance(mid, segs) / np.maximum(0.5 * gap, 1e-9), FREE_FROM, FREE_FULL)
+        free = _ramp(segment_distance(mid, segs) / np.maximum(0.5 * gap, 1e-9),
+                     FREE_FROM, FREE_FULL)  # fmt: skip
         weight = np.where(passage >= floor, across * free, 0.0)  # too narrow: stay out
         m = radius - weight * (radius - np.minimum(passage, radius))
         out.append(float(m.min()))
     return out
-
-
-def _clearance(points: np.ndarray, segs: np.ndarray) -> np.ndarray:
-    """(n,) distance of each point to the nearest segment."""
-    a, ab = segs[None, :, 0], segs[None, :, 1] - segs[None, :, 0]
-    t = np.clip(((points[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1)
-    return np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
